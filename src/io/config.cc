@@ -1,0 +1,291 @@
+#include "src/io/config.h"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "src/model/input_error.h"
+
+namespace vsl::io {
+namespace {
+
+const toml::table* AsTable(const void* p) { return static_cast<const toml::table*>(p); }
+const toml::node* AsNode(const void* p) { return static_cast<const toml::node*>(p); }
+
+std::string LineOf(const toml::node& n) {
+  const auto& src = n.source();
+  if (src.begin.line == 0) return "";
+  return std::to_string(src.begin.line);
+}
+
+std::string TypeName(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::table: return "table";
+    case toml::node_type::array: return "array";
+    case toml::node_type::string: return "string";
+    case toml::node_type::integer: return "integer";
+    case toml::node_type::floating_point: return "float";
+    case toml::node_type::boolean: return "boolean";
+    default: return "date/time";
+  }
+}
+
+// Splits "a.b.c" into parts; rejects empty parts.
+std::vector<std::string> SplitDotted(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == '.') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  for (const auto& p : out)
+    if (p.empty()) throw InputError("--set '" + s + "': empty key component");
+  return out;
+}
+
+}  // namespace
+
+struct Config::Impl {
+  toml::table table;
+};
+
+Config::Config() : impl_(std::make_unique<Impl>()) {}
+Config::Config(Config&&) noexcept = default;
+Config& Config::operator=(Config&&) noexcept = default;
+Config::~Config() = default;
+
+Config Config::LoadFile(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot read config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return FromString(ss.str(), path, overrides);
+}
+
+Config Config::FromString(const std::string& text, const std::string& source_name,
+                          const std::vector<std::string>& overrides) {
+  Config c;
+  c.source_ = source_name;
+  try {
+    c.impl_->table = toml::parse(std::string_view(text), std::string_view(source_name));
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source_name << ":" << e.source().begin.line << ": not valid TOML: " << e.description();
+    throw InputError(os.str());
+  }
+  for (const std::string& ov : overrides) {
+    const auto eq = ov.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError("--set '" + ov + "': expected dotted.key=value");
+    const std::string key = ov.substr(0, eq);
+    const std::string value = ov.substr(eq + 1);
+    const auto parts = SplitDotted(key);
+    toml::table* t = &c.impl_->table;
+    for (size_t i = 0; i + 1 < parts.size(); ++i) {
+      toml::node* n = t->get(parts[i]);
+      if (n == nullptr) {
+        t->insert(parts[i], toml::table{});
+        n = t->get(parts[i]);
+      }
+      if (!n->is_table())
+        throw InputError("--set '" + ov + "': '" + parts[i] + "' is not a table");
+      t = n->as_table();
+    }
+    // The value is parsed as TOML so numbers, booleans and arrays keep their type; a bare
+    // word that is not valid TOML is taken as a string.
+    toml::table parsed;
+    try {
+      parsed = toml::parse(std::string_view("v = " + value), std::string_view("--set"));
+    } catch (const toml::parse_error&) {
+      parsed = toml::table{};
+      parsed.insert("v", value);
+    }
+    t->insert_or_assign(parts.back(), *parsed.get("v"));
+    c.overridden_.insert(key);
+  }
+  return c;
+}
+
+ConfigTable Config::root() const { return ConfigTable(this, &impl_->table, ""); }
+
+void Config::CheckAllKeysUsed() const {
+  // Depth-first walk; the first unread leaf or table is reported.
+  std::function<void(const toml::table&, const std::string&)> walk =
+      [&](const toml::table& t, const std::string& prefix) {
+        for (const auto& [k, v] : t) {
+          const std::string path = prefix.empty() ? std::string(k.str())
+                                                  : prefix + "." + std::string(k.str());
+          if (!used_.count(path)) {
+            std::string where = overridden_.count(path) ? "--set" : source_;
+            const std::string line = LineOf(v);
+            if (!overridden_.count(path) && !line.empty()) where += ":" + line;
+            throw InputError(where + ": key '" + path + "': unknown key");
+          }
+          if (v.is_table()) walk(*v.as_table(), path);
+          if (v.is_array_of_tables()) {
+            const auto& arr = *v.as_array();
+            for (size_t i = 0; i < arr.size(); ++i)
+              walk(*arr[i].as_table(), path + "[" + std::to_string(i) + "]");
+          }
+        }
+      };
+  walk(impl_->table, "");
+}
+
+std::string Config::ToToml() const {
+  std::ostringstream os;
+  os << toml::toml_formatter(impl_->table);
+  return os.str();
+}
+
+// ---------------------------------------------------------------------------------------
+
+std::string ConfigTable::Path(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+std::string ConfigTable::Where(const std::string& key) const {
+  const std::string p = Path(key);
+  if (config_->IsOverride(p)) return "--set";
+  const toml::node* n = AsTable(table_)->get(key);
+  std::string w = config_->source_name();
+  if (n != nullptr) {
+    const std::string line = LineOf(*n);
+    if (!line.empty()) w += ":" + line;
+  } else {
+    const std::string line = LineOf(*AsTable(table_));
+    if (!line.empty() && !path_.empty()) w += ":" + line;
+  }
+  return w;
+}
+
+void ConfigTable::Fail(const std::string& key, const std::string& message) const {
+  throw InputError(Where(key) + ": key '" + Path(key) + "': " + message);
+}
+
+bool ConfigTable::Has(const std::string& key) const {
+  return AsTable(table_)->get(key) != nullptr;
+}
+
+const void* ConfigTable::Node(const std::string& key) const {
+  const toml::node* n = AsTable(table_)->get(key);
+  if (n != nullptr) config_->MarkUsed(Path(key));
+  return n;
+}
+
+double ConfigTable::GetDouble(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  if (n == nullptr) Fail(key, "missing required key (a number)");
+  double v;
+  if (auto d = n->value_exact<double>())
+    v = *d;
+  else if (auto i = n->value_exact<int64_t>())
+    v = static_cast<double>(*i);
+  else
+    Fail(key, "expected a number, got " + TypeName(*n));
+  if (!std::isfinite(v)) Fail(key, "value must be finite");
+  return v;
+}
+double ConfigTable::GetDouble(const std::string& key, double def) const {
+  return Has(key) ? GetDouble(key) : def;
+}
+
+int64_t ConfigTable::GetInt(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  if (n == nullptr) Fail(key, "missing required key (an integer)");
+  if (auto i = n->value_exact<int64_t>()) return *i;
+  Fail(key, "expected an integer, got " + TypeName(*n));
+}
+int64_t ConfigTable::GetInt(const std::string& key, int64_t def) const {
+  return Has(key) ? GetInt(key) : def;
+}
+
+bool ConfigTable::GetBool(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  if (n == nullptr) Fail(key, "missing required key (true or false)");
+  if (auto b = n->value_exact<bool>()) return *b;
+  Fail(key, "expected true or false, got " + TypeName(*n));
+}
+bool ConfigTable::GetBool(const std::string& key, bool def) const {
+  return Has(key) ? GetBool(key) : def;
+}
+
+std::string ConfigTable::GetString(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  if (n == nullptr) Fail(key, "missing required key (a string)");
+  if (auto s = n->value_exact<std::string>()) return *s;
+  Fail(key, "expected a string, got " + TypeName(*n));
+}
+std::string ConfigTable::GetString(const std::string& key, const std::string& def) const {
+  return Has(key) ? GetString(key) : def;
+}
+
+std::vector<double> ConfigTable::GetDoubleArray(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  if (n == nullptr) Fail(key, "missing required key (an array of numbers)");
+  const toml::array* a = n->as_array();
+  if (a == nullptr) Fail(key, "expected an array of numbers, got " + TypeName(*n));
+  std::vector<double> out;
+  for (const auto& e : *a) {
+    if (auto d = e.value_exact<double>())
+      out.push_back(*d);
+    else if (auto i = e.value_exact<int64_t>())
+      out.push_back(static_cast<double>(*i));
+    else
+      Fail(key, "expected an array of numbers, found a " + TypeName(e) + " element");
+    if (!std::isfinite(out.back())) Fail(key, "array elements must be finite");
+  }
+  return out;
+}
+std::vector<double> ConfigTable::GetDoubleArray(const std::string& key,
+                                                const std::vector<double>& def) const {
+  return Has(key) ? GetDoubleArray(key) : def;
+}
+
+std::optional<ConfigTable> ConfigTable::GetTable(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  if (n == nullptr) return std::nullopt;
+  if (!n->is_table()) Fail(key, "expected a table, got " + TypeName(*n));
+  return ConfigTable(config_, n->as_table(), Path(key));
+}
+
+std::vector<ConfigTable> ConfigTable::GetTableArray(const std::string& key) const {
+  const toml::node* n = AsNode(Node(key));
+  std::vector<ConfigTable> out;
+  if (n == nullptr) return out;
+  if (!n->is_array_of_tables()) Fail(key, "expected an array of tables ([[" + Path(key) + "]])");
+  const auto& arr = *n->as_array();
+  for (size_t i = 0; i < arr.size(); ++i) {
+    const std::string p = Path(key) + "[" + std::to_string(i) + "]";
+    config_->MarkUsed(p);
+    out.push_back(ConfigTable(config_, arr[i].as_table(), p));
+  }
+  return out;
+}
+
+double ConfigTable::CheckRange(const std::string& key, double value, double lo, double hi) const {
+  if (!(value >= lo && value <= hi)) {
+    std::ostringstream os;
+    os << "value " << value << " out of range [" << lo << ", " << hi << "]";
+    Fail(key, os.str());
+  }
+  return value;
+}
+double ConfigTable::CheckRangeOpen(const std::string& key, double value, double lo,
+                                   double hi) const {
+  if (!(value > lo && value < hi)) {
+    std::ostringstream os;
+    os << "value " << value << " out of range (" << lo << ", " << hi << ")";
+    Fail(key, os.str());
+  }
+  return value;
+}
+
+}  // namespace vsl::io

@@ -1,0 +1,91 @@
+// TOML configuration with strict key checking (DESIGN.md sections 4-5).
+// Every key a component reads is recorded; CheckAllKeysUsed() then rejects any key nobody
+// read ("unknown key"), naming the file and line. All errors are vsl::InputError with
+// "<file>:<line>: key '<dotted.key>': <what>" so the command line can exit 2.
+#ifndef VSL_SRC_IO_CONFIG_H_
+#define VSL_SRC_IO_CONFIG_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace vsl::io {
+
+class Config;
+
+// A view of one TOML table inside a Config. Cheap to copy; valid while the Config lives.
+class ConfigTable {
+ public:
+  bool Has(const std::string& key) const;
+  // Typed getters. Without a default the key is required. An integer is accepted where a
+  // double is expected. Bounds are inclusive unless named *_open.
+  double GetDouble(const std::string& key) const;
+  double GetDouble(const std::string& key, double def) const;
+  int64_t GetInt(const std::string& key) const;
+  int64_t GetInt(const std::string& key, int64_t def) const;
+  bool GetBool(const std::string& key) const;
+  bool GetBool(const std::string& key, bool def) const;
+  std::string GetString(const std::string& key) const;
+  std::string GetString(const std::string& key, const std::string& def) const;
+  std::vector<double> GetDoubleArray(const std::string& key) const;
+  std::vector<double> GetDoubleArray(const std::string& key, const std::vector<double>& def) const;
+  // Sub-table (missing -> std::nullopt) and arrays of tables ([[road.zone]]).
+  std::optional<ConfigTable> GetTable(const std::string& key) const;
+  std::vector<ConfigTable> GetTableArray(const std::string& key) const;
+
+  // Range checks that name key, value and line. Return the value for chaining.
+  double CheckRange(const std::string& key, double value, double lo, double hi) const;
+  double CheckRangeOpen(const std::string& key, double value, double lo, double hi) const;
+  // Throws InputError "<where>: key '<path>.<key>': <message>".
+  [[noreturn]] void Fail(const std::string& key, const std::string& message) const;
+  std::string Path(const std::string& key) const;  // dotted path of key
+  std::string Where(const std::string& key) const; // "file:line" (or "--set" / file)
+
+ private:
+  friend class Config;
+  // table is a const toml::table* (kept opaque so this header stays light).
+  ConfigTable(const Config* config, const void* table, std::string path)
+      : config_(config), table_(table), path_(std::move(path)) {}
+  const void* Node(const std::string& key) const;  // a const toml::node*; marks key used
+  const Config* config_;
+  const void* table_;
+  std::string path_;
+};
+
+class Config {
+ public:
+  // Parses a file, then applies "--set dotted.key=value" overrides (value parsed as a TOML
+  // value; bare words are taken as strings). Throws InputError on unreadable/invalid files.
+  static Config LoadFile(const std::string& path, const std::vector<std::string>& overrides = {});
+  static Config FromString(const std::string& text, const std::string& source_name,
+                           const std::vector<std::string>& overrides = {});
+  Config(Config&&) noexcept;
+  Config& operator=(Config&&) noexcept;
+  ~Config();
+
+  ConfigTable root() const;
+  // Throws InputError naming the first key (file:line) that no component read.
+  void CheckAllKeysUsed() const;
+  // Whole effective config (file + overrides) as TOML text, for HDF5 attributes and runs.
+  std::string ToToml() const;
+  const std::string& source_name() const { return source_; }
+  // Keys given via --set, recorded so errors can say so.
+  bool IsOverride(const std::string& dotted) const { return overridden_.count(dotted) > 0; }
+
+ private:
+  friend class ConfigTable;
+  Config();
+  void MarkUsed(const std::string& dotted) const { used_.insert(dotted); }
+  std::string source_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::set<std::string> overridden_;
+  mutable std::set<std::string> used_;
+};
+
+}  // namespace vsl::io
+
+#endif  // VSL_SRC_IO_CONFIG_H_

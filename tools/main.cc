@@ -1,0 +1,64 @@
+// vsl: one binary, subcommands dispatched on argv[1] (DESIGN.md section 4).
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "src/model/input_error.h"
+#include "tools/commands.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* help;
+};
+
+const Command kCommands[] = {
+    {"simulate", vsl::tools::RunSimulate, "run a scenario, write fields to HDF5"},
+    {"train", vsl::tools::RunTrain, "train an actor-critic policy from a config"},
+    {"export", vsl::tools::RunExport, "write a checkpoint's policy as TorchScript"},
+    {"evaluate", vsl::tools::RunEvaluate, "evaluate a policy and baselines headless"},
+    {"plan", vsl::tools::RunPlan, "runtime speed planner: TSE in, target-speed plan out"},
+    {"bench", vsl::tools::RunBench, "throughput figures (simulator, env, planner)"},
+};
+
+void Usage(FILE* out) {
+  std::fprintf(out, "usage: vsl <command> [options]   (vsl <command> --help)\n\ncommands:\n");
+  for (const auto& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    Usage(stderr);
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    Usage(stdout);
+    return 0;
+  }
+  if (cmd == "--version") {
+    std::printf("vsl %s\n", VSL_VERSION);
+    return 0;
+  }
+  for (const auto& c : kCommands) {
+    if (cmd != c.name) continue;
+    try {
+      // The subcommand sees "vsl <cmd>" as its program name.
+      return c.run(argc - 1, argv + 1);
+    } catch (const vsl::InputError& e) {
+      std::fprintf(stderr, "vsl %s: error: %s\n", c.name, e.what());
+      return 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "vsl %s: failure: %s\n", c.name, e.what());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "vsl: unknown command '%s'\n", cmd.c_str());
+  Usage(stderr);
+  return 2;
+}

@@ -1,0 +1,13 @@
+// `vsl plan`: placeholder until its implementation lands (returns exit 1).
+#include <cstdio>
+
+#include "tools/commands.h"
+
+namespace vsl::tools {
+
+int RunPlan(int, char**) {
+  std::fprintf(stderr, "vsl plan: not implemented yet\n");
+  return 1;
+}
+
+}  // namespace vsl::tools

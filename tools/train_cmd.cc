@@ -1,0 +1,13 @@
+// `vsl train`: placeholder until its implementation lands (returns exit 1).
+#include <cstdio>
+
+#include "tools/commands.h"
+
+namespace vsl::tools {
+
+int RunTrain(int, char**) {
+  std::fprintf(stderr, "vsl train: not implemented yet\n");
+  return 1;
+}
+
+}  // namespace vsl::tools
