@@ -1,0 +1,241 @@
+#include "src/design/bottleneck_identification.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "src/model/input_error.h"
+
+namespace vsl::design {
+namespace {
+
+template <typename T>
+[[noreturn]] void Bad(const std::string& prefix, const char* field, T value, const char* rule) {
+  std::ostringstream os;
+  os << prefix << "." << field << " must be " << rule << ", got " << value;
+  throw InputError(os.str());
+}
+
+void CheckTimes(const std::vector<FrontierSnapshot>& history) {
+  for (std::size_t i = 0; i < history.size(); ++i) {
+    if (!std::isfinite(history[i].time_s) ||
+        (i > 0 && !(history[i].time_s > history[i - 1].time_s))) {
+      std::ostringstream os;
+      os << "bottleneck history: update times must be finite and strictly increasing, got "
+         << "time_s = " << history[i].time_s << " at update " << i;
+      throw InputError(os.str());
+    }
+  }
+}
+
+}  // namespace
+
+void FrontierOptions::Validate(const std::string& prefix) const {
+  auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
+  auto nonneg = [](double v) { return std::isfinite(v) && v >= 0.0; };
+  if (!pos(congested_speed_mps))
+    Bad(prefix, "congested_speed_mps", congested_speed_mps, "finite and > 0");
+  if (!pos(min_speed_drop_mps))
+    Bad(prefix, "min_speed_drop_mps", min_speed_drop_mps, "finite and > 0");
+  if (persistence_updates < 2) Bad(prefix, "persistence_updates", persistence_updates, ">= 2");
+  if (!nonneg(standing_tolerance_m))
+    Bad(prefix, "standing_tolerance_m", standing_tolerance_m, "finite and >= 0");
+  if (!pos(max_match_distance_m))
+    Bad(prefix, "max_match_distance_m", max_match_distance_m, "finite and > 0");
+  if (!pos(min_shock_speed_mps))
+    Bad(prefix, "min_shock_speed_mps", min_shock_speed_mps, "finite and > 0");
+  if (!nonneg(shock_residual_tolerance_m))
+    Bad(prefix, "shock_residual_tolerance_m", shock_residual_tolerance_m, "finite and >= 0");
+}
+
+const char* FrontierTypeName(FrontierType t) {
+  switch (t) {
+    case FrontierType::kTransient:
+      return "transient";
+    case FrontierType::kStanding:
+      return "standing";
+    case FrontierType::kShockwave:
+      return "shockwave";
+  }
+  return "transient";
+}
+
+void FindFrontiers(const FrontierOptions& opts, const double* x, const double* v, std::size_t n,
+                   std::vector<Frontier>* out) {
+  out->clear();
+  // Pair (j, j+1): congested upstream side and a jump up of at least the drop (PeMS).
+  auto is_frontier = [&](std::size_t j) {
+    return v[j] < opts.congested_speed_mps && v[j + 1] - v[j] >= opts.min_speed_drop_mps;
+  };
+  for (std::size_t j = 0; j + 1 < n; ++j) {
+    if (!is_frontier(j)) continue;
+    // Staircase: keep the most downstream pair of a run sharing knots (queue head).
+    if (j + 2 < n && is_frontier(j + 1)) continue;
+    Frontier f;
+    f.position_m = 0.5 * (x[j] + x[j + 1]);
+    f.upstream_speed_mps = v[j];
+    f.downstream_speed_mps = v[j + 1];
+    f.upstream_index = j;
+    out->push_back(f);
+  }
+}
+
+std::vector<Frontier> FindFrontiers(const FrontierOptions& opts, const SpeedProfile& v) {
+  std::vector<Frontier> out;
+  FindFrontiers(opts, v.x().data(), v.v().data(), v.size(), &out);
+  return out;
+}
+
+BottleneckReport ClassifyFrontiers(const FrontierOptions& opts,
+                                   const std::vector<FrontierSnapshot>& history) {
+  CheckTimes(history);
+  BottleneckReport report;
+  if (history.empty()) return report;
+  const std::size_t k_max = static_cast<std::size_t>(opts.persistence_updates);
+  const std::size_t m = std::min(k_max, history.size());
+  const std::size_t first = history.size() - m;
+  const FrontierSnapshot& newest = history.back();
+  const std::size_t nt = newest.frontiers.size();
+
+  // tracks[i]: (time, position) newest first; alive[i]: still extendable backwards.
+  std::vector<std::vector<std::pair<double, double>>> tracks(nt);
+  std::vector<char> alive(nt, 1);
+  for (std::size_t i = 0; i < nt; ++i) {
+    tracks[i].push_back({newest.time_s, newest.frontiers[i].position_m});
+  }
+  struct Pair {
+    double d;
+    std::size_t track, frontier;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t s = history.size() - 1; s-- > first;) {
+    const auto& fr = history[s].frontiers;
+    pairs.clear();
+    for (std::size_t i = 0; i < nt; ++i) {
+      if (!alive[i]) continue;
+      for (std::size_t j = 0; j < fr.size(); ++j) {
+        const double d = std::abs(fr[j].position_m - tracks[i].back().second);
+        if (d <= opts.max_match_distance_m) pairs.push_back({d, i, j});
+      }
+    }
+    // Greedy one-to-one matching, nearest first; ties broken by index (deterministic).
+    std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+      if (a.d != b.d) return a.d < b.d;
+      if (a.track != b.track) return a.track < b.track;
+      return a.frontier < b.frontier;
+    });
+    std::vector<char> matched_track(nt, 0), used(fr.size(), 0);
+    for (const Pair& p : pairs) {
+      if (matched_track[p.track] || used[p.frontier]) continue;
+      matched_track[p.track] = 1;
+      used[p.frontier] = 1;
+      tracks[p.track].push_back({history[s].time_s, fr[p.frontier].position_m});
+    }
+    for (std::size_t i = 0; i < nt; ++i) alive[i] = alive[i] && matched_track[i];
+  }
+
+  for (std::size_t i = 0; i < nt; ++i) {
+    const auto& tr = tracks[i];  // newest first
+    TrackedFrontier out;
+    out.position_m = tr.front().second;
+    out.age_updates = static_cast<int>(tr.size());
+    const double k = static_cast<double>(tr.size());
+    double mt = 0.0, mx = 0.0, lo = tr.front().second, hi = lo;
+    for (const auto& [t, x] : tr) {
+      mt += t;
+      mx += x;
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    mt /= k;
+    mx /= k;
+    out.mean_position_m = mx;
+    double stt = 0.0, stx = 0.0;
+    for (const auto& [t, x] : tr) {
+      stt += (t - mt) * (t - mt);
+      stx += (t - mt) * (x - mx);
+    }
+    const double c = tr.size() >= 2 ? stx / stt : 0.0;  // LS speed, m/s
+    out.speed_mps = c;
+    if (tr.size() == k_max) {
+      if (hi - lo <= opts.standing_tolerance_m) {
+        out.type = FrontierType::kStanding;
+      } else {
+        double ss = 0.0;
+        bool upstream_steps = true;
+        for (std::size_t q = 0; q < tr.size(); ++q) {
+          const double r = tr[q].second - mx - c * (tr[q].first - mt);
+          ss += r * r;
+          // tr is newest first: chronological step = tr[q].x - tr[q+1].x.
+          if (q + 1 < tr.size() && tr[q].second - tr[q + 1].second > opts.standing_tolerance_m) {
+            upstream_steps = false;
+          }
+        }
+        const double rms = std::sqrt(ss / k);
+        if (c <= -opts.min_shock_speed_mps && upstream_steps &&
+            rms <= opts.shock_residual_tolerance_m) {
+          out.type = FrontierType::kShockwave;
+        }
+      }
+    }
+    report.frontiers.push_back(out);
+  }
+  for (const TrackedFrontier& f : report.frontiers) {
+    if (f.type == FrontierType::kStanding) report.standing_bottleneck_m = f.mean_position_m;
+  }
+  return report;
+}
+
+BottleneckReport IdentifyBottlenecks(const FrontierOptions& opts,
+                                     const std::vector<TimedProfile>& history) {
+  std::vector<FrontierSnapshot> snaps;
+  const std::size_t k_max = static_cast<std::size_t>(std::max(opts.persistence_updates, 1));
+  const std::size_t first = history.size() > k_max ? history.size() - k_max : 0;
+  for (std::size_t i = 0; i < history.size(); ++i) {
+    if (i < first) {
+      snaps.push_back({history[i].time_s, {}});  // only its time is checked
+      continue;
+    }
+    if (history[i].speed.empty()) throw InputError("bottleneck history: empty profile");
+    snaps.push_back({history[i].time_s, FindFrontiers(opts, history[i].speed)});
+  }
+  return ClassifyFrontiers(opts, snaps);
+}
+
+BottleneckTracker::BottleneckTracker(const FrontierOptions& opts) : opts_(opts) {
+  opts_.Validate();
+}
+
+const BottleneckReport& BottleneckTracker::Update(double time_s, const double* x, const double* v,
+                                                  std::size_t n) {
+  ValidateProfileData(x, v, n, "bottleneck tracker profile");
+  if (!std::isfinite(time_s) || (!history_.empty() && !(time_s > history_.back().time_s))) {
+    std::ostringstream os;
+    os << "bottleneck tracker: update times must be finite and strictly increasing, got "
+       << "time_s = " << time_s;
+    if (!history_.empty()) os << " after " << history_.back().time_s;
+    throw InputError(os.str());
+  }
+  FrontierSnapshot snap;
+  snap.time_s = time_s;
+  FindFrontiers(opts_, x, v, n, &snap.frontiers);
+  history_.push_back(std::move(snap));
+  const std::size_t k_max = static_cast<std::size_t>(opts_.persistence_updates);
+  if (history_.size() > k_max) history_.erase(history_.begin());
+  ++updates_;
+  report_ = ClassifyFrontiers(opts_, history_);
+  return report_;
+}
+
+const BottleneckReport& BottleneckTracker::Update(double time_s, const SpeedProfile& speed) {
+  if (speed.empty()) throw InputError("bottleneck tracker: empty profile");
+  return Update(time_s, speed.x().data(), speed.v().data(), speed.size());
+}
+
+void BottleneckTracker::Reset() {
+  history_.clear();
+  report_ = BottleneckReport{};
+  updates_ = 0;
+}
+
+}  // namespace vsl::design

@@ -1,0 +1,357 @@
+#include "src/design/buffer_design.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "src/design/kernel_smoothing.h"
+#include "src/design/profile.h"
+#include "src/model/input_error.h"
+
+namespace vsl::design {
+namespace {
+
+constexpr double kTol = 1e-3;
+
+DesignOptions Options() {
+  DesignOptions o;
+  o.fd = GreenshieldsFd{30.0, 0.4};
+  o.queue_density_veh_per_m = 0.1;
+  o.decel_mps2 = 0.5;
+  o.max_buffer_length_m = 5000.0;
+  o.min_target_speed_mps = 2.0;
+  o.solver_tolerance_m = 1e-6;
+  o.Validate();
+  return o;
+}
+
+std::vector<double> Grid(double dx, double length = 3000.0) {
+  std::vector<double> x;
+  for (int i = 0; i * dx <= length + 1e-9; ++i) x.push_back(i * dx);
+  return x;
+}
+
+// Density from grid-point rule (grid of 1 m: a level change between two adjacent grid
+// points is a 1 m linear ramp whose mass equals a sharp jump at the midpoint).
+template <typename F>
+std::vector<double> Density(const std::vector<double>& x, F f) {
+  std::vector<double> r;
+  for (double p : x) r.push_back(f(p));
+  return r;
+}
+
+TEST(BufferLength, UniformQueueMatchesClosedForm) {
+  // rho = q on [x_bn - L, x_bn], rho_0 upstream: for l > L the fixed point of eq. l_b is
+  //   rho_b l = q L + rho_0 (l - L)  =>  l_b = (q - rho_0) L / (rho_b - rho_0)  (> L iff
+  // rho_b < q). Grid points at q for x >= 2000, rho_0 for x <= 1999: L = 500.5.
+  const auto x = Grid(1.0);
+  const double x_bn = 2500.0, q = 0.3, L = 500.5;
+  for (double rho0 : {0.0, 0.02}) {
+    const auto rho = Density(x, [&](double p) { return p >= 2000.0 ? q : rho0; });
+    for (double rho_b : {0.05, 0.1, 0.2}) {
+      const BufferLength b =
+          SolveBufferLength(x.data(), rho.data(), x.size(), x_bn, rho_b, 5000.0, 1e-9);
+      const double expected = (q - rho0) * L / (rho_b - rho0);
+      if (expected > x_bn) {  // root beyond the road start: clamped (q L / 0.05 = 3003)
+        EXPECT_EQ(b.status, DesignStatus::kClampedToMax);
+        EXPECT_DOUBLE_EQ(b.length_m, x_bn);
+      } else {
+        EXPECT_EQ(b.status, DesignStatus::kConverged);
+        EXPECT_NEAR(b.length_m, expected, 1e-6) << rho0 << " " << rho_b;
+        // The defining equality itself.
+        EXPECT_NEAR(rho_b * b.length_m, QueueMass(x.data(), rho.data(), x.size(), x_bn, b.length_m),
+                    1e-6);
+      }
+    }
+    // rho_b >= q: only the trivial root.
+    const BufferLength b0 =
+        SolveBufferLength(x.data(), rho.data(), x.size(), x_bn, 0.35, 5000.0, 1e-9);
+    EXPECT_EQ(b0.status, DesignStatus::kRhoBAboveQueue);
+    EXPECT_EQ(b0.length_m, 0.0);
+  }
+}
+
+TEST(BufferLength, TwoLevelQueueTakesTheFirstRoot) {
+  const auto x = Grid(1.0);
+  const double x_bn = 2500.0;
+  // q1 = 0.3 over L1 = 500.5 (x >= 2000), then q2 over L2 = 500 (1500..1999), 0 upstream.
+  {
+    const auto rho = Density(x, [](double p) { return p >= 2000 ? 0.3 : p >= 1500 ? 0.15 : 0.0; });
+    // rho_b = 0.2 > q2: g still < 0 at the end of level 2, root beyond it:
+    // l = (q1 L1 + q2 L2) / rho_b.
+    const BufferLength b =
+        SolveBufferLength(x.data(), rho.data(), x.size(), x_bn, 0.2, 5000.0, 1e-9);
+    EXPECT_EQ(b.status, DesignStatus::kConverged);
+    EXPECT_NEAR(b.length_m, (0.3 * 500.5 + 0.15 * 500.0) / 0.2, 1e-6);
+  }
+  {
+    // q2 = 0.1 over a long stretch (1000..1999): root inside level 2:
+    // rho_b l = q1 L1 + q2 (l - L1)  =>  l = (q1 - q2) L1 / (rho_b - q2).
+    const auto rho = Density(x, [](double p) { return p >= 2000 ? 0.3 : p >= 1000 ? 0.1 : 0.0; });
+    const BufferLength b =
+        SolveBufferLength(x.data(), rho.data(), x.size(), x_bn, 0.2, 5000.0, 1e-9);
+    EXPECT_EQ(b.status, DesignStatus::kConverged);
+    EXPECT_NEAR(b.length_m, (0.3 - 0.1) * 500.5 / (0.2 - 0.1), 1e-6);
+  }
+}
+
+TEST(BufferLength, NoRootIsClampedToTheLimitOrTheGridStart) {
+  const auto x = Grid(1.0);
+  const auto rho = Density(x, [](double p) { return p >= 2000 ? 0.3 : 0.05; });
+  // rho_b below the density everywhere: g < 0 on the whole road.
+  BufferLength b = SolveBufferLength(x.data(), rho.data(), x.size(), 2500.0, 0.04, 1000.0, 1e-9);
+  EXPECT_EQ(b.status, DesignStatus::kClampedToMax);
+  EXPECT_DOUBLE_EQ(b.length_m, 1000.0);
+  b = SolveBufferLength(x.data(), rho.data(), x.size(), 2500.0, 0.04, 1e6, 1e-9);
+  EXPECT_EQ(b.status, DesignStatus::kClampedToMax);
+  EXPECT_DOUBLE_EQ(b.length_m, 2500.0);  // x_bn - x_0
+}
+
+TEST(QueueArea, IsTheContinuousStretchAboveTheThreshold) {
+  const auto x = Grid(10.0);
+  const auto rho = Density(x, [](double p) {
+    return p > 2500 ? 0.05 : p >= 1800 ? 0.3 : p >= 1000 ? 0.05 : 0.3;  // second queue upstream
+  });
+  // Threshold 0.1 crossed on [1790, 1800] where rho goes 0.05 -> 0.3: at 1790 + 10*0.05/0.25.
+  EXPECT_NEAR(QueueStart(x.data(), rho.data(), x.size(), 2500.0, 0.1), 1792.0, 1e-9);
+  EXPECT_DOUBLE_EQ(QueueStart(x.data(), rho.data(), x.size(), 2700.0, 0.1), 2700.0);
+  EXPECT_DOUBLE_EQ(QueueStart(x.data(), rho.data(), x.size(), 500.0, 0.1), 0.0);
+}
+
+// A full scenario: free traffic 0.05 upstream, queue 0.3 on [1800, 2500], free downstream.
+struct Scenario {
+  std::vector<double> x, rho, raw, smooth;
+  double x_bn = 2505.0;
+};
+Scenario MakeScenario(const DesignOptions& o, double dx = 10.0) {
+  Scenario s;
+  s.x = Grid(dx, 4000.0);
+  s.rho = Density(s.x, [](double p) { return p > 2500 ? 0.05 : p >= 1800 ? 0.3 : 0.05; });
+  for (double r : s.rho) s.raw.push_back(o.fd.Speed(r));
+  KernelOptions k;
+  k.window_m = 300.0;
+  s.smooth = SmoothSpeed(k, SpeedProfile(s.x, s.raw), s.x);
+  return s;
+}
+
+TEST(DesignTargetSpeed, BufferAndDecelerationAreaRespectTheRules) {
+  const DesignOptions o = Options();
+  const Scenario s = MakeScenario(o);
+  const double rho_b = 0.15;
+  const TargetDesign d = DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, rho_b);
+  const DesignSummary& m = d.summary;
+  ASSERT_EQ(m.status, DesignStatus::kConverged) << DesignStatusName(m.status);
+  ASSERT_EQ(m.decel_status, DecelStatus::kConverged) << DecelStatusName(m.decel_status);
+  EXPECT_DOUBLE_EQ(m.buffer_speed_mps, o.fd.Speed(rho_b));
+  EXPECT_NEAR(m.buffer_start_m, m.x_bn_m - m.buffer_length_m, 1e-9);
+  EXPECT_NEAR(m.decel_start_m, m.buffer_start_m - m.decel_length_m, 1e-9);
+  EXPECT_GT(m.buffer_length_m, 2505.0 - 1800.0);  // rho_b < queue density: longer buffer
+  EXPECT_LT(m.queue_start_m, 1800.0);
+  EXPECT_GT(m.queue_start_m, 1790.0);
+  // eq. l_b holds.
+  EXPECT_NEAR(rho_b * m.buffer_length_m,
+              QueueMass(s.x.data(), s.rho.data(), s.x.size(), s.x_bn, m.buffer_length_m), 1e-4);
+  // l_d equation holds: l_d = (vbar(x_s - l_d)^2 - u_b^2) / (2 a_d).
+  const SpeedProfile vbar(s.x, s.smooth);
+  const double v_meet = vbar(m.decel_start_m);
+  EXPECT_NEAR(m.decel_length_m,
+              (v_meet * v_meet - m.buffer_speed_mps * m.buffer_speed_mps) / (2 * o.decel_mps2),
+              1e-3);
+  // Continuity: the ramp meets vbar at the start of the deceleration area.
+  EXPECT_NEAR(RampSpeed(m.buffer_speed_mps, o.decel_mps2, m.buffer_start_m, m.decel_start_m),
+              v_meet, 1e-4);
+
+  bool saw_ramp = false, saw_buffer = false;
+  for (std::size_t i = 0; i < s.x.size(); ++i) {
+    EXPECT_LE(d.target_speed_mps[i], s.smooth[i]) << s.x[i];
+    const double xi = s.x[i];
+    if (xi >= m.buffer_start_m && xi <= m.x_bn_m) {
+      saw_buffer = true;
+      EXPECT_EQ(d.max_headway[i], 2);
+      EXPECT_DOUBLE_EQ(d.target_speed_mps[i], std::min(m.buffer_speed_mps, s.smooth[i]));
+    } else if (xi >= m.decel_start_m && xi < m.buffer_start_m) {
+      saw_ramp = true;
+      EXPECT_EQ(d.max_headway[i], 1);
+      // On the ramp the target is the ramp itself (it is below vbar there).
+      EXPECT_NEAR(d.target_speed_mps[i],
+                  RampSpeed(m.buffer_speed_mps, o.decel_mps2, m.buffer_start_m, xi), 1e-9);
+    } else {
+      EXPECT_EQ(d.max_headway[i], 0);
+      EXPECT_DOUBLE_EQ(d.target_speed_mps[i], s.smooth[i]);
+    }
+  }
+  EXPECT_TRUE(saw_ramp);
+  EXPECT_TRUE(saw_buffer);
+  // Kinematic deceleration along the ramp and into the buffer never exceeds a_d:
+  // (u(x)^2 - u(x+dx)^2) / (2 dx) <= a_d, from the last point upstream of the ramp
+  // (continuity with vbar) to the first buffer point.
+  for (std::size_t i = 0; i + 1 < s.x.size(); ++i) {
+    if (s.x[i + 1] < m.decel_start_m - 10.0 || s.x[i] > m.buffer_start_m) continue;
+    const double u0 = d.target_speed_mps[i], u1 = d.target_speed_mps[i + 1];
+    EXPECT_LE((u0 * u0 - u1 * u1) / (2 * (s.x[i + 1] - s.x[i])), o.decel_mps2 + 0.05) << s.x[i];
+  }
+}
+
+TEST(DesignTargetSpeed, RampMeetsAConstantUpstreamSpeedAtTheKinematicLength) {
+  // vbar = 30 upstream of the buffer: l_d = (30^2 - u_b^2) / (2 a_d) exactly.
+  const DesignOptions o = Options();
+  const auto x = Grid(5.0, 4000.0);
+  std::vector<double> rho, v;
+  for (double p : x) {
+    rho.push_back(p >= 3000 && p <= 3500 ? 0.3 : 0.0);
+    v.push_back(p >= 3000 && p <= 3500 ? 7.5 : 30.0);
+  }
+  const TargetDesign d = DesignTargetSpeed(o, x, v, rho, 3500.0, 0.1);
+  ASSERT_EQ(d.summary.status, DesignStatus::kConverged);
+  const double ub = 22.5;
+  EXPECT_DOUBLE_EQ(d.summary.buffer_speed_mps, ub);
+  EXPECT_NEAR(d.summary.buffer_length_m, 0.3 * 502.5 / 0.1, 1e-4);  // ramp 2997.5..3000
+  EXPECT_EQ(d.summary.decel_status, DecelStatus::kConverged);
+  EXPECT_NEAR(d.summary.decel_length_m, (900.0 - ub * ub) / (2 * 0.5), 1e-3);
+}
+
+TEST(DesignTargetSpeed, NoBottleneckOrNoBufferGivesTheSmoothedProfile) {
+  const DesignOptions o = Options();
+  const Scenario s = MakeScenario(o);
+  auto expect_smoothed = [&](const TargetDesign& d, DesignStatus st) {
+    EXPECT_EQ(d.summary.status, st) << DesignStatusName(d.summary.status);
+    EXPECT_FALSE(d.summary.has_buffer());
+    EXPECT_EQ(d.target_speed_mps, s.smooth);
+    EXPECT_EQ(d.max_headway, std::vector<int>(s.x.size(), 0));
+  };
+  expect_smoothed(DesignTargetSpeed(o, s.x, s.smooth, s.rho, std::nullopt, 0.1),
+                  DesignStatus::kNoBottleneck);
+  expect_smoothed(DesignTargetSpeed(o, s.x, s.smooth, s.rho, 5000.0, 0.1),
+                  DesignStatus::kOutsideGrid);
+  expect_smoothed(DesignTargetSpeed(o, s.x, s.smooth, s.rho, 1000.0, 0.1),
+                  DesignStatus::kNoQueue);  // no queue at 1000
+  expect_smoothed(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.35),
+                  DesignStatus::kRhoBAboveQueue);
+}
+
+TEST(DesignTargetSpeed, ClampedBufferAndFlooredSpeed) {
+  DesignOptions o = Options();
+  o.max_buffer_length_m = 800.0;
+  const Scenario s = MakeScenario(o);
+  // rho_b = 0.39: u_b = 0.75 m/s is floored to min_target_speed_mps. rho_b = 0.04 < 0.05
+  // everywhere upstream: no root, clamped to 800 m.
+  TargetDesign d = DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.39);
+  EXPECT_EQ(d.summary.status, DesignStatus::kRhoBAboveQueue);  // 0.39 > 0.3
+  d = DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.04);
+  EXPECT_EQ(d.summary.status, DesignStatus::kClampedToMax);
+  EXPECT_DOUBLE_EQ(d.summary.buffer_length_m, 800.0);
+  for (std::size_t i = 0; i < s.x.size(); ++i) EXPECT_LE(d.target_speed_mps[i], s.smooth[i]);
+
+  // Queue denser than rho_max-ish: floor of u_b.
+  const auto x = Grid(10.0, 3000.0);
+  std::vector<double> rho, v;
+  for (double p : x) {
+    rho.push_back(p >= 2000 && p <= 2500 ? 0.395 : 0.0);
+    v.push_back(p >= 2000 && p <= 2500 ? 0.3 : 30.0);
+  }
+  d = DesignTargetSpeed(o, x, v, rho, 2500.0, 0.39);
+  ASSERT_TRUE(d.summary.has_buffer());
+  EXPECT_DOUBLE_EQ(d.summary.buffer_speed_mps, o.min_target_speed_mps);
+  for (std::size_t i = 0; i < x.size(); ++i) EXPECT_LE(d.target_speed_mps[i], v[i]);
+}
+
+TEST(DesignTargetSpeed, RampReachingTheGridStartHasNoJump) {
+  DesignOptions o = Options();
+  o.decel_mps2 = 0.01;  // very gentle: the ramp cannot reach vbar on the road
+  const auto x = Grid(10.0, 3000.0);
+  std::vector<double> rho, v;
+  for (double p : x) {
+    rho.push_back(p >= 2500 ? 0.3 : 0.0);
+    v.push_back(p >= 2500 ? 7.5 : 30.0);
+  }
+  const TargetDesign d = DesignTargetSpeed(o, x, v, rho, 3000.0, 0.2);
+  ASSERT_EQ(d.summary.status, DesignStatus::kConverged);
+  EXPECT_EQ(d.summary.decel_status, DecelStatus::kReachesGridStart);
+  EXPECT_NEAR(d.summary.decel_start_m, 0.0, 1e-9);
+  // Upstream of the buffer the target is the ramp everywhere (no jump back to vbar).
+  for (std::size_t i = 0; i + 1 < x.size() && x[i] < d.summary.buffer_start_m; ++i) {
+    const double u0 = d.target_speed_mps[i], u1 = d.target_speed_mps[i + 1];
+    EXPECT_EQ(d.max_headway[i], 1);
+    EXPECT_LE((u0 * u0 - u1 * u1) / (2 * 10.0), o.decel_mps2 + 1e-9) << x[i];
+    EXPECT_LT(u0, v[i]);
+  }
+  for (std::size_t i = 0; i < x.size(); ++i) EXPECT_LE(d.target_speed_mps[i], v[i]);
+}
+
+TEST(DesignTargetSpeed, AllocationFreeFormMatches) {
+  const DesignOptions o = Options();
+  const Scenario s = MakeScenario(o);
+  const TargetDesign d = DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.15);
+  std::vector<double> t(s.x.size(), -1.0);
+  std::vector<int> g(s.x.size(), -1);
+  const DesignSummary m = DesignTargetSpeed(o, s.x.data(), s.smooth.data(), s.rho.data(),
+                                            s.x.size(), s.x_bn, 0.15, t.data(), g.data());
+  EXPECT_EQ(t, d.target_speed_mps);
+  EXPECT_EQ(g, d.max_headway);
+  EXPECT_DOUBLE_EQ(m.buffer_length_m, d.summary.buffer_length_m);
+  EXPECT_DOUBLE_EQ(m.decel_length_m, d.summary.decel_length_m);
+}
+
+TEST(DesignTargetSpeed, RejectsBadInput) {
+  const DesignOptions o = Options();
+  const Scenario s = MakeScenario(o);
+  std::vector<double> short_rho(s.rho.begin(), s.rho.end() - 1);
+  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, short_rho, s.x_bn, 0.1), InputError);
+  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.0), InputError);
+  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, std::nan("")), InputError);
+  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, std::nan(""), 0.1), InputError);
+  std::vector<double> bad_x = s.x;
+  std::swap(bad_x[3], bad_x[4]);
+  EXPECT_THROW(DesignTargetSpeed(o, bad_x, s.smooth, s.rho, s.x_bn, 0.1), InputError);
+  std::vector<double> bad_rho = s.rho;
+  bad_rho[7] = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, bad_rho, s.x_bn, 0.1), InputError);
+  EXPECT_THROW(DesignTargetSpeed(o, {}, {}, {}, std::nullopt, 0.1), InputError);
+}
+
+TEST(DesignOptions, ValidateNamesTheOffendingKey) {
+  auto expect_key = [](DesignOptions o, const std::string& key) {
+    try {
+      o.Validate("env.buffer");
+      ADD_FAILURE() << "no throw for " << key;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("env.buffer." + key), std::string::npos) << e.what();
+    }
+  };
+  DesignOptions o;
+  EXPECT_NO_THROW(o.Validate());
+  o = DesignOptions{};
+  o.queue_density_veh_per_m = 0.0;
+  expect_key(o, "queue_density_veh_per_m");
+  o = DesignOptions{};
+  o.queue_density_veh_per_m = 0.5;
+  expect_key(o, "queue_density_veh_per_m");
+  o = DesignOptions{};
+  o.decel_mps2 = -0.1;
+  expect_key(o, "decel_mps2");
+  o = DesignOptions{};
+  o.max_buffer_length_m = 0.0;
+  expect_key(o, "max_buffer_length_m");
+  o = DesignOptions{};
+  o.min_target_speed_mps = 31.0;
+  expect_key(o, "min_target_speed_mps");
+  o = DesignOptions{};
+  o.solver_tolerance_m = 0.0;
+  expect_key(o, "solver_tolerance_m");
+  o = DesignOptions{};
+  o.gap_in_buffer = 3;
+  expect_key(o, "gap_in_buffer");
+  o = DesignOptions{};
+  o.gap_in_deceleration = -1;
+  expect_key(o, "gap_in_deceleration");
+  o = DesignOptions{};
+  o.gap_elsewhere = 5;
+  expect_key(o, "gap_elsewhere");
+  o = DesignOptions{};
+  o.fd.gamma_mps = 0.0;
+  expect_key(o, "fd.gamma_mps");
+}
+
+}  // namespace
+}  // namespace vsl::design
