@@ -4,6 +4,7 @@
 #ifndef VSL_SRC_MODEL_TIME_STEPPER_H_
 #define VSL_SRC_MODEL_TIME_STEPPER_H_
 
+#include <utility>
 #include <vector>
 
 #include "src/model/road.h"
@@ -15,6 +16,11 @@ struct Workspace {
   std::vector<double> face_flux;  // cells + 1
   std::vector<double> demand;     // cells
   std::vector<double> supply;     // cells
+  // Moving-bottleneck correction pass (moving_bottleneck.h); sized to the AV count.
+  std::vector<double> av_speed;                    // per AV: dy/dt used this step
+  std::vector<int> av_cell;                        // per AV: cell index, -1 if off road
+  std::vector<int> av_order;                       // AV indices sorted by cell
+  std::vector<std::pair<int, double>> face_override;  // (face, flux) from AV cells
 };
 
 // Largest stable step: cfl * dx / max|f'| and, with AVs, V dt <= dx.
@@ -23,6 +29,12 @@ double StableDt(const RoadModel& m, const RoadData& d);
 void Step(const RoadModel& m, RoadData& d, double dt, Workspace& ws);
 // Steps until d.t == t_end exactly.
 void AdvanceTo(const RoadModel& m, RoadData& d, double t_end, Workspace& ws);
+
+// Boundary states (DESIGN.md section 5) for a step of length dt: the demand offered at
+// face 0 (free: ghost = first cell; inflow: d.inflow_veh_per_s plus queue discharge) and
+// the supply offered at face cells (free: ghost = last cell; open: unbounded).
+double UpstreamDemand(const RoadModel& m, const RoadData& d, double dt);
+double DownstreamSupply(const RoadModel& m, const RoadData& d);
 
 }  // namespace vsl::model
 

@@ -1,0 +1,158 @@
+// Moving-bottleneck scheme (Chalons, Delle Monache & Goatin 2017) against the exact
+// constrained Riemann solutions of the paper (Definition "Riemann Solution").
+#include "src/model/moving_bottleneck.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "src/model/flux.h"
+#include "src/model/riemann.h"
+#include "tests/model/test_util.h"
+
+namespace vsl::model {
+namespace {
+
+using testing::RiemannResult;
+using testing::RiemannRun;
+using testing::RunRiemann;
+
+struct Convergence {
+  RiemannResult coarse, fine;
+  ConstrainedRiemannSolution exact;
+};
+
+Convergence RunBoth(RiemannRun r, int coarse_cells, int fine_cells) {
+  Convergence c;
+  c.exact = SolveConstrainedRiemann(r.rho_l, r.rho_r, r.gamma_l, r.gamma_r, r.rho_max, r.av_speed,
+                                    r.alpha);
+  auto exact = [&](double xi) { return c.exact.Sample(xi); };
+  r.with_av = true;
+  r.cells = coarse_cells;
+  c.coarse = RunRiemann(r, exact);
+  r.cells = fine_cells;
+  c.fine = RunRiemann(r, exact);
+  std::printf("case %d: rel L1 %.5f (%d cells) %.5f (%d cells); AV %.6f vs %.6f\n", c.exact.case_id,
+              c.coarse.rel_l1, coarse_cells, c.fine.rel_l1, fine_cells, c.fine.av_position,
+              r.x0 + c.exact.av_speed * r.t_end);
+  return c;
+}
+
+TEST(MovingBottleneckTest, NormalizedNonClassicalStates) {
+  EXPECT_NEAR(RhoHat(1.0, 1.0, 0.6, 0.3), 0.571359, 1e-6);
+  EXPECT_NEAR(RhoCheck(1.0, 1.0, 0.6, 0.3), 0.128641, 1e-6);
+  const ConstrainedRiemannSolution s = SolveConstrainedRiemann(0.4, 0.4, 1, 1, 1, 0.3, 0.6);
+  EXPECT_EQ(s.case_id, 1);
+  EXPECT_NEAR(s.Sample(0.3 - 1e-9), 0.571359, 1e-6);
+  EXPECT_NEAR(s.Sample(0.3 + 1e-9), 0.128641, 1e-6);
+}
+
+TEST(MovingBottleneckTest, NonClassicalNormalizedConverges) {
+  RiemannRun r;
+  r.rho_l = r.rho_r = 0.4;
+  r.t_end = 0.5;
+  r.x0 = 0.3;
+  const Convergence c = RunBoth(r, 200, 800);
+  ASSERT_EQ(c.exact.case_id, 1);
+  EXPECT_LT(c.coarse.rel_l1, 0.03);
+  EXPECT_LT(c.fine.rel_l1, 0.6 * c.coarse.rel_l1);
+  EXPECT_NEAR(c.fine.av_position, r.x0 + 0.3 * r.t_end, 2.0 / 800);
+  // Sharp non-classical shock: the cells next to the AV hold rho_hat / rho_chk.
+  EXPECT_DOUBLE_EQ(c.fine.av_speed, 0.3);
+}
+
+TEST(MovingBottleneckTest, NonClassicalPhysicalCaseFromNotes) {
+  RiemannRun r;
+  r.length_m = 3000.0;
+  r.x0 = 1000.0;
+  r.rho_max = 0.4;
+  r.gamma_l = r.gamma_r = 30.0;
+  r.rho_l = r.rho_r = 0.16;
+  r.av_speed = 9.0;
+  r.alpha = 0.6;
+  r.t_end = 60.0;
+  const Convergence c = RunBoth(r, 400, 1600);
+  ASSERT_EQ(c.exact.case_id, 1);
+  EXPECT_LT(c.coarse.rel_l1, 0.01);
+  EXPECT_LT(c.fine.rel_l1, 0.6 * c.coarse.rel_l1);
+  EXPECT_NEAR(c.fine.av_position, 1000.0 + 9.0 * 60.0, 2.0 * 3000.0 / 1600);
+}
+
+TEST(MovingBottleneckTest, IsolatedNonClassicalShockStaysSharp) {
+  // Initial data = the non-classical shock itself: the scheme moves it at V without
+  // smearing; only the cell holding the jump differs from the exact solution.
+  RiemannRun r;
+  r.rho_l = RhoHat(1, 1, 0.6, 0.3);
+  r.rho_r = RhoCheck(1, 1, 0.6, 0.3);
+  r.x0 = 0.3;
+  r.t_end = 0.5;
+  const Convergence c = RunBoth(r, 200, 800);
+  ASSERT_EQ(c.exact.case_id, 1);
+  const double jump = r.rho_l - r.rho_r;
+  EXPECT_LT(c.coarse.l1, 1.01 * jump / 200);
+  EXPECT_LT(c.fine.l1, 1.01 * jump / 800);
+  int off = 0;
+  for (size_t j = 0; j < c.fine.data.rho.size(); ++j) {
+    const double x = (j + 0.5) / 800.0;
+    if (std::abs(c.fine.data.rho[j] - c.exact.Sample((x - r.x0) / r.t_end)) > 1e-9) ++off;
+  }
+  EXPECT_LE(off, 1);
+}
+
+TEST(MovingBottleneckTest, ClassicalAvAtMaxSpeedConverges) {
+  RiemannRun r;
+  r.rho_l = 0.1;
+  r.rho_r = 0.1;
+  r.x0 = 0.3;
+  r.t_end = 0.4;
+  const Convergence c = RunBoth(r, 200, 800);
+  ASSERT_EQ(c.exact.case_id, 2);
+  EXPECT_LT(c.fine.rel_l1, 1e-12);  // constant state stays constant
+  EXPECT_NEAR(c.fine.av_position, r.x0 + 0.3 * r.t_end, 1e-9);
+}
+
+TEST(MovingBottleneckTest, NonClassicalWithRarefactionConverges) {
+  // Congested platoon behind the AV: a rarefaction upstream plus the non-classical shock.
+  RiemannRun r;
+  r.rho_l = 0.3;
+  r.rho_r = 0.05;
+  r.x0 = 0.3;
+  r.t_end = 0.4;
+  const Convergence c = RunBoth(r, 200, 800);
+  ASSERT_EQ(c.exact.case_id, 1);
+  EXPECT_LT(c.coarse.rel_l1, 0.03);
+  EXPECT_LT(c.fine.rel_l1, 0.6 * c.coarse.rel_l1);
+  EXPECT_NEAR(c.fine.av_position, r.x0 + 0.3 * r.t_end, 2.0 / 800);
+}
+
+TEST(MovingBottleneckTest, ClassicalShockWithAvAtMaxSpeedConverges) {
+  // A shock runs ahead at 0.85; the AV behind it in light traffic keeps V (case 2).
+  RiemannRun r;
+  r.rho_l = 0.05;
+  r.rho_r = 0.1;
+  r.x0 = 0.3;
+  r.t_end = 0.4;
+  const Convergence c = RunBoth(r, 200, 800);
+  ASSERT_EQ(c.exact.case_id, 2);
+  EXPECT_GT(c.coarse.rel_l1, 0.0);
+  EXPECT_LT(c.fine.rel_l1, 0.6 * c.coarse.rel_l1);
+  EXPECT_NEAR(c.fine.av_position, r.x0 + 0.3 * r.t_end, 1e-9);
+}
+
+TEST(MovingBottleneckTest, AvSlowedByTrafficConverges) {
+  // Congested traffic moving at v(0.8) = 0.2 < V; a shock at speed -0.3 upstream.
+  RiemannRun r;
+  r.rho_l = 0.5;
+  r.rho_r = 0.8;
+  r.x0 = 0.5;
+  r.t_end = 0.4;
+  const Convergence c = RunBoth(r, 200, 800);
+  ASSERT_EQ(c.exact.case_id, 3);
+  EXPECT_DOUBLE_EQ(c.exact.av_speed, 0.2);
+  EXPECT_LT(c.fine.rel_l1, 0.6 * c.coarse.rel_l1);
+  EXPECT_NEAR(c.fine.av_position, r.x0 + 0.2 * r.t_end, 2.0 / 800);
+}
+
+}  // namespace
+}  // namespace vsl::model
