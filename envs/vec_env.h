@@ -37,6 +37,11 @@ struct EnvInfo {
   double rho_b = 0.0;                 // the action actually applied (after clipping)
   int episode_step = 0;               // steps taken in the current episode after this one
   bool bottleneck_found = false;
+  // Added by envs/traffic_env (additions only; fields above are the trainer's contract).
+  double episode_return = 0.0;        // sum of rewards of the current episode incl. this step
+  double x_bn_m = 0.0;                // bottleneck location used by the design (0 if none)
+  double buffer_length_m = 0.0;       // l_b of the design applied in the interval (0: none)
+  double buffer_speed_mps = 0.0;      // u_b of that design (0: no buffer)
 };
 
 struct StepResult {

@@ -1,0 +1,220 @@
+// Validation of the environment options (env_config.h).
+#include "envs/env_config.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace vsl::envs {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream os;
+  os.precision(12);
+  os << v;
+  return os.str();
+}
+
+[[noreturn]] void Bad(const char* table, const char* key, double value, const std::string& what) {
+  throw EnvConfigError(table, key, "value " + Num(value) + " " + what);
+}
+
+bool Finite(double v) { return std::isfinite(v); }
+
+void Positive(const char* table, const char* key, double v) {
+  if (!(Finite(v) && v > 0.0)) Bad(table, key, v, "must be finite and > 0");
+}
+void NonNegative(const char* table, const char* key, double v) {
+  if (!(Finite(v) && v >= 0.0)) Bad(table, key, v, "must be finite and >= 0");
+}
+
+}  // namespace
+
+EnvConfigError::EnvConfigError(std::string table, std::string key, const std::string& message)
+    : InputError(table + "." + key + ": " + message),
+      table_(std::move(table)),
+      key_(std::move(key)),
+      message_(message) {}
+
+int IntegerRatio(double a, double b) {
+  if (!(b > 0.0) || !(a >= 0.0) || !Finite(a) || !Finite(b)) return -1;
+  const double r = a / b;
+  const double k = std::round(r);
+  if (std::abs(r - k) > 1e-9 * std::max(1.0, r)) return -1;
+  if (k > 1e9) return -1;
+  return static_cast<int>(k);
+}
+
+// ---------------------------------------------------------------------------------------
+
+void DemandOptions::Validate() const {
+  if (times_s.size() != inflow_veh_per_s.size()) {
+    throw EnvConfigError("demand", "inflow_veh_per_s",
+                         "has " + std::to_string(inflow_veh_per_s.size()) +
+                             " values but demand.times_s has " + std::to_string(times_s.size()));
+  }
+  for (size_t k = 0; k < times_s.size(); ++k) {
+    if (!Finite(times_s[k])) Bad("demand", "times_s", times_s[k], "must be finite");
+    if (k > 0 && !(times_s[k] > times_s[k - 1])) {
+      Bad("demand", "times_s", times_s[k],
+          "must be strictly increasing (previous " + Num(times_s[k - 1]) + ")");
+    }
+    NonNegative("demand", "inflow_veh_per_s", inflow_veh_per_s[k]);
+  }
+  NonNegative("demand", "constant_veh_per_s", constant_veh_per_s);
+  Positive("demand", "level_min", level_min);
+  Positive("demand", "level_max", level_max);
+  if (level_max < level_min) Bad("demand", "level_max", level_max, "must be >= level_min");
+  NonNegative("demand", "time_shift_max_s", time_shift_max_s);
+}
+
+double DemandOptions::Rate(double t) const {
+  if (times_s.empty()) return constant_veh_per_s;
+  if (t <= times_s.front()) return inflow_veh_per_s.front();
+  if (t >= times_s.back()) return inflow_veh_per_s.back();
+  const size_t k = std::upper_bound(times_s.begin(), times_s.end(), t) - times_s.begin() - 1;
+  const double s = (t - times_s[k]) / (times_s[k + 1] - times_s[k]);
+  return inflow_veh_per_s[k] + s * (inflow_veh_per_s[k + 1] - inflow_veh_per_s[k]);
+}
+
+double DemandOptions::Integral(double a, double b) const {
+  if (times_s.empty()) return constant_veh_per_s * (b - a);
+  // Trapezoids between the breakpoints inside [a, b]: exact for the piecewise-linear d(t).
+  double sum = 0.0;
+  double t0 = a, d0 = Rate(a);
+  for (double tk : times_s) {
+    if (tk <= a) continue;
+    if (tk >= b) break;
+    const double dk = Rate(tk);
+    sum += 0.5 * (d0 + dk) * (tk - t0);
+    t0 = tk;
+    d0 = dk;
+  }
+  sum += 0.5 * (d0 + Rate(b)) * (b - t0);
+  return sum;
+}
+
+void EpisodeOptions::Validate() const {
+  Positive("episode", "duration_s", duration_s);
+  NonNegative("episode", "initial_density_min_veh_per_m", initial_density_min_veh_per_m);
+  NonNegative("episode", "initial_density_max_veh_per_m", initial_density_max_veh_per_m);
+  if (initial_density_max_veh_per_m < initial_density_min_veh_per_m)
+    Bad("episode", "initial_density_max_veh_per_m", initial_density_max_veh_per_m,
+        "must be >= initial_density_min_veh_per_m = " + Num(initial_density_min_veh_per_m));
+  NonNegative("episode", "severity_min", severity_min);
+  NonNegative("episode", "severity_max", severity_max);
+  if (severity_max < severity_min)
+    Bad("episode", "severity_max", severity_max, "must be >= severity_min = " + Num(severity_min));
+  NonNegative("episode", "terminate_on_queue_veh", terminate_on_queue_veh);
+}
+
+void ControlOptions::Validate() const {
+  Positive("control", "interval_s", interval_s);
+  Positive("control", "substep_s", substep_s);
+  if (IntegerRatio(interval_s, substep_s) < 1)
+    Bad("control", "substep_s", substep_s,
+        "must divide control.interval_s = " + Num(interval_s) + " into an integer number of substeps");
+  Positive("control", "grid_step_m", grid_step_m);
+  if (!(Finite(cfl) && cfl > 0.0 && cfl <= 1.0)) Bad("control", "cfl", cfl, "must be in (0, 1]");
+}
+
+void ObservationOptions::Validate() const {
+  if (offsets_m.empty()) throw EnvConfigError("observation", "offsets_m", "must not be empty");
+  for (size_t k = 0; k < offsets_m.size(); ++k) {
+    if (!Finite(offsets_m[k])) Bad("observation", "offsets_m", offsets_m[k], "must be finite");
+    if (k > 0 && !(offsets_m[k] > offsets_m[k - 1]))
+      Bad("observation", "offsets_m", offsets_m[k],
+          "must be strictly increasing (element " + std::to_string(k) + ", previous " +
+              Num(offsets_m[k - 1]) + ")");
+  }
+  Positive("observation", "segment_length_m", segment_length_m);
+  NonNegative("observation", "latency_s", latency_s);
+  NonNegative("observation", "noise_std_mps", noise_std_mps);
+}
+
+void ActionOptions::Validate(double rho_max) const {
+  Positive("action", "rho_b_min_veh_per_m", rho_b_min_veh_per_m);
+  Positive("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m);
+  if (!(rho_b_max_veh_per_m > rho_b_min_veh_per_m))
+    Bad("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m,
+        "must be > action.rho_b_min_veh_per_m = " + Num(rho_b_min_veh_per_m));
+  if (!(rho_b_max_veh_per_m < rho_max))
+    Bad("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m,
+        "must be < road.rho_max_veh_per_m = " + Num(rho_max));
+}
+
+void BufferOptions::Validate() const {
+  design.Validate("buffer");
+  frontier.Validate("buffer");
+}
+
+void RewardOptions::Validate() const { Positive("reward", "scale", scale); }
+
+void AvOptions::Validate() const {
+  if (!(Finite(penetration) && penetration >= 0.0 && penetration <= 1.0))
+    Bad("av", "penetration", penetration, "must be in [0, 1]");
+  if (!(Finite(alpha) && alpha > 0.0 && alpha < 1.0)) Bad("av", "alpha", alpha, "must be in (0, 1)");
+}
+
+int EnvConfig::BottleneckZone() const {
+  for (size_t z = 0; z < road.zones.size(); ++z)
+    if (road.zones[z].dynamic) return static_cast<int>(z);
+  return -1;
+}
+
+design::GreenshieldsFd EnvConfig::DesignFd() const {
+  design::GreenshieldsFd fd;
+  fd.gamma_mps = road.speed_limit_mps;
+  fd.rho_max_veh_per_m = road.rho_max_veh_per_m;
+  return fd;
+}
+
+int EnvConfig::MaxEpisodeSteps() const {
+  return IntegerRatio(episode.duration_s, control.interval_s);
+}
+int EnvConfig::LatencySteps() const {
+  return IntegerRatio(observation.latency_s, control.interval_s);
+}
+int EnvConfig::SubstepsPerInterval() const {
+  return IntegerRatio(control.interval_s, control.substep_s);
+}
+
+void EnvConfig::Validate() const {
+  road.Validate();
+  if (road.upstream != model::UpstreamBoundary::kInflow)
+    throw EnvConfigError("boundary", "upstream",
+                         "must be \"inflow\": the environment drives the road with [demand]");
+  const int z = BottleneckZone();
+  if (z < 0)
+    throw EnvConfigError("road", "zone",
+                         "the environment needs a dynamic bottleneck zone ([[road.zone]] with "
+                         "dynamic = true)");
+  demand.Validate();
+  episode.Validate();
+  control.Validate();
+  observation.Validate();
+  smoothing.Validate("smoothing");
+  action.Validate(road.rho_max_veh_per_m);
+  BufferOptions b = buffer;
+  b.design.fd = DesignFd();
+  b.Validate();
+  reward.Validate();
+  av.Validate();
+  if (MaxEpisodeSteps() < 1)
+    Bad("episode", "duration_s", episode.duration_s,
+        "must be a positive multiple of control.interval_s = " + Num(control.interval_s));
+  if (LatencySteps() < 0)
+    Bad("observation", "latency_s", observation.latency_s,
+        "must be a multiple of control.interval_s = " + Num(control.interval_s));
+  if (episode.initial_density_max_veh_per_m > road.rho_max_veh_per_m)
+    Bad("episode", "initial_density_max_veh_per_m", episode.initial_density_max_veh_per_m,
+        "must be <= road.rho_max_veh_per_m = " + Num(road.rho_max_veh_per_m));
+  const model::ZoneSpec& zs = road.zones[z];
+  const double drop = zs.speed_limit_mps - zs.law.congested_speed_limit_mps;
+  if (!(zs.speed_limit_mps - episode.severity_max * drop > 0.0))
+    Bad("episode", "severity_max", episode.severity_max,
+        "would drive the zone's congested speed limit to <= 0 (speed drop " + Num(drop) +
+            " m/s of a " + Num(zs.speed_limit_mps) + " m/s limit)");
+}
+
+}  // namespace vsl::envs

@@ -1,0 +1,168 @@
+// Immutable configuration of the traffic RL environment (envpool-style spec/state split):
+// one options struct per config table, each with a Validate() that throws
+// EnvConfigError (a vsl::InputError) naming the dotted key and the value. The factory
+// (env_factory.h) maps these errors to "file:line: key '<table>.<key>': ..." using the
+// config's locations, so every check lives here once.
+//
+// Units are SI; keys carry their units (DESIGN.md section 5). The documented defaults of
+// the shipped corridor are in configs/default.toml.
+#ifndef VSL_ENVS_ENV_CONFIG_H_
+#define VSL_ENVS_ENV_CONFIG_H_
+
+#include <string>
+#include <vector>
+
+#include "src/design/bottleneck_identification.h"
+#include "src/design/buffer_design.h"
+#include "src/design/kernel_smoothing.h"
+#include "src/model/input_error.h"
+#include "src/model/road.h"
+
+namespace vsl::envs {
+
+// A bad option value; table() and key() name it (e.g. "control", "interval_s").
+class EnvConfigError : public InputError {
+ public:
+  EnvConfigError(std::string table, std::string key, const std::string& message);
+  const std::string& table() const { return table_; }
+  const std::string& key() const { return key_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string table_, key_, message_;
+};
+
+// [demand] Upstream demand d(t) (veh/s, all lanes) over the episode time t in [0, duration]:
+// piecewise linear through (times_s[k], inflow_veh_per_s[k]), constant outside the knots
+// (a morning peak: ramp up, plateau, ramp down). Per episode the profile is scaled by a
+// level L ~ U[level_min, level_max] and shifted in time by S ~ U[-time_shift_max_s,
+// +time_shift_max_s]:  d_episode(t) = L * d(t - S).
+// Without knots (times_s empty) the demand is the constant boundary.inflow_veh_per_s.
+// The solver sees the exact mean of d_episode over each substep (control.substep_s), so
+// the admitted demand integrates the profile exactly.
+struct DemandOptions {
+  std::vector<double> times_s;           // strictly increasing, finite
+  std::vector<double> inflow_veh_per_s;  // same size, >= 0
+  double constant_veh_per_s = 0.0;       // used when times_s is empty (boundary inflow)
+  double level_min = 1.0;                // 0 < level_min <= level_max
+  double level_max = 1.0;
+  double time_shift_max_s = 0.0;  // >= 0
+  void Validate() const;
+  // d(t) without level/shift, and its exact integral over [a, b] (a <= b).
+  double Rate(double t) const;
+  double Integral(double a, double b) const;
+};
+
+// [episode]
+struct EpisodeOptions {
+  double duration_s = 7200.0;  // > 0, a multiple of control.interval_s (truncation)
+  // Initial state: uniform density rho_0 ~ U[min, max] over the road (veh/m).
+  double initial_density_min_veh_per_m = 0.02;
+  double initial_density_max_veh_per_m = 0.05;
+  // Bottleneck severity s ~ U[severity_min, severity_max] scales the speed drop of the
+  // dynamic zone law: congested_speed_limit = speed_limit - s (speed_limit -
+  // congested_speed_limit_configured). s = 1 is the configured law.
+  double severity_min = 1.0;
+  double severity_max = 1.0;
+  // Optional terminal condition (gridlock guard): terminated = 1 when the upstream point
+  // queue exceeds this many vehicles. 0 = off (the default: the MDP only truncates).
+  double terminate_on_queue_veh = 0.0;
+  void Validate() const;
+};
+
+// [control]
+struct ControlOptions {
+  double interval_s = 60.0;   // one env step = one control interval, > 0
+  double substep_s = 15.0;    // demand update / AV insertion period; divides interval_s
+  double grid_step_m = 100.0;  // design grid spacing, > 0
+  double cfl = 0.9;            // solver CFL number, (0, 1]
+  void Validate() const;
+};
+
+enum class SegmentSpeed { kSpaceMean, kCellMean };
+
+// [observation] INRIX-like measurement and the observation vector.
+struct ObservationOptions {
+  // Offsets (m) from the anchor (the bottleneck zone's upstream end), strictly increasing;
+  // negative = upstream. The observation is vbar (smoothed segment speed, m/s) there.
+  std::vector<double> offsets_m = {-5000, -4000, -3000, -2000, -1500, -1000,
+                                   -500,  -250,  0,     250,   500};
+  double segment_length_m = 400.0;  // INRIX-like segment length, > 0
+  // Segment speed: kSpaceMean = sum q / sum rho over the segment's cells (space-mean speed,
+  // what loop/probe averages estimate), kCellMean = mean of cell speeds.
+  SegmentSpeed segment_speed = SegmentSpeed::kSpaceMean;
+  double latency_s = 0.0;       // data latency, a multiple of control.interval_s, >= 0
+  double noise_std_mps = 0.0;   // Gaussian measurement noise per segment, >= 0
+  void Validate() const;
+};
+
+// [action]
+struct ActionOptions {
+  double rho_b_min_veh_per_m = 0.05;
+  double rho_b_max_veh_per_m = 0.2;
+  void Validate(double rho_max) const;
+};
+
+enum class LocateMode { kZone, kIdentify };
+enum class DensitySource { kModel, kFd };
+
+// [buffer] Target design (src/design/buffer_design.h) and bottleneck location.
+struct BufferOptions {
+  // kZone: x_bn = the dynamic zone's upstream end (training default: the head of the queue
+  // is known in simulation); kIdentify: BottleneckTracker logic on the observed segment
+  // speeds, as in the field (no standing bottleneck -> no buffer, target = vbar).
+  LocateMode locate = LocateMode::kZone;
+  // kZone only: x_bn at the zone's upstream end (false) or at its downstream end (true, the
+  // head of the congestion when the zone itself is congested, where the frontier
+  // tracker would put the standing bottleneck).
+  bool zone_anchor_downstream = false;
+  // kModel: the model's cell densities averaged onto the design grid (training);
+  // kFd: Greenshields FD density of the observed segment speeds (field).
+  DensitySource density_source = DensitySource::kModel;
+  design::DesignOptions design;  // fd is ignored: the env uses EnvConfig::DesignFd()
+  design::FrontierOptions frontier;
+  void Validate() const;
+};
+
+// [reward] reward = bottleneck discharge (veh/h) * scale.
+struct RewardOptions {
+  double scale = 1e-3;  // > 0; veh/h * 1e-3 keeps rewards O(1)
+  void Validate() const;
+};
+
+// [av]
+struct AvOptions {
+  double penetration = 0.04;  // AV share of the admitted inflow, [0, 1]
+  double alpha = 0.6;         // flux-constraint parameter alpha in (0, 1)
+  void Validate() const;
+};
+
+struct EnvConfig {
+  model::RoadSpec road;  // [road], [[road.zone]], [boundary]; upstream must be inflow
+  DemandOptions demand;
+  EpisodeOptions episode;
+  ControlOptions control;
+  ObservationOptions observation;
+  design::KernelOptions smoothing;
+  ActionOptions action;
+  BufferOptions buffer;
+  RewardOptions reward;
+  AvOptions av;
+  // Throws EnvConfigError (cross-table checks included: duration and latency multiples of
+  // the interval, a dynamic zone present, design FD consistent with the road).
+  void Validate() const;
+  // Index into road.zones of the bottleneck zone: the first dynamic zone (-1 if none).
+  int BottleneckZone() const;
+  // The design FD is the road's Greenshields FD (gamma = road.speed_limit_mps, rho_max).
+  design::GreenshieldsFd DesignFd() const;
+  int MaxEpisodeSteps() const;
+  int LatencySteps() const;
+  int SubstepsPerInterval() const;
+};
+
+// Integer ratio a / b when a is a multiple of b to 1e-9 relative (else -1).
+int IntegerRatio(double a, double b);
+
+}  // namespace vsl::envs
+
+#endif  // VSL_ENVS_ENV_CONFIG_H_

@@ -1,0 +1,227 @@
+// Headless evaluation (evaluation.h).
+#include "envs/evaluation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "envs/traffic_env.h"
+#include "src/model/flux.h"
+#include "src/model/input_error.h"
+
+namespace vsl::envs {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string Fmt(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+struct AvRecord {
+  size_t frame;
+  int col;
+  double position, speed;
+};
+struct AvLog {
+  std::map<int64_t, int> col;  // AV id -> column
+  std::vector<AvRecord> records;
+};
+
+// Appends one frame of env i to f; AV samples go to log (laid out at the end).
+void RecordFrame(const TrafficVecEnv& env, int i, bool with_target, double throughput,
+                 double rho_b, EpisodeFields* f, AvLog* log) {
+  const model::RoadModel& m = env.road_model(i);
+  const model::RoadData& d = env.road_data(i);
+  const size_t frame = f->t_s.size();
+  f->t_s.push_back(d.t);
+  for (int j = 0; j < m.cells; ++j) {
+    f->density.push_back(d.rho[j]);
+    f->speed.push_back(model::Speed(d.gamma[j], m.rho_max, d.rho[j]));
+    f->target_speed.push_back(with_target && !d.target_speed.empty() ? d.target_speed[j] : kNaN);
+  }
+  f->cum_inflow.push_back(d.cum_inflow_veh);
+  f->cum_outflow.push_back(d.cum_outflow_veh);
+  f->queue.push_back(d.queue_veh);
+  f->throughput_veh_per_h.push_back(throughput);
+  f->rho_b.push_back(rho_b);
+  for (const model::AvState& a : d.avs) {
+    if (!a.on_road) continue;
+    auto it = log->col.find(a.id);
+    if (it == log->col.end()) {
+      it = log->col.emplace(a.id, static_cast<int>(f->av_ids.size())).first;
+      f->av_ids.push_back(a.id);
+    }
+    log->records.push_back(AvRecord{frame, it->second, a.position_m, a.speed_mps});
+  }
+}
+
+void LayoutAvs(const AvLog& log, EpisodeFields* f) {
+  const size_t n_av = f->av_ids.size();
+  f->av_position.assign(f->t_s.size() * n_av, kNaN);
+  f->av_speed.assign(f->t_s.size() * n_av, kNaN);
+  for (const AvRecord& r : log.records) {
+    f->av_position[r.frame * n_av + r.col] = r.position;
+    f->av_speed[r.frame * n_av + r.col] = r.speed;
+  }
+}
+
+}  // namespace
+
+ControllerSpec ParseControllerSpec(const std::string& text, const std::string& key) {
+  ControllerSpec s;
+  s.name = text;
+  if (text == "none") {
+    s.kind = ControllerKind::kNone;
+    return s;
+  }
+  if (text == "sweep") {
+    s.kind = ControllerKind::kSweep;
+    return s;
+  }
+  const std::string prefix = "constant:";
+  if (text.compare(0, prefix.size(), prefix) == 0) {
+    const std::string num = text.substr(prefix.size());
+    char* end = nullptr;
+    const double v = std::strtod(num.c_str(), &end);
+    if (!num.empty() && end != nullptr && *end == '\0' && std::isfinite(v) && v > 0.0) {
+      s.kind = ControllerKind::kConstant;
+      s.rho_b = v;
+      return s;
+    }
+  }
+  throw InputError(key + ": unknown controller \"" + text +
+                   "\" (expected \"none\", \"constant:<rho_b veh/m > 0>\" or \"sweep\")");
+}
+
+std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const EnvConfig& cfg,
+                                             int sweep_points) {
+  if (spec.kind != ControllerKind::kSweep) return {spec};
+  if (sweep_points < 2)
+    throw InputError("eval.sweep_points: value " + std::to_string(sweep_points) + " must be >= 2");
+  std::vector<ControllerSpec> out;
+  const double lo = cfg.action.rho_b_min_veh_per_m, hi = cfg.action.rho_b_max_veh_per_m;
+  for (int k = 0; k < sweep_points; ++k) {
+    ControllerSpec c;
+    c.kind = ControllerKind::kConstant;
+    c.rho_b = lo + (hi - lo) * k / (sweep_points - 1);
+    c.name = "constant:" + Fmt(c.rho_b);
+    out.push_back(c);
+  }
+  return out;
+}
+
+EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
+                       int episodes, uint64_t seed, int threads, bool record_fields) {
+  if (episodes < 1) throw InputError("eval.episodes: value " + std::to_string(episodes) + " must be >= 1");
+  TrafficVecEnv env(cfg, episodes, threads);
+  env.SetAutoreset(false);
+  env.SetControlEnabled(controller != nullptr);
+  const EnvSpec& spec = env.spec();
+  std::vector<float> obs;
+  env.Reset(seed, &obs);
+  std::vector<float> actions(episodes, static_cast<float>(spec.action_low));
+  EvalResult r;
+  r.controller = name;
+  r.episodes.assign(episodes, EpisodeSummary{});
+  std::vector<AvLog> av_logs(record_fields ? episodes : 0);
+  if (record_fields) {
+    r.fields.assign(episodes, EpisodeFields{});
+    for (int i = 0; i < episodes; ++i) {
+      const model::RoadModel& m = env.road_model(i);
+      for (int j = 0; j < m.cells; ++j) r.fields[i].x_m.push_back(m.CellCentre(j));
+      RecordFrame(env, i, false, 0.0, kNaN, &r.fields[i], &av_logs[i]);
+    }
+  }
+  std::vector<double> tt(episodes, 0.0), dist(episodes, 0.0);
+  StepResult step;
+  const double interval_h = spec.control_interval_s / 3600.0;
+  for (int k = 0; k < spec.max_episode_steps; ++k) {
+    if (controller != nullptr) (*controller)(obs, episodes, spec.obs_dim, &actions);
+    env.Step(actions, &step);
+    obs = step.obs;
+    for (int i = 0; i < episodes; ++i) {
+      const EnvInfo& info = step.info[i];
+      EpisodeSummary& s = r.episodes[i];
+      s.throughput_veh_per_h += info.throughput_veh_per_h;
+      s.speed_std_mps += info.speed_std_mps;
+      tt[i] += info.travel_time_veh_h;
+      dist[i] += info.distance_veh_km;
+      s.queue_veh_h += info.queue_veh * interval_h;
+      s.episode_return += step.reward[i];
+      s.discharged_veh += info.throughput_veh_per_h * interval_h;
+      if (record_fields)
+        RecordFrame(env, i, controller != nullptr, info.throughput_veh_per_h, info.rho_b,
+                    &r.fields[i], &av_logs[i]);
+    }
+    bool all_done = true;
+    for (int i = 0; i < episodes; ++i)
+      all_done = all_done && (step.terminated[i] || step.truncated[i] ||
+                              env.episode_step(i) >= spec.max_episode_steps);
+    if (all_done) break;
+  }
+  // Per-episode means; AV samples to the rectangular frames x avs layout.
+  for (int i = 0; i < episodes; ++i) {
+    EpisodeSummary& s = r.episodes[i];
+    const int n = std::max(1, env.episode_step(i));
+    s.throughput_veh_per_h /= n;
+    s.speed_std_mps /= n;
+    s.travel_time_h = tt[i];
+    s.distance_km = dist[i];
+    s.mean_speed_mps = tt[i] > 0.0 ? dist[i] * 1000.0 / (tt[i] * 3600.0) : 0.0;
+    r.throughput_veh_per_h += s.throughput_veh_per_h / episodes;
+    r.mean_speed_mps += s.mean_speed_mps / episodes;
+    r.speed_std_mps += s.speed_std_mps / episodes;
+    r.travel_time_h += s.travel_time_h / episodes;
+    r.queue_veh_h += s.queue_veh_h / episodes;
+    r.episode_return += s.episode_return / episodes;
+    if (record_fields) LayoutAvs(av_logs[i], &r.fields[i]);
+  }
+  return r;
+}
+
+std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& spec,
+                                    int sweep_points, int episodes, uint64_t seed, int threads,
+                                    bool record_fields) {
+  std::vector<EvalResult> out;
+  for (const ControllerSpec& c : ExpandController(spec, cfg, sweep_points)) {
+    if (c.kind == ControllerKind::kNone) {
+      out.push_back(RunEpisodes(cfg, c.name, nullptr, episodes, seed, threads, record_fields));
+    } else {
+      const float v = static_cast<float>(c.rho_b);
+      Controller ctl = [v](const std::vector<float>&, int n, int, std::vector<float>* a) {
+        a->assign(n, v);
+      };
+      out.push_back(RunEpisodes(cfg, c.name, &ctl, episodes, seed, threads, record_fields));
+    }
+  }
+  return out;
+}
+
+std::string FormatEvalLine(const EvalResult& r) {
+  return "controller=" + r.controller + " throughput_veh_per_h=" + Fmt(r.throughput_veh_per_h) +
+         " mean_speed_mps=" + Fmt(r.mean_speed_mps) + " speed_std_mps=" + Fmt(r.speed_std_mps) +
+         " travel_time_h=" + Fmt(r.travel_time_h);
+}
+
+BaselineGain MeasureBaselineGain(const EnvConfig& cfg, int sweep_points, int episodes,
+                                 uint64_t seed, int threads) {
+  BaselineGain g;
+  g.none = RunBaseline(cfg, ParseControllerSpec("none"), 0, episodes, seed, threads, false)[0];
+  g.sweep = RunBaseline(cfg, ParseControllerSpec("sweep"), sweep_points, episodes, seed, threads,
+                        false);
+  for (size_t k = 0; k < g.sweep.size(); ++k)
+    if (g.best < 0 || g.sweep[k].throughput_veh_per_h > g.sweep[g.best].throughput_veh_per_h)
+      g.best = static_cast<int>(k);
+  const EvalResult& b = g.sweep[g.best];
+  g.throughput_gain_pct = 100.0 * (b.throughput_veh_per_h / g.none.throughput_veh_per_h - 1.0);
+  g.speed_std_change_pct = 100.0 * (b.speed_std_mps / g.none.speed_std_mps - 1.0);
+  return g;
+}
+
+}  // namespace vsl::envs

@@ -1,0 +1,114 @@
+// Headless evaluation of controllers on the traffic environment (used by `vsl evaluate`
+// and by the baseline-gain measurement). Episodes run as parallel envs of one
+// TrafficVecEnv (env k is episode k, seeded seed + k), each for max_episode_steps
+// intervals with autoreset off, so the whole episode, its last state included, is seen.
+//
+// Baseline controllers (ControllerSpec):
+//   "none"            control off: AVs drive with traffic, no target speeds
+//                     (TrafficVecEnv::SetControlEnabled(false));
+//   "constant:<rho>"  rho_b = <rho> veh/m every interval (clipped to the action bounds);
+//   "sweep"           constants on a grid of `sweep_points` values over the action bounds
+//                     (rho_min + k (rho_max - rho_min) / (points - 1)).
+// A learned policy is a Controller callback.
+//
+// Summary metrics per controller (means over episodes):
+//   throughput_veh_per_h  mean over the episode's intervals of the bottleneck discharge;
+//   mean_speed_mps        episode VKT / VHT (space-mean speed over road and time);
+//   speed_std_mps         mean over intervals of the std of cell speeds over the road;
+//   travel_time_h         total vehicle-hours on the road during the episode (VHT; add
+//                         queue_veh_h for the delay of vehicles waiting upstream).
+#ifndef VSL_ENVS_EVALUATION_H_
+#define VSL_ENVS_EVALUATION_H_
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "envs/env_config.h"
+
+namespace vsl::envs {
+
+using Controller = std::function<void(const std::vector<float>& obs, int num_envs, int obs_dim,
+                                      std::vector<float>* rho_b)>;
+
+enum class ControllerKind { kNone, kConstant, kSweep };
+struct ControllerSpec {
+  ControllerKind kind = ControllerKind::kNone;
+  double rho_b = 0.0;  // kConstant
+  std::string name;    // "none", "constant:0.12", "sweep"
+};
+// Parses "none", "constant:<rho_b>", "sweep"; throws vsl::InputError naming `key`.
+ControllerSpec ParseControllerSpec(const std::string& text, const std::string& key = "controller");
+// kSweep -> the constants of the sweep; kNone / kConstant -> itself. sweep_points >= 2.
+std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const EnvConfig& cfg,
+                                             int sweep_points);
+
+// Per-episode fields over time and space (frames = interval ends, frame 0 = the initial
+// state), for HDF5 (DESIGN.md section 6 layout) and PNG output.
+struct EpisodeFields {
+  std::vector<double> x_m;                  // cells, cell centres
+  std::vector<double> t_s;                  // frames
+  std::vector<double> density;              // frames x cells, veh/m
+  std::vector<double> speed;                // frames x cells, m/s
+  std::vector<double> target_speed;         // frames x cells, m/s; NaN: no target (control
+                                            // off or frame 0); frame k: applied in (t_{k-1}, t_k]
+  std::vector<int64_t> av_ids;              // AVs seen in the episode (columns)
+  std::vector<double> av_position;          // frames x avs, m, NaN when not on the road
+  std::vector<double> av_speed;             // frames x avs, m/s, NaN when not on the road
+  std::vector<double> cum_inflow, cum_outflow, queue;  // frames, veh
+  std::vector<double> throughput_veh_per_h;  // frames (frame 0: 0)
+  std::vector<double> rho_b;                 // frames (frame 0 / control off: NaN)
+  int frames() const { return static_cast<int>(t_s.size()); }
+  int cells() const { return static_cast<int>(x_m.size()); }
+};
+
+struct EpisodeSummary {
+  double throughput_veh_per_h = 0.0;
+  double mean_speed_mps = 0.0;
+  double speed_std_mps = 0.0;
+  double travel_time_h = 0.0;
+  double distance_km = 0.0;
+  double queue_veh_h = 0.0;   // integral of the upstream point queue (veh h)
+  double episode_return = 0.0;
+  double discharged_veh = 0.0;  // vehicles through the bottleneck probe
+};
+
+struct EvalResult {
+  std::string controller;
+  double throughput_veh_per_h = 0.0;  // means over episodes (see the file comment)
+  double mean_speed_mps = 0.0;
+  double speed_std_mps = 0.0;
+  double travel_time_h = 0.0;
+  double queue_veh_h = 0.0;
+  double episode_return = 0.0;
+  std::vector<EpisodeSummary> episodes;
+  std::vector<EpisodeFields> fields;  // when record_fields
+};
+
+// Runs `episodes` episodes (env k seeded seed + k). controller == nullptr: control off.
+EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
+                       int episodes, uint64_t seed, int threads, bool record_fields);
+// One baseline spec (kSweep expands to several results).
+std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& spec,
+                                    int sweep_points, int episodes, uint64_t seed, int threads,
+                                    bool record_fields);
+
+// "controller=<name> throughput_veh_per_h=<x> mean_speed_mps=<y> speed_std_mps=<z>
+//  travel_time_h=<t>" (the line `vsl evaluate` prints).
+std::string FormatEvalLine(const EvalResult& r);
+
+// The gain of the best constant rho_b over no control (the reason to learn).
+struct BaselineGain {
+  EvalResult none;
+  std::vector<EvalResult> sweep;
+  int best = -1;                     // index into sweep (highest throughput)
+  double throughput_gain_pct = 0.0;  // 100 (best / none - 1)
+  double speed_std_change_pct = 0.0;
+};
+BaselineGain MeasureBaselineGain(const EnvConfig& cfg, int sweep_points, int episodes,
+                                 uint64_t seed, int threads);
+
+}  // namespace vsl::envs
+
+#endif  // VSL_ENVS_EVALUATION_H_

@@ -1,0 +1,519 @@
+// The vectorized buffer-design environment; see traffic_env.h for the step, the
+// observation, the reward and the AV insertion rule.
+#include "envs/traffic_env.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "src/design/bottleneck_identification.h"
+#include "src/design/kernel_smoothing.h"
+#include "src/model/flux.h"
+
+namespace vsl::envs {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr char kMagic[] = "VSLTENV1";
+
+EnvSpec MakeSpec(const EnvConfig& cfg) {
+  cfg.Validate();
+  EnvSpec s;
+  s.obs_dim = static_cast<int>(cfg.observation.offsets_m.size());
+  s.obs_positions_m = cfg.observation.offsets_m;
+  s.action_low = cfg.action.rho_b_min_veh_per_m;
+  s.action_high = cfg.action.rho_b_max_veh_per_m;
+  s.max_episode_steps = cfg.MaxEpisodeSteps();
+  s.control_interval_s = cfg.control.interval_s;
+  s.reward_scale = cfg.reward.scale;
+  s.autoreset = AutoresetMode::kSameStep;
+  return s;
+}
+
+// SplitMix64 finalizer: decorrelates the noise stream from the episode stream of one seed.
+uint64_t Mix(uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// Bin edges 0, step, 2 step, ..., length (the last bin may be shorter).
+std::vector<double> Edges(double length, double step) {
+  std::vector<double> e;
+  for (int64_t k = 0;; ++k) {
+    const double x = static_cast<double>(k) * step;
+    if (x >= length * (1.0 - 1e-12)) break;
+    e.push_back(x);
+  }
+  e.push_back(length);
+  return e;
+}
+
+std::vector<double> Centres(const std::vector<double>& edges) {
+  std::vector<double> c(edges.size() - 1);
+  for (size_t k = 0; k + 1 < edges.size(); ++k) c[k] = 0.5 * (edges[k] + edges[k + 1]);
+  return c;
+}
+
+void WriteRng(std::ostream& os, const std::mt19937_64& g) {
+  std::ostringstream s;
+  s << g;
+  state_io::WriteString(os, s.str());
+}
+void ReadRng(std::istream& is, std::mt19937_64* g) {
+  std::istringstream s(state_io::ReadString(is));
+  s >> *g;
+  if (!s) throw std::runtime_error("LoadState: corrupt RNG state");
+}
+
+}  // namespace
+
+TrafficVecEnv::Bins TrafficVecEnv::MakeBins(const std::vector<double>& edges, double dx,
+                                            int cells) {
+  Bins b;
+  b.start.push_back(0);
+  for (size_t k = 0; k + 1 < edges.size(); ++k) {
+    const double a = edges[k], e = edges[k + 1];
+    const int j0 = std::clamp(static_cast<int>(std::floor(a / dx)), 0, cells - 1);
+    const int j1 = std::clamp(static_cast<int>(std::ceil(e / dx)), j0 + 1, cells);
+    for (int j = j0; j < j1; ++j) {
+      const double ov = std::min(e, (j + 1) * dx) - std::max(a, j * dx);
+      if (ov <= 1e-12 * dx) continue;
+      b.cell.push_back(j);
+      b.weight.push_back(ov / (e - a));
+    }
+    b.start.push_back(static_cast<int>(b.cell.size()));
+  }
+  return b;
+}
+
+TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
+    : VecEnvBase(MakeSpec(cfg), num_envs, threads), cfg_(std::move(cfg)) {
+  fd_ = cfg_.DesignFd();
+  design_opts_ = cfg_.buffer.design;
+  design_opts_.fd = fd_;
+  latency_steps_ = cfg_.LatencySteps();
+  substeps_ = cfg_.SubstepsPerInterval();
+  const model::ZoneSpec& zone = cfg_.road.zones[cfg_.BottleneckZone()];
+  zone_start_m_ = zone.start_m;
+  zone_end_m_ = zone.end_m;
+  base_spec_ = cfg_.road;
+  base_spec_.cfl = cfg_.control.cfl;
+  probe_bn_ = static_cast<int>(base_spec_.probes_m.size());
+  base_spec_.probes_m.push_back(zone_end_m_);
+  probe_in_ = static_cast<int>(base_spec_.probes_m.size());
+  base_spec_.probes_m.push_back(zone_start_m_);
+  const model::RoadModel m0 = model::BuildRoadModel(base_spec_);
+
+  const std::vector<double> seg_edges = Edges(m0.length_m, cfg_.observation.segment_length_m);
+  seg_x_ = Centres(seg_edges);
+  seg_bins_ = MakeBins(seg_edges, m0.dx, m0.cells);
+  const std::vector<double> grid_edges = Edges(m0.length_m, cfg_.control.grid_step_m);
+  grid_x_ = Centres(grid_edges);
+  grid_bins_ = MakeBins(grid_edges, m0.dx, m0.cells);
+  const int ng = static_cast<int>(grid_x_.size());
+  cell_grid_k_.resize(m0.cells);
+  cell_grid_w_.resize(m0.cells);
+  for (int j = 0; j < m0.cells; ++j) {
+    const double c = m0.CellCentre(j);
+    if (ng == 1 || c <= grid_x_.front()) {
+      cell_grid_k_[j] = 0;
+      cell_grid_w_[j] = 0.0;
+    } else if (c >= grid_x_.back()) {
+      cell_grid_k_[j] = ng - 2;
+      cell_grid_w_[j] = 1.0;
+    } else {
+      const int k =
+          static_cast<int>(std::upper_bound(grid_x_.begin(), grid_x_.end(), c) - grid_x_.begin()) - 1;
+      cell_grid_k_[j] = k;
+      cell_grid_w_[j] = (c - grid_x_[k]) / (grid_x_[k + 1] - grid_x_[k]);
+    }
+  }
+  for (double off : cfg_.observation.offsets_m) obs_x_.push_back(zone_start_m_ + off);
+
+  envs_.resize(num_envs);
+  for (Env& e : envs_) {
+    e.seg.resize(seg_x_.size());
+    e.grid_vbar.resize(ng);
+    e.grid_rho.resize(ng);
+    e.grid_target.resize(ng);
+    e.grid_headway.resize(ng);
+    e.obs_vbar.resize(obs_x_.size());
+  }
+}
+
+double TrafficVecEnv::Uniform(std::mt19937_64& g, double a, double b) const {
+  const double u = static_cast<double>(g() >> 11) * 0x1.0p-53;  // [0, 1)
+  return a + (b - a) * u;
+}
+
+// Box-Muller without a cached second value, so the RNG is the whole noise state.
+double TrafficVecEnv::Gaussian(std::mt19937_64& g) const {
+  const double u1 = (static_cast<double>(g() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
+  const double u2 = static_cast<double>(g() >> 11) * 0x1.0p-53;
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+int TrafficVecEnv::LatencySlot(const Env& e) const {
+  const int n = latency_steps_ + 1;
+  return (e.history_head - latency_steps_ + n) % n;
+}
+
+const std::vector<double>& TrafficVecEnv::measured_segment_speeds(int i) const {
+  return envs_[i].history[envs_[i].history_head];
+}
+const std::vector<double>& TrafficVecEnv::observed_segment_speeds(int i) const {
+  return envs_[i].history[LatencySlot(envs_[i])];
+}
+
+double TrafficVecEnv::DemandRate(int i, double t) const {
+  const EpisodeDraw& d = envs_[i].draw;
+  return d.demand_level * cfg_.demand.Rate(t - d.demand_shift_s);
+}
+
+model::RoadSpec TrafficVecEnv::EpisodeSpec(double severity) const {
+  model::RoadSpec s = base_spec_;
+  model::ZoneSpec& z = s.zones[cfg_.BottleneckZone()];
+  z.law.congested_speed_limit_mps =
+      z.speed_limit_mps - severity * (z.speed_limit_mps - z.law.congested_speed_limit_mps);
+  return s;
+}
+
+void TrafficVecEnv::Measure(Env& e) {
+  const model::RoadModel& m = e.model;
+  const model::RoadData& d = e.data;
+  const bool space_mean = cfg_.observation.segment_speed == SegmentSpeed::kSpaceMean;
+  const double noise = cfg_.observation.noise_std_mps;
+  const int ns = static_cast<int>(seg_x_.size());
+  for (int k = 0; k < ns; ++k) {
+    double sq = 0.0, sr = 0.0, sv = 0.0, sg = 0.0;
+    for (int p = seg_bins_.start[k]; p < seg_bins_.start[k + 1]; ++p) {
+      const int j = seg_bins_.cell[p];
+      const double w = seg_bins_.weight[p];
+      const double v = model::Speed(d.gamma[j], m.rho_max, d.rho[j]);
+      sq += w * d.rho[j] * v;
+      sr += w * d.rho[j];
+      sv += w * v;
+      sg += w * d.gamma[j];
+    }
+    // Space-mean speed q / rho; an empty segment reads its free-flow speed.
+    double v = space_mean ? (sr > 1e-12 ? sq / sr : sg) : sv;
+    if (noise > 0.0) v = std::max(0.0, v + noise * Gaussian(e.noise_rng));
+    e.seg[k] = v;
+  }
+  e.history_head = (e.history_head + 1) % static_cast<int>(e.history.size());
+  e.history[e.history_head] = e.seg;
+  if (cfg_.buffer.locate == LocateMode::kIdentify) {
+    // Frontiers of the observed (delayed) raw profile, stamped with the update time.
+    const std::vector<double>& obs = e.history[LatencySlot(e)];
+    design::FindFrontiers(cfg_.buffer.frontier, seg_x_.data(), obs.data(), seg_x_.size(), &e.found);
+    e.frontiers.push_back(design::FrontierSnapshot{e.data.t, e.found});
+    const size_t keep = static_cast<size_t>(cfg_.buffer.frontier.persistence_updates);
+    if (e.frontiers.size() > keep)
+      e.frontiers.erase(e.frontiers.begin(), e.frontiers.end() - keep);
+  }
+}
+
+void TrafficVecEnv::Refresh(Env& e) {
+  const std::vector<double>& obs = e.history[LatencySlot(e)];
+  e.observed.Assign(seg_x_.data(), obs.data(), seg_x_.size());
+  e.standing_bn.reset();
+  if (cfg_.buffer.locate == LocateMode::kIdentify) {
+    e.standing_bn = design::ClassifyFrontiers(cfg_.buffer.frontier, e.frontiers).standing_bottleneck_m;
+  }
+}
+
+void TrafficVecEnv::WriteObs(Env& e, float* obs) {
+  design::SmoothSpeed(cfg_.smoothing, e.observed, obs_x_.data(), obs_x_.size(), e.obs_vbar.data());
+  for (size_t k = 0; k < obs_x_.size(); ++k) obs[k] = static_cast<float>(e.obs_vbar[k]);
+}
+
+void TrafficVecEnv::Design(Env& e, double rho_b) {
+  const size_t ng = grid_x_.size();
+  design::SmoothSpeed(cfg_.smoothing, e.observed, grid_x_.data(), ng, e.grid_vbar.data());
+  if (cfg_.buffer.density_source == DensitySource::kModel) {
+    for (size_t k = 0; k < ng; ++k) {
+      double s = 0.0;
+      for (int p = grid_bins_.start[k]; p < grid_bins_.start[k + 1]; ++p)
+        s += grid_bins_.weight[p] * e.data.rho[grid_bins_.cell[p]];
+      e.grid_rho[k] = s;
+    }
+  } else {
+    // Field pipeline: rho~ = FD^{-1}(v) of the raw observed TSE (paper, Figure
+    // buffer_design_training).
+    for (size_t k = 0; k < ng; ++k) e.grid_rho[k] = fd_.Density(e.observed(grid_x_[k]));
+  }
+  std::optional<double> x_bn;
+  if (cfg_.buffer.locate == LocateMode::kZone) {
+    x_bn = cfg_.buffer.zone_anchor_downstream ? zone_end_m_ : zone_start_m_;
+  } else {
+    x_bn = e.standing_bn;
+  }
+  e.design = design::DesignTargetSpeed(design_opts_, grid_x_.data(), e.grid_vbar.data(),
+                                       e.grid_rho.data(), ng, x_bn, rho_b, e.grid_target.data(),
+                                       e.grid_headway.data());
+}
+
+void TrafficVecEnv::InsertAvs(Env& e, double admitted, double substep_s, double v_enter) {
+  const double p = cfg_.av.penetration;
+  const double delta = p * admitted;
+  if (!(delta > 0.0)) return;
+  const double a0 = e.av_accum;
+  const double a1 = a0 + delta;
+  const int64_t n = static_cast<int64_t>(std::floor(a1));
+  for (int64_t k = 1; k <= n; ++k) {
+    // Fraction of the substep at which the accumulator crossed k (linear in time).
+    const double f = (static_cast<double>(k) - a0) / delta;
+    const double elapsed = std::max(0.0, (1.0 - f) * substep_s);
+    model::AvState av;
+    av.position_m = std::min(v_enter * elapsed, 0.5 * e.model.length_m);
+    av.max_speed_mps = kInf;
+    av.alpha = cfg_.av.alpha;
+    av.on_road = true;
+    av.speed_mps = v_enter;
+    av.id = e.next_av_id++;
+    // Entering AVs are the most upstream: inserting them at the front keeps the AV list
+    // ordered by position, so the solver's per-step sort by cell sees sorted input.
+    e.data.avs.insert(e.data.avs.begin(), av);
+  }
+  e.av_accum = a1 - static_cast<double>(n);
+}
+
+void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
+  Env& e = envs_[i];
+  if (reseed) {
+    e.rng.seed(seed);
+    e.noise_rng.seed(Mix(seed));
+  }
+  const DemandOptions& dm = cfg_.demand;
+  const EpisodeOptions& ep = cfg_.episode;
+  EpisodeDraw& dr = e.draw;
+  dr.demand_level = Uniform(e.rng, dm.level_min, dm.level_max);
+  dr.demand_shift_s = Uniform(e.rng, -dm.time_shift_max_s, dm.time_shift_max_s);
+  dr.severity = Uniform(e.rng, ep.severity_min, ep.severity_max);
+  dr.initial_density_veh_per_m =
+      Uniform(e.rng, ep.initial_density_min_veh_per_m, ep.initial_density_max_veh_per_m);
+  dr.av_phase = Uniform(e.rng, 0.0, 1.0);
+
+  e.model = model::BuildRoadModel(EpisodeSpec(dr.severity));
+  e.data = model::InitRoadData(
+      e.model, std::vector<double>(e.model.cells, dr.initial_density_veh_per_m));
+  // Initial AVs: the penetration share of the initial vehicles, evenly spread.
+  const int64_t n_av = std::llround(dr.initial_density_veh_per_m * e.model.length_m *
+                                    cfg_.av.penetration);
+  for (int64_t k = 0; k < n_av; ++k) {
+    model::AvState av;
+    av.position_m = (static_cast<double>(k) + 0.5) * e.model.length_m / static_cast<double>(n_av);
+    av.max_speed_mps = kInf;
+    av.alpha = cfg_.av.alpha;
+    av.on_road = true;
+    const int cell = std::clamp(static_cast<int>(av.position_m / e.model.dx), 0, e.model.cells - 1);
+    av.speed_mps = model::Speed(e.data.gamma[cell], e.model.rho_max, e.data.rho[cell]);
+    av.id = k;
+    e.data.avs.push_back(av);
+  }
+  e.next_av_id = n_av;
+  e.av_accum = dr.av_phase;
+  // Latency history: before any data arrived, every slot holds the first snapshot.
+  e.history.assign(latency_steps_ + 1, std::vector<double>(seg_x_.size(), 0.0));
+  e.history_head = 0;
+  e.frontiers.clear();
+  Measure(e);
+  for (auto& h : e.history) h = e.history[e.history_head];
+  e.design = design::DesignSummary{};
+  Refresh(e);
+  WriteObs(e, obs);
+}
+
+void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, bool* terminated,
+                            EnvInfo* info) {
+  Env& e = envs_[i];
+  model::RoadData& d = e.data;
+  const model::RoadModel& m = e.model;
+
+  // 1-2. Target design from the observation the agent saw.
+  Design(e, action);
+  if (control_enabled_) {
+    d.target_speed.resize(m.cells);
+    for (int j = 0; j < m.cells; ++j) {
+      const int k = cell_grid_k_[j];
+      const double w = cell_grid_w_[j];
+      d.target_speed[j] = grid_x_.size() == 1
+                              ? e.grid_target[0]
+                              : (1.0 - w) * e.grid_target[k] + w * e.grid_target[k + 1];
+    }
+  } else {
+    d.target_speed.clear();
+  }
+
+  // 3. Advance the interval in substeps.
+  const double probe0 = d.cum_probe_veh[probe_bn_];
+  const double tt0 = d.total_travel_time_veh_s;
+  const double dist0 = d.total_distance_veh_m;
+  const double t_start = d.t;
+  const double sub = cfg_.control.substep_s;
+  for (int s = 0; s < substeps_; ++s) {
+    const double t0 = d.t;
+    const double t1 = t_start + (s + 1) * sub;
+    d.inflow_veh_per_s = e.draw.demand_level *
+                         cfg_.demand.Integral(t0 - e.draw.demand_shift_s,
+                                              t1 - e.draw.demand_shift_s) /
+                         (t1 - t0);
+    const double in0 = d.cum_inflow_veh;
+    model::AdvanceTo(m, d, t1, e.ws);
+    double v_enter = model::Speed(d.gamma[0], m.rho_max, d.rho[0]);
+    if (!d.target_speed.empty()) v_enter = std::min(v_enter, d.target_speed[0]);
+    InsertAvs(e, d.cum_inflow_veh - in0, t1 - t0, v_enter);
+  }
+  d.avs.erase(std::remove_if(d.avs.begin(), d.avs.end(),
+                             [](const model::AvState& a) { return !a.on_road; }),
+              d.avs.end());
+
+  // 4. Measurement and observation.
+  Measure(e);
+  Refresh(e);
+  WriteObs(e, obs);
+
+  // 5. Reward and diagnostics.
+  const double interval = cfg_.control.interval_s;
+  const double discharged = d.cum_probe_veh[probe_bn_] - probe0;
+  info->throughput_veh_per_h = discharged / interval * 3600.0;
+  *reward = static_cast<float>(info->throughput_veh_per_h * cfg_.reward.scale);
+  const double dtt = d.total_travel_time_veh_s - tt0;
+  const double ddist = d.total_distance_veh_m - dist0;
+  info->travel_time_veh_h = dtt / 3600.0;
+  info->distance_veh_km = ddist / 1000.0;
+  info->mean_speed_mps = dtt > 1e-12 ? ddist / dtt : cfg_.road.speed_limit_mps;
+  double sv = 0.0, svv = 0.0;
+  for (int j = 0; j < m.cells; ++j) {
+    const double v = model::Speed(d.gamma[j], m.rho_max, d.rho[j]);
+    sv += v;
+    svv += v * v;
+  }
+  const double mean_v = sv / m.cells;
+  info->speed_std_mps = std::sqrt(std::max(0.0, svv / m.cells - mean_v * mean_v));
+  info->queue_veh = d.queue_veh;
+  info->rho_b = control_enabled_ ? action : std::numeric_limits<double>::quiet_NaN();
+  const design::DesignStatus st = e.design.status;
+  info->bottleneck_found = st != design::DesignStatus::kNoBottleneck &&
+                           st != design::DesignStatus::kOutsideGrid &&
+                           st != design::DesignStatus::kNoQueue;
+  info->x_bn_m = st == design::DesignStatus::kNoBottleneck ? 0.0 : e.design.x_bn_m;
+  const bool applied = control_enabled_ && e.design.has_buffer();
+  info->buffer_length_m = applied ? e.design.buffer_length_m : 0.0;
+  info->buffer_speed_mps = applied ? e.design.buffer_speed_mps : 0.0;
+  const double q_term = cfg_.episode.terminate_on_queue_veh;
+  *terminated = q_term > 0.0 && d.queue_veh >= q_term;
+}
+
+// ---------------------------------------------------------------------------------------
+// State: everything that influences future steps, in a fixed binary layout.
+
+std::string TrafficVecEnv::SaveState() const {
+  using namespace state_io;
+  std::ostringstream os(std::ios::binary);
+  WriteRaw(os, kMagic, sizeof(kMagic));
+  SaveBase(os);
+  Write<int32_t>(os, static_cast<int32_t>(seg_x_.size()));
+  Write<int32_t>(os, latency_steps_);
+  Write<uint8_t>(os, control_enabled_ ? 1 : 0);
+  for (const Env& e : envs_) {
+    Write(os, e.draw);
+    WriteRng(os, e.rng);
+    WriteRng(os, e.noise_rng);
+    Write(os, e.av_accum);
+    Write(os, e.next_av_id);
+    const model::RoadData& d = e.data;
+    Write(os, d.t);
+    WriteVec(os, d.rho);
+    WriteVec(os, d.gamma);
+    WriteVec(os, d.avs);
+    WriteVec(os, d.target_speed);
+    Write(os, d.inflow_veh_per_s);
+    Write(os, d.queue_veh);
+    Write(os, d.cum_demand_veh);
+    Write(os, d.cum_inflow_veh);
+    Write(os, d.cum_outflow_veh);
+    WriteVec(os, d.cum_probe_veh);
+    Write(os, d.total_travel_time_veh_s);
+    Write(os, d.total_distance_veh_m);
+    Write(os, d.steps);
+    Write<uint64_t>(os, e.history.size());
+    for (const auto& h : e.history) WriteVec(os, h);
+    Write<int32_t>(os, e.history_head);
+    Write<uint64_t>(os, e.frontiers.size());
+    for (const design::FrontierSnapshot& f : e.frontiers) {
+      Write(os, f.time_s);
+      WriteVec(os, f.frontiers);
+    }
+    Write(os, e.design);
+  }
+  return os.str();
+}
+
+void TrafficVecEnv::LoadState(const std::string& bytes) {
+  using namespace state_io;
+  std::istringstream is(bytes, std::ios::binary);
+  char magic[sizeof(kMagic)];
+  ReadRaw(is, magic, sizeof(magic));
+  if (std::string(magic, sizeof(magic)) != std::string(kMagic, sizeof(kMagic)))
+    throw std::runtime_error("LoadState: not a TrafficVecEnv state");
+  LoadBase(is);
+  if (Read<int32_t>(is) != static_cast<int32_t>(seg_x_.size()) ||
+      Read<int32_t>(is) != latency_steps_)
+    throw std::runtime_error("LoadState: state was saved with a different configuration");
+  control_enabled_ = Read<uint8_t>(is) != 0;
+  for (Env& e : envs_) {
+    e.draw = Read<EpisodeDraw>(is);
+    ReadRng(is, &e.rng);
+    ReadRng(is, &e.noise_rng);
+    e.av_accum = Read<double>(is);
+    e.next_av_id = Read<int64_t>(is);
+    e.model = model::BuildRoadModel(EpisodeSpec(e.draw.severity));
+    model::RoadData& d = e.data;
+    d = model::RoadData{};
+    d.t = Read<double>(is);
+    ReadVec(is, &d.rho);
+    ReadVec(is, &d.gamma);
+    ReadVec(is, &d.avs);
+    ReadVec(is, &d.target_speed);
+    d.inflow_veh_per_s = Read<double>(is);
+    d.queue_veh = Read<double>(is);
+    d.cum_demand_veh = Read<double>(is);
+    d.cum_inflow_veh = Read<double>(is);
+    d.cum_outflow_veh = Read<double>(is);
+    ReadVec(is, &d.cum_probe_veh);
+    d.total_travel_time_veh_s = Read<double>(is);
+    d.total_distance_veh_m = Read<double>(is);
+    d.steps = Read<int64_t>(is);
+    if (static_cast<int>(d.rho.size()) != e.model.cells ||
+        static_cast<int>(d.gamma.size()) != e.model.cells ||
+        d.cum_probe_veh.size() != e.model.probe_faces.size())
+      throw std::runtime_error("LoadState: road state does not match the configuration");
+    const uint64_t nh = Read<uint64_t>(is);
+    if (nh != static_cast<uint64_t>(latency_steps_ + 1))
+      throw std::runtime_error("LoadState: corrupt latency history");
+    e.history.resize(nh);
+    for (auto& h : e.history) {
+      ReadVec(is, &h);
+      if (h.size() != seg_x_.size()) throw std::runtime_error("LoadState: corrupt snapshot");
+    }
+    e.history_head = Read<int32_t>(is);
+    if (e.history_head < 0 || e.history_head >= static_cast<int>(nh))
+      throw std::runtime_error("LoadState: corrupt history head");
+    const uint64_t nf = Read<uint64_t>(is);
+    if (nf > 1024) throw std::runtime_error("LoadState: corrupt frontier history");
+    e.frontiers.resize(nf);
+    for (design::FrontierSnapshot& f : e.frontiers) {
+      f.time_s = Read<double>(is);
+      ReadVec(is, &f.frontiers);
+    }
+    e.design = Read<design::DesignSummary>(is);
+    e.ws = model::Workspace{};
+    Refresh(e);
+  }
+}
+
+}  // namespace vsl::envs

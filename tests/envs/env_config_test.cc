@@ -1,0 +1,50 @@
+// EnvConfig helpers: exact demand integral, integer ratios, validation error fields.
+#include "envs/env_config.h"
+
+#include <gtest/gtest.h>
+
+namespace vsl::envs {
+namespace {
+
+TEST(EnvConfig, DemandIntegralIsExactForPiecewiseLinear) {
+  DemandOptions d;
+  d.times_s = {0.0, 100.0, 300.0};
+  d.inflow_veh_per_s = {1.0, 2.0, 0.0};
+  ASSERT_NO_THROW(d.Validate());
+  EXPECT_DOUBLE_EQ(d.Rate(-10.0), 1.0);
+  EXPECT_DOUBLE_EQ(d.Rate(50.0), 1.5);
+  EXPECT_DOUBLE_EQ(d.Rate(200.0), 1.0);
+  EXPECT_DOUBLE_EQ(d.Rate(400.0), 0.0);
+  // Whole profile: 150 + 200 = 350 veh; before the first knot the first value holds.
+  EXPECT_DOUBLE_EQ(d.Integral(0.0, 300.0), 350.0);
+  EXPECT_DOUBLE_EQ(d.Integral(-100.0, 0.0), 100.0);
+  EXPECT_DOUBLE_EQ(d.Integral(50.0, 150.0), 0.5 * (1.5 + 2.0) * 50.0 + 0.5 * (2.0 + 1.5) * 50.0);
+  EXPECT_DOUBLE_EQ(d.Integral(0.0, 120.0) + d.Integral(120.0, 300.0), 350.0);
+}
+
+TEST(EnvConfig, IntegerRatio) {
+  EXPECT_EQ(IntegerRatio(5400.0, 60.0), 90);
+  EXPECT_EQ(IntegerRatio(0.0, 60.0), 0);
+  EXPECT_EQ(IntegerRatio(90.0, 60.0), -1);
+  EXPECT_EQ(IntegerRatio(60.0, 0.0), -1);
+  EXPECT_EQ(IntegerRatio(0.3, 0.1), 3);  // round-off tolerant
+}
+
+TEST(EnvConfig, ErrorsNameTableAndKey) {
+  ControlOptions c;
+  c.interval_s = -1.0;
+  try {
+    c.Validate();
+    FAIL();
+  } catch (const EnvConfigError& e) {
+    EXPECT_EQ(e.table(), "control");
+    EXPECT_EQ(e.key(), "interval_s");
+    EXPECT_NE(std::string(e.what()).find("control.interval_s"), std::string::npos);
+  }
+  AvOptions a;
+  a.penetration = 2.0;
+  EXPECT_THROW(a.Validate(), EnvConfigError);
+}
+
+}  // namespace
+}  // namespace vsl::envs

@@ -1,0 +1,160 @@
+// Config parsing of the environment: defaults of the shipped config, strict keys, and bad
+// values rejected with the key (and file:line) named.
+#include "envs/env_factory.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "src/model/input_error.h"
+#include "tests/envs/test_config.h"
+
+namespace vsl::envs {
+namespace {
+
+using testing::DefaultConfigPath;
+using testing::LoadEnvConfig;
+
+TEST(EnvFactory, ShippedConfigParsesAndUsesEveryKey) {
+  const EnvConfig c = LoadEnvConfig();  // CheckAllKeysUsed inside
+  EXPECT_EQ(c.control.interval_s, 60.0);
+  EXPECT_EQ(c.av.penetration, 0.04);
+  EXPECT_EQ(c.observation.latency_s, 0.0);
+  EXPECT_EQ(c.buffer.locate, LocateMode::kZone);
+  EXPECT_EQ(c.buffer.density_source, DensitySource::kModel);
+  EXPECT_GE(c.BottleneckZone(), 0);
+  EXPECT_TRUE(c.road.zones[c.BottleneckZone()].dynamic);
+  EXPECT_EQ(c.road.upstream, model::UpstreamBoundary::kInflow);
+  EXPECT_GT(c.MaxEpisodeSteps(), 60);
+}
+
+TEST(EnvFactory, MakeVecEnvBuildsTheSpec) {
+  vsl::io::Config cfg = vsl::io::Config::LoadFile(DefaultConfigPath());
+  std::unique_ptr<VecEnv> env = MakeVecEnv(cfg.root(), 3, 1);
+  cfg.CheckAllKeysUsed();
+  EXPECT_EQ(env->num_envs(), 3);
+  EXPECT_EQ(env->spec().obs_dim, static_cast<int>(env->spec().obs_positions_m.size()));
+  std::vector<float> obs;
+  env->Reset(0, &obs);
+  EXPECT_EQ(obs.size(), 3u * env->spec().obs_dim);
+}
+
+TEST(EnvFactory, TrainerTablesAreLeftToTheTrainer) {
+  vsl::io::Config cfg = vsl::io::Config::LoadFile(DefaultConfigPath(), {"train.total_steps=10"});
+  ParseEnvConfig(cfg.root());
+  try {
+    cfg.CheckAllKeysUsed();
+    FAIL() << "train.total_steps should be unread";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'train"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EnvFactory, UnknownKeyIsRejected) {
+  vsl::io::Config cfg = vsl::io::Config::LoadFile(DefaultConfigPath(), {"control.interval_sec=60"});
+  ParseEnvConfig(cfg.root());
+  try {
+    cfg.CheckAllKeysUsed();
+    FAIL() << "unknown key accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("control.interval_sec"), std::string::npos) << e.what();
+  }
+}
+
+// Each override must be rejected with an InputError naming `key`.
+class BadValue : public ::testing::TestWithParam<std::pair<const char*, const char*>> {};
+
+TEST_P(BadValue, IsRejectedNamingTheKey) {
+  const auto [set, key] = GetParam();
+  try {
+    LoadEnvConfig({set});
+    FAIL() << set << " was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << set << " -> " << e.what();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EnvConfig, BadValue,
+    ::testing::Values(
+        std::make_pair("control.interval_s=0", "control.interval_s"),
+        std::make_pair("control.interval_s=-60", "control.interval_s"),
+        std::make_pair("control.substep_s=7", "control.substep_s"),
+        std::make_pair("control.grid_step_m=0", "control.grid_step_m"),
+        std::make_pair("control.cfl=1.5", "control.cfl"),
+        std::make_pair("observation.latency_s=90", "observation.latency_s"),
+        std::make_pair("observation.latency_s=-60", "observation.latency_s"),
+        std::make_pair("observation.noise_std_mps=-1", "observation.noise_std_mps"),
+        std::make_pair("observation.offsets_m=[0.0, -100.0]", "observation.offsets_m"),
+        std::make_pair("observation.offsets_m=[]", "observation.offsets_m"),
+        std::make_pair("observation.segment_length_m=0", "observation.segment_length_m"),
+        std::make_pair("observation.segment_speed=harmonic", "observation.segment_speed"),
+        std::make_pair("av.penetration=1.5", "av.penetration"),
+        std::make_pair("av.penetration=-0.1", "av.penetration"),
+        std::make_pair("av.alpha=1.0", "av.alpha"),
+        std::make_pair("action.rho_b_min_veh_per_m=0.3", "action.rho_b_max_veh_per_m"),
+        std::make_pair("action.rho_b_max_veh_per_m=0.5", "action.rho_b_max_veh_per_m"),
+        std::make_pair("action.rho_b_min_veh_per_m=0", "action.rho_b_min_veh_per_m"),
+        std::make_pair("episode.duration_s=90", "episode.duration_s"),
+        std::make_pair("episode.severity_max=0.5", "episode.severity_max"),
+        std::make_pair("episode.severity_max=5", "episode.severity_max"),
+        std::make_pair("episode.initial_density_max_veh_per_m=0.01",
+                       "episode.initial_density_max_veh_per_m"),
+        std::make_pair("demand.level_min=0", "demand.level_min"),
+        std::make_pair("demand.times_s=[0.0, 10.0]", "demand.inflow_veh_per_s"),
+        std::make_pair("demand.times_s=[0.0, 0.0, 1.0, 2.0, 3.0, 4.0]", "demand.times_s"),
+        std::make_pair("boundary.upstream=free", "boundary.upstream"),
+        std::make_pair("buffer.locate=guess", "buffer.locate"),
+        std::make_pair("buffer.density_source=radar", "buffer.density_source"),
+        std::make_pair("buffer.zone_anchor=middle", "buffer.zone_anchor"),
+        std::make_pair("buffer.queue_density_veh_per_m=0.5", "buffer.queue_density_veh_per_m"),
+        std::make_pair("buffer.persistence_updates=1", "buffer.persistence_updates"),
+        std::make_pair("smoothing.window_m=0", "smoothing.window_m"),
+        std::make_pair("smoothing.kernel=box", "smoothing.kernel"),
+        std::make_pair("reward.scale=0", "reward.scale")));
+
+TEST(EnvFactory, ErrorsCarryFileAndLine) {
+  try {
+    LoadEnvConfig({"observation.latency_s=90"});
+    FAIL();
+  } catch (const InputError& e) {
+    // Overrides are reported as --set, file values with file:line.
+    EXPECT_NE(std::string(e.what()).find("--set"), std::string::npos) << e.what();
+  }
+  vsl::io::Config cfg = vsl::io::Config::FromString(
+      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
+      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
+      "congested_speed_limit_mps = 20.0\n"
+      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n"
+      "[control]\ninterval_s = 60.0\n"
+      "[observation]\nlatency_s = 30.0\noffsets_m = [-100.0, 0.0]\n",
+      "test.toml");
+  try {
+    ParseEnvConfig(cfg.root());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("test.toml:20"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("observation.latency_s"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EnvFactory, MinimalConfigUsesDefaultsAndConstantDemand) {
+  vsl::io::Config cfg = vsl::io::Config::FromString(
+      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
+      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
+      "congested_speed_limit_mps = 20.0\n"
+      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.25\n",
+      "min.toml");
+  const EnvConfig c = ParseEnvConfig(cfg.root());
+  cfg.CheckAllKeysUsed();
+  EXPECT_TRUE(c.demand.times_s.empty());
+  EXPECT_EQ(c.demand.Rate(123.0), 1.25);
+  EXPECT_DOUBLE_EQ(c.demand.Integral(0.0, 60.0), 75.0);
+}
+
+}  // namespace
+}  // namespace vsl::envs

@@ -1,0 +1,86 @@
+// Headless evaluation: controller specs, recorded fields, summary lines.
+#include "envs/evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "src/model/input_error.h"
+#include "tests/envs/test_config.h"
+
+namespace vsl::envs {
+namespace {
+
+using testing::LoadEnvConfig;
+
+TEST(Evaluation, ParsesControllerSpecs) {
+  EXPECT_EQ(ParseControllerSpec("none").kind, ControllerKind::kNone);
+  EXPECT_EQ(ParseControllerSpec("sweep").kind, ControllerKind::kSweep);
+  const ControllerSpec c = ParseControllerSpec("constant:0.125");
+  EXPECT_EQ(c.kind, ControllerKind::kConstant);
+  EXPECT_DOUBLE_EQ(c.rho_b, 0.125);
+  EXPECT_THROW(ParseControllerSpec("constant:"), InputError);
+  EXPECT_THROW(ParseControllerSpec("constant:abc"), InputError);
+  EXPECT_THROW(ParseControllerSpec("constant:-1"), InputError);
+  EXPECT_THROW(ParseControllerSpec("policy"), InputError);
+}
+
+TEST(Evaluation, SweepCoversTheActionBounds) {
+  const EnvConfig cfg = LoadEnvConfig();
+  const auto s = ExpandController(ParseControllerSpec("sweep"), cfg, 5);
+  ASSERT_EQ(s.size(), 5u);
+  EXPECT_DOUBLE_EQ(s.front().rho_b, cfg.action.rho_b_min_veh_per_m);
+  EXPECT_DOUBLE_EQ(s.back().rho_b, cfg.action.rho_b_max_veh_per_m);
+  EXPECT_THROW(ExpandController(ParseControllerSpec("sweep"), cfg, 1), InputError);
+}
+
+TEST(Evaluation, RecordsFieldsOverTheEpisode) {
+  const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=600"});
+  const auto r = RunBaseline(cfg, ParseControllerSpec("constant:0.15"), 0, 2, 5, 1, true);
+  ASSERT_EQ(r.size(), 1u);
+  const EvalResult& e = r[0];
+  ASSERT_EQ(e.fields.size(), 2u);
+  const EpisodeFields& f = e.fields[0];
+  EXPECT_EQ(f.frames(), 11);  // t = 0 and 10 interval ends
+  EXPECT_EQ(f.t_s.front(), 0.0);
+  EXPECT_EQ(f.t_s.back(), 600.0);
+  EXPECT_EQ(f.cells(), cfg.road.cells);
+  EXPECT_EQ(f.density.size(), static_cast<size_t>(f.frames() * f.cells()));
+  EXPECT_EQ(f.target_speed.size(), f.density.size());
+  EXPECT_TRUE(std::isnan(f.target_speed[0]));           // frame 0: no target yet
+  EXPECT_FALSE(std::isnan(f.target_speed[f.cells()]));  // frame 1: applied target
+  EXPECT_EQ(f.av_position.size(), f.t_s.size() * f.av_ids.size());
+  EXPECT_GT(f.av_ids.size(), 0u);
+  EXPECT_EQ(e.episodes.size(), 2u);
+  EXPECT_GT(e.throughput_veh_per_h, 0.0);
+  EXPECT_GT(e.travel_time_h, 0.0);
+  const std::string line = FormatEvalLine(e);
+  EXPECT_EQ(line.rfind("controller=constant:0.15 throughput_veh_per_h=", 0), 0u) << line;
+  EXPECT_NE(line.find(" mean_speed_mps="), std::string::npos);
+  EXPECT_NE(line.find(" speed_std_mps="), std::string::npos);
+  EXPECT_NE(line.find(" travel_time_h="), std::string::npos);
+}
+
+TEST(Evaluation, NoneDisablesTargets) {
+  const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=300"});
+  const auto r = RunBaseline(cfg, ParseControllerSpec("none"), 0, 1, 5, 1, true);
+  for (double v : r[0].fields[0].target_speed) EXPECT_TRUE(std::isnan(v));
+  for (double v : r[0].fields[0].rho_b) EXPECT_TRUE(std::isnan(v));
+}
+
+TEST(Evaluation, PolicyControllerIsCalledWithObservations) {
+  const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=300"});
+  int calls = 0;
+  Controller ctl = [&](const std::vector<float>& obs, int n, int d, std::vector<float>* a) {
+    EXPECT_EQ(obs.size(), static_cast<size_t>(n * d));
+    a->assign(n, 0.2f);
+    ++calls;
+  };
+  const EvalResult r = RunEpisodes(cfg, "policy", &ctl, 3, 1, 1, false);
+  EXPECT_EQ(calls, 5);
+  EXPECT_EQ(r.controller, "policy");
+  EXPECT_EQ(r.episodes.size(), 3u);
+}
+
+}  // namespace
+}  // namespace vsl::envs
