@@ -1,13 +1,161 @@
-// `vsl plan`: placeholder until its implementation lands (returns exit 1).
+// `vsl plan`: the runtime speed planner (DESIGN.md sections 4 and 8; src/planner).
+//
+//   vsl plan --policy P --tse T.csv [--pings V.csv] --config F --out speed_planner.json
+//            [--out-profile P.h5|P.csv] [--set k=v]... [--now UNIX_TIME]
+//   vsl plan --policy P --watch DIR [--pings V.csv] --config F --out speed_planner.json
+//            [--poll-s S] [--max-plans N | --once] ...
+//
+// One-shot: every earlier snapshot of T.csv is history for the bottleneck tracker, the
+// latest one is planned on. Bad input -> exit 2 naming file, row and column; no output
+// is touched. Service (--watch): see src/planner/service.h; SIGINT/SIGTERM stop it with
+// exit 0.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
+#include "src/io/atomic_file.h"
+#include "src/io/config.h"
+#include "src/model/input_error.h"
+#include "src/planner/plan_output.h"
+#include "src/planner/planner_options.h"
+#include "src/planner/policy.h"
+#include "src/planner/service.h"
+#include "src/planner/speed_planner.h"
+#include "src/planner/tse_io.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
+namespace {
 
-int RunPlan(int, char**) {
-  std::fprintf(stderr, "vsl plan: not implemented yet\n");
-  return 1;
+volatile std::sig_atomic_t g_stop = 0;
+void PlanStopHandler(int) { g_stop = 1; }
+
+}  // namespace
+
+int RunPlan(int argc, char** argv) {
+  CLI::App app{"Runtime speed planner: INRIX-like TSE (+ vehicle pings) in, CIRCLES "
+               "speed_planner.json out",
+               "vsl plan"};
+  std::string policy_path, tse_path, pings_path, config_path, out_path, profile_path, watch_dir;
+  std::vector<std::string> sets;
+  std::optional<double> now_opt;
+  double poll_s = 0.5;
+  long max_plans = 0;
+  bool once = false;
+  std::string demo_policy;
+  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required");
+  auto* tse_opt = app.add_option("--tse", tse_path, "segment speeds time_s,position_m,speed_mps");
+  app.add_option("--pings", pings_path,
+                 "vehicle pings vehicle_id,time_s,position_m,lane,speed_mps (fusion)");
+  app.add_option("--config", config_path, "planner config (TOML); required");
+  app.add_option("--out", out_path, "speed_planner.json (replaced atomically); required");
+  app.add_option("--write-demo-policy", demo_policy,
+                 "write a synthetic TorchScript policy that honours the policy contract "
+                 "(11 obs points -2000..500 m, rho_b in [0.05, 0.3]) for smoke tests, and exit");
+  app.add_option("--out-profile", profile_path, "every stage per lane: .h5 or .csv");
+  app.add_option("--set", sets, "dotted.key=value config override");
+  app.add_option("--now", now_opt, "plan time, Unix s (default: wall clock)");
+  auto* watch_opt = app.add_option("--watch", watch_dir, "service mode: re-plan on new TSE files in DIR");
+  app.add_option("--poll-s", poll_s, "service mode: poll interval (s)")
+      ->check(CLI::Range(0.001, 3600.0));
+  app.add_option("--max-plans", max_plans, "service mode: stop after N plans (0 = never)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--once", once, "service mode: one pass over DIR, then exit");
+  tse_opt->excludes(watch_opt);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& err) {
+    return app.exit(err) == 0 ? 0 : 2;
+  }
+  if (!demo_policy.empty()) {
+    std::vector<double> off;
+    for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
+    io::CheckOutputPathWritable(demo_policy, "--write-demo-policy");
+    planner::WriteSyntheticPolicy(demo_policy, off, 0.05, 0.3);
+    return 0;
+  }
+  if (policy_path.empty()) throw InputError("--policy is required");
+  if (config_path.empty()) throw InputError("--config is required");
+  if (out_path.empty()) throw InputError("--out is required");
+  if (tse_path.empty() && watch_dir.empty())
+    throw InputError("one of --tse FILE or --watch DIR is required");
+  if (watch_dir.empty() && (once || max_plans > 0))
+    throw InputError("--once and --max-plans only apply with --watch");
+  if (now_opt && !std::isfinite(*now_opt)) throw InputError("--now must be finite");
+
+  io::Config cfg = io::Config::LoadFile(config_path, sets);
+  planner::PlannerOptions opts = planner::ParsePlannerOptions(cfg);
+  cfg.CheckAllKeysUsed();
+  io::CheckOutputPathWritable(out_path, "--out");
+  if (!profile_path.empty()) {
+    planner::ProfileFormatFor(profile_path, "--out-profile");
+    io::CheckOutputPathWritable(profile_path, "--out-profile");
+  }
+
+  planner::TorchPolicy::SetThreads(1);
+  std::shared_ptr<planner::TorchPolicy> policy = planner::TorchPolicy::Load(policy_path);
+  planner::SpeedPlanner sp(opts, policy);
+  std::fprintf(stderr, "vsl plan: policy %s\n", policy->Describe().c_str());
+
+  if (!watch_dir.empty()) {
+    planner::ServiceOptions so;
+    so.watch_dir = watch_dir;
+    so.pings_path = pings_path;
+    so.out_json = out_path;
+    so.out_profile = profile_path;
+    so.config_toml = cfg.ToToml();
+    so.poll_s = poll_s;
+    so.max_plans = max_plans;
+    so.once = once;
+    so.fixed_now = now_opt;
+    struct sigaction sa {};
+    sa.sa_handler = PlanStopHandler;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    planner::RunPlannerService(sp, so, &g_stop, stderr);
+    return 0;
+  }
+
+  planner::TseReadResult tse = planner::ReadTseCsv(tse_path, opts);
+  if (tse.ignored_outside > 0)
+    std::fprintf(stderr, "vsl plan: %s: ignored %zu of %zu rows outside the corridor [%g, %g]\n",
+                 tse_path.c_str(), tse.ignored_outside, tse.rows, opts.start_m, opts.end_m);
+  std::vector<planner::Ping> pings;
+  if (!pings_path.empty()) pings = planner::ReadPingsCsv(pings_path, opts);
+  const double now = now_opt ? *now_opt : planner::UnixNow();
+  planner::CheckFresh(tse.snapshots.back(), now, opts);
+  for (std::size_t i = 0; i + 1 < tse.snapshots.size(); ++i) sp.AddHistory(tse.snapshots[i]);
+  const auto t0 = std::chrono::steady_clock::now();
+  const planner::Plan plan = sp.Update(tse.snapshots.back(), pings, now);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  planner::WritePlanOutputs(plan, out_path, profile_path, cfg.ToToml());
+  const auto& f = plan.fusion;
+  if (!pings_path.empty())
+    std::fprintf(stderr,
+                 "vsl plan: pings: %zu used (%zu vehicles), ignored %zu outside the window, "
+                 "%zu outside the corridor, %zu on unknown lanes\n",
+                 f.pings_used, f.vehicles, f.pings_outside_window, f.pings_outside_corridor,
+                 f.pings_unknown_lane);
+  for (const auto& l : plan.lanes) {
+    if (l.bottleneck.standing_bottleneck_m)
+      std::fprintf(stderr,
+                   "vsl plan: lane %d: standing bottleneck at %.1f m, rho_b %.4g veh/m, "
+                   "%s, buffer [%.1f, %.1f] m, deceleration from %.1f m\n",
+                   l.lane_num, *l.bottleneck.standing_bottleneck_m, l.rho_b_veh_per_m,
+                   design::DesignStatusName(l.design.status), l.design.buffer_start_m,
+                   l.design.x_bn_m, l.design.decel_start_m);
+  }
+  std::fprintf(stderr, "vsl plan: wrote %s (%zu snapshots, %zu lanes x %zu points) latency_ms=%.3f\n",
+               out_path.c_str(), tse.snapshots.size(), plan.lanes.size(), plan.grid_x.size(), ms);
+  return 0;
 }
 
 }  // namespace vsl::tools

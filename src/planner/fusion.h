@@ -1,0 +1,57 @@
+// Fusion module of the TSE enhancement (paper, section "TSE Enhancement", "Fusion
+// Module"): the INRIX segments are split into sub-segments (cells of
+// planner.fusion_cell_m) and, per lane, every controlled vehicle's mean speed over the
+// last update interval overwrites the sub-segments it drove through; lanes (and cells)
+// without observations keep the segment estimate.
+//
+// Precisely, for the pings with time in [now - fusion_window_s, now], a known lane label
+// and a position inside [start_m, end_m]:
+//   - pings are grouped by (lane, vehicle_id) (a vehicle that changed lanes contributes
+//     to each lane it drove in);
+//   - a group's mean speed u is the arithmetic mean of its ping speeds (the paper's "30
+//     ping records ... compute each vehicle's average speed over the past update
+//     interval"), and it covers the cells from the one holding its most upstream ping to
+//     the one holding its most downstream ping (the sub-segments it drove through);
+//   - a cell covered by several groups takes the mean of their u.
+// The fused lane profile (piecewise linear knots, like the segment profile) is the segment
+// profile outside every maximal run [a, b] of covered cells and, inside a run, the knots
+// (a, v_seg(a)), (centre of each covered cell, its u), (b, v_seg(b)): outside the runs it
+// coincides with the segment estimate exactly, at covered cell centres it equals the
+// observations, and the change happens within half a cell of each run end.
+#ifndef VSL_SRC_PLANNER_FUSION_H_
+#define VSL_SRC_PLANNER_FUSION_H_
+
+#include <cstddef>
+#include <vector>
+
+#include "src/design/profile.h"
+#include "src/planner/tse_io.h"
+
+namespace vsl::planner {
+
+struct PlannerOptions;
+
+struct FusionStats {
+  std::size_t pings_used = 0;              // in window, corridor and a known lane
+  std::size_t pings_outside_window = 0;    // time not in [now - window, now]
+  std::size_t pings_outside_corridor = 0;  // position not in [start_m, end_m]
+  std::size_t pings_unknown_lane = 0;      // lane not in planner.lane_nums
+  std::size_t vehicles = 0;                // (lane, vehicle) groups used
+};
+
+struct FusedLane {
+  std::vector<double> x, v;          // knots of the fused profile
+  std::size_t vehicles = 0;          // groups in this lane
+  std::size_t cells_overridden = 0;  // covered cells in this lane
+};
+
+// Fuses the pings into one profile per lane (lanes in the order of opts.lane_nums).
+// segment: the segment profile of the snapshot (knots inside the corridor). Reuses the
+// storage of *lanes (resized to the lane count).
+FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& segment,
+                      const std::vector<Ping>& pings, double now,
+                      std::vector<FusedLane>* lanes);
+
+}  // namespace vsl::planner
+
+#endif  // VSL_SRC_PLANNER_FUSION_H_

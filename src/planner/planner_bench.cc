@@ -1,0 +1,105 @@
+#include "src/planner/planner_bench.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "src/io/config.h"
+#include "src/planner/policy.h"
+
+namespace vsl::planner {
+
+BenchInputs MakeBenchInputs(const PlannerOptions& opts, int vehicles_per_lane,
+                            int pings_per_vehicle) {
+  BenchInputs in;
+  const double t0 = 1700000000.0;
+  const double L = opts.length_m();
+  const double q0 = opts.start_m + 0.55 * L, q1 = opts.start_m + 0.65 * L;
+  auto snapshot = [&](double t) {
+    TseSnapshot s;
+    s.time_s = t;
+    s.source = "synthetic";
+    for (double x = opts.start_m + 250.0; x <= opts.end_m; x += 500.0) {
+      s.position_m.push_back(x);
+      s.speed_mps.push_back(x >= q0 && x <= q1 ? 6.0 : 28.0);
+    }
+    return s;
+  };
+  const int k = opts.bottleneck.persistence_updates;
+  for (int i = 0; i < k - 1; ++i) in.history.push_back(snapshot(t0 + 60.0 * i));
+  in.latest = snapshot(t0 + 60.0 * (k - 1));
+  in.now = in.latest.time_s + 30.0;
+  const double dt = 2.0;
+  for (std::size_t li = 0; li < opts.lane_nums.size(); ++li) {
+    for (int v = 0; v < vehicles_per_lane; ++v) {
+      const std::string id = "av" + std::to_string(li) + "_" + std::to_string(v);
+      // Vehicles spread over the corridor, each driving for one window.
+      double x = opts.start_m + L * (v + 0.5) / (vehicles_per_lane + 1);
+      for (int p = 0; p < pings_per_vehicle; ++p) {
+        const double speed = x >= q0 && x <= q1 ? 6.5 : 27.0;
+        Ping ping;
+        ping.vehicle_id = id;
+        ping.time_s = in.now - dt * (pings_per_vehicle - p) + 1.0;
+        ping.position_m = std::min(x, opts.end_m);
+        ping.lane = opts.lane_nums[li];
+        ping.speed_mps = speed;
+        in.pings.push_back(ping);
+        x += speed * dt;
+      }
+    }
+  }
+  return in;
+}
+
+void AdvanceBenchInputs(BenchInputs* in, double dt) {
+  in->latest.time_s += dt;
+  in->now += dt;
+  for (Ping& p : in->pings) p.time_s += dt;
+}
+
+std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts,
+                                               const BenchInputs& in) {
+  std::vector<double> off;
+  for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("vsl_bench_policy_" + std::to_string(::getpid()) + ".pt"))
+                               .string();
+  WriteSyntheticPolicy(path, off, 0.05, 0.3);
+  std::shared_ptr<TorchPolicy> policy = TorchPolicy::Load(path);
+  std::filesystem::remove(path);
+  auto planner = std::make_unique<SpeedPlanner>(opts, policy);
+  for (const TseSnapshot& s : in.history) planner->AddHistory(s);
+  return planner;
+}
+
+double BenchPlannerUpdateMs(const std::string& config_path, double seconds) {
+  io::Config cfg = io::Config::LoadFile(config_path);
+  const PlannerOptions opts = ParsePlannerOptions(cfg);
+  cfg.CheckAllKeysUsed();
+  TorchPolicy::SetThreads(1);
+  BenchInputs in = MakeBenchInputs(opts);
+  std::unique_ptr<SpeedPlanner> planner = MakeBenchPlanner(opts, in);
+  Plan plan;
+  using Clock = std::chrono::steady_clock;
+  // Warm-up (first forward call of a TorchScript module is slow: profiling executor).
+  for (int i = 0; i < 20; ++i) {
+    planner->Update(in.latest, in.pings, in.now, &plan);
+    AdvanceBenchInputs(&in, 60.0);
+  }
+  double total_s = 0.0;
+  long count = 0;
+  const auto start = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - start).count() < seconds || count < 10) {
+    const auto a = Clock::now();
+    planner->Update(in.latest, in.pings, in.now, &plan);
+    total_s += std::chrono::duration<double>(Clock::now() - a).count();
+    ++count;
+    AdvanceBenchInputs(&in, 60.0);
+  }
+  return 1e3 * total_s / static_cast<double>(count);
+}
+
+}  // namespace vsl::planner

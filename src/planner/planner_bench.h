@@ -1,0 +1,46 @@
+// Synthetic workload for timing one plan update (the goal: < 5 ms for a 15 km corridor at
+// 100 m resolution, three lanes, with fusion). Used by bench/planner_bench.cc (Google
+// Benchmark) and `vsl bench planner` (BenchPlannerUpdateMs).
+#ifndef VSL_SRC_PLANNER_PLANNER_BENCH_H_
+#define VSL_SRC_PLANNER_PLANNER_BENCH_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "src/planner/planner_options.h"
+#include "src/planner/speed_planner.h"
+#include "src/planner/tse_io.h"
+
+namespace vsl::planner {
+
+// A persistent queue (6 m/s) from 55% to 65% of the corridor, free flow (28 m/s)
+// elsewhere, on INRIX-like segments every 500 m; persistence_updates - 1 history
+// snapshots 60 s apart, so the latest update identifies a standing bottleneck; and
+// vehicles_per_lane vehicles per lane with pings_per_vehicle pings each (2 s apart, the
+// paper's 30 pings per minute) inside the fusion window.
+struct BenchInputs {
+  std::vector<TseSnapshot> history;
+  TseSnapshot latest;
+  std::vector<Ping> pings;
+  double now = 0.0;
+};
+BenchInputs MakeBenchInputs(const PlannerOptions& opts, int vehicles_per_lane = 20,
+                            int pings_per_vehicle = 30);
+// Shifts every time (latest, pings, now) by dt so the next Update is a new update.
+void AdvanceBenchInputs(BenchInputs* in, double dt);
+
+// A planner on opts with the synthetic TorchScript policy (policy.h WriteSyntheticPolicy,
+// 11 observation points from -2000 m to +500 m), with the history of `in` already fed.
+std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts,
+                                               const BenchInputs& in);
+
+// Mean wall-clock milliseconds of one SpeedPlanner::Update (fusion, smoothing,
+// identification, one policy forward, design) on the workload above, for the corridor of
+// the config at config_path (its [planner] etc. tables; unknown keys are errors), run
+// repeatedly for about `seconds`. The policy runs with one intra-op thread.
+double BenchPlannerUpdateMs(const std::string& config_path, double seconds);
+
+}  // namespace vsl::planner
+
+#endif  // VSL_SRC_PLANNER_PLANNER_BENCH_H_

@@ -1,0 +1,146 @@
+#include "src/planner/tse_io.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "src/io/csv.h"
+#include "src/model/input_error.h"
+#include "src/planner/planner_options.h"
+
+namespace vsl::planner {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream os;
+  os.precision(12);
+  os << v;
+  return os.str();
+}
+
+double FiniteDouble(const io::CsvDocument& d, std::size_t r, std::size_t c) {
+  const double v = d.Double(r, c);
+  if (!std::isfinite(v)) d.Fail(r, c, "value " + d.String(r, c) + " is not finite");
+  return v;
+}
+
+double Speed(const io::CsvDocument& d, std::size_t r, std::size_t c,
+             const PlannerOptions& opts) {
+  const double v = FiniteDouble(d, r, c);
+  if (v < 0.0) d.Fail(r, c, "speed " + Num(v) + " m/s is negative");
+  if (v > opts.max_speed_mps)
+    d.Fail(r, c, "speed " + Num(v) + " m/s exceeds planner.max_speed_mps = " +
+                     Num(opts.max_speed_mps));
+  return v;
+}
+
+TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts) {
+  enum { kTime, kPos, kSpeed };
+  TseReadResult out;
+  out.rows = d.rows();
+  if (d.rows() == 0) throw InputError(d.source_name() + ": no data rows (empty TSE)");
+  double prev_t = 0.0, prev_x = 0.0;
+  std::size_t prev_row = 0;
+  for (std::size_t r = 0; r < d.rows(); ++r) {
+    const double t = FiniteDouble(d, r, kTime);
+    const double x = FiniteDouble(d, r, kPos);
+    const double v = Speed(d, r, kSpeed, opts);
+    const bool new_snapshot = r == 0 || t != prev_t;
+    if (r > 0 && t < prev_t)
+      d.Fail(r, kTime, "time " + Num(t) + " is earlier than " + Num(prev_t) + " on row " +
+                           std::to_string(prev_row + 1) + " (rows must be sorted by time)");
+    if (!new_snapshot && !(x > prev_x))
+      d.Fail(r, kPos,
+             std::string(x == prev_x ? "duplicate" : "unsorted") + " position " + Num(x) +
+                 " in the snapshot at time_s = " + Num(t) + " (row " +
+                 std::to_string(prev_row + 1) + " has " + Num(prev_x) +
+                 "; positions must increase strictly)");
+    if (new_snapshot) {
+      if (!out.snapshots.empty() && out.snapshots.back().position_m.empty())
+        throw InputError(out.snapshots.back().source + ": snapshot at time_s = " +
+                         Num(out.snapshots.back().time_s) +
+                         " has no segment inside the corridor [planner.start_m, "
+                         "planner.end_m]");
+      TseSnapshot s;
+      s.time_s = t;
+      s.source = d.source_name() + ":" + std::to_string(d.line(r)) + ": row " +
+                 std::to_string(r + 1);
+      out.snapshots.push_back(std::move(s));
+    }
+    prev_t = t;
+    prev_x = x;
+    prev_row = r;
+    if (x < opts.start_m || x > opts.end_m) {
+      ++out.ignored_outside;
+      continue;
+    }
+    out.snapshots.back().position_m.push_back(x);
+    out.snapshots.back().speed_mps.push_back(v);
+  }
+  if (out.snapshots.back().position_m.empty())
+    throw InputError(out.snapshots.back().source + ": snapshot at time_s = " +
+                     Num(out.snapshots.back().time_s) +
+                     " has no segment inside the corridor [planner.start_m, planner.end_m]");
+  return out;
+}
+
+std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const PlannerOptions& opts) {
+  enum { kId, kTime, kPos, kLane, kSpeed };
+  std::vector<Ping> out;
+  out.reserve(d.rows());
+  for (std::size_t r = 0; r < d.rows(); ++r) {
+    Ping p;
+    p.vehicle_id = d.String(r, kId);
+    if (p.vehicle_id.empty()) d.Fail(r, kId, "empty vehicle id");
+    p.time_s = FiniteDouble(d, r, kTime);
+    p.position_m = FiniteDouble(d, r, kPos);
+    const int64_t lane = d.Int(r, kLane);
+    if (lane < 0 || lane > 1000000) d.Fail(r, kLane, "lane " + Num(lane) + " out of range");
+    p.lane = static_cast<int>(lane);
+    p.speed_mps = Speed(d, r, kSpeed, opts);
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+const std::vector<std::string>& TseColumns() {
+  static const std::vector<std::string> c = {"time_s", "position_m", "speed_mps"};
+  return c;
+}
+const std::vector<std::string>& PingColumns() {
+  static const std::vector<std::string> c = {"vehicle_id", "time_s", "position_m", "lane",
+                                             "speed_mps"};
+  return c;
+}
+
+}  // namespace
+
+TseReadResult ReadTseCsv(const std::string& path, const PlannerOptions& opts) {
+  return FromDocument(io::CsvDocument::Load(path, TseColumns()), opts);
+}
+TseReadResult ParseTseCsv(const std::string& text, const std::string& source_name,
+                          const PlannerOptions& opts) {
+  return FromDocument(io::CsvDocument::Parse(text, source_name, TseColumns()), opts);
+}
+
+std::vector<Ping> ReadPingsCsv(const std::string& path, const PlannerOptions& opts) {
+  return PingsFromDocument(io::CsvDocument::Load(path, PingColumns()), opts);
+}
+std::vector<Ping> ParsePingsCsv(const std::string& text, const std::string& source_name,
+                                const PlannerOptions& opts) {
+  return PingsFromDocument(io::CsvDocument::Parse(text, source_name, PingColumns()), opts);
+}
+
+void CheckFresh(const TseSnapshot& latest, double now, const PlannerOptions& opts) {
+  if (opts.max_snapshot_age_s <= 0.0) return;
+  const double age = now - latest.time_s;
+  if (age > opts.max_snapshot_age_s) {
+    std::ostringstream os;
+    os.precision(12);
+    os << latest.source << ": column 'time_s': stale TSE: the latest snapshot (time_s = "
+       << latest.time_s << ") is " << age << " s old at now = " << now
+       << ", more than planner.max_snapshot_age_s = " << opts.max_snapshot_age_s;
+    throw InputError(os.str());
+  }
+}
+
+}  // namespace vsl::planner

@@ -1,0 +1,166 @@
+#include "src/planner/fusion.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "src/planner/planner_options.h"
+#include "src/planner/speed_planner.h"
+
+namespace vsl::planner {
+namespace {
+
+constexpr double kNow = 1700000000.0;
+
+PlannerOptions Corridor() {
+  PlannerOptions o;
+  o.start_m = 0.0;
+  o.end_m = 15000.0;
+  o.grid_step_m = 100.0;
+  o.lane_nums = {1, 2, 3};
+  o.fusion_cell_m = 50.0;
+  o.fusion_window_s = 60.0;
+  return o;
+}
+
+design::SpeedProfile Segments() {
+  std::vector<double> x, v;
+  for (double p = 250.0; p < 15000.0; p += 500.0) {
+    x.push_back(p);
+    v.push_back(20.0 + (static_cast<int>(p) / 500) % 7);  // varied, knots off the cells
+  }
+  return design::SpeedProfile(x, v);
+}
+
+// One vehicle driving from x0 to x1 with 30 pings 2 s apart ending at `end_t`.
+std::vector<Ping> Drive(const std::string& id, int lane, double x0, double x1,
+                        double mean_speed, double end_t) {
+  std::vector<Ping> out;
+  for (int k = 0; k < 30; ++k) {
+    Ping p;
+    p.vehicle_id = id;
+    p.lane = lane;
+    p.time_s = end_t - 2.0 * (29 - k);
+    p.position_m = x0 + (x1 - x0) * k / 29.0;
+    p.speed_mps = mean_speed + (k % 2 == 0 ? 1.0 : -1.0);  // mean is mean_speed
+    out.push_back(p);
+  }
+  return out;
+}
+
+TEST(FusionTest, WithoutPingsEveryLaneKeepsTheSegmentEstimate) {
+  const design::SpeedProfile seg = Segments();
+  std::vector<FusedLane> lanes;
+  const FusionStats st = FuseLanes(Corridor(), seg, {}, kNow, &lanes);
+  EXPECT_EQ(st.pings_used, 0u);
+  ASSERT_EQ(lanes.size(), 3u);
+  for (const auto& l : lanes) {
+    EXPECT_EQ(l.x, seg.x());
+    EXPECT_EQ(l.v, seg.v());
+    EXPECT_EQ(l.cells_overridden, 0u);
+  }
+}
+
+TEST(FusionTest, OverridesOnlyTheRightLaneAndSubSegment) {
+  const PlannerOptions o = Corridor();
+  const design::SpeedProfile seg = Segments();
+  // Lane label 2 (index 1), drove 5010 -> 5490 m: cells [5000, 5500).
+  const std::vector<Ping> pings = Drive("av7", 2, 5010.0, 5490.0, 9.0, kNow - 1.0);
+  std::vector<FusedLane> lanes;
+  const FusionStats st = FuseLanes(o, seg, pings, kNow, &lanes);
+  EXPECT_EQ(st.pings_used, 30u);
+  EXPECT_EQ(st.vehicles, 1u);
+  EXPECT_EQ(lanes[1].vehicles, 1u);
+  EXPECT_EQ(lanes[1].cells_overridden, 10u);
+  EXPECT_EQ(lanes[0].x, seg.x());
+  EXPECT_EQ(lanes[2].x, seg.x());
+  design::SpeedProfile fused(lanes[1].x, lanes[1].v);
+  for (double x = 0.0; x <= 15000.0; x += 5.0) {
+    if (x <= 5000.0 || x >= 5500.0) {
+      EXPECT_DOUBLE_EQ(fused(x), seg(x)) << "x = " << x;
+    } else if (x >= 5025.0 && x <= 5475.0) {
+      EXPECT_DOUBLE_EQ(fused(x), 9.0) << "x = " << x;  // mean of the vehicle's pings
+    }
+  }
+
+  // Through the planner: the same on the grid, and only lane 2 changes.
+  class ConstPolicy : public BufferPolicy {
+   public:
+    const std::vector<double>& obs_positions_m() const override { return off_; }
+    double rho_b_min() const override { return 0.1; }
+    double rho_b_max() const override { return 0.2; }
+    void Query(const float*, std::size_t b, double* r) override {
+      for (std::size_t i = 0; i < b; ++i) r[i] = 0.15;
+    }
+    std::string Describe() const override { return "const"; }
+    std::vector<double> off_{0.0};
+  };
+  SpeedPlanner sp(o, std::make_shared<ConstPolicy>());
+  TseSnapshot s;
+  s.time_s = kNow - 30.0;
+  s.position_m = seg.x();
+  s.speed_mps = seg.v();
+  const Plan plan = sp.Update(s, pings, kNow);
+  for (std::size_t i = 0; i < plan.grid_x.size(); ++i) {
+    const double x = plan.grid_x[i];
+    EXPECT_EQ(plan.lanes[0].fused_mps[i], plan.lanes[0].raw_mps[i]);
+    EXPECT_EQ(plan.lanes[2].fused_mps[i], plan.lanes[2].raw_mps[i]);
+    if (x > 5000.0 && x < 5500.0) {
+      EXPECT_DOUBLE_EQ(plan.lanes[1].fused_mps[i], 9.0) << "x = " << x;
+    } else {
+      EXPECT_DOUBLE_EQ(plan.lanes[1].fused_mps[i], plan.lanes[1].raw_mps[i]) << "x = " << x;
+    }
+  }
+  EXPECT_EQ(plan.lanes[1].fusion_vehicles, 1u);
+  EXPECT_EQ(plan.lanes[0].fusion_vehicles, 0u);
+  EXPECT_EQ(plan.lanes[0].smoothed_mps, plan.lanes[2].smoothed_mps);
+  EXPECT_NE(plan.lanes[1].smoothed_mps, plan.lanes[0].smoothed_mps);
+}
+
+TEST(FusionTest, FiltersWindowCorridorAndLanesAndAveragesOverlaps) {
+  const PlannerOptions o = Corridor();
+  const design::SpeedProfile seg = Segments();
+  std::vector<Ping> pings = Drive("a", 1, 1000.0, 1240.0, 10.0, kNow);
+  for (const Ping& p : Drive("b", 1, 1100.0, 1340.0, 20.0, kNow)) pings.push_back(p);
+  Ping old = pings[0];
+  old.time_s = kNow - 61.0;  // before the window
+  old.speed_mps = 50.0;
+  pings.push_back(old);
+  Ping future = pings[0];
+  future.time_s = kNow + 1.0;
+  pings.push_back(future);
+  Ping outside = pings[0];
+  outside.position_m = 15001.0;
+  pings.push_back(outside);
+  Ping lane9 = pings[0];
+  lane9.lane = 9;
+  pings.push_back(lane9);
+  std::vector<FusedLane> lanes;
+  const FusionStats st = FuseLanes(o, seg, pings, kNow, &lanes);
+  EXPECT_EQ(st.pings_used, 60u);
+  EXPECT_EQ(st.pings_outside_window, 2u);
+  EXPECT_EQ(st.pings_outside_corridor, 1u);
+  EXPECT_EQ(st.pings_unknown_lane, 1u);
+  EXPECT_EQ(st.vehicles, 2u);
+  design::SpeedProfile fused(lanes[0].x, lanes[0].v);
+  EXPECT_DOUBLE_EQ(fused(1025.0), 10.0);  // only a
+  EXPECT_DOUBLE_EQ(fused(1175.0), 15.0);  // a and b: mean of the two vehicle means
+  EXPECT_DOUBLE_EQ(fused(1325.0), 20.0);  // only b
+  EXPECT_EQ(lanes[0].cells_overridden, 7u);  // [1000, 1350)
+}
+
+TEST(FusionTest, VehicleChangingLanesContributesToEachLane) {
+  const design::SpeedProfile seg = Segments();
+  std::vector<Ping> pings = Drive("a", 1, 2000.0, 2200.0, 12.0, kNow);
+  for (std::size_t k = 15; k < pings.size(); ++k) pings[k].lane = 3;
+  std::vector<FusedLane> lanes;
+  FuseLanes(Corridor(), seg, pings, kNow, &lanes);
+  EXPECT_EQ(lanes[0].vehicles, 1u);
+  EXPECT_EQ(lanes[1].vehicles, 0u);
+  EXPECT_EQ(lanes[2].vehicles, 1u);
+}
+
+}  // namespace
+}  // namespace vsl::planner
