@@ -1,6 +1,9 @@
 #include "src/io/config.h"
 
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -62,10 +65,16 @@ Config& Config::operator=(Config&&) noexcept = default;
 Config::~Config() = default;
 
 Config Config::LoadFile(const std::string& path, const std::vector<std::string>& overrides) {
+  // A directory opens as an ifstream on Linux and then reads as empty (which would parse as
+  // an empty, valid TOML document), so it is rejected explicitly.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path + ": cannot read config file (is a directory)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read config file");
   std::stringstream ss;
   ss << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read config file (read error)");
   return FromString(ss.str(), path, overrides);
 }
 
@@ -88,11 +97,37 @@ Config Config::FromString(const std::string& text, const std::string& source_nam
     const std::string value = ov.substr(eq + 1);
     const auto parts = SplitDotted(key);
     toml::table* t = &c.impl_->table;
+    std::string prefix;
     for (size_t i = 0; i + 1 < parts.size(); ++i) {
+      prefix += (i ? "." : "") + parts[i];
+      // "zone[1]" addresses an element of an array of tables ([[road.zone]]), spelled as
+      // ConfigTable::Path() spells it.
+      std::string name = parts[i];
+      long index = -1;
+      if (const auto lb = name.find('['); lb != std::string::npos) {
+        char* end = nullptr;
+        const std::string digits = name.substr(lb + 1);
+        index = std::strtol(digits.c_str(), &end, 10);
+        if (lb == 0 || digits.empty() || !std::isdigit(static_cast<unsigned char>(digits[0])) ||
+            std::string(end) != "]")
+          throw InputError("--set '" + ov + "': bad index in '" + parts[i] + "'");
+        name = name.substr(0, lb);
+        toml::node* arr = t->get(name);
+        if (arr == nullptr || !arr->is_array_of_tables())
+          throw InputError("--set '" + ov + "': '" + name + "' is not an array of tables");
+        if (index >= static_cast<long>(arr->as_array()->size()))
+          throw InputError("--set '" + ov + "': '" + name + "' has " +
+                           std::to_string(arr->as_array()->size()) + " entries");
+        t = (*arr->as_array())[static_cast<size_t>(index)].as_table();
+        continue;
+      }
       toml::node* n = t->get(parts[i]);
       if (n == nullptr) {
+        // A table that only exists because of --set: errors about it must say "--set",
+        // not point into the file.
         t->insert(parts[i], toml::table{});
         n = t->get(parts[i]);
+        c.overridden_.insert(prefix);
       }
       if (!n->is_table())
         throw InputError("--set '" + ov + "': '" + parts[i] + "' is not a table");
@@ -107,6 +142,11 @@ Config Config::FromString(const std::string& text, const std::string& source_nam
       parsed = toml::table{};
       parsed.insert("v", value);
     }
+    // "k=1\nw=2" parses, but is not one value.
+    if (parsed.size() != 1 || parsed.get("v") == nullptr)
+      throw InputError("--set '" + ov + "': value is not a single TOML value");
+    if (parts.back().find('[') != std::string::npos)
+      throw InputError("--set '" + ov + "': set a whole array (key=[...]), not one element");
     t->insert_or_assign(parts.back(), *parsed.get("v"));
     c.overridden_.insert(key);
   }
@@ -122,6 +162,7 @@ void Config::CheckAllKeysUsed() const {
         for (const auto& [k, v] : t) {
           const std::string path = prefix.empty() ? std::string(k.str())
                                                   : prefix + "." + std::string(k.str());
+          if (prefix.empty() && ignored_.count(path)) continue;
           if (!used_.count(path)) {
             std::string where = overridden_.count(path) ? "--set" : source_;
             const std::string line = LineOf(v);
@@ -260,6 +301,8 @@ std::vector<ConfigTable> ConfigTable::GetTableArray(const std::string& key) cons
   const toml::node* n = AsNode(Node(key));
   std::vector<ConfigTable> out;
   if (n == nullptr) return out;
+  // toml++ does not count an empty array as an array of tables; "av = []" means none.
+  if (const toml::array* a = n->as_array(); a != nullptr && a->empty()) return out;
   if (!n->is_array_of_tables()) Fail(key, "expected an array of tables ([[" + Path(key) + "]])");
   const auto& arr = *n->as_array();
   for (size_t i = 0; i < arr.size(); ++i) {

@@ -58,7 +58,9 @@ class ConfigTable {
 class Config {
  public:
   // Parses a file, then applies "--set dotted.key=value" overrides (value parsed as a TOML
-  // value; bare words are taken as strings). Throws InputError on unreadable/invalid files.
+  // value; bare words are taken as strings; "road.zone[1].end_m=..." addresses an entry of
+  // an array of tables). Throws InputError on unreadable/invalid files and bad overrides.
+  // ConfigTables keep a pointer to their Config: take root() after the Config is in place.
   static Config LoadFile(const std::string& path, const std::vector<std::string>& overrides = {});
   static Config FromString(const std::string& text, const std::string& source_name,
                            const std::vector<std::string>& overrides = {});
@@ -69,6 +71,11 @@ class Config {
   ConfigTable root() const;
   // Throws InputError naming the first key (file:line) that no component read.
   void CheckAllKeysUsed() const;
+  // Top-level tables that this command does not read (e.g. `vsl evaluate` ignores [train]):
+  // CheckAllKeysUsed() skips them instead of calling their keys unknown.
+  void IgnoreTables(const std::vector<std::string>& tables) const {
+    for (const auto& t : tables) ignored_.insert(t);
+  }
   // Whole effective config (file + overrides) as TOML text, for HDF5 attributes and runs.
   std::string ToToml() const;
   const std::string& source_name() const { return source_; }
@@ -84,6 +91,7 @@ class Config {
   std::unique_ptr<Impl> impl_;
   std::set<std::string> overridden_;
   mutable std::set<std::string> used_;
+  mutable std::set<std::string> ignored_;
 };
 
 }  // namespace vsl::io
