@@ -31,7 +31,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
-find_package(PNG REQUIRED)
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)  # PNG figures (pngcairo driver)
 find_package(Torch REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -51,7 +51,7 @@ target_link_libraries(vsl_design PUBLIC vsl_model)
 
 vsl_library(vsl_io src/io)
 target_link_libraries(vsl_io PUBLIC vsl_model vsl_design PkgConfig::TOMLPP nlohmann_json::nlohmann_json
-  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} PNG::PNG)
+  ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} PkgConfig::PLPLOT)
 target_include_directories(vsl_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
 

@@ -1,13 +1,99 @@
-// `vsl bench`: placeholder until its implementation lands (returns exit 1).
+// `vsl bench simulator|env|planner`: throughput figures. Machine-readable key=value lines
+// (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=) plus one human line each.
+#include <CLI/CLI.hpp>
 #include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
 
+#include "src/io/config.h"
+#include "src/model/bench_simulator.h"
 #include "tools/commands.h"
+#if __has_include("envs/env_bench.h")
+#include "envs/env_bench.h"
+#define VSL_HAVE_ENV_BENCH 1
+#endif
+#if __has_include("src/planner/planner_bench.h")
+#include "src/planner/planner_bench.h"
+#define VSL_HAVE_PLANNER_BENCH 1
+#endif
 
 namespace vsl::tools {
 
-int RunBench(int, char**) {
-  std::fprintf(stderr, "vsl bench: not implemented yet\n");
-  return 1;
+int RunBench(int argc, char** argv) {
+  CLI::App app{"Throughput benchmarks (report ratios and rates, with the machine context)",
+               "vsl bench"};
+  app.require_subcommand(1);
+
+  model::SimBenchOptions sim;
+  auto* s = app.add_subcommand("simulator", "PDE-ODE road batch vs a bare Godunov loop");
+  s->add_option("--envs", sim.envs, "roads in the batch")->check(CLI::PositiveNumber);
+  s->add_option("--cells", sim.cells, "cells per road")->check(CLI::Range(2, 1 << 24));
+  s->add_option("--avs", sim.avs, "AVs per road")->check(CLI::NonNegativeNumber);
+  s->add_option("--seconds", sim.seconds, "simulated seconds per road")
+      ->check(CLI::PositiveNumber);
+  s->add_option("--threads", sim.threads, "0 = all cores")->check(CLI::NonNegativeNumber);
+
+  std::string env_config;
+  int env_envs = 64, env_threads = 0;
+  double env_seconds = 5.0;
+  std::vector<std::string> env_sets;
+  auto* e = app.add_subcommand("env", "vectorized environment steps per second");
+  e->add_option("--config", env_config, "environment config (TOML)")->required();
+  e->add_option("--envs", env_envs, "number of envs")->check(CLI::PositiveNumber);
+  e->add_option("--seconds", env_seconds, "wall-clock seconds to run")
+      ->check(CLI::PositiveNumber);
+  e->add_option("--threads", env_threads, "0 = all cores")->check(CLI::NonNegativeNumber);
+  e->add_option("--set", env_sets, "dotted.key=value override");
+
+  std::string plan_config = "configs/planner.toml";
+  double plan_seconds = 2.0;
+  auto* p = app.add_subcommand("planner", "one plan update (15 km, 3 lanes, fusion)");
+  p->add_option("--config", plan_config, "planner config (TOML)");
+  p->add_option("--seconds", plan_seconds, "wall-clock seconds to run")
+      ->check(CLI::PositiveNumber);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& err) {
+    return app.exit(err) == 0 ? 0 : 2;
+  }
+  const unsigned hw = std::thread::hardware_concurrency();
+  if (s->parsed()) {
+    const model::SimBenchResult r = model::BenchSimulator(sim);
+    std::printf("cell_updates_per_s=%.6g\n", r.cell_updates_per_s);
+    std::printf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s);
+    std::printf("# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads: "
+                "%.3g cell updates/s (bare Godunov loop %.3g, ratio %.2f)\n",
+                sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.cell_updates_per_s,
+                r.bare_cell_updates_per_s, r.cell_updates_per_s / r.bare_cell_updates_per_s);
+    return 0;
+  }
+  if (e->parsed()) {
+#ifdef VSL_HAVE_ENV_BENCH
+    io::Config cfg = io::Config::LoadFile(env_config, env_sets);
+    const double rate = envs::BenchEnvStepsPerSecond(cfg.root(), env_envs, env_seconds, env_threads);
+    std::printf("env_steps_per_s=%.6g\n", rate);
+    std::printf("# env: %s, %d envs, %u hw threads, threads=%d: %.3g env steps/s\n",
+                env_config.c_str(), env_envs, hw, env_threads, rate);
+    return 0;
+#else
+    std::fprintf(stderr, "vsl bench env: not built\n");
+    return 1;
+#endif
+  }
+  if (p->parsed()) {
+#ifdef VSL_HAVE_PLANNER_BENCH
+    const double ms = planner::BenchPlannerUpdateMs(plan_config, plan_seconds);
+    std::printf("plan_update_ms=%.6g\n", ms);
+    std::printf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n", ms);
+    return 0;
+#else
+    std::fprintf(stderr, "vsl bench planner: not built\n");
+    return 1;
+#endif
+  }
+  return 2;
 }
 
 }  // namespace vsl::tools

@@ -1,13 +1,366 @@
-// `vsl evaluate`: placeholder until its implementation lands (returns exit 1).
-#include <cstdio>
+// `vsl evaluate`: headless evaluation of a learned policy (--checkpoint or --policy) and of
+// the baselines (none | constant:<rho_b> | sweep) on an environment config. Prints one
+// machine-readable line per controller, writes E.h5 (per-episode fields + summary table)
+// and PNG figures: time-space heatmaps of speed and target speed per controller, and the
+// learning curve of the run directory when one is known.
+#include <unistd.h>
 
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "agents/export.h"
+#include "envs/env_factory.h"
+#include "envs/evaluation.h"
+#include "src/io/atomic_file.h"
+#include "src/io/config.h"
+#include "src/io/csv.h"
+#include "src/io/hdf5_io.h"
+#include "src/io/plot.h"
+#include "src/model/input_error.h"
+#include "src/planner/policy.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
+namespace {
 
-int RunEvaluate(int, char**) {
-  std::fprintf(stderr, "vsl evaluate: not implemented yet\n");
-  return 1;
+namespace fs = std::filesystem;
+
+// Replaces characters HDF5 paths and file names should not carry ("constant:0.12").
+std::string Slug(const std::string& name) {
+  std::string s = name;
+  for (char& c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
+      c = '_';
+  return s;
+}
+
+void WriteEpisodeGroup(io::H5File& f, const std::string& group, const envs::EpisodeFields& e,
+                       const envs::EpisodeSummary& s) {
+  const size_t frames = e.t_s.size(), cells = e.x_m.size(), avs = e.av_ids.size();
+  f.WriteDataset1D(group + "/x", e.x_m, "m");
+  f.WriteDataset1D(group + "/t", e.t_s, "s");
+  f.WriteDataset2D(group + "/density", e.density, frames, cells, "veh/m");
+  f.WriteDataset2D(group + "/speed", e.speed, frames, cells, "m/s");
+  f.WriteDataset2D(group + "/target_speed", e.target_speed, frames, cells, "m/s");
+  f.WriteDataset2D(group + "/av/position", e.av_position, frames, avs, "m");
+  f.WriteDataset2D(group + "/av/speed", e.av_speed, frames, avs, "m/s");
+  f.WriteInt64Dataset1D(group + "/av/id", e.av_ids, "");
+  f.WriteDataset1D(group + "/counts/inflow", e.cum_inflow, "veh");
+  f.WriteDataset1D(group + "/counts/outflow", e.cum_outflow, "veh");
+  f.WriteDataset1D(group + "/counts/queue", e.queue, "veh");
+  f.WriteDataset1D(group + "/throughput", e.throughput_veh_per_h, "veh/h");
+  f.WriteDataset1D(group + "/rho_b", e.rho_b, "veh/m");
+  f.WriteDoubleAttr(group, "throughput_veh_per_h", s.throughput_veh_per_h);
+  f.WriteDoubleAttr(group, "mean_speed_mps", s.mean_speed_mps);
+  f.WriteDoubleAttr(group, "speed_std_mps", s.speed_std_mps);
+  f.WriteDoubleAttr(group, "travel_time_h", s.travel_time_h);
+}
+
+// Transposes (frames, cells) into PLplot's (x = time, y = space) layout.
+void Heatmap(const std::string& path, const std::string& title, const envs::EpisodeFields& e,
+             const std::vector<double>& field, double vmax, bool with_avs) {
+  const int frames = e.frames(), cells = e.cells();
+  if (frames < 2 || cells < 1) return;
+  std::vector<double> v(static_cast<size_t>(frames) * cells);
+  for (int k = 0; k < frames; ++k)
+    for (int j = 0; j < cells; ++j) v[static_cast<size_t>(k) * cells + j] = field[k * cells + j];
+  io::HeatmapOptions opt;
+  opt.title = title;
+  opt.value_max = vmax;
+  std::vector<std::vector<double>> ox, oy;
+  if (with_avs) {
+    // At most ~20 trajectories: more hide the field underneath.
+    const size_t avs = e.av_ids.size();
+    const size_t stride = std::max<size_t>(1, (avs + 19) / 20);
+    for (size_t a = 0; a < avs; a += stride) {
+      std::vector<double> xs(frames), ys(frames);
+      for (int k = 0; k < frames; ++k) {
+        xs[k] = e.t_s[k] / 60.0;
+        ys[k] = e.av_position[k * avs + a] / 1000.0;
+      }
+      ox.push_back(std::move(xs));
+      oy.push_back(std::move(ys));
+    }
+  }
+  const double dx = cells > 1 ? e.x_m[1] - e.x_m[0] : 1.0;
+  opt.y_label = "position (km)";
+  io::WriteHeatmapPng(path, opt, v, frames, cells, e.t_s.front() / 60.0, e.t_s.back() / 60.0,
+                      (e.x_m.front() - 0.5 * dx) / 1000.0, (e.x_m.back() + 0.5 * dx) / 1000.0, ox,
+                      oy);
+}
+
+// metrics.csv of a run directory -> learning curve (recent return and eval return).
+bool LearningCurve(const std::string& run_dir, const std::string& out_png) {
+  const fs::path metrics = fs::path(run_dir) / "metrics.csv";
+  if (!fs::exists(metrics)) return false;
+  std::ifstream in(metrics);
+  std::string header;
+  if (!std::getline(in, header)) return false;
+  std::vector<std::string> cols;
+  {
+    std::stringstream ss(header);
+    std::string c;
+    while (std::getline(ss, c, ',')) cols.push_back(c);
+  }
+  auto col = [&](const std::string& name) {
+    return static_cast<int>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+  };
+  const int c_steps = col("steps"), c_ret = col("mean_return"), c_thr = col("throughput_veh_per_h");
+  io::LineSeries ret{"mean episode return (training)", {}, {}};
+  io::LineSeries thr{"throughput / 1000 (veh/h)", {}, {}};
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) f.push_back(c);
+    auto get = [&](int i) {
+      return i < static_cast<int>(f.size()) ? std::strtod(f[i].c_str(), nullptr) : NAN;
+    };
+    const double steps = get(c_steps);
+    if (c_ret < static_cast<int>(cols.size())) {
+      ret.x.push_back(steps);
+      ret.y.push_back(get(c_ret));
+    }
+    if (c_thr < static_cast<int>(cols.size())) {
+      thr.x.push_back(steps);
+      thr.y.push_back(get(c_thr) / 1000.0);
+    }
+  }
+  std::vector<io::LineSeries> series;
+  if (!ret.x.empty()) series.push_back(ret);
+  // Evaluation returns, if the trainer wrote them.
+  const fs::path eval = fs::path(run_dir) / "eval.csv";
+  if (fs::exists(eval)) {
+    std::ifstream ein(eval);
+    std::string h;
+    std::getline(ein, h);
+    std::vector<std::string> ec;
+    std::stringstream hs(h);
+    std::string c;
+    while (std::getline(hs, c, ',')) ec.push_back(c);
+    const int es = static_cast<int>(std::find(ec.begin(), ec.end(), "steps") - ec.begin());
+    int er = static_cast<int>(std::find(ec.begin(), ec.end(), "mean_return") - ec.begin());
+    if (er == static_cast<int>(ec.size()))
+      er = static_cast<int>(std::find(ec.begin(), ec.end(), "eval_return") - ec.begin());
+    io::LineSeries evs{"mean episode return (deterministic evaluation)", {}, {}};
+    while (std::getline(ein, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      while (std::getline(ss, c, ',')) f.push_back(c);
+      if (es < static_cast<int>(f.size()) && er < static_cast<int>(f.size())) {
+        evs.x.push_back(std::strtod(f[es].c_str(), nullptr));
+        evs.y.push_back(std::strtod(f[er].c_str(), nullptr));
+      }
+    }
+    if (!evs.x.empty()) series.push_back(evs);
+  }
+  if (series.empty()) return false;
+  io::LinePlotOptions opt;
+  opt.title = "learning curve: " + run_dir;
+  opt.x_label = "environment steps";
+  opt.y_label = "episode return";
+  io::WriteLinePlotPng(out_png, opt, series);
+  return true;
+}
+
+}  // namespace
+
+int RunEvaluate(int argc, char** argv) {
+  CLI::App app{"Evaluate a policy and baselines headless on an environment config",
+               "vsl evaluate"};
+  std::string config_path, checkpoint, policy_path, out, figures_dir, run_dir;
+  std::vector<std::string> sets, baselines;
+  int episodes = 4, threads = 0, sweep_points = 0;
+  uint64_t seed = 12345;
+  bool no_figures = false;
+  app.add_option("--config", config_path, "environment config (TOML)")->required();
+  app.add_option("--set", sets, "dotted.key=value override");
+  auto* ck = app.add_option("--checkpoint", checkpoint, "training checkpoint (.pt) or run dir");
+  auto* po = app.add_option("--policy", policy_path, "exported TorchScript policy (.pt)");
+  ck->excludes(po);
+  app.add_option("--baseline", baselines,
+                 "none | constant:<rho_b> | sweep (repeatable; default with a policy: none, "
+                 "sweep; without: none)");
+  app.add_option("--episodes", episodes, "episodes per controller")->check(CLI::Range(1, 4096));
+  app.add_option("--seed", seed, "episode k uses seed + k (same for every controller)");
+  app.add_option("--threads", threads, "0 = all cores")->check(CLI::NonNegativeNumber);
+  app.add_option("--sweep-points", sweep_points, "constants in a sweep (default eval.sweep_points)");
+  app.add_option("--out", out, "output HDF5 file")->required();
+  app.add_option("--figures", figures_dir, "directory for PNG figures (default: next to --out)");
+  app.add_option("--run-dir", run_dir, "training run directory for the learning curve");
+  app.add_flag("--no-figures", no_figures, "skip the PNG figures");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& err) {
+    return app.exit(err) == 0 ? 0 : 2;
+  }
+
+  io::Config cfg = io::Config::LoadFile(config_path, sets);
+  const envs::EnvConfig env_cfg = envs::ParseEnvConfig(cfg.root());
+  int cfg_sweep = 7;
+  if (auto ev = cfg.root().GetTable("eval")) {
+    cfg_sweep = static_cast<int>(ev->GetInt("sweep_points", cfg_sweep));
+    if (cfg_sweep < 2) ev->Fail("sweep_points", "must be >= 2");
+  }
+  if (sweep_points == 0) sweep_points = cfg_sweep;
+  if (sweep_points < 2) throw InputError("--sweep-points: must be >= 2");
+  cfg.IgnoreTables({"train", "agent", "output"});
+  cfg.CheckAllKeysUsed();
+
+  // Controllers: baselines first, then the learned policy.
+  std::vector<envs::ControllerSpec> specs;
+  const bool have_policy = !checkpoint.empty() || !policy_path.empty();
+  if (baselines.empty()) baselines = have_policy ? std::vector<std::string>{"none", "sweep"}
+                                                 : std::vector<std::string>{"none"};
+  for (const auto& b : baselines) specs.push_back(envs::ParseControllerSpec(b, "--baseline"));
+
+  std::unique_ptr<planner::TorchPolicy> policy;
+  std::string policy_source;
+  if (!checkpoint.empty()) {
+    // Evaluate exactly what would be deployed: export to TorchScript, load it back.
+    const std::string ckpt = agents::ResolveCheckpointPath(checkpoint);
+    if (run_dir.empty()) run_dir = fs::path(ckpt).parent_path().string();
+    const std::string tmp = (fs::temp_directory_path() /
+                             ("vsl_eval_policy_" + std::to_string(::getpid()) + ".pt")).string();
+    agents::TorchScriptExporter().Export(agents::LoadExportInput(ckpt, "vsl evaluate"), tmp);
+    try {
+      policy = planner::TorchPolicy::Load(tmp);
+    } catch (...) {
+      std::remove(tmp.c_str());
+      throw;
+    }
+    std::remove(tmp.c_str());
+    policy_source = ckpt;
+  } else if (!policy_path.empty()) {
+    policy = planner::TorchPolicy::Load(policy_path);
+    policy_source = policy_path;
+  }
+  if (policy) {
+    planner::TorchPolicy::SetThreads(1);
+    const auto& pos = policy->obs_positions_m();
+    const auto& want = env_cfg.observation.offsets_m;
+    bool same = pos.size() == want.size();
+    for (size_t i = 0; same && i < pos.size(); ++i) same = std::abs(pos[i] - want[i]) < 1e-6;
+    if (!same)
+      throw InputError(policy_source + ": policy observation offsets (" +
+                       std::to_string(pos.size()) +
+                       " points) do not match observation.offsets_m of " + config_path);
+  }
+
+  io::CheckOutputPathWritable(out, "--out");
+  std::vector<envs::EvalResult> results;
+  for (const auto& spec : specs) {
+    auto rs = envs::RunBaseline(env_cfg, spec, sweep_points, episodes, seed, threads, true);
+    for (auto& r : rs) {
+      std::printf("%s\n", envs::FormatEvalLine(r).c_str());
+      std::fflush(stdout);
+      results.push_back(std::move(r));
+    }
+  }
+  if (policy) {
+    std::vector<double> buf;
+    envs::Controller ctl = [&](const std::vector<float>& obs, int n, int, std::vector<float>* a) {
+      buf.resize(n);
+      policy->Query(obs.data(), static_cast<size_t>(n), buf.data());
+      a->resize(n);
+      for (int i = 0; i < n; ++i) (*a)[i] = static_cast<float>(buf[i]);
+    };
+    auto r = envs::RunEpisodes(env_cfg, "policy", &ctl, episodes, seed, threads, true);
+    std::printf("%s\n", envs::FormatEvalLine(r).c_str());
+    results.push_back(std::move(r));
+  }
+
+  // Summary vs `none` and the best constant, when both were run.
+  const envs::EvalResult* none = nullptr;
+  const envs::EvalResult* best_const = nullptr;
+  const envs::EvalResult* pol = nullptr;
+  for (const auto& r : results) {
+    if (r.controller == "none") none = &r;
+    if (r.controller.rfind("constant:", 0) == 0 &&
+        (!best_const || r.throughput_veh_per_h > best_const->throughput_veh_per_h))
+      best_const = &r;
+    if (r.controller == "policy") pol = &r;
+  }
+  if (none && best_const)
+    std::printf("# best constant %s: throughput %+.2f%% vs none, speed std %+.2f%%\n",
+                best_const->controller.c_str(),
+                100.0 * (best_const->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
+                100.0 * (best_const->speed_std_mps / none->speed_std_mps - 1.0));
+  if (pol && none)
+    std::printf("# policy: throughput %+.2f%% vs none%s\n",
+                100.0 * (pol->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
+                best_const ? (", " + std::to_string(100.0 * pol->throughput_veh_per_h /
+                                                    best_const->throughput_veh_per_h) +
+                              "% of the best constant")
+                                 .c_str()
+                           : "");
+
+  // HDF5: /<controller>/episode_<k>/..., /summary table, root attributes.
+  {
+    io::AtomicOutput guard(out);
+    io::H5File f = io::H5File::Create(guard.temp_path());
+    io::WriteRootAttributes(f, cfg.ToToml());
+    io::H5Table table;
+    table.columns = {"controller_index", "throughput_veh_per_h", "mean_speed_mps",
+                     "speed_std_mps", "travel_time_h", "queue_veh_h", "episode_return"};
+    std::string names;
+    for (size_t c = 0; c < results.size(); ++c) {
+      const auto& r = results[c];
+      const std::string g = "/" + Slug(r.controller);
+      f.CreateGroup(g);
+      f.WriteStringAttr(g, "controller", r.controller);
+      for (size_t k = 0; k < r.fields.size(); ++k)
+        WriteEpisodeGroup(f, g + "/episode_" + std::to_string(k), r.fields[k], r.episodes[k]);
+      table.rows.push_back({static_cast<double>(c), r.throughput_veh_per_h, r.mean_speed_mps,
+                            r.speed_std_mps, r.travel_time_h, r.queue_veh_h, r.episode_return});
+      names += (c ? "," : "") + r.controller;
+    }
+    f.WriteTable("/summary", table);
+    f.WriteStringAttr("/summary", "controllers", names);
+    if (!policy_source.empty()) f.WriteStringAttr("/", "policy", policy_source);
+    f.Close();
+    guard.Commit();
+  }
+
+  if (!no_figures) {
+    fs::path dir = figures_dir.empty() ? fs::path(out).parent_path() : fs::path(figures_dir);
+    if (dir.empty()) dir = ".";
+    fs::create_directories(dir);
+    const std::string stem = fs::path(out).stem().string();
+    int written = 0;
+    for (const auto& r : results) {
+      if (r.fields.empty()) continue;
+      const auto& e = r.fields.front();
+      const std::string base = (dir / (stem + "_" + Slug(r.controller))).string();
+      const double vmax = env_cfg.road.speed_limit_mps;
+      Heatmap(base + "_speed.png", "speed, " + r.controller + " (episode 0; AVs in black)", e,
+              e.speed, vmax, true);
+      bool any_target = false;
+      for (double v : e.target_speed) any_target = any_target || std::isfinite(v);
+      if (any_target) {
+        std::vector<double> tgt = e.target_speed;
+        for (double& v : tgt)
+          if (!std::isfinite(v)) v = vmax;  // no target: shown as the speed limit
+        Heatmap(base + "_target_speed.png", "target speed, " + r.controller + " (episode 0)",
+                e, tgt, vmax, false);
+        ++written;
+      }
+      ++written;
+    }
+    if (!run_dir.empty() && LearningCurve(run_dir, (dir / (stem + "_learning_curve.png")).string()))
+      ++written;
+    std::printf("# wrote %s and %d figures in %s\n", out.c_str(), written, dir.string().c_str());
+  }
+  return 0;
 }
 
 }  // namespace vsl::tools

@@ -1,13 +1,71 @@
-// `vsl train`: placeholder until its implementation lands (returns exit 1).
-#include <cstdio>
+// `vsl train --config F [--set k=v]... | --resume RUN_DIR`: trains an actor-critic policy
+// (agents/trainer.h). With --resume the run directory's config.toml is the config.
+// Exit codes (DESIGN.md section 4): 0 done or stopped cleanly by SIGINT/SIGTERM (checkpoint
+// written), 2 bad input, 1 runtime failure (including a diverged run).
+#include <CLI/CLI.hpp>
 
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "agents/trainer.h"
+#include "src/io/config.h"
+#include "src/model/input_error.h"
 #include "tools/commands.h"
+
+#if __has_include("envs/env_factory.h")
+#include "envs/env_factory.h"
+#define VSL_HAVE_ENV_FACTORY 1
+#endif
 
 namespace vsl::tools {
 
-int RunTrain(int, char**) {
-  std::fprintf(stderr, "vsl train: not implemented yet\n");
+int RunTrain(int argc, char** argv) {
+  CLI::App app{"Train an actor-critic policy (A2C / PPO) on the traffic environment.", "vsl train"};
+  std::string config_path, resume_dir;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  app.add_option("--config", config_path, "TOML config: environment tables + [train], [agent], [output]");
+  app.add_option("--set", sets, "override a config key, dotted.key=value (repeatable)")
+      ->allow_extra_args(false);
+  app.add_option("--resume", resume_dir,
+                 "continue the run in RUN_DIR from its newest checkpoint (uses RUN_DIR/config.toml)");
+  app.add_flag("--quiet", quiet, "no progress lines");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  const bool resume = !resume_dir.empty();
+  if (resume && (!config_path.empty() || !sets.empty()))
+    throw InputError("--resume takes the config from RUN_DIR/config.toml; drop --config/--set");
+  if (!resume && config_path.empty()) throw InputError("--config FILE (or --resume RUN_DIR) is required");
+  if (resume) {
+    config_path = (std::filesystem::path(resume_dir) / "config.toml").string();
+    if (!std::filesystem::exists(config_path))
+      throw InputError("--resume '" + resume_dir + "': no config.toml (not a run directory)");
+  }
+  const io::Config config = io::Config::LoadFile(config_path, sets);
+  agents::TrainSetup setup = agents::TrainSetupFromConfig(config.root(), config.ToToml());
+  if (resume) setup.output.run_dir = resume_dir;  // the directory may have been moved
+  setup.progress = !quiet;
+#ifndef VSL_HAVE_ENV_FACTORY
+  std::fprintf(stderr, "vsl train: this build has no traffic environment (envs/env_factory.h)\n");
   return 1;
+#else
+  // The real env is seeded through VecEnv::Reset(seed) (env i: seed + i).
+  agents::VecEnvFactory make_env = [&config](int num_envs, uint64_t, int threads) {
+    return envs::MakeVecEnv(config.root(), num_envs, threads);
+  };
+  agents::Trainer trainer(setup, make_env);
+  config.CheckAllKeysUsed();  // every table has been read by now: reject unknown keys
+  agents::InstallStopSignalHandlers();
+  const agents::TrainOutcome out = trainer.Run(resume);
+  std::fprintf(out.status == agents::TrainStatus::kDiverged ? stderr : stdout, "vsl train: %s\n",
+               out.message.c_str());
+  return out.exit_code();
+#endif
 }
 
 }  // namespace vsl::tools

@@ -1,0 +1,102 @@
+#include "agents/export.h"
+
+#include <torch/script.h>
+
+#include <filesystem>
+#include <sstream>
+
+#include "agents/checkpoint.h"
+#include "agents/policy.h"
+#include "agents/trainer.h"
+#include "src/io/atomic_file.h"
+#include "src/model/input_error.h"
+
+namespace vsl::agents {
+namespace {
+
+torch::Tensor Frozen(const torch::Tensor& t) { return t.detach().clone().contiguous(); }
+
+// TorchScript source of forward(); the arithmetic mirrors ActorCriticImpl::NormalizeObs,
+// ActionMean and Squash operation by operation so the outputs agree to float rounding.
+std::string ForwardSource(const ActorCriticImpl& p) {
+  const bool tanh = p.options().activation == "tanh";
+  std::ostringstream s;
+  s << "def forward(self, obs: Tensor) -> Tensor:\n"
+    << "    assert obs.dim() == 2 and obs.size(1) == self.obs_mean.size(0), "
+       "'obs must be [B, obs_dim]'\n"
+    << "    x = torch.clamp((obs.float() - self.obs_mean) / self.obs_std, -self.obs_clip, "
+       "self.obs_clip)\n";
+  for (size_t k = 0; k < p.actor_layers().size(); ++k) {
+    s << "    x = torch." << (tanh ? "tanh" : "relu") << "(torch.linear(x, self.actor_l" << k
+      << "_weight, self.actor_l" << k << "_bias))\n";
+  }
+  s << "    u = torch.linear(x, self.mean_head_weight, self.mean_head_bias)\n"
+    << "    half = 0.5 * (self.rho_b_max - self.rho_b_min)\n"
+    << "    a = self.rho_b_min + half * (torch.tanh(u) + 1.0)\n"
+    << "    return torch.clamp(a, self.rho_b_min, self.rho_b_max)\n";
+  return s.str();
+}
+
+}  // namespace
+
+void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_path) {
+  if (!in.policy) throw std::invalid_argument("TorchScriptExporter: no policy");
+  const ActorCriticImpl& p = *in.policy;
+  if (static_cast<int>(in.obs_positions_m.size()) != p.obs_dim())
+    throw InputError("export: obs_positions_m has " + std::to_string(in.obs_positions_m.size()) +
+                     " entries, the policy takes " + std::to_string(p.obs_dim()));
+  if (!(in.rho_b_max > in.rho_b_min))
+    throw InputError("export: rho_b_max must be > rho_b_min");
+  torch::NoGradGuard no_grad;
+  torch::jit::Module m("VslPolicy");
+  for (size_t k = 0; k < p.actor_layers().size(); ++k) {
+    const auto& l = p.actor_layers()[k];
+    m.register_parameter("actor_l" + std::to_string(k) + "_weight", Frozen(l->weight), false);
+    m.register_parameter("actor_l" + std::to_string(k) + "_bias", Frozen(l->bias), false);
+  }
+  m.register_parameter("mean_head_weight", Frozen(p.mean_head()->weight), false);
+  m.register_parameter("mean_head_bias", Frozen(p.mean_head()->bias), false);
+  m.register_buffer("obs_mean", Frozen(p.obs_rms()->mean_f32()));
+  m.register_buffer("obs_std", Frozen(p.obs_rms()->std_f32()));
+  torch::Tensor positions = torch::empty({static_cast<int64_t>(in.obs_positions_m.size())},
+                                         torch::kFloat64);
+  std::copy(in.obs_positions_m.begin(), in.obs_positions_m.end(), positions.data_ptr<double>());
+  m.register_attribute("format_version", c10::IntType::get(), c10::IValue(kPolicyFormatVersion));
+  m.register_attribute("obs_positions_m", c10::TensorType::get(), positions);
+  m.register_attribute("rho_b_min", c10::FloatType::get(), c10::IValue(in.rho_b_min));
+  m.register_attribute("rho_b_max", c10::FloatType::get(), c10::IValue(in.rho_b_max));
+  m.register_attribute("obs_clip", c10::FloatType::get(), c10::IValue(p.options().obs_clip));
+  m.register_attribute("config", c10::StringType::get(), c10::IValue(in.config));
+  m.register_attribute("created_by", c10::StringType::get(), c10::IValue(in.created_by));
+  m.define(ForwardSource(p));
+  m.eval();
+  std::ostringstream os(std::ios::binary);
+  m.save(os);
+  io::WriteFileAtomic(out_path, os.str());
+}
+
+std::string ResolveCheckpointPath(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(path, ec)) return path;
+  const fs::path best = fs::path(path) / "best.pt";
+  if (fs::exists(best, ec)) return best.string();
+  const std::string latest = Trainer::LatestCheckpoint(path);
+  if (latest.empty())
+    throw InputError("--checkpoint '" + path + "': run directory holds no best.pt or ckpt_*.pt");
+  return latest;
+}
+
+ExportInput LoadExportInput(const std::string& checkpoint_path, const std::string& created_by) {
+  CheckpointReader reader(checkpoint_path);
+  ExportInput in;
+  in.policy = reader.MakePolicy().ptr();
+  in.obs_positions_m = reader.arch().obs_positions_m;
+  in.rho_b_min = reader.arch().action_low;
+  in.rho_b_max = reader.arch().action_high;
+  in.config = reader.state().config_text;
+  in.created_by = created_by;
+  return in;
+}
+
+}  // namespace vsl::agents

@@ -1,0 +1,104 @@
+// The training loop (DESIGN.md section 4, `vsl train`). No LibTorch in this header, so the
+// command line that includes it stays a light translation unit.
+//
+// Run directory (output.run_dir):
+//   config.toml   the effective config (file + --set overrides)
+//   metrics.csv   one row per update: update, steps, episodes, mean_return (mean of the last
+//                 kRecentEpisodes episode returns, nan before the first), mean_throughput_
+//                 veh_per_h (mean over the rollout's env steps), policy_loss, value_loss,
+//                 entropy, approx_kl, clip_fraction, grad_norm, lr, steps_per_s, wall_s
+//   eval.csv      one row per evaluation: update, steps, episodes, mean_return, std_return,
+//                 min_return, max_return, mean_throughput_veh_per_h
+//   ckpt_<update>.pt  the last train.keep_checkpoints checkpoints (checkpoint.h), written
+//                 every train.checkpoint_every_updates updates, at the end, and on a stop
+//   best.pt       the checkpoint with the best mean evaluation return so far
+//
+// Evaluation: the deterministic policy (squashed mean) on separate eval envs, one episode per
+// env, all reset with the same seed (train.seed + kEvalSeedOffset) so evaluations compare the
+// same scenarios; it reads the policy only and never touches the training RNGs or env.
+//
+// Exact resume: the checkpoint holds the weights, Adam state, normalizer, both torch RNG
+// states, the env state bytes, the current observations, the episode statistics and the
+// counters, so Run(resume = true) continues exactly where the checkpoint left off; rows of
+// metrics.csv / eval.csv written after that checkpoint are dropped on resume.
+//
+// Stop (SIGINT/SIGTERM via InstallStopSignalHandlers): the loop checks the flag between
+// updates, writes a checkpoint and returns kInterrupted. A second signal kills the process.
+// Divergence: a non-finite loss, gradient or parameter stops the run with kDiverged; no
+// checkpoint is written after the last good one.
+#ifndef VSL_AGENTS_TRAINER_H_
+#define VSL_AGENTS_TRAINER_H_
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "agents/options.h"
+#include "envs/vec_env.h"
+
+namespace vsl::agents {
+
+// Builds a vector env of num_envs environments; env i of Reset(seed) uses seed + i. The
+// command line binds it to MakeVecEnv(root config, ...) (envs/env_factory.h).
+using VecEnvFactory =
+    std::function<std::unique_ptr<envs::VecEnv>(int num_envs, uint64_t seed, int threads)>;
+
+constexpr uint64_t kEvalSeedOffset = 1000003;  // eval env seeds: train.seed + this
+constexpr int kRecentEpisodes = 100;           // window of mean_return
+
+struct TrainSetup {
+  TrainOptions train;
+  PolicyOptions agent;
+  OutputOptions output;
+  std::string config_text;  // the effective TOML, stored in config.toml and checkpoints
+  bool progress = true;     // progress lines on stdout
+};
+
+// Reads [train], [agent] and [output] from a config (does not check for unknown keys).
+TrainSetup TrainSetupFromConfig(const io::ConfigTable& root, const std::string& config_text);
+
+enum class TrainStatus { kCompleted, kInterrupted, kDiverged };
+
+struct TrainOutcome {
+  TrainStatus status = TrainStatus::kCompleted;
+  int64_t updates = 0, steps = 0, episodes = 0;
+  std::string last_checkpoint;  // path of the last checkpoint written (or loaded)
+  std::string message;
+  int exit_code() const { return status == TrainStatus::kDiverged ? 1 : 0; }
+};
+
+// Async-signal-safe stop flag.
+void InstallStopSignalHandlers();  // SIGINT, SIGTERM -> RequestStop; second signal: default
+void RequestStop();
+bool StopRequested();
+void ClearStopRequest();
+
+class Trainer {
+ public:
+  // Builds the training env (and the eval env when train.eval_every_updates > 0), the
+  // network and the optimizer; touches no file. Throws vsl::InputError on bad options or an
+  // env whose spec does not fit.
+  Trainer(TrainSetup setup, VecEnvFactory make_env);
+  ~Trainer();
+  Trainer(const Trainer&) = delete;
+  Trainer& operator=(const Trainer&) = delete;
+
+  // resume = false: a new run; the run dir must not hold a run yet (InputError).
+  // resume = true: continues from the newest ckpt_<update>.pt in the run dir.
+  TrainOutcome Run(bool resume);
+
+  // Called after every completed update (tests use it to send a signal mid-run).
+  void set_update_callback(std::function<void(int64_t update)> cb);
+
+  // Newest ckpt_<update>.pt in run_dir, "" if none.
+  static std::string LatestCheckpoint(const std::string& run_dir);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace vsl::agents
+
+#endif  // VSL_AGENTS_TRAINER_H_

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The main job (README): install what is needed, build the `vsl` binary, train the default
+# policy on configs/default.toml, export it as TorchScript, and evaluate it against the
+# baselines (no control, and a sweep of constant rho_b), printing the table.
+#   scripts/main_job.sh [--set dotted.key=value ...]   (overrides go to `vsl train`)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh build vsl
+RUN_DIR="checkpoints/default"
+CONFIG="configs/default.toml"
+start=$(date +%s)
+build/vsl train --config "$CONFIG" --set output.run_dir="\"$RUN_DIR\"" "$@"
+trained=$(date +%s)
+build/vsl export --checkpoint "$RUN_DIR" --out "$RUN_DIR/policy.pt"
+build/vsl evaluate --config "$CONFIG" --policy "$RUN_DIR/policy.pt" --run-dir "$RUN_DIR" \
+  --baseline none --baseline sweep --episodes 8 --seed 1000 \
+  --out "$RUN_DIR/evaluation.h5" --figures "$RUN_DIR/figures"
+end=$(date +%s)
+echo "# main job: training $((trained - start)) s, export + evaluation $((end - trained)) s"

@@ -1,0 +1,154 @@
+// Options: defaults, config parsing, Validate() error paths naming the key, lr schedule.
+#include "agents/options.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <string>
+
+#include "src/io/config.h"
+#include "src/model/input_error.h"
+
+namespace vsl::agents {
+namespace {
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Options, DefaultsAreValid) {
+  EXPECT_NO_THROW(PolicyOptions().Validate());
+  EXPECT_NO_THROW(TrainOptions().Validate());
+  EXPECT_NO_THROW(OutputOptions().Validate());
+}
+
+TEST(Options, ParsesConfigAndRecordsKeys) {
+  const auto cfg = io::Config::FromString(R"(
+[train]
+algorithm = "a2c"
+num_envs = 4
+n_steps = 1
+gae_lambda = 0.0
+learning_rate = 1e-3
+lr_schedule = "cosine"
+seed = 7
+[agent]
+hidden_sizes = [32, 16]
+activation = "relu"
+shared_trunk = true
+[output]
+run_dir = "checkpoints/x"
+)",
+                                          "t.toml");
+  const TrainOptions t = TrainOptions::FromConfig(cfg.root());
+  const PolicyOptions p = PolicyOptions::FromConfig(cfg.root());
+  const OutputOptions o = OutputOptions::FromConfig(cfg.root());
+  EXPECT_EQ(t.algorithm, "a2c");
+  EXPECT_EQ(t.num_envs, 4);
+  EXPECT_EQ(t.n_steps, 1);
+  EXPECT_EQ(t.seed, 7u);
+  EXPECT_EQ(t.lr_schedule, "cosine");
+  EXPECT_EQ(p.hidden_sizes, (std::vector<int>{32, 16}));
+  EXPECT_EQ(p.activation, "relu");
+  EXPECT_TRUE(p.shared_trunk);
+  EXPECT_EQ(o.run_dir, "checkpoints/x");
+  EXPECT_NO_THROW(cfg.CheckAllKeysUsed());
+}
+
+TEST(Options, ConfigErrorsNameFileLineAndKey) {
+  const auto cfg = io::Config::FromString("[train]\ngamma = 1.5\n", "t.toml");
+  const std::string e = ErrorOf([&] { TrainOptions::FromConfig(cfg.root()); });
+  EXPECT_NE(e.find("t.toml:2"), std::string::npos) << e;
+  EXPECT_NE(e.find("train.gamma"), std::string::npos) << e;
+
+  const auto cfg2 = io::Config::FromString("[agent]\nactivation = \"gelu\"\n", "a.toml");
+  const std::string e2 = ErrorOf([&] { PolicyOptions::FromConfig(cfg2.root()); });
+  EXPECT_NE(e2.find("agent.activation"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("gelu"), std::string::npos) << e2;
+
+  const auto cfg3 = io::Config::FromString("[agent]\nhidden_sizes = [64, 2.5]\n", "a.toml");
+  EXPECT_NE(ErrorOf([&] { PolicyOptions::FromConfig(cfg3.root()); }).find("agent.hidden_sizes"),
+            std::string::npos);
+
+  const auto cfg4 = io::Config::FromString("[train]\nnum_envs = 0\n", "a.toml");
+  EXPECT_NE(ErrorOf([&] { TrainOptions::FromConfig(cfg4.root()); }).find("train.num_envs"),
+            std::string::npos);
+}
+
+TEST(Options, ValidateNamesTheKey) {
+  struct Case {
+    std::function<void(TrainOptions&)> set;
+    const char* key;
+  };
+  const Case cases[] = {
+      {[](TrainOptions& o) { o.algorithm = "sac"; }, "train.algorithm"},
+      {[](TrainOptions& o) { o.total_steps = 0; }, "train.total_steps"},
+      {[](TrainOptions& o) { o.gamma = -0.1; }, "train.gamma"},
+      {[](TrainOptions& o) { o.gae_lambda = 2; }, "train.gae_lambda"},
+      {[](TrainOptions& o) { o.learning_rate = 0; }, "train.learning_rate"},
+      {[](TrainOptions& o) { o.lr_schedule = "step"; }, "train.lr_schedule"},
+      {[](TrainOptions& o) { o.ent_coef = -1; }, "train.ent_coef"},
+      {[](TrainOptions& o) { o.max_grad_norm = -1; }, "train.max_grad_norm"},
+      {[](TrainOptions& o) { o.minibatches = 3; }, "train.minibatches"},  // 512 % 3 != 0
+      {[](TrainOptions& o) { o.clip_range = 0; }, "train.clip_range"},
+      {[](TrainOptions& o) { o.threads = 0; }, "train.threads"},
+      {[](TrainOptions& o) { o.keep_checkpoints = 0; }, "train.keep_checkpoints"},
+      {[](TrainOptions& o) { o.eval_episodes = 0; }, "train.eval_episodes"},
+  };
+  for (const Case& c : cases) {
+    TrainOptions o;
+    c.set(o);
+    const std::string e = ErrorOf([&] { o.Validate(); });
+    EXPECT_NE(e.find(c.key), std::string::npos) << c.key << ": '" << e << "'";
+  }
+  PolicyOptions p;
+  p.obs_clip = 0;
+  EXPECT_NE(ErrorOf([&] { p.Validate(); }).find("agent.obs_clip"), std::string::npos);
+  p = PolicyOptions();
+  p.hidden_sizes = {0};
+  EXPECT_NE(ErrorOf([&] { p.Validate(); }).find("agent.hidden_sizes"), std::string::npos);
+  OutputOptions out;
+  out.run_dir = "";
+  EXPECT_NE(ErrorOf([&] { out.Validate(); }).find("output.run_dir"), std::string::npos);
+}
+
+TEST(Options, MinibatchesNeedNotDivideForA2c) {
+  TrainOptions o;
+  o.algorithm = "a2c";
+  o.minibatches = 3;
+  EXPECT_NO_THROW(o.Validate());
+}
+
+TEST(LearningRate, WarmupThenLinearOrCosineDecay) {
+  TrainOptions o;
+  o.num_envs = 1;
+  o.n_steps = 1;
+  o.total_steps = 11;  // 11 updates
+  o.learning_rate = 1.0;
+  o.warmup_updates = 2;
+  o.lr_final_fraction = 0.1;
+  o.lr_schedule = "linear";
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 0), 0.5);
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 1), 1.0);
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 2), 1.0);    // first of 9 decay updates
+  EXPECT_NEAR(LearningRateAt(o, 5), 0.7, 1e-12);   // p = 3/9: 1 - 0.9 / 3
+  EXPECT_NEAR(LearningRateAt(o, 10), 0.2, 1e-12);  // last update, p = 8/9: not yet 0.1
+  o.lr_schedule = "cosine";
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 2), 1.0);
+  EXPECT_NEAR(LearningRateAt(o, 5), 0.1 + 0.45 * 1.5, 1e-12);  // cos(pi / 3) = 0.5
+  EXPECT_NEAR(LearningRateAt(o, 10), 0.1 + 0.45 * (1 + std::cos(8 * 3.14159265358979 / 9)),
+              1e-9);
+  EXPECT_GT(LearningRateAt(o, 10), 0.1);
+  o.lr_schedule = "constant";
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 10), 1.0);
+  EXPECT_EQ(o.total_updates(), 11);
+}
+
+}  // namespace
+}  // namespace vsl::agents
