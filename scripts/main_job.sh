@@ -6,7 +6,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh build vsl
-RUN_DIR="checkpoints/default"
+# A fresh run directory per run (the trainer never overwrites one; `vsl train --resume DIR`
+# continues it). The shipped policy is checkpoints/default/policy.pt, made by this script.
+RUN_DIR="${VSL_RUN_DIR:-checkpoints/runs/default-$(date +%Y%m%d-%H%M%S)}"
 CONFIG="configs/default.toml"
 start=$(date +%s)
 build/vsl train --config "$CONFIG" --set output.run_dir="\"$RUN_DIR\"" "$@"
@@ -16,4 +18,5 @@ build/vsl evaluate --config "$CONFIG" --policy "$RUN_DIR/policy.pt" --run-dir "$
   --baseline none --baseline sweep --episodes 8 --seed 1000 \
   --out "$RUN_DIR/evaluation.h5" --figures "$RUN_DIR/figures"
 end=$(date +%s)
+echo "# run directory: $RUN_DIR (policy.pt, evaluation.h5, figures/)"
 echo "# main job: training $((trained - start)) s, export + evaluation $((end - trained)) s"

@@ -59,6 +59,7 @@ int RunTrain(int argc, char** argv) {
     return envs::MakeVecEnv(config.root(), num_envs, threads);
   };
   agents::Trainer trainer(setup, make_env);
+  config.IgnoreTables({"eval"});  // [eval] belongs to `vsl evaluate`
   config.CheckAllKeysUsed();  // every table has been read by now: reject unknown keys
   agents::InstallStopSignalHandlers();
   const agents::TrainOutcome out = trainer.Run(resume);
