@@ -141,6 +141,23 @@ void CopyOut(const torch::Tensor& t, std::vector<T>* v) {
   std::memcpy(v->data(), c.data_ptr(), v->size() * sizeof(T));
 }
 
+// Periodic checkpoints ckpt_<update>.pt of a run directory, sorted by update.
+std::vector<std::pair<int64_t, fs::path>> PeriodicCheckpoints(const std::string& run_dir) {
+  std::vector<std::pair<int64_t, fs::path>> ckpts;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(run_dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("ckpt_", 0) != 0 || name.size() < 9 ||
+        name.compare(name.size() - 3, 3, ".pt") != 0)
+      continue;
+    const std::string num = name.substr(5, name.size() - 8);
+    if (num.empty() || num.find_first_not_of("0123456789") != std::string::npos) continue;
+    ckpts.emplace_back(std::stoll(num), entry.path());
+  }
+  std::sort(ckpts.begin(), ckpts.end());
+  return ckpts;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -411,19 +428,9 @@ void Trainer::Impl::WriteCheckpointNow() {
 }
 
 void Trainer::Impl::PruneCheckpoints() {
-  std::vector<std::pair<int64_t, fs::path>> ckpts;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(setup.output.run_dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("ckpt_", 0) != 0 || name.size() < 9 ||
-        name.compare(name.size() - 3, 3, ".pt") != 0)
-      continue;
-    const std::string num = name.substr(5, name.size() - 8);
-    if (num.empty() || num.find_first_not_of("0123456789") != std::string::npos) continue;
-    ckpts.emplace_back(std::stoll(num), entry.path());
-  }
-  std::sort(ckpts.begin(), ckpts.end());
+  const auto ckpts = PeriodicCheckpoints(setup.output.run_dir);
   const size_t keep = static_cast<size_t>(setup.train.keep_checkpoints);
+  std::error_code ec;
   for (size_t k = 0; k + keep < ckpts.size(); ++k) fs::remove(ckpts[k].second, ec);
 }
 
@@ -574,23 +581,8 @@ void Trainer::set_update_callback(std::function<void(int64_t)> cb) {
 }
 
 std::string Trainer::LatestCheckpoint(const std::string& run_dir) {
-  std::error_code ec;
-  int64_t best = -1;
-  std::string path;
-  for (const auto& entry : fs::directory_iterator(run_dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("ckpt_", 0) != 0 || name.size() < 9 ||
-        name.compare(name.size() - 3, 3, ".pt") != 0)
-      continue;
-    const std::string num = name.substr(5, name.size() - 8);
-    if (num.empty() || num.find_first_not_of("0123456789") != std::string::npos) continue;
-    const int64_t u = std::stoll(num);
-    if (u > best) {
-      best = u;
-      path = entry.path().string();
-    }
-  }
-  return path;
+  const auto ckpts = PeriodicCheckpoints(run_dir);
+  return ckpts.empty() ? std::string() : ckpts.back().second.string();
 }
 
 }  // namespace vsl::agents

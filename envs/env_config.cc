@@ -5,18 +5,13 @@
 #include <cmath>
 #include <sstream>
 
+#include "src/model/input_error.h"
+
 namespace vsl::envs {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(12);
-  os << v;
-  return os.str();
-}
-
 [[noreturn]] void Bad(const char* table, const char* key, double value, const std::string& what) {
-  throw EnvConfigError(table, key, "value " + Num(value) + " " + what);
+  throw EnvConfigError(table, key, "value " + FormatValue(value) + " " + what);
 }
 
 bool Finite(double v) { return std::isfinite(v); }
@@ -57,7 +52,7 @@ void DemandOptions::Validate() const {
     if (!Finite(times_s[k])) Bad("demand", "times_s", times_s[k], "must be finite");
     if (k > 0 && !(times_s[k] > times_s[k - 1])) {
       Bad("demand", "times_s", times_s[k],
-          "must be strictly increasing (previous " + Num(times_s[k - 1]) + ")");
+          "must be strictly increasing (previous " + FormatValue(times_s[k - 1]) + ")");
     }
     NonNegative("demand", "inflow_veh_per_s", inflow_veh_per_s[k]);
   }
@@ -100,11 +95,11 @@ void EpisodeOptions::Validate() const {
   NonNegative("episode", "initial_density_max_veh_per_m", initial_density_max_veh_per_m);
   if (initial_density_max_veh_per_m < initial_density_min_veh_per_m)
     Bad("episode", "initial_density_max_veh_per_m", initial_density_max_veh_per_m,
-        "must be >= initial_density_min_veh_per_m = " + Num(initial_density_min_veh_per_m));
+        "must be >= initial_density_min_veh_per_m = " + FormatValue(initial_density_min_veh_per_m));
   NonNegative("episode", "severity_min", severity_min);
   NonNegative("episode", "severity_max", severity_max);
   if (severity_max < severity_min)
-    Bad("episode", "severity_max", severity_max, "must be >= severity_min = " + Num(severity_min));
+    Bad("episode", "severity_max", severity_max, "must be >= severity_min = " + FormatValue(severity_min));
   NonNegative("episode", "terminate_on_queue_veh", terminate_on_queue_veh);
 }
 
@@ -113,7 +108,7 @@ void ControlOptions::Validate() const {
   Positive("control", "substep_s", substep_s);
   if (IntegerRatio(interval_s, substep_s) < 1)
     Bad("control", "substep_s", substep_s,
-        "must divide control.interval_s = " + Num(interval_s) + " into an integer number of substeps");
+        "must divide control.interval_s = " + FormatValue(interval_s) + " into an integer number of substeps");
   Positive("control", "grid_step_m", grid_step_m);
   if (!(Finite(cfl) && cfl > 0.0 && cfl <= 1.0)) Bad("control", "cfl", cfl, "must be in (0, 1]");
 }
@@ -125,7 +120,7 @@ void ObservationOptions::Validate() const {
     if (k > 0 && !(offsets_m[k] > offsets_m[k - 1]))
       Bad("observation", "offsets_m", offsets_m[k],
           "must be strictly increasing (element " + std::to_string(k) + ", previous " +
-              Num(offsets_m[k - 1]) + ")");
+              FormatValue(offsets_m[k - 1]) + ")");
   }
   Positive("observation", "segment_length_m", segment_length_m);
   NonNegative("observation", "latency_s", latency_s);
@@ -137,10 +132,10 @@ void ActionOptions::Validate(double rho_max) const {
   Positive("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m);
   if (!(rho_b_max_veh_per_m > rho_b_min_veh_per_m))
     Bad("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m,
-        "must be > action.rho_b_min_veh_per_m = " + Num(rho_b_min_veh_per_m));
+        "must be > action.rho_b_min_veh_per_m = " + FormatValue(rho_b_min_veh_per_m));
   if (!(rho_b_max_veh_per_m < rho_max))
     Bad("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m,
-        "must be < road.rho_max_veh_per_m = " + Num(rho_max));
+        "must be < road.rho_max_veh_per_m = " + FormatValue(rho_max));
 }
 
 void BufferOptions::Validate() const {
@@ -202,19 +197,19 @@ void EnvConfig::Validate() const {
   av.Validate();
   if (MaxEpisodeSteps() < 1)
     Bad("episode", "duration_s", episode.duration_s,
-        "must be a positive multiple of control.interval_s = " + Num(control.interval_s));
+        "must be a positive multiple of control.interval_s = " + FormatValue(control.interval_s));
   if (LatencySteps() < 0)
     Bad("observation", "latency_s", observation.latency_s,
-        "must be a multiple of control.interval_s = " + Num(control.interval_s));
+        "must be a multiple of control.interval_s = " + FormatValue(control.interval_s));
   if (episode.initial_density_max_veh_per_m > road.rho_max_veh_per_m)
     Bad("episode", "initial_density_max_veh_per_m", episode.initial_density_max_veh_per_m,
-        "must be <= road.rho_max_veh_per_m = " + Num(road.rho_max_veh_per_m));
+        "must be <= road.rho_max_veh_per_m = " + FormatValue(road.rho_max_veh_per_m));
   const model::ZoneSpec& zs = road.zones[z];
   const double drop = zs.speed_limit_mps - zs.law.congested_speed_limit_mps;
   if (!(zs.speed_limit_mps - episode.severity_max * drop > 0.0))
     Bad("episode", "severity_max", episode.severity_max,
-        "would drive the zone's congested speed limit to <= 0 (speed drop " + Num(drop) +
-            " m/s of a " + Num(zs.speed_limit_mps) + " m/s limit)");
+        "would drive the zone's congested speed limit to <= 0 (speed drop " + FormatValue(drop) +
+            " m/s of a " + FormatValue(zs.speed_limit_mps) + " m/s limit)");
 }
 
 }  // namespace vsl::envs

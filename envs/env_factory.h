@@ -8,12 +8,19 @@
 #define VSL_ENVS_ENV_FACTORY_H_
 
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "envs/env_config.h"
 #include "envs/vec_env.h"
 #include "src/io/config.h"
 
 namespace vsl::envs {
+
+// Top-level tables of a shared config that belong to the trainer and the commands, not to the
+// environment: Config::IgnoreTables(kNonEnvTables) before CheckAllKeysUsed() when only the
+// environment has read the config.
+inline const std::vector<std::string> kNonEnvTables = {"train", "agent", "output", "eval"};
 
 // Parses and validates (EnvConfig::Validate) the environment tables of root.
 EnvConfig ParseEnvConfig(const vsl::io::ConfigTable& root);

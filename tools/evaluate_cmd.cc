@@ -113,9 +113,8 @@ bool LearningCurve(const std::string& run_dir, const std::string& out_png) {
   auto col = [&](const std::string& name) {
     return static_cast<int>(std::find(cols.begin(), cols.end(), name) - cols.begin());
   };
-  const int c_steps = col("steps"), c_ret = col("mean_return"), c_thr = col("throughput_veh_per_h");
+  const int c_steps = col("steps"), c_ret = col("mean_return");
   io::LineSeries ret{"mean episode return (training)", {}, {}};
-  io::LineSeries thr{"throughput / 1000 (veh/h)", {}, {}};
   std::string line;
   while (std::getline(in, line)) {
     std::vector<std::string> f;
@@ -129,10 +128,6 @@ bool LearningCurve(const std::string& run_dir, const std::string& out_png) {
     if (c_ret < static_cast<int>(cols.size())) {
       ret.x.push_back(steps);
       ret.y.push_back(get(c_ret));
-    }
-    if (c_thr < static_cast<int>(cols.size())) {
-      thr.x.push_back(steps);
-      thr.y.push_back(get(c_thr) / 1000.0);
     }
   }
   std::vector<io::LineSeries> series;

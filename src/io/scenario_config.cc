@@ -14,12 +14,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int64_t kMaxCells = 10'000'000;
 constexpr double kMaxFrames = 1e7;
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
-
 // Positive, finite number.
 double GetPositive(const ConfigTable& t, const std::string& key) {
   return t.CheckRangeOpen(key, t.GetDouble(key), 0.0, kInf);
@@ -30,7 +24,7 @@ void GetInterval(const ConfigTable& t, double length_m, double& start, double& e
   start = t.CheckRange("start_m", t.GetDouble("start_m"), 0.0, length_m);
   end = t.CheckRange("end_m", t.GetDouble("end_m"), 0.0, length_m);
   if (!(start < end))
-    t.Fail("end_m", "value " + Num(end) + " must be greater than start_m = " + Num(start));
+    t.Fail("end_m", "value " + FormatValue(end) + " must be greater than start_m = " + FormatValue(start));
 }
 
 }  // namespace
@@ -61,13 +55,13 @@ model::ZoneSpec ParseZone(const ConfigTable& zone, double length_m, double rho_m
   law.full_density_veh_per_m = zone.CheckRange(
       "full_density_veh_per_m", zone.GetDouble("full_density_veh_per_m"), 0.0, rho_max);
   if (!(law.full_density_veh_per_m > law.onset_density_veh_per_m))
-    zone.Fail("full_density_veh_per_m", "value " + Num(law.full_density_veh_per_m) +
+    zone.Fail("full_density_veh_per_m", "value " + FormatValue(law.full_density_veh_per_m) +
                                             " must be greater than onset_density_veh_per_m = " +
-                                            Num(law.onset_density_veh_per_m));
+                                            FormatValue(law.onset_density_veh_per_m));
   const double c = zone.GetDouble("congested_speed_limit_mps");
   if (!(c > 0.0 && c <= z.speed_limit_mps))
     zone.Fail("congested_speed_limit_mps",
-              "value " + Num(c) + " out of range (0, " + Num(z.speed_limit_mps) +
+              "value " + FormatValue(c) + " out of range (0, " + FormatValue(z.speed_limit_mps) +
                   "]: must be > 0 and at most the zone's speed_limit_mps");
   law.congested_speed_limit_mps = c;
   return z;
@@ -87,8 +81,8 @@ model::RoadSpec ParseRoad(const ConfigTable& road) {
   for (size_t i = 0; i < s.probes_m.size(); ++i) {
     const double p = s.probes_m[i];
     if (!(p >= 0.0 && p <= s.length_m))
-      road.Fail("probes_m", "element " + std::to_string(i) + " = " + Num(p) +
-                                " outside the road [0, " + Num(s.length_m) + "]");
+      road.Fail("probes_m", "element " + std::to_string(i) + " = " + FormatValue(p) +
+                                " outside the road [0, " + FormatValue(s.length_m) + "]");
   }
   for (const ConfigTable& z : road.GetTableArray("zone"))
     s.zones.push_back(ParseZone(z, s.length_m, s.rho_max_veh_per_m));
@@ -154,7 +148,7 @@ std::vector<model::AvState> ParseAvs(const ConfigTable& root, const model::RoadS
     model::AvState av;
     const double y = a.GetDouble("position_m");
     if (!(y >= 0.0 && y < spec.length_m))
-      a.Fail("position_m", "value " + Num(y) + " outside the road [0, " + Num(spec.length_m) + ")");
+      a.Fail("position_m", "value " + FormatValue(y) + " outside the road [0, " + FormatValue(spec.length_m) + ")");
     av.position_m = y;
     av.max_speed_mps = GetPositive(a, "max_speed_mps");
     av.alpha = a.CheckRangeOpen("alpha", a.GetDouble("alpha"), 0.0, 1.0);
@@ -171,14 +165,14 @@ SimOptions ParseSim(const ConfigTable& sim, model::RoadSpec& spec) {
   o.t_final_s = GetPositive(sim, "t_final_s");
   // cfl = 1 is the Godunov limit; (0, 1] as in DESIGN.md section 5.
   const double cfl = sim.GetDouble("cfl", 0.9);
-  if (!(cfl > 0.0 && cfl <= 1.0)) sim.Fail("cfl", "value " + Num(cfl) + " out of range (0, 1]");
+  if (!(cfl > 0.0 && cfl <= 1.0)) sim.Fail("cfl", "value " + FormatValue(cfl) + " out of range (0, 1]");
   spec.cfl = cfl;
   o.output_every_s = sim.GetDouble("output_every_s", 1.0);
   if (!(o.output_every_s > 0.0))
-    sim.Fail("output_every_s", "value " + Num(o.output_every_s) + " must be > 0");
+    sim.Fail("output_every_s", "value " + FormatValue(o.output_every_s) + " must be > 0");
   if (o.t_final_s / o.output_every_s > kMaxFrames)
-    sim.Fail("output_every_s", "value " + Num(o.output_every_s) + " gives more than " +
-                                   Num(kMaxFrames) + " frames for t_final_s = " + Num(o.t_final_s));
+    sim.Fail("output_every_s", "value " + FormatValue(o.output_every_s) + " gives more than " +
+                                   FormatValue(kMaxFrames) + " frames for t_final_s = " + FormatValue(o.t_final_s));
   const int64_t threads = sim.GetInt("threads", 0);
   if (threads < 0 || threads > 4096)
     sim.Fail("threads", "value " + std::to_string(threads) + " out of range [0, 4096]");

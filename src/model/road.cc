@@ -12,16 +12,8 @@
 namespace vsl::model {
 namespace {
 
-std::string Num(double v) {
-  // Shortest of %.15g / %.17g that reads back exactly, so 0.1 prints as 0.1.
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.15g", v);
-  if (std::strtod(buf, nullptr) != v) std::snprintf(buf, sizeof(buf), "%.17g", v);
-  return buf;
-}
-
 [[noreturn]] void Fail(const std::string& key, double value, const std::string& what) {
-  throw InputError(key + ": value " + Num(value) + " " + what);
+  throw InputError(key + ": value " + FormatValue(value) + " " + what);
 }
 
 void RequireFinite(const std::string& key, double v) {
@@ -53,13 +45,13 @@ void RoadSpec::Validate() const {
     RequireFinite(ZoneKey(i, "start_m"), z.start_m);
     RequireFinite(ZoneKey(i, "end_m"), z.end_m);
     if (z.start_m < 0.0 || z.start_m > length_m) {
-      Fail(ZoneKey(i, "start_m"), z.start_m, "must be inside the road [0, " + Num(length_m) + "]");
+      Fail(ZoneKey(i, "start_m"), z.start_m, "must be inside the road [0, " + FormatValue(length_m) + "]");
     }
     if (z.end_m < 0.0 || z.end_m > length_m) {
-      Fail(ZoneKey(i, "end_m"), z.end_m, "must be inside the road [0, " + Num(length_m) + "]");
+      Fail(ZoneKey(i, "end_m"), z.end_m, "must be inside the road [0, " + FormatValue(length_m) + "]");
     }
     if (!(z.end_m > z.start_m)) {
-      Fail(ZoneKey(i, "end_m"), z.end_m, "must be > start_m = " + Num(z.start_m));
+      Fail(ZoneKey(i, "end_m"), z.end_m, "must be > start_m = " + FormatValue(z.start_m));
     }
     RequirePositive(ZoneKey(i, "speed_limit_mps"), z.speed_limit_mps);
     if (z.dynamic) {
@@ -71,16 +63,16 @@ void RoadSpec::Validate() const {
       }
       if (!(l.full_density_veh_per_m > l.onset_density_veh_per_m)) {
         Fail(ZoneKey(i, "full_density_veh_per_m"), l.full_density_veh_per_m,
-             "must be > onset_density_veh_per_m = " + Num(l.onset_density_veh_per_m));
+             "must be > onset_density_veh_per_m = " + FormatValue(l.onset_density_veh_per_m));
       }
       if (l.full_density_veh_per_m > rho_max_veh_per_m) {
         Fail(ZoneKey(i, "full_density_veh_per_m"), l.full_density_veh_per_m,
-             "must be <= road.rho_max_veh_per_m = " + Num(rho_max_veh_per_m));
+             "must be <= road.rho_max_veh_per_m = " + FormatValue(rho_max_veh_per_m));
       }
       RequirePositive(ZoneKey(i, "congested_speed_limit_mps"), l.congested_speed_limit_mps);
       if (l.congested_speed_limit_mps > z.speed_limit_mps) {
         Fail(ZoneKey(i, "congested_speed_limit_mps"), l.congested_speed_limit_mps,
-             "must be <= speed_limit_mps = " + Num(z.speed_limit_mps));
+             "must be <= speed_limit_mps = " + FormatValue(z.speed_limit_mps));
       }
     }
   }
@@ -88,7 +80,7 @@ void RoadSpec::Validate() const {
     const std::string key = "road.probes_m[" + std::to_string(i) + "]";
     RequireFinite(key, probes_m[i]);
     if (probes_m[i] < 0.0 || probes_m[i] > length_m) {
-      Fail(key, probes_m[i], "must be inside the road [0, " + Num(length_m) + "]");
+      Fail(key, probes_m[i], "must be inside the road [0, " + FormatValue(length_m) + "]");
     }
   }
 }
@@ -154,9 +146,9 @@ RoadData InitRoadData(const RoadModel& m, const std::vector<double>& initial_rho
   for (size_t j = 0; j < initial_rho.size(); ++j) {
     const double r = initial_rho[j];
     if (!(r >= 0.0 && r <= m.rho_max)) {
-      throw InputError("initial.density_veh_per_m: value " + Num(r) + " at cell " +
+      throw InputError("initial.density_veh_per_m: value " + FormatValue(r) + " at cell " +
                        std::to_string(j) +
-                       " must be in [0, road.rho_max_veh_per_m = " + Num(m.rho_max) + "]");
+                       " must be in [0, road.rho_max_veh_per_m = " + FormatValue(m.rho_max) + "]");
     }
   }
   RoadData d;

@@ -11,14 +11,8 @@
 namespace vsl::planner {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
-
 [[noreturn]] void Bad(const char* key, double value, const char* rule) {
-  throw InputError(std::string("planner.") + key + " must be " + rule + ", got " + Num(value));
+  throw InputError(std::string("planner.") + key + " must be " + rule + ", got " + FormatValue(value));
 }
 
 bool Positive(double v) { return std::isfinite(v) && v > 0.0; }
@@ -115,23 +109,23 @@ PlannerOptions ParsePlannerOptions(const io::Config& config) {
   o.start_m = p.GetDouble("start_m", o.start_m);
   o.end_m = p.GetDouble("end_m", o.end_m);
   if (!(o.end_m > o.start_m))
-    p.Fail("end_m", "value " + Num(o.end_m) + " must be greater than start_m = " +
-                        Num(o.start_m));
+    p.Fail("end_m", "value " + FormatValue(o.end_m) + " must be greater than start_m = " +
+                        FormatValue(o.start_m));
   o.grid_step_m = p.CheckRangeOpen("grid_step_m", p.GetDouble("grid_step_m", o.grid_step_m),
                                    0.0, o.end_m - o.start_m + 1e-9);
   // lanes (a count) and lane_nums (labels) must agree; either alone is enough.
   const bool has_lanes = p.Has("lanes"), has_nums = p.Has("lane_nums");
   int64_t lanes = has_lanes ? p.GetInt("lanes") : static_cast<int64_t>(o.lane_nums.size());
-  if (lanes < 1 || lanes > 64) p.Fail("lanes", "value " + Num(lanes) + " out of range [1, 64]");
+  if (lanes < 1 || lanes > 64) p.Fail("lanes", "value " + FormatValue(lanes) + " out of range [1, 64]");
   if (has_nums) {
     const std::vector<double> nums = p.GetDoubleArray("lane_nums");
     o.lane_nums.clear();
     std::set<int> seen;
     for (double d : nums) {
       if (!(d == std::floor(d) && d >= 0.0 && d < 1e6))
-        p.Fail("lane_nums", "labels must be non-negative integers, got " + Num(d));
+        p.Fail("lane_nums", "labels must be non-negative integers, got " + FormatValue(d));
       if (!seen.insert(static_cast<int>(d)).second)
-        p.Fail("lane_nums", "duplicate label " + Num(d));
+        p.Fail("lane_nums", "duplicate label " + FormatValue(d));
       o.lane_nums.push_back(static_cast<int>(d));
     }
     if (has_lanes && static_cast<int64_t>(o.lane_nums.size()) != lanes)
@@ -187,7 +181,7 @@ PlannerOptions ParsePlannerOptions(const io::Config& config) {
     d.solver_tolerance_m = b->GetDouble("solver_tolerance_m", d.solver_tolerance_m);
     auto gap = [&](const char* key, int def) {
       const int64_t g = b->GetInt(key, def);
-      if (g < 0 || g > 2) b->Fail(key, "value " + Num(g) + " must be 0, 1 or 2");
+      if (g < 0 || g > 2) b->Fail(key, "value " + FormatValue(g) + " must be 0, 1 or 2");
       return static_cast<int>(g);
     };
     d.gap_in_buffer = gap("gap_in_buffer", d.gap_in_buffer);
@@ -199,7 +193,7 @@ PlannerOptions ParsePlannerOptions(const io::Config& config) {
     f.congested_speed_mps = b->GetDouble("congested_speed_mps", f.congested_speed_mps);
     f.min_speed_drop_mps = b->GetDouble("min_speed_drop_mps", f.min_speed_drop_mps);
     const int64_t k = b->GetInt("persistence_updates", f.persistence_updates);
-    if (k < 2 || k > 1000) b->Fail("persistence_updates", "value " + Num(k) + " out of range [2, 1000]");
+    if (k < 2 || k > 1000) b->Fail("persistence_updates", "value " + FormatValue(k) + " out of range [2, 1000]");
     f.persistence_updates = static_cast<int>(k);
     f.standing_tolerance_m = b->GetDouble("standing_tolerance_m", f.standing_tolerance_m);
     f.max_match_distance_m = b->GetDouble("max_match_distance_m", f.max_match_distance_m);

@@ -13,13 +13,6 @@
 namespace vsl::planner {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(9);
-  os << v;
-  return os.str();
-}
-
 // First line of a (long, multi-line) LibTorch error message.
 std::string FirstLine(const std::string& s) {
   const std::size_t eol = s.find('\n');
@@ -66,12 +59,12 @@ void CheckPolicyOutputs(const double* rho_b, std::size_t batch, double lo, doubl
   const double tol = 1e-6 * std::max(1.0, std::abs(hi));
   for (std::size_t i = 0; i < batch; ++i) {
     if (!std::isfinite(rho_b[i]))
-      throw InputError(name + ": policy output " + Num(rho_b[i]) + " (row " +
+      throw InputError(name + ": policy output " + FormatValue(rho_b[i]) + " (row " +
                        std::to_string(i) + ") is not finite");
     if (rho_b[i] < lo - tol || rho_b[i] > hi + tol)
-      throw InputError(name + ": policy output " + Num(rho_b[i]) + " (row " +
+      throw InputError(name + ": policy output " + FormatValue(rho_b[i]) + " (row " +
                        std::to_string(i) + ") is outside [rho_b_min, rho_b_max] = [" +
-                       Num(lo) + ", " + Num(hi) + "]");
+                       FormatValue(lo) + ", " + FormatValue(hi) + "]");
   }
 }
 
@@ -84,18 +77,18 @@ void CheckPolicyCompatible(const BufferPolicy& policy, const PlannerOptions& opt
     if (!std::isfinite(off[i]))
       Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] is not finite");
     if (std::abs(off[i]) > len)
-      Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] = " + Num(off[i]) +
+      Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] = " + FormatValue(off[i]) +
                          " m lies farther from any bottleneck than the corridor is long "
-                         "(planner.end_m - planner.start_m = " + Num(len) + " m)");
+                         "(planner.end_m - planner.start_m = " + FormatValue(len) + " m)");
     if (i > 0 && !(off[i] > off[i - 1]))
       Mismatch(name, "obs_positions_m must be strictly increasing, got [" +
-                         std::to_string(i - 1) + "] = " + Num(off[i - 1]) + " and [" +
-                         std::to_string(i) + "] = " + Num(off[i]));
+                         std::to_string(i - 1) + "] = " + FormatValue(off[i - 1]) + " and [" +
+                         std::to_string(i) + "] = " + FormatValue(off[i]));
   }
   if (!(std::isfinite(policy.rho_b_min()) && std::isfinite(policy.rho_b_max()) &&
         policy.rho_b_min() > 0.0 && policy.rho_b_min() <= policy.rho_b_max()))
-    Mismatch(name, "need 0 < rho_b_min <= rho_b_max, got " + Num(policy.rho_b_min()) +
-                       ", " + Num(policy.rho_b_max()));
+    Mismatch(name, "need 0 < rho_b_min <= rho_b_max, got " + FormatValue(policy.rho_b_min()) +
+                       ", " + FormatValue(policy.rho_b_max()));
 }
 
 struct TorchPolicy::Impl {
@@ -148,8 +141,8 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
     if (i > 0 && !(o > p->obs_positions_m_[i - 1]))
       Mismatch(path, "obs_positions_m must be strictly increasing (sorted, no duplicates), "
                      "got [" + std::to_string(i - 1) + "] = " +
-                         Num(p->obs_positions_m_[i - 1]) + " and [" + std::to_string(i) +
-                         "] = " + Num(o));
+                         FormatValue(p->obs_positions_m_[i - 1]) + " and [" + std::to_string(i) +
+                         "] = " + FormatValue(o));
   }
   auto number = [&](const char* name) {
     const c10::IValue v = attr(name);
@@ -167,8 +160,8 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
   p->rho_b_min_ = number("rho_b_min");
   p->rho_b_max_ = number("rho_b_max");
   if (!(p->rho_b_min_ > 0.0 && p->rho_b_min_ <= p->rho_b_max_))
-    Mismatch(path, "need 0 < rho_b_min <= rho_b_max, got rho_b_min = " + Num(p->rho_b_min_) +
-                       ", rho_b_max = " + Num(p->rho_b_max_));
+    Mismatch(path, "need 0 < rho_b_min <= rho_b_max, got rho_b_min = " + FormatValue(p->rho_b_min_) +
+                       ", rho_b_max = " + FormatValue(p->rho_b_max_));
   auto text = [&](const char* name) {
     const c10::IValue v = attr(name);
     if (!v.isString()) Mismatch(path, std::string(name) + " must be a str, got " + v.tagKind());

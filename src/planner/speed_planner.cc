@@ -8,17 +8,6 @@
 #include "src/model/input_error.h"
 
 namespace vsl::planner {
-namespace {
-
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(12);
-  os << v;
-  return os.str();
-}
-
-}  // namespace
-
 SpeedPlanner::SpeedPlanner(PlannerOptions opts, std::shared_ptr<BufferPolicy> policy)
     : opts_(std::move(opts)), policy_(std::move(policy)) {
   opts_.Validate();
@@ -40,8 +29,8 @@ void SpeedPlanner::LoadSnapshot(const TseSnapshot& s) {
   const std::string& src = s.source.empty() ? std::string("tse snapshot") : s.source;
   if (!std::isfinite(s.time_s)) throw InputError(src + ": time_s is not finite");
   if (last_time_ && !(s.time_s > *last_time_))
-    throw InputError(src + ": snapshot time_s = " + Num(s.time_s) +
-                     " is not after the previous update (time_s = " + Num(*last_time_) + ")");
+    throw InputError(src + ": snapshot time_s = " + FormatValue(s.time_s) +
+                     " is not after the previous update (time_s = " + FormatValue(*last_time_) + ")");
   if (s.position_m.size() != s.speed_mps.size())
     throw InputError(src + ": " + std::to_string(s.position_m.size()) + " positions but " +
                      std::to_string(s.speed_mps.size()) + " speeds");
@@ -50,19 +39,19 @@ void SpeedPlanner::LoadSnapshot(const TseSnapshot& s) {
   for (std::size_t j = 0; j < s.position_m.size(); ++j) {
     const double x = s.position_m[j], v = s.speed_mps[j];
     if (!std::isfinite(x) || !std::isfinite(v) || v < 0.0 || v > opts_.max_speed_mps)
-      throw InputError(src + ": segment " + std::to_string(j) + " (position " + Num(x) +
-                       ", speed " + Num(v) + "): need finite values and speed in [0, " +
-                       "planner.max_speed_mps = " + Num(opts_.max_speed_mps) + "]");
+      throw InputError(src + ": segment " + std::to_string(j) + " (position " + FormatValue(x) +
+                       ", speed " + FormatValue(v) + "): need finite values and speed in [0, " +
+                       "planner.max_speed_mps = " + FormatValue(opts_.max_speed_mps) + "]");
     if (j > 0 && !(x > s.position_m[j - 1]))
       throw InputError(src + ": segment positions must increase strictly, got " +
-                       Num(s.position_m[j - 1]) + " then " + Num(x));
+                       FormatValue(s.position_m[j - 1]) + " then " + FormatValue(x));
     if (x < opts_.start_m || x > opts_.end_m) continue;
     seg_x_.push_back(x);
     seg_v_.push_back(v);
   }
   if (seg_x_.empty())
-    throw InputError(src + ": no segment inside the corridor [" + Num(opts_.start_m) + ", " +
-                     Num(opts_.end_m) + "]");
+    throw InputError(src + ": no segment inside the corridor [" + FormatValue(opts_.start_m) + ", " +
+                     FormatValue(opts_.end_m) + "]");
   segment_.Assign(seg_x_.data(), seg_v_.data(), seg_x_.size());
 }
 

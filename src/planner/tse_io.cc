@@ -10,13 +10,6 @@
 namespace vsl::planner {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(12);
-  os << v;
-  return os.str();
-}
-
 double FiniteDouble(const io::CsvDocument& d, std::size_t r, std::size_t c) {
   const double v = d.Double(r, c);
   if (!std::isfinite(v)) d.Fail(r, c, "value " + d.String(r, c) + " is not finite");
@@ -26,10 +19,10 @@ double FiniteDouble(const io::CsvDocument& d, std::size_t r, std::size_t c) {
 double Speed(const io::CsvDocument& d, std::size_t r, std::size_t c,
              const PlannerOptions& opts) {
   const double v = FiniteDouble(d, r, c);
-  if (v < 0.0) d.Fail(r, c, "speed " + Num(v) + " m/s is negative");
+  if (v < 0.0) d.Fail(r, c, "speed " + FormatValue(v) + " m/s is negative");
   if (v > opts.max_speed_mps)
-    d.Fail(r, c, "speed " + Num(v) + " m/s exceeds planner.max_speed_mps = " +
-                     Num(opts.max_speed_mps));
+    d.Fail(r, c, "speed " + FormatValue(v) + " m/s exceeds planner.max_speed_mps = " +
+                     FormatValue(opts.max_speed_mps));
   return v;
 }
 
@@ -46,18 +39,18 @@ TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts)
     const double v = Speed(d, r, kSpeed, opts);
     const bool new_snapshot = r == 0 || t != prev_t;
     if (r > 0 && t < prev_t)
-      d.Fail(r, kTime, "time " + Num(t) + " is earlier than " + Num(prev_t) + " on row " +
+      d.Fail(r, kTime, "time " + FormatValue(t) + " is earlier than " + FormatValue(prev_t) + " on row " +
                            std::to_string(prev_row + 1) + " (rows must be sorted by time)");
     if (!new_snapshot && !(x > prev_x))
       d.Fail(r, kPos,
-             std::string(x == prev_x ? "duplicate" : "unsorted") + " position " + Num(x) +
-                 " in the snapshot at time_s = " + Num(t) + " (row " +
-                 std::to_string(prev_row + 1) + " has " + Num(prev_x) +
+             std::string(x == prev_x ? "duplicate" : "unsorted") + " position " + FormatValue(x) +
+                 " in the snapshot at time_s = " + FormatValue(t) + " (row " +
+                 std::to_string(prev_row + 1) + " has " + FormatValue(prev_x) +
                  "; positions must increase strictly)");
     if (new_snapshot) {
       if (!out.snapshots.empty() && out.snapshots.back().position_m.empty())
         throw InputError(out.snapshots.back().source + ": snapshot at time_s = " +
-                         Num(out.snapshots.back().time_s) +
+                         FormatValue(out.snapshots.back().time_s) +
                          " has no segment inside the corridor [planner.start_m, "
                          "planner.end_m]");
       TseSnapshot s;
@@ -78,7 +71,7 @@ TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts)
   }
   if (out.snapshots.back().position_m.empty())
     throw InputError(out.snapshots.back().source + ": snapshot at time_s = " +
-                     Num(out.snapshots.back().time_s) +
+                     FormatValue(out.snapshots.back().time_s) +
                      " has no segment inside the corridor [planner.start_m, planner.end_m]");
   return out;
 }
@@ -94,7 +87,7 @@ std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const PlannerOptio
     p.time_s = FiniteDouble(d, r, kTime);
     p.position_m = FiniteDouble(d, r, kPos);
     const int64_t lane = d.Int(r, kLane);
-    if (lane < 0 || lane > 1000000) d.Fail(r, kLane, "lane " + Num(lane) + " out of range");
+    if (lane < 0 || lane > 1000000) d.Fail(r, kLane, "lane " + FormatValue(lane) + " out of range");
     p.lane = static_cast<int>(lane);
     p.speed_mps = Speed(d, r, kSpeed, opts);
     out.push_back(std::move(p));

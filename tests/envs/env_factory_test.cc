@@ -33,6 +33,7 @@ TEST(EnvFactory, ShippedConfigParsesAndUsesEveryKey) {
 TEST(EnvFactory, MakeVecEnvBuildsTheSpec) {
   vsl::io::Config cfg = vsl::io::Config::LoadFile(DefaultConfigPath());
   std::unique_ptr<VecEnv> env = MakeVecEnv(cfg.root(), 3, 1);
+  cfg.IgnoreTables(kNonEnvTables);
   cfg.CheckAllKeysUsed();
   EXPECT_EQ(env->num_envs(), 3);
   EXPECT_EQ(env->spec().obs_dim, static_cast<int>(env->spec().obs_positions_m.size()));
@@ -48,13 +49,19 @@ TEST(EnvFactory, TrainerTablesAreLeftToTheTrainer) {
     cfg.CheckAllKeysUsed();
     FAIL() << "train.total_steps should be unread";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("'train"), std::string::npos) << e.what();
+    // The first unread table of the shipped config is one of the trainer's.
+    const std::string what = e.what();
+    bool names_trainer_table = false;
+    for (const auto& t : kNonEnvTables)
+      names_trainer_table = names_trainer_table || what.find("'" + t) != std::string::npos;
+    EXPECT_TRUE(names_trainer_table) << what;
   }
 }
 
 TEST(EnvFactory, UnknownKeyIsRejected) {
   vsl::io::Config cfg = vsl::io::Config::LoadFile(DefaultConfigPath(), {"control.interval_sec=60"});
   ParseEnvConfig(cfg.root());
+  cfg.IgnoreTables(kNonEnvTables);
   try {
     cfg.CheckAllKeysUsed();
     FAIL() << "unknown key accepted";

@@ -16,6 +16,7 @@ inline std::string DefaultConfigPath() { return std::string(VSL_SOURCE_DIR) + "/
 inline EnvConfig LoadEnvConfig(const std::vector<std::string>& overrides = {}) {
   vsl::io::Config c = vsl::io::Config::LoadFile(DefaultConfigPath(), overrides);
   EnvConfig e = ParseEnvConfig(c.root());
+  c.IgnoreTables(kNonEnvTables);
   c.CheckAllKeysUsed();
   return e;
 }

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -200,7 +201,14 @@ INSTANTIATE_TEST_SUITE_P(
         OutOfRange{"corridor.toml", "congested_speed_limit_mps = 12.0",
                    "congested_speed_limit_mps = 40.0", "road.zone[0].congested_speed_limit_mps"},
         OutOfRange{"corridor.toml", "inflow_veh_per_s = 2.5", "inflow_veh_per_s = -1.0",
-                   "boundary.inflow_veh_per_s"}));
+                   "boundary.inflow_veh_per_s"}),
+    // Readable test names: the key the case breaks, e.g. "3_av_0__alpha".
+    [](const ::testing::TestParamInfo<OutOfRange>& info) {
+      std::string name = std::to_string(info.index) + "_" + info.param.key;
+      for (char& c : name)
+        if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+      return name;
+    });
 
 TEST_F(SimulateCliTest, DynamicLawKeysRequiredOrRejected) {
   ExpectBadInput(Args(EditedConfig("corridor.toml", "onset_density_veh_per_m = 0.1", "")),
