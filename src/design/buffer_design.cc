@@ -288,6 +288,17 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
       max_headway[i] = opts.gap_in_deceleration;
     }
   }
+  // Inside the buffer min(u_b, vbar) follows vbar where the smoothed profile itself drops
+  // into the queue, which can be steeper than a_d. A backward sweep from x_bn caps every
+  // point by what a vehicle decelerating at a_d from the next point downstream reaches:
+  // u_i <= sqrt(u_{i+1}^2 + 2 a_d (x_{i+1} - x_i)), so the kinematic deceleration of the
+  // whole target upstream of x_bn is bounded by a_d (it only lowers the target).
+  std::size_t hi = static_cast<std::size_t>(std::upper_bound(grid_x, grid_x + n, xb) - grid_x);
+  for (std::size_t i = hi > 0 ? hi - 1 : 0; i-- > 0;) {
+    const double cap = std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
+                                 2.0 * opts.decel_mps2 * (grid_x[i + 1] - grid_x[i]));
+    target_speed[i] = std::min(target_speed[i], cap);
+  }
   return s;
 }
 

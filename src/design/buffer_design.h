@@ -43,7 +43,10 @@
 //      kReachesGridStart the ramp stays below vbar up to x_0: the ramp covers the whole
 //                       upstream road (l_d = x_s - x_0), still no jump in the target.
 // 5. Designed profile: u_b on [x_s, x_bn], the ramp on [x_s - l_d, x_s), +inf elsewhere.
-//    Final target = min(designed, vbar) at every grid point, so target <= vbar always;
+//    Final target = min(designed, vbar) at every grid point, then a backward sweep from x_bn
+//    caps u_i <= sqrt(u_{i+1}^2 + 2 a_d (x_{i+1} - x_i)) so that the deceleration of the whole
+//    target upstream of x_bn (also where vbar itself drops into the queue) is <= a_d;
+//    target <= vbar always;
 //    no standing bottleneck (x_bn = nullopt) or no buffer -> target == vbar exactly.
 //    min_target_speed_mps only floors u_b (never lifts the target above vbar).
 // 6. ACC gap rule (max_headway, 0/1/2, DESIGN.md section 8): gap_in_buffer (default 2)

@@ -169,7 +169,8 @@ TEST(DesignTargetSpeed, BufferAndDecelerationAreaRespectTheRules) {
     if (xi >= m.buffer_start_m && xi <= m.x_bn_m) {
       saw_buffer = true;
       EXPECT_EQ(d.max_headway[i], 2);
-      EXPECT_DOUBLE_EQ(d.target_speed_mps[i], std::min(m.buffer_speed_mps, s.smooth[i]));
+      // min(u_b, vbar), lowered only where vbar drops into the queue faster than a_d.
+      EXPECT_LE(d.target_speed_mps[i], std::min(m.buffer_speed_mps, s.smooth[i]));
     } else if (xi >= m.decel_start_m && xi < m.buffer_start_m) {
       saw_ramp = true;
       EXPECT_EQ(d.max_headway[i], 1);
@@ -351,6 +352,32 @@ TEST(DesignOptions, ValidateNamesTheOffendingKey) {
   o = DesignOptions{};
   o.fd.gamma_mps = 0.0;
   expect_key(o, "fd.gamma_mps");
+}
+
+TEST(DesignTargetSpeed, DecelerationBoundedEverywhereUpstreamOfTheBottleneck) {
+  // A queue whose smoothed speed drops from 26 to 4 m/s within 100 m: min(u_b, vbar) alone
+  // would decelerate far harder than a_d inside the buffer; the backward sweep caps it.
+  const DesignOptions o = Options();
+  const auto x = Grid(10.0, 4000.0);
+  const auto rho = Density(x, [](double p) { return p > 2500 ? 0.05 : p >= 1800 ? 0.35 : 0.05; });
+  std::vector<double> vbar;
+  for (double r : rho) vbar.push_back(o.fd.Speed(r));  // unsmoothed: a sharp drop
+  const TargetDesign d = DesignTargetSpeed(o, x, vbar, rho, 2505.0, 0.15);
+  ASSERT_TRUE(d.summary.has_buffer());
+  double steepest_vbar = 0.0;
+  for (std::size_t i = 0; i + 1 < x.size() && x[i + 1] <= d.summary.x_bn_m; ++i) {
+    const double u0 = d.target_speed_mps[i], u1 = d.target_speed_mps[i + 1];
+    EXPECT_LE((u0 * u0 - u1 * u1) / (2.0 * (x[i + 1] - x[i])), o.decel_mps2 + 1e-9) << x[i];
+    EXPECT_LE(u0, vbar[i]) << x[i];
+    steepest_vbar = std::max(steepest_vbar, (vbar[i] * vbar[i] - vbar[i + 1] * vbar[i + 1]) /
+                                                (2.0 * (x[i + 1] - x[i])));
+  }
+  EXPECT_GT(steepest_vbar, 10.0 * o.decel_mps2);  // the case really needs the cap
+  // Downstream of x_bn the target is the smoothed profile, untouched.
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (x[i] <= d.summary.x_bn_m) continue;
+    EXPECT_EQ(d.target_speed_mps[i], vbar[i]) << x[i];
+  }
 }
 
 }  // namespace

@@ -117,16 +117,12 @@ TEST(SpeedPlannerTest, StandingBottleneckSlowsAvsUpstreamWithBoundedDeceleration
       EXPECT_EQ(L.max_headway[i], want) << "x = " << x[i];
     }
     EXPECT_TRUE(slowed);
-    // Kinematic deceleration going downstream never exceeds a_d where the design shapes the
-    // target: everything upstream of the buffer (free flow, the deceleration ramp) and the
-    // buffer itself while the target is u_b. (Farther in, the target is min(u_b, vbar) and
-    // follows the smoothed TSE into the queue: the traffic's own deceleration.)
+    // Kinematic deceleration going downstream never exceeds a_d anywhere upstream of the
+    // bottleneck: free flow, the deceleration ramp, and the buffer, also where the smoothed
+    // TSE itself drops into the queue (the design's backward sweep caps it there).
     bool ramp_seen = false;
     for (std::size_t i = 0; i + 1 < x.size() && x[i + 1] <= x_bn; ++i) {
       const double u0 = L.target_mps[i], u1 = L.target_mps[i + 1];
-      const bool designed = x[i + 1] <= L.design.buffer_start_m ||
-                            u1 == L.design.buffer_speed_mps;
-      if (!designed) continue;
       if (x[i] >= L.design.decel_start_m && x[i + 1] <= L.design.buffer_start_m &&
           u1 < L.smoothed_mps[i + 1])
         ramp_seen = true;
