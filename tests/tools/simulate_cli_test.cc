@@ -17,46 +17,17 @@
 #include <vector>
 
 #include "src/io/hdf5_io.h"
+#include "tests/tools/cli_test_util.h"
 
 namespace {
 
 using ::testing::HasSubstr;
 
-const std::string kBinary = VSL_BINARY;
 const std::string kConfigs = std::string(VSL_SOURCE_DIR) + "/configs/";
 
-struct Result {
-  int code = -1;
-  std::string output;  // stdout and stderr
-};
-
-std::string Quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-Result RunVsl(const std::vector<std::string>& args) {
-  std::string cmd = Quote(kBinary);
-  for (const auto& a : args) cmd += " " + Quote(a);
-  cmd += " 2>&1";
-  Result r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = ::pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using vsl::testing::Result;
+using vsl::testing::RunVsl;
+using vsl::testing::Slurp;
 
 class SimulateCliTest : public ::testing::Test {
  protected:
