@@ -134,6 +134,9 @@ void Step(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
     const double arrived = d.inflow_veh_per_s * dt;
     d.cum_demand_veh += arrived;
     d.queue_veh += arrived - in;
+    // An emptied queue may land a few ulps below zero (in = arrived + queue, rounded);
+    // report it as empty. The road's mass balance uses cum_inflow, which is unaffected.
+    if (d.queue_veh < 0.0 && d.queue_veh > -1e-9) d.queue_veh = 0.0;
   } else {
     d.cum_demand_veh += in;
   }
