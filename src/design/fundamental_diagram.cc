@@ -68,6 +68,26 @@ std::vector<double> GreenshieldsFd::DensityFromSpeed(const std::vector<double>& 
   return rho;
 }
 
+namespace {
+
+// The fitted FD and the RMS residual of the fitted quantity (speed or flow) over the samples.
+FdFit MakeFit(double gamma, double rho_max, const std::vector<double>& density,
+              const std::vector<double>& observed, double (GreenshieldsFd::*model)(double) const) {
+  FdFit fit;
+  fit.fd.gamma_mps = gamma;
+  fit.fd.rho_max_veh_per_m = rho_max;
+  fit.samples = density.size();
+  double ss = 0.0;
+  for (std::size_t i = 0; i < density.size(); ++i) {
+    const double r = observed[i] - (fit.fd.*model)(density[i]);
+    ss += r * r;
+  }
+  fit.rmse = std::sqrt(ss / static_cast<double>(density.size()));
+  return fit;
+}
+
+}  // namespace
+
 FdFit FitGreenshieldsFromSpeed(const std::vector<double>& density,
                                const std::vector<double>& speed) {
   const char* kFit = "fd calibration (density, speed)";
@@ -98,17 +118,7 @@ FdFit FitGreenshieldsFromSpeed(const std::vector<double>& density,
        << " rho is not a Greenshields FD (needs intercept > 0 and slope < 0)";
     Fail(os.str());
   }
-  FdFit fit;
-  fit.fd.gamma_mps = a;
-  fit.fd.rho_max_veh_per_m = -a / b;
-  fit.samples = n;
-  double ss = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = speed[i] - fit.fd.Speed(density[i]);
-    ss += r * r;
-  }
-  fit.rmse = std::sqrt(ss / n);
-  return fit;
+  return MakeFit(a, -a / b, density, speed, &GreenshieldsFd::Speed);
 }
 
 FdFit FitGreenshieldsFromFlow(const std::vector<double>& density, const std::vector<double>& flow) {
@@ -144,17 +154,7 @@ FdFit FitGreenshieldsFromFlow(const std::vector<double>& density, const std::vec
        << " rho^2 is not a Greenshields FD (needs c1 > 0 and c2 < 0)";
     Fail(os.str());
   }
-  FdFit fit;
-  fit.fd.gamma_mps = c1;
-  fit.fd.rho_max_veh_per_m = -c1 / c2;
-  fit.samples = n;
-  double ss = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = flow[i] - fit.fd.Flux(density[i]);
-    ss += r * r;
-  }
-  fit.rmse = std::sqrt(ss / n);
-  return fit;
+  return MakeFit(c1, -c1 / c2, density, flow, &GreenshieldsFd::Flux);
 }
 
 }  // namespace vsl::design
