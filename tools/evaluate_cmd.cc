@@ -290,14 +290,14 @@ int RunEvaluate(int argc, char** argv) {
                 best_const->controller.c_str(),
                 100.0 * (best_const->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
                 100.0 * (best_const->speed_std_mps / none->speed_std_mps - 1.0));
-  if (pol && none)
-    std::printf("# policy: throughput %+.2f%% vs none%s\n",
-                100.0 * (pol->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
-                best_const ? (", " + std::to_string(100.0 * pol->throughput_veh_per_h /
-                                                    best_const->throughput_veh_per_h) +
-                              "% of the best constant")
-                                 .c_str()
-                           : "");
+  if (pol && none) {
+    std::printf("# policy: throughput %+.2f%% vs none",
+                100.0 * (pol->throughput_veh_per_h / none->throughput_veh_per_h - 1.0));
+    if (best_const)
+      std::printf(", %.2f%% of the best constant",
+                  100.0 * pol->throughput_veh_per_h / best_const->throughput_veh_per_h);
+    std::printf("\n");
+  }
 
   // HDF5: /<controller>/episode_<k>/..., /summary table, root attributes.
   {
