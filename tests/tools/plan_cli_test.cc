@@ -16,6 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/tools/cli_test_util.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -23,12 +25,7 @@ using ::testing::HasSubstr;
 
 constexpr double kT0 = 1700000000.0;
 
-std::string Slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using vsl::testing::Slurp;
 
 void Spit(const std::string& p, const std::string& text) {
   std::ofstream f(p, std::ios::binary | std::ios::trunc);
