@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "src/model/dynamic_zone.h"
 #include "src/model/input_error.h"
 
 namespace vsl::envs {
@@ -164,6 +165,28 @@ design::GreenshieldsFd EnvConfig::DesignFd() const {
   return fd;
 }
 
+model::DynamicZoneLaw EnvConfig::ZoneLawAtSeverity(double severity) const {
+  const model::ZoneSpec& z = road.zones[BottleneckZone()];
+  model::DynamicZoneLaw law = z.law;
+  law.congested_speed_limit_mps =
+      z.speed_limit_mps - severity * (z.speed_limit_mps - z.law.congested_speed_limit_mps);
+  return law;
+}
+
+design::DesignOptions EnvConfig::DesignOptionsForEnv() const {
+  design::DesignOptions d = buffer.design;
+  d.fd = DesignFd();
+  d.alpha = av.alpha;
+  const int z = BottleneckZone();
+  if (d.metered_capacity_veh_per_s == 0.0 && z >= 0) {
+    d.metered_capacity_veh_per_s =
+        model::ComputeDynamicZoneCapacity(ZoneLawAtSeverity(episode.severity_min),
+                                          road.zones[z].speed_limit_mps, road.rho_max_veh_per_m)
+            .metered_capacity_veh_per_s;
+  }
+  return d;
+}
+
 int EnvConfig::MaxEpisodeSteps() const {
   return IntegerRatio(episode.duration_s, control.interval_s);
 }
@@ -190,11 +213,11 @@ void EnvConfig::Validate() const {
   observation.Validate();
   smoothing.Validate("smoothing");
   action.Validate(road.rho_max_veh_per_m);
+  av.Validate();
   BufferOptions b = buffer;
-  b.design.fd = DesignFd();
+  b.design = DesignOptionsForEnv();
   b.Validate();
   reward.Validate();
-  av.Validate();
   if (MaxEpisodeSteps() < 1)
     Bad("episode", "duration_s", episode.duration_s,
         "must be a positive multiple of control.interval_s = " + FormatValue(control.interval_s));

@@ -119,7 +119,13 @@ struct BufferOptions {
   // kModel: the model's cell densities averaged onto the design grid (training);
   // kFd: Greenshields FD density of the observed segment speeds (field).
   DensitySource density_source = DensitySource::kModel;
-  design::DesignOptions design;  // fd is ignored: the env uses EnvConfig::DesignFd()
+  // fd and alpha are ignored: the env uses EnvConfig::DesignFd() and av.alpha (the AVs it
+  // simulates). Preventive mode: metered_capacity_veh_per_s = 0 means "the bottleneck
+  // zone's metered capacity at episode.severity_min" (model::ComputeDynamicZoneCapacity),
+  // the largest capacity the zone has in any episode: the design never releases faster
+  // than the best day can take, and never sees the episode's own severity; which slower
+  // rate is safe today is the policy's call (it observes the zone's speeds).
+  design::DesignOptions design;
   design::FrontierOptions frontier;
   void Validate() const;
 };
@@ -155,6 +161,10 @@ struct EnvConfig {
   int BottleneckZone() const;
   // The design FD is the road's Greenshields FD (gamma = road.speed_limit_mps, rho_max).
   design::GreenshieldsFd DesignFd() const;
+  // The bottleneck zone's law with its speed drop scaled by severity (episode draw).
+  model::DynamicZoneLaw ZoneLawAtSeverity(double severity) const;
+  // buffer.design with the env's FD, alpha and (auto) metered capacity filled in.
+  design::DesignOptions DesignOptionsForEnv() const;
   int MaxEpisodeSteps() const;
   int LatencySteps() const;
   int SubstepsPerInterval() const;

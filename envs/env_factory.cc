@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "envs/traffic_env.h"
+#include "src/io/design_config.h"
 #include "src/io/scenario_config.h"
 
 namespace vsl::envs {
@@ -104,12 +105,7 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
                            : DensitySource::kFd;
     b.zone_anchor_downstream =
         Word(*t, "zone_anchor", "start", {"start", "end"}) == "end";
-    design::DesignOptions& d = b.design;
-    d.queue_density_veh_per_m = t->GetDouble("queue_density_veh_per_m", d.queue_density_veh_per_m);
-    d.decel_mps2 = t->GetDouble("decel_mps2", d.decel_mps2);
-    d.max_buffer_length_m = t->GetDouble("max_buffer_length_m", d.max_buffer_length_m);
-    d.min_target_speed_mps = t->GetDouble("min_target_speed_mps", d.min_target_speed_mps);
-    d.solver_tolerance_m = t->GetDouble("solver_tolerance_m", d.solver_tolerance_m);
+    vsl::io::ParseDesignKeys(*t, &b.design);
     design::FrontierOptions& f = b.frontier;
     f.congested_speed_mps = t->GetDouble("congested_speed_mps", f.congested_speed_mps);
     f.min_speed_drop_mps = t->GetDouble("min_speed_drop_mps", f.min_speed_drop_mps);

@@ -92,8 +92,7 @@ TrafficVecEnv::Bins TrafficVecEnv::MakeBins(const std::vector<double>& edges, do
 TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     : VecEnvBase(MakeSpec(cfg), num_envs, threads), cfg_(std::move(cfg)) {
   fd_ = cfg_.DesignFd();
-  design_opts_ = cfg_.buffer.design;
-  design_opts_.fd = fd_;
+  design_opts_ = cfg_.DesignOptionsForEnv();
   latency_steps_ = cfg_.LatencySteps();
   substeps_ = cfg_.SubstepsPerInterval();
   const model::ZoneSpec& zone = cfg_.road.zones[cfg_.BottleneckZone()];
@@ -175,9 +174,7 @@ double TrafficVecEnv::DemandRate(int i, double t) const {
 
 model::RoadSpec TrafficVecEnv::EpisodeSpec(double severity) const {
   model::RoadSpec s = base_spec_;
-  model::ZoneSpec& z = s.zones[cfg_.BottleneckZone()];
-  z.law.congested_speed_limit_mps =
-      z.speed_limit_mps - severity * (z.speed_limit_mps - z.law.congested_speed_limit_mps);
+  s.zones[cfg_.BottleneckZone()].law = cfg_.ZoneLawAtSeverity(severity);
   return s;
 }
 

@@ -12,6 +12,7 @@ int RunTrain(int argc, char** argv);
 int RunExport(int argc, char** argv);
 int RunEvaluate(int argc, char** argv);
 int RunPlan(int argc, char** argv);
+int RunAnalyze(int argc, char** argv);
 
 }  // namespace vsl::tools
 

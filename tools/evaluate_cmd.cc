@@ -216,7 +216,18 @@ int RunEvaluate(int argc, char** argv) {
   const bool have_policy = !checkpoint.empty() || !policy_path.empty();
   if (baselines.empty()) baselines = have_policy ? std::vector<std::string>{"none", "sweep"}
                                                  : std::vector<std::string>{"none"};
-  for (const auto& b : baselines) specs.push_back(envs::ParseControllerSpec(b, "--baseline"));
+  for (const auto& b : baselines) {
+    specs.push_back(envs::ParseControllerSpec(b, "--baseline"));
+    // The env clips actions to the bounds; a constant outside them would run as the bound
+    // while its results carry the requested value, so it is refused instead.
+    const envs::ControllerSpec& c = specs.back();
+    const double lo = env_cfg.action.rho_b_min_veh_per_m, hi = env_cfg.action.rho_b_max_veh_per_m;
+    if (c.kind == envs::ControllerKind::kConstant && (c.rho_b < lo || c.rho_b > hi))
+      throw InputError("--baseline " + b + ": rho_b outside the action bounds [" +
+                       FormatValue(lo) + ", " + FormatValue(hi) +
+                       "] (action.rho_b_min_veh_per_m / action.rho_b_max_veh_per_m of " +
+                       config_path + ")");
+  }
 
   std::unique_ptr<planner::TorchPolicy> policy;
   std::string policy_source;

@@ -21,6 +21,7 @@ const Command kCommands[] = {
     {"export", vsl::tools::RunExport, "write a checkpoint's policy as TorchScript"},
     {"evaluate", vsl::tools::RunEvaluate, "evaluate a policy and baselines headless"},
     {"plan", vsl::tools::RunPlan, "runtime speed planner: TSE in, target-speed plan out"},
+    {"analyze", vsl::tools::RunAnalyze, "can this corridor be controlled? (gain bound)"},
     {"bench", vsl::tools::RunBench, "throughput figures (simulator, env, planner)"},
 };
 

@@ -5,6 +5,7 @@
 #include <limits>
 #include <sstream>
 
+#include "src/design/controllability.h"
 #include "src/design/profile.h"
 #include "src/model/input_error.h"
 
@@ -64,11 +65,29 @@ void DesignOptions::Validate(const std::string& prefix) const {
     Bad(prefix, "min_target_speed_mps", min_target_speed_mps, "finite, >= 0 and < fd.gamma_mps");
   if (!pos(solver_tolerance_m))
     Bad(prefix, "solver_tolerance_m", solver_tolerance_m, "finite and > 0");
+  if (mode == BufferMode::kPreventive) {
+    if (!pos(metered_capacity_veh_per_s))
+      Bad(prefix, "metered_capacity_veh_per_s", metered_capacity_veh_per_s,
+          "finite and > 0 in preventive mode");
+    if (!(std::isfinite(alpha) && alpha > 0.0 && alpha < 1.0))
+      Bad(prefix, "alpha", alpha, "in (0, 1)");
+    if (!(std::isfinite(release_margin) && release_margin >= 0.0 && release_margin < 1.0))
+      Bad(prefix, "release_margin", release_margin, "in [0, 1)");
+    if (!(std::isfinite(min_excess_veh) && min_excess_veh >= 0.0))
+      Bad(prefix, "min_excess_veh", min_excess_veh, "finite and >= 0");
+    if (!(std::isfinite(hold_time_s) && hold_time_s >= 0.0))
+      Bad(prefix, "hold_time_s", hold_time_s, "finite and >= 0");
+    if (!pos(lookahead_m)) Bad(prefix, "lookahead_m", lookahead_m, "finite and > 0");
+  }
   auto gap_ok = [](int g) { return g >= 0 && g <= 2; };
   if (!gap_ok(gap_in_buffer)) Bad(prefix, "gap_in_buffer", gap_in_buffer, "0, 1 or 2");
   if (!gap_ok(gap_in_deceleration))
     Bad(prefix, "gap_in_deceleration", gap_in_deceleration, "0, 1 or 2");
   if (!gap_ok(gap_elsewhere)) Bad(prefix, "gap_elsewhere", gap_elsewhere, "0, 1 or 2");
+}
+
+const char* BufferModeName(BufferMode m) {
+  return m == BufferMode::kPreventive ? "preventive" : "paper";
 }
 
 const char* DesignStatusName(DesignStatus s) {
@@ -85,6 +104,8 @@ const char* DesignStatusName(DesignStatus s) {
       return "converged";
     case DesignStatus::kClampedToMax:
       return "clamped_to_max";
+    case DesignStatus::kNoExcess:
+      return "no_excess";
   }
   return "unknown";
 }
@@ -133,6 +154,29 @@ double QueueMass(const double* x, const double* rho, std::size_t n, double x_bn,
   }
   mass += 0.5 * (hi_r + Interp(x, rho, n, a)) * (hi_x - a);
   return mass;
+}
+
+double ExcessMass(const double* x, const double* rho, std::size_t n, double x_bn, double l,
+                  double rho_m) {
+  // int of max(0, r - rho_m) over one linear piece from (xa, ra) to (xb, rb).
+  auto piece = [rho_m](double xa, double ra, double xb, double rb) {
+    const double a = ra - rho_m, b = rb - rho_m, w = xb - xa;
+    if (a >= 0.0 && b >= 0.0) return 0.5 * (a + b) * w;
+    if (a <= 0.0 && b <= 0.0) return 0.0;
+    const double pos = std::max(a, b);  // the piece crosses rho_m: a triangle
+    return 0.5 * pos * w * pos / (std::fabs(a) + std::fabs(b));
+  };
+  const double a = x_bn - l;
+  double e = 0.0;
+  double hi_x = x_bn;
+  double hi_r = Interp(x, rho, n, x_bn);
+  for (std::ptrdiff_t i = LastBelow(x, n, x_bn); i >= 0 && x[i] > a; --i) {
+    e += piece(x[i], rho[i], hi_x, hi_r);
+    hi_x = x[i];
+    hi_r = rho[i];
+  }
+  e += piece(a, Interp(x, rho, n, a), hi_x, hi_r);
+  return e;
 }
 
 BufferLength SolveBufferLength(const double* x, const double* rho, std::size_t n, double x_bn,
@@ -253,20 +297,42 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
     return s;
   }
   const double xb = *x_bn;
-  s.queue_start_m = QueueStart(grid_x, density, n, xb, opts.queue_density_veh_per_m);
-  if (!(s.queue_start_m < xb)) {
-    s.status = DesignStatus::kNoQueue;
-    s.queue_start_m = 0.0;
-    return s;
+  if (opts.mode == BufferMode::kPaper) {
+    s.queue_start_m = QueueStart(grid_x, density, n, xb, opts.queue_density_veh_per_m);
+    if (!(s.queue_start_m < xb)) {
+      s.status = DesignStatus::kNoQueue;
+      s.queue_start_m = 0.0;
+      return s;
+    }
+    const BufferLength lb = SolveBufferLength(grid_x, density, n, xb, rho_b,
+                                              opts.max_buffer_length_m, opts.solver_tolerance_m);
+    s.status = lb.status;
+    if (!s.has_buffer()) return s;
+    s.buffer_length_m = lb.length_m;
+    s.buffer_speed_mps = std::max(opts.fd.Speed(rho_b), opts.min_target_speed_mps);
+  } else {
+    // P1-P5 of the header.
+    const double q_t = (1.0 - opts.release_margin) * opts.metered_capacity_veh_per_s;
+    const double rho_m = FreeDensityAtFlow(opts.fd, q_t);
+    const double l_max = std::min(opts.max_buffer_length_m, xb - grid_x[0]);
+    s.meter_target_veh_per_s = q_t;
+    s.excess_veh = ExcessMass(grid_x, density, n, xb, std::min(opts.lookahead_m, xb - grid_x[0]),
+                              rho_m);
+    if (!(s.excess_veh >= opts.min_excess_veh) || !(l_max > 0.0)) {
+      s.status = DesignStatus::kNoExcess;
+      return s;
+    }
+    const double w_release = MeterSpeed(opts.fd, opts.alpha, q_t).value_or(0.0);
+    s.buffer_speed_mps =
+        std::max({opts.fd.Speed(rho_b), w_release, opts.min_target_speed_mps});
+    s.meter_flow_veh_per_s = MeterFlow(opts.fd, opts.alpha, s.buffer_speed_mps);
+    const double rho_s = opts.fd.Density(s.buffer_speed_mps);
+    const double storage = rho_s > rho_m ? s.excess_veh / (rho_s - rho_m) : l_max;
+    const double want = std::max(storage, s.buffer_speed_mps * opts.hold_time_s);
+    s.buffer_length_m = std::min(want, l_max);
+    s.status = want < l_max ? DesignStatus::kConverged : DesignStatus::kClampedToMax;
   }
-  const BufferLength lb = SolveBufferLength(grid_x, density, n, xb, rho_b, opts.max_buffer_length_m,
-                                            opts.solver_tolerance_m);
-  s.status = lb.status;
-  if (!s.has_buffer()) return s;
-
-  s.buffer_length_m = lb.length_m;
-  s.buffer_start_m = xb - lb.length_m;
-  s.buffer_speed_mps = std::max(opts.fd.Speed(rho_b), opts.min_target_speed_mps);
+  s.buffer_start_m = xb - s.buffer_length_m;
   const DecelLength ld =
       SolveDecelerationLength(grid_x, smoothed_speed, n, s.buffer_start_m, s.buffer_speed_mps,
                               opts.decel_mps2, opts.solver_tolerance_m);

@@ -52,6 +52,49 @@
 // 6. ACC gap rule (max_headway, 0/1/2, DESIGN.md section 8): gap_in_buffer (default 2)
 //    on [x_s, x_bn] so the gap opens and the buffer forms, gap_in_deceleration (1) on
 //    [x_s - l_d, x_s), gap_elsewhere (0) everywhere else (and everywhere when no buffer).
+//
+// Mode "preventive" (DesignOptions::mode = kPreventive; an extension beyond the paper,
+// see controllability.h for the meter it relies on). The paper's buffer only exists once
+// a queue stands at x_bn (step 1), i.e. after the capacity-drop zone has broken down, and
+// u_b = V(rho_b) is faster than that queue; in the LWR + dynamic-zone model it cannot
+// raise the discharge (README, "Finding"). The preventive buffer acts BEFORE breakdown:
+// it lays a stretch of slow AVs upstream of x_bn whenever the traffic approaching the
+// bottleneck carries more vehicles than the zone can take at its metered capacity, so the
+// AVs meter the flow (moving bottlenecks with non-classical shocks) and the excess is
+// stored upstream instead of breaking the zone down. With q_cap the zone's metered
+// capacity (metered_capacity_veh_per_s) and the AVs' alpha:
+//  P1. Meter target q_t = (1 - release_margin) q_cap and its free-flow density
+//      rho_m = f^{-1}_free(q_t) (FreeDensityAtFlow).
+//  P2. Predicted excess: the vehicles on the approach beyond what a free flow at the
+//      metered rate holds,  E = int_{x_bn - L}^{x_bn} max(0, rho(x) - rho_m) dx,
+//      L = min(lookahead_m, x_bn - x_0), exact for the piecewise-linear rho. Traffic denser
+//      than rho_m is either free flow above q_t (it will overload the zone when it
+//      arrives) or vehicles already stored behind the meter (they must be released at
+//      most at q_t). So E is the predicted excess and the stored queue in one number, and
+//      the buffer stays on while stored vehicles remain upstream.
+//  P3. E < min_excess_veh: no buffer (kNoExcess), target = vbar: light traffic is never
+//      slowed.
+//  P4. Buffer speed u_b = max(V(rho_b), w_release, min_target_speed_mps), where w_release
+//      = MeterSpeed(q_t) is the speed at which an AV meters exactly q_t (0 when
+//      alpha Q_max < q_t). q_meter is decreasing in w, so the release through the stretch
+//      is q_meter(u_b) <= q_t: paced below the zone's margin whatever rho_b the policy
+//      asks for; a lower rho_b (faster u_b) meters less. Summary: meter_flow_veh_per_s.
+//  P5. Stretch length. AVs carry what they store: a vehicle queued behind an AV of the
+//      stretch travels with it (the pocket between two AVs moves at u_b, the states of
+//      the non-classical shock on both sides move at the same speed), and it is released
+//      at up to f(rho_hat(u_b)) > q_t when that AV leaves at x_bn. So the stretch is a
+//      delay line: it holds a stored vehicle for at most l_b / u_b. Two conditions size it:
+//        storage   l_b >= E / (rho_s - rho_m)  (the analogue of eq. l_b: the stretch at
+//                  rho_s = FD density of u_b holds rho_s - rho_m vehicles per metre more
+//                  than the metered flow);
+//        holding   l_b >= u_b hold_time_s       (the excess is held hold_time_s before it
+//                  reaches x_bn, long enough for the surge to pass);
+//      l_b = max of the two, clamped to l_max (kConverged below l_max, kClampedToMax at it,
+//      also when rho_s <= rho_m). A long stretch also keeps many AVs in it at any time, so
+//      the meter has no gaps.
+//  P6. Steps 4-6 above unchanged: deceleration ramp to u_b, min with vbar, backward sweep,
+//      ACC gaps.
+// The design is stateless (same inputs, same target), so the env and the planner share it.
 #ifndef VSL_SRC_DESIGN_BUFFER_DESIGN_H_
 #define VSL_SRC_DESIGN_BUFFER_DESIGN_H_
 
@@ -64,7 +107,11 @@
 
 namespace vsl::design {
 
+enum class BufferMode { kPaper, kPreventive };
+const char* BufferModeName(BufferMode m);  // "paper" | "preventive"
+
 struct DesignOptions {
+  BufferMode mode = BufferMode::kPaper;  // see the header comment
   GreenshieldsFd fd;                     // u_b = fd.Speed(rho_b)
   double queue_density_veh_per_m = 0.1;  // queue area threshold, in (0, fd.rho_max)
   double decel_mps2 = 0.5;               // a_d > 0
@@ -74,6 +121,13 @@ struct DesignOptions {
   int gap_in_buffer = 2;                 // each in {0, 1, 2}
   int gap_in_deceleration = 1;
   int gap_elsewhere = 0;
+  // Preventive mode only (P1-P5):
+  double metered_capacity_veh_per_s = 0.0;  // q_cap of the bottleneck, > 0 (all lanes)
+  double alpha = 0.6;                       // AV flux-constraint parameter, (0, 1)
+  double release_margin = 0.05;             // meter target (1 - margin) q_cap, [0, 1)
+  double min_excess_veh = 5.0;              // E below this: no buffer, >= 0
+  double hold_time_s = 1200.0;              // P5 holding time, >= 0
+  double lookahead_m = 8000.0;              // L of the excess integral, > 0
   // Throws vsl::InputError naming `prefix`.<field> and the value.
   void Validate(const std::string& prefix = "buffer") const;
 };
@@ -85,6 +139,7 @@ enum class DesignStatus {
   kRhoBAboveQueue,  // see BufferStatus above: l_b = 0, target = vbar
   kConverged,       // buffer designed, l_b root found
   kClampedToMax,    // buffer designed with l_b = l_max (no root within the limit)
+  kNoExcess,        // preventive: predicted excess E < min_excess_veh: target = vbar
 };
 enum class DecelStatus { kNone, kNotNeeded, kConverged, kReachesGridStart };
 const char* DesignStatusName(DesignStatus s);
@@ -105,6 +160,11 @@ struct DesignSummary {
   double decel_start_m = 0.0;     // x_s - l_d
   double decel_length_m = 0.0;    // l_d
   double rho_b_veh_per_m = 0.0;
+  // Preventive mode (0 in paper mode): E of P2, the meter flow q_meter(u_b) of P4 and the
+  // target q_t of P1.
+  double excess_veh = 0.0;
+  double meter_flow_veh_per_s = 0.0;
+  double meter_target_veh_per_s = 0.0;
 };
 
 struct TargetDesign {
@@ -142,6 +202,10 @@ struct BufferLength {
 // Smallest positive root of g(l) = rho_b l - M(l) on (0, min(l_max, x_bn - x_0)].
 BufferLength SolveBufferLength(const double* grid_x, const double* density, std::size_t n,
                                double x_bn, double rho_b, double l_max, double tol_m);
+
+// E = int_{x_bn - l}^{x_bn} max(0, rho(x) - rho_m) dx, exact for the piecewise-linear rho.
+double ExcessMass(const double* grid_x, const double* density, std::size_t n, double x_bn,
+                  double l, double rho_m);
 
 // Ramp speed u(x) = sqrt(u_b^2 + 2 a_d (x_s - x)) for x <= x_s (u_b for x > x_s).
 double RampSpeed(double u_b, double a_d, double x_s, double x);

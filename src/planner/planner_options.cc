@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "src/io/csv.h"
+#include "src/io/design_config.h"
 #include "src/model/input_error.h"
 
 namespace vsl::planner {
@@ -174,11 +175,8 @@ PlannerOptions ParsePlannerOptions(const io::Config& config) {
   }
   if (auto b = root.GetTable("buffer")) {
     auto& d = o.design;
-    d.queue_density_veh_per_m = b->GetDouble("queue_density_veh_per_m", d.queue_density_veh_per_m);
-    d.decel_mps2 = b->GetDouble("decel_mps2", d.decel_mps2);
-    d.max_buffer_length_m = b->GetDouble("max_buffer_length_m", d.max_buffer_length_m);
-    d.min_target_speed_mps = b->GetDouble("min_target_speed_mps", d.min_target_speed_mps);
-    d.solver_tolerance_m = b->GetDouble("solver_tolerance_m", d.solver_tolerance_m);
+    vsl::io::ParseDesignKeys(*b, &d);
+    d.alpha = b->GetDouble("alpha", d.alpha);  // the AVs' alpha (the env takes av.alpha)
     auto gap = [&](const char* key, int def) {
       const int64_t g = b->GetInt(key, def);
       if (g < 0 || g > 2) b->Fail(key, "value " + FormatValue(g) + " must be 0, 1 or 2");

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "src/design/controllability.h"
 #include "src/design/kernel_smoothing.h"
 #include "src/design/profile.h"
 #include "src/model/input_error.h"
@@ -378,6 +379,181 @@ TEST(DesignTargetSpeed, DecelerationBoundedEverywhereUpstreamOfTheBottleneck) {
     if (x[i] <= d.summary.x_bn_m) continue;
     EXPECT_EQ(d.target_speed_mps[i], vbar[i]) << x[i];
   }
+}
+
+
+// ---------------------------------------------------------------------------------------
+// Preventive mode (header, P1-P6) on synthetic profiles of the default 4-lane road.
+
+DesignOptions Preventive() {
+  DesignOptions o;
+  o.mode = BufferMode::kPreventive;
+  o.fd = GreenshieldsFd{30.0, 0.32};
+  o.decel_mps2 = 0.5;
+  o.max_buffer_length_m = 8000.0;
+  o.min_target_speed_mps = 2.0;
+  o.solver_tolerance_m = 1e-6;
+  o.metered_capacity_veh_per_s = 1.633;
+  o.alpha = 0.75;
+  o.release_margin = 0.05;
+  o.min_excess_veh = 5.0;
+  o.hold_time_s = 300.0;
+  o.lookahead_m = 8000.0;
+  o.Validate();
+  return o;
+}
+
+struct PreventiveCase {
+  std::vector<double> x, vbar, rho, target;
+  std::vector<int> gap;
+  DesignSummary Run(const DesignOptions& o, double rho_b, double x_bn = 8600.0) {
+    target.resize(x.size());
+    gap.resize(x.size());
+    return DesignTargetSpeed(o, x.data(), vbar.data(), rho.data(), x.size(), x_bn, rho_b,
+                             target.data(), gap.data());
+  }
+};
+
+// Free flow just below the metered density, plus `block` veh/m on [a, b].
+PreventiveCase Surge(double a, double b, double block) {
+  const DesignOptions o = Preventive();
+  const double rho_m = FreeDensityAtFlow(o.fd, 0.95 * 1.633);
+  PreventiveCase c;
+  c.x = Grid(1.0, 10000.0);
+  c.rho = Density(c.x, [&](double p) { return p >= a && p <= b ? block : rho_m - 0.02; });
+  c.vbar.assign(c.x.size(), 25.0);
+  return c;
+}
+
+TEST(PreventiveDesign, LightTrafficIsNeverSlowed) {
+  PreventiveCase c = Surge(0.0, -1.0, 0.0);  // no block: everywhere below rho_m
+  const DesignSummary s = c.Run(Preventive(), 0.25);
+  EXPECT_EQ(s.status, DesignStatus::kNoExcess);
+  EXPECT_NEAR(s.excess_veh, 0.0, 1e-12);
+  EXPECT_EQ(c.target, c.vbar);
+  for (int g : c.gap) EXPECT_EQ(g, 0);
+}
+
+TEST(PreventiveDesign, ExcessStretchAndSpeedFollowTheEquations) {
+  const DesignOptions base = Preventive();
+  const double q_t = 0.95 * 1.633;
+  const double rho_m = FreeDensityAtFlow(base.fd, q_t);
+  // A surge of free flow above the metered rate (f(0.12) = 2.25 veh/s) on [3000, 4000].
+  PreventiveCase c = Surge(3000.0, 4000.0, 0.12);
+  // The block plus the positive parts of its two 1 m ramps (triangles) from rho_m - 0.02.
+  const double excess = (0.12 - rho_m) * 1000.0 + (0.12 - rho_m) * (0.12 - rho_m) / (0.14 - rho_m);
+  // rho_b = 0.2: u_b = V(0.2) = 11.25 m/s, faster than the release speed. A short holding
+  // time first, so the storage condition binds.
+  DesignOptions o = base;
+  o.hold_time_s = 20.0;
+  DesignSummary s = c.Run(o, 0.2);
+  ASSERT_TRUE(s.has_buffer()) << DesignStatusName(s.status);
+  EXPECT_NEAR(s.excess_veh, excess, 1e-6);
+  EXPECT_NEAR(s.meter_target_veh_per_s, q_t, 1e-12);
+  EXPECT_NEAR(s.buffer_speed_mps, 11.25, 1e-12);
+  EXPECT_NEAR(s.meter_flow_veh_per_s, MeterFlow(o.fd, 0.75, 11.25), 1e-12);
+  const double storage = excess / (0.2 - rho_m);
+  EXPECT_GT(storage, 11.25 * o.hold_time_s);  // the storage condition binds here
+  EXPECT_NEAR(s.buffer_length_m, storage, 1e-6);
+  EXPECT_EQ(s.status, DesignStatus::kConverged);
+  EXPECT_NEAR(s.buffer_start_m, 8600.0 - storage, 1e-6);
+  // Target: u_b on the stretch, the ramp upstream, vbar downstream; gaps 2/1/0.
+  for (size_t i = 0; i < c.x.size(); ++i) {
+    const double xi = c.x[i];
+    EXPECT_LE(c.target[i], c.vbar[i] + 1e-12);
+    if (xi >= s.buffer_start_m && xi <= 8600.0) {
+      EXPECT_NEAR(c.target[i], 11.25, 1e-9) << xi;
+      EXPECT_EQ(c.gap[i], 2);
+    } else if (xi > 8600.0) {
+      EXPECT_EQ(c.target[i], 25.0);
+    }
+  }
+  EXPECT_NEAR(s.decel_length_m, (25.0 * 25.0 - 11.25 * 11.25) / (2.0 * 0.5), 1e-3);
+
+  // A longer holding time makes the holding condition bind: l_b = u_b * hold.
+  DesignOptions hold = o;
+  hold.hold_time_s = 600.0;
+  s = c.Run(hold, 0.2);
+  EXPECT_NEAR(s.buffer_length_m, 11.25 * 600.0, 1e-9);
+  // ... and the limit clamps it.
+  hold.hold_time_s = 3600.0;
+  s = c.Run(hold, 0.2);
+  EXPECT_EQ(s.status, DesignStatus::kClampedToMax);
+  EXPECT_NEAR(s.buffer_length_m, 8000.0, 1e-9);
+}
+
+TEST(PreventiveDesign, ReleaseRateNeverExceedsTheMargin) {
+  const DesignOptions o = Preventive();
+  const double q_t = 0.95 * 1.633;
+  const double w_release = *MeterSpeed(o.fd, 0.75, q_t);
+  PreventiveCase c = Surge(3000.0, 4000.0, 0.12);
+  for (double rho_b = 0.01; rho_b < 0.32; rho_b += 0.01) {
+    const DesignSummary s = c.Run(o, rho_b);
+    ASSERT_TRUE(s.has_buffer()) << rho_b;
+    EXPECT_LE(s.meter_flow_veh_per_s, q_t * (1.0 + 1e-12)) << rho_b;
+    EXPECT_GE(s.buffer_speed_mps, w_release - 1e-12) << rho_b;
+    if (o.fd.Speed(rho_b) < w_release) {
+      // A slower request is floored at the release speed: the meter sits at q_t exactly.
+      EXPECT_NEAR(s.buffer_speed_mps, w_release, 1e-12);
+      EXPECT_NEAR(s.meter_flow_veh_per_s, q_t, 1e-9);
+    } else {
+      EXPECT_NEAR(s.buffer_speed_mps, o.fd.Speed(rho_b), 1e-12);
+    }
+  }
+}
+
+TEST(PreventiveDesign, StaysOnWhileStoredVehiclesRemain) {
+  // No surge arriving, but a stored queue (0.2 veh/m, congested) just upstream of x_bn.
+  PreventiveCase c = Surge(7600.0, 8600.0, 0.2);
+  const DesignOptions o = Preventive();
+  const DesignSummary s = c.Run(o, 0.27);
+  ASSERT_TRUE(s.has_buffer());
+  const double rho_m = FreeDensityAtFlow(o.fd, 0.95 * 1.633);
+  EXPECT_NEAR(s.excess_veh, (0.2 - rho_m) * 1000.0 + 0.5 * (0.2 - rho_m) * (0.2 - rho_m) / (0.22 - rho_m),
+              1e-6);
+  // A small remainder below min_excess_veh switches it off.
+  PreventiveCase small = Surge(8500.0, 8520.0, 0.2);
+  EXPECT_EQ(small.Run(o, 0.27).status, DesignStatus::kNoExcess);
+  // The paper's mode on the same stored queue: rho_b = 0.27 is above the queue's 0.2, so
+  // it lays no buffer (its u_b would be slower than the queue), the preventive one does.
+  DesignOptions paper = o;
+  paper.mode = BufferMode::kPaper;
+  paper.queue_density_veh_per_m = 0.12;
+  EXPECT_EQ(c.Run(paper, 0.27).status, DesignStatus::kRhoBAboveQueue);
+}
+
+TEST(PreventiveDesign, ValidateNamesThePreventiveKeys) {
+  auto expect_key = [](DesignOptions o, const std::string& key) {
+    try {
+      o.Validate("buffer");
+      ADD_FAILURE() << "no throw for " << key;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("buffer." + key), std::string::npos) << e.what();
+    }
+  };
+  DesignOptions o = Preventive();
+  o.metered_capacity_veh_per_s = 0.0;
+  expect_key(o, "metered_capacity_veh_per_s");
+  o = Preventive();
+  o.alpha = 1.0;
+  expect_key(o, "alpha");
+  o = Preventive();
+  o.release_margin = 1.0;
+  expect_key(o, "release_margin");
+  o = Preventive();
+  o.min_excess_veh = -1.0;
+  expect_key(o, "min_excess_veh");
+  o = Preventive();
+  o.hold_time_s = std::numeric_limits<double>::quiet_NaN();
+  expect_key(o, "hold_time_s");
+  o = Preventive();
+  o.lookahead_m = 0.0;
+  expect_key(o, "lookahead_m");
+  // Paper mode does not need the preventive keys.
+  o = Preventive();
+  o.mode = BufferMode::kPaper;
+  o.metered_capacity_veh_per_s = 0.0;
+  EXPECT_NO_THROW(o.Validate());
 }
 
 }  // namespace

@@ -206,10 +206,10 @@ TEST(TrafficEnv, ActionsAreClipped) {
   std::vector<float> obs;
   env.Reset(1, &obs);
   StepResult r;
-  env.Step({100.0f, -5.0f, 0.1f}, &r);
+  env.Step({100.0f, -5.0f, 0.2f}, &r);
   EXPECT_EQ(r.info[0].rho_b, cfg.action.rho_b_max_veh_per_m);
   EXPECT_EQ(r.info[1].rho_b, cfg.action.rho_b_min_veh_per_m);
-  EXPECT_DOUBLE_EQ(r.info[2].rho_b, static_cast<double>(0.1f));
+  EXPECT_DOUBLE_EQ(r.info[2].rho_b, static_cast<double>(0.2f));
   EXPECT_THROW(env.Step({NAN, 0.1f, 0.1f}, &r), std::invalid_argument);
   EXPECT_THROW(env.Step({0.1f}, &r), std::invalid_argument);
   // Control off: actions are ignored, rho_b is reported as NaN.
@@ -249,9 +249,13 @@ TEST(TrafficEnv, VehiclesAreConservedOverAnEpisode) {
 }
 
 TEST(TrafficEnv, AvInflowFollowsPenetration) {
+  // Control off: AVs drive with the traffic, so their share on the road stays near the
+  // penetration rate. Target speeds (the preventive stretch most of all) slow AVs below
+  // the vehicles that pass them, which raises their share on the road by design.
   const EnvConfig cfg = LoadEnvConfig({"av.penetration=0.1"});
   TrafficVecEnv env(cfg, 1, 1);
   env.SetAutoreset(false);
+  env.SetControlEnabled(false);
   std::vector<float> obs;
   env.Reset(4, &obs);
   const model::RoadData& d0 = env.road_data(0);

@@ -119,6 +119,12 @@ TEST_F(LearningPipelineTest, EvaluateBadInputExitsTwoWithoutOutput) {
     EXPECT_EQ(r.code, 2) << extra.back() << ": " << r.output;
     EXPECT_FALSE(fs::exists(out)) << extra.back();
   }
+  // A constant outside the action bounds is refused, naming the bound, not clipped.
+  const auto c = RunVsl({"evaluate", "--config", kDefault, "--baseline", "constant:0.335",
+                         "--out", out});
+  EXPECT_EQ(c.code, 2) << c.output;
+  EXPECT_THAT(c.output, HasSubstr("action.rho_b_max_veh_per_m"));
+  EXPECT_FALSE(fs::exists(out));
   // A policy whose observation points differ from the config's is refused, never reused.
   const auto r = RunVsl({"evaluate", "--config", kDefault, "--set",
                          "observation.offsets_m=[-1000.0, 0.0]", "--checkpoint", Run(), "--out",

@@ -115,6 +115,27 @@ TEST_F(PlanCliTest, StandingBottleneckPlanInCirclesFormat) {
   EXPECT_TRUE(fs::exists(P("profile.h5")));
 }
 
+TEST_F(PlanCliTest, PreventiveModeMetersUpstreamOfTheBottleneck) {
+  Spit(P("tse.csv"), kHeader + Snapshot(kT0) + Snapshot(kT0 + 60) + Snapshot(kT0 + 120));
+  const Result r = Plan(P("tse.csv"), "--set buffer.mode='\"preventive\"' "
+                                      "--set buffer.metered_capacity_veh_per_s=1.6");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("standing bottleneck at 9000.0 m"));
+  // The queue (6 m/s = 0.32 veh/m on the FD) is far above the metered density: a stretch
+  // of at least u_b * hold_time_s (clamped to l_max = 3000 m) upstream of x_bn = 9000 m.
+  const nlohmann::json j = nlohmann::json::parse(Slurp(P("speed_planner.json")));
+  int in_stretch = 0;
+  for (const auto& rec : j) {
+    const double x = std::stod(rec["position"].get<std::string>());
+    if (x >= 6100.0 && x <= 8900.0 && rec["max_headway"] == "2") ++in_stretch;
+  }
+  EXPECT_EQ(in_stretch, 3 * 29) << r.err;
+  // Without the bottleneck's capacity the preventive mode is bad input, naming the key.
+  const Result bad = Plan(P("tse.csv"), "--set buffer.mode='\"preventive\"'");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("buffer.metered_capacity_veh_per_s"));
+}
+
 TEST_F(PlanCliTest, BadInputExitsTwoNamingTheCellAndKeepsThePreviousPlan) {
   Spit(P("good.csv"), kHeader + Snapshot(kT0 + 120));
   ASSERT_EQ(Plan(P("good.csv")).code, 0);

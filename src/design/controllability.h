@@ -1,0 +1,94 @@
+// Can a Lagrangian buffer raise the throughput of a capacity-drop bottleneck at all?
+// The bound that the PDE-ODE model's own equations allow (`vsl analyze`), and the moving
+// meter the preventive buffer (buffer_design.h, mode "preventive") is built from.
+//
+// 1. Moving meter. An AV driving at w < gamma with the flux constraint of the paper
+//    (eq. E:main, F_alpha = alpha rho_max (gamma - w)^2 / (4 gamma)) lets through, when the
+//    constraint is active, the flow of the downstream state of its non-classical shock,
+//      q_meter(w) = f(rho_chk(w)) = F_alpha(w) + w rho_chk(w),
+//      rho_chk(w) = rho_max (gamma - w) / (2 gamma) (1 - sqrt(1 - alpha))
+//    (Delle Monache & Goatin 2014, Definition "Riemann Solution" of the paper). With
+//    s = sqrt(1 - alpha) this is
+//      q_meter(w) = rho_max / (4 gamma) (gamma - w) (alpha gamma + (1 - s)^2 w),
+//    strictly decreasing on [0, gamma] (q' = rho_max / (4 gamma) [(1 - s)^2 (gamma - 2 w) -
+//    alpha gamma] < 0 since (1 - s)^2 < alpha), from the ceiling alpha Q_max at w = 0
+//    (Q_max = gamma rho_max / 4) to 0 at w = gamma. A slower AV passes MORE flow: the
+//    meter is opened by slowing down, never by speeding up.
+// 2. Capacity-drop zone (src/model/dynamic_zone.h): metered capacity q_cap (the best flow
+//    it takes while free) and dropped discharge q_drop (what it serves once broken down).
+// 3. Gain bound. Only a meter whose flow lies in (q_drop, q_cap] can beat no control: above
+//    q_cap the zone breaks down anyway, below q_drop the meter itself is the tighter
+//    bottleneck. The best meter flow any AV at w >= w_min (the slowest target speed the
+//    design allows) can hold is q_best = min((1 - margin) q_cap, q_meter(w_min)), so the
+//    discharge rate can rise by at most q_best - q_drop while the uncontrolled zone is
+//    broken down. Over an episode, a point-queue (vertical queue) model of the zone under
+//    the nominal demand d(t) turns that into vehicles: without control the zone serves
+//    min(d + queue, q_cap) until the first time d exceeds q_cap, then q_drop while a queue
+//    stands (capacity drop with hysteresis, recovery when the queue is gone); with the
+//    ideal meter it serves min(d + queue, q_best), never breaking down. Both ignore travel
+//    time and the meter's own start-up losses, so the difference is an upper bound on what
+//    any buffer of this design can gain on that demand.
+#ifndef VSL_SRC_DESIGN_CONTROLLABILITY_H_
+#define VSL_SRC_DESIGN_CONTROLLABILITY_H_
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "src/design/fundamental_diagram.h"
+
+namespace vsl::design {
+
+// q_meter(w) of step 1 (veh/s); w is clamped to [0, gamma]. alpha in (0, 1).
+double MeterFlow(const GreenshieldsFd& fd, double alpha, double w);
+// The inverse of MeterFlow: the unique w in [0, gamma] with q_meter(w) = q (closed form of
+// the quadratic in step 1). nullopt when q > alpha Q_max (no AV speed meters that much);
+// gamma when q <= 0.
+std::optional<double> MeterSpeed(const GreenshieldsFd& fd, double alpha, double q);
+// Free-branch density of flow q on the FD: the root of f(rho) = q below rho_max / 2
+// (rho_max / 2 when q >= Q_max, 0 when q <= 0).
+double FreeDensityAtFlow(const GreenshieldsFd& fd, double q);
+
+struct ControllabilityInput {
+  GreenshieldsFd road;                   // the corridor's FD (Q_max = gamma rho_max / 4)
+  double alpha = 0.6;                    // AV flux-constraint parameter, (0, 1)
+  double metered_capacity_veh_per_s = 0;  // q_cap of the bottleneck zone
+  double dropped_discharge_veh_per_s = 0;  // q_drop
+  double min_speed_mps = 2.0;            // w_min: slowest buffer speed the design allows
+  double margin = 0.0;                   // the meter aims at (1 - margin) q_cap
+  std::function<double(double)> demand;  // d(t), veh/s, nominal episode demand
+  double duration_s = 0.0;               // episode length
+  double dt_s = 1.0;                     // point-queue integration step
+  std::vector<double> table_speeds_mps;  // w at which to tabulate q_meter (report)
+};
+
+struct ControllabilityReport {
+  double road_capacity_veh_per_s = 0;     // Q_max
+  double meter_ceiling_veh_per_s = 0;     // alpha Q_max = q_meter(0)
+  double metered_capacity_veh_per_s = 0;  // q_cap
+  double dropped_discharge_veh_per_s = 0;  // q_drop
+  double capacity_drop_fraction = 0;      // 1 - q_drop / q_cap
+  double meter_target_veh_per_s = 0;      // (1 - margin) q_cap
+  double best_meter_flow_veh_per_s = 0;   // q_best
+  double best_meter_speed_mps = 0;        // w with q_meter(w) = q_best (>= w_min)
+  // Speeds whose meter lies in (q_drop, meter target]: [lo, hi]; empty when lo > hi.
+  double useful_speed_lo_mps = 0, useful_speed_hi_mps = 0;
+  double rate_gain_bound_veh_per_s = 0;   // max(0, q_best - q_drop)
+  double rate_gain_bound_pct = 0;         // ... relative to q_drop
+  double excess_volume_veh = 0;           // int max(0, d - q_cap) dt
+  double peak_demand_veh_per_s = 0;
+  double none_served_veh = 0, meter_served_veh = 0;  // point-queue model, step 3
+  double throughput_gain_bound_pct = 0;   // (meter - none) / none * 100
+  bool controllable = false;              // rate and episode bounds both > 0
+  std::string reason;                     // one line when not controllable
+  std::vector<double> table_speeds_mps, table_meter_flow_veh_per_s;
+};
+
+// Throws vsl::InputError on invalid input (non-finite, alpha outside (0, 1), q_drop > q_cap,
+// no demand, duration <= 0).
+ControllabilityReport AnalyzeControllability(const ControllabilityInput& in);
+
+}  // namespace vsl::design
+
+#endif  // VSL_SRC_DESIGN_CONTROLLABILITY_H_

@@ -1,0 +1,144 @@
+// The moving meter against its closed form and the gain bound (controllability.h).
+#include "src/design/controllability.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "src/model/flux.h"
+#include "src/model/input_error.h"
+
+namespace vsl::design {
+namespace {
+
+GreenshieldsFd Fd(double gamma, double rho_max) {
+  GreenshieldsFd fd;
+  fd.gamma_mps = gamma;
+  fd.rho_max_veh_per_m = rho_max;
+  return fd;
+}
+
+// The definition it closes: F_alpha(w) + w rho_chk(w) from src/model/flux.h.
+double Definition(const GreenshieldsFd& fd, double alpha, double w) {
+  const double g = fd.gamma_mps, rm = fd.rho_max_veh_per_m;
+  return model::ConstraintFlux(g, rm, alpha, w) + w * model::RhoCheck(g, rm, alpha, w);
+}
+
+TEST(MeterFlow, CeilingIsAlphaTimesCapacityAtRest) {
+  for (double alpha : {0.3, 0.6, 0.75, 0.9}) {
+    const GreenshieldsFd fd = Fd(30.0, 0.4);
+    EXPECT_NEAR(MeterFlow(fd, alpha, 0.0), alpha * 3.0, 1e-12) << alpha;
+    EXPECT_NEAR(MeterFlow(fd, alpha, 30.0), 0.0, 1e-12);
+  }
+}
+
+// The rows of the buffer-gain issue, on the old default road (Q_max = 3.0 veh/s).
+TEST(MeterFlow, IssueRowsOnTheOldDefaultRoad) {
+  const GreenshieldsFd fd = Fd(30.0, 0.4);
+  struct Row { double alpha, w, q; };
+  for (const Row& r : {Row{0.6, 0.0, 1.80}, Row{0.6, 5.0, 1.56}, Row{0.6, 10.0, 1.29},
+                       Row{0.75, 0.0, 2.25}, Row{0.75, 5.0, 1.98}, Row{0.75, 8.0, 1.80},
+                       Row{0.9, 0.0, 2.70}, Row{0.9, 10.0, 2.11}, Row{0.9, 15.0, 1.70}}) {
+    EXPECT_NEAR(MeterFlow(fd, r.alpha, r.w), r.q, 0.005) << r.alpha << " " << r.w;
+    EXPECT_NEAR(MeterFlow(fd, r.alpha, r.w), Definition(fd, r.alpha, r.w), 1e-12);
+  }
+}
+
+TEST(MeterFlow, StrictlyDecreasingAndInvertedByMeterSpeed) {
+  const GreenshieldsFd fd = Fd(30.0, 0.32);
+  for (double alpha : {0.2, 0.75, 0.95}) {
+    double prev = MeterFlow(fd, alpha, 0.0);
+    for (double w = 0.25; w <= 30.0; w += 0.25) {
+      const double q = MeterFlow(fd, alpha, w);
+      EXPECT_LT(q, prev) << alpha << " " << w;
+      prev = q;
+      const auto back = MeterSpeed(fd, alpha, q);
+      ASSERT_TRUE(back.has_value());
+      EXPECT_NEAR(*back, w, 1e-9);
+    }
+    EXPECT_FALSE(MeterSpeed(fd, alpha, alpha * 2.4 * 1.0001).has_value());
+    EXPECT_DOUBLE_EQ(*MeterSpeed(fd, alpha, 0.0), 30.0);
+  }
+}
+
+TEST(FreeDensityAtFlow, InvertsTheFreeBranch) {
+  const GreenshieldsFd fd = Fd(30.0, 0.32);
+  for (double q : {0.1, 1.0, 1.55, 2.39}) {
+    const double r = FreeDensityAtFlow(fd, q);
+    EXPECT_LE(r, 0.16);
+    EXPECT_NEAR(fd.Flux(r), q, 1e-12);
+  }
+  EXPECT_EQ(FreeDensityAtFlow(fd, 0.0), 0.0);
+  EXPECT_EQ(FreeDensityAtFlow(fd, 5.0), 0.16);
+}
+
+ControllabilityInput DefaultLike() {
+  ControllabilityInput in;
+  in.road = Fd(30.0, 0.32);
+  in.alpha = 0.75;
+  in.metered_capacity_veh_per_s = 1.633;
+  in.dropped_discharge_veh_per_s = 1.44;
+  in.min_speed_mps = 2.0;
+  in.margin = 0.05;
+  // 1.2 veh/s, a 1200 s surge at 1.8, then 1.5 (between q_drop and q_cap) to the end.
+  in.demand = [](double t) { return t < 600.0 ? 1.2 : t < 1800.0 ? 1.8 : 1.5; };
+  in.duration_s = 5400.0;
+  return in;
+}
+
+TEST(AnalyzeControllability, BoundFromMeterAndDrop) {
+  const ControllabilityReport r = AnalyzeControllability(DefaultLike());
+  EXPECT_NEAR(r.road_capacity_veh_per_s, 2.4, 1e-12);
+  EXPECT_NEAR(r.meter_ceiling_veh_per_s, 1.8, 1e-12);
+  EXPECT_NEAR(r.meter_target_veh_per_s, 0.95 * 1.633, 1e-12);
+  EXPECT_NEAR(r.best_meter_flow_veh_per_s, 0.95 * 1.633, 1e-12);
+  EXPECT_NEAR(MeterFlow(DefaultLike().road, 0.75, r.best_meter_speed_mps),
+              r.best_meter_flow_veh_per_s, 1e-9);
+  EXPECT_NEAR(r.rate_gain_bound_veh_per_s, 0.95 * 1.633 - 1.44, 1e-12);
+  EXPECT_NEAR(r.excess_volume_veh, (1.8 - 1.633) * 1200.0, 1e-6);
+  // Point queues by hand: none breaks down at t = 600 and serves 1.44 from then on (the
+  // queue never clears: demand >= 1.5 > 1.44); the meter serves 1.2 then q_b = 1.55135
+  // until the end (its queue of 0.249 * 1200 grows by 1.5 - 1.551 < 0: it drains from
+  // 1800 s at 0.051 veh/s and lasts the episode).
+  EXPECT_NEAR(r.none_served_veh, 1.2 * 600.0 + 1.44 * 4800.0, 1e-6);
+  EXPECT_NEAR(r.meter_served_veh, 1.2 * 600.0 + 0.95 * 1.633 * 4800.0, 1e-6);
+  EXPECT_GT(r.throughput_gain_bound_pct, 5.0);
+  EXPECT_TRUE(r.controllable);
+  EXPECT_TRUE(r.reason.empty());
+}
+
+TEST(AnalyzeControllability, MeterCeilingAtTheDropIsNotControllable) {
+  ControllabilityInput in = DefaultLike();
+  in.alpha = 0.6;  // alpha Q_max = 1.44 = q_drop
+  const ControllabilityReport r = AnalyzeControllability(in);
+  EXPECT_FALSE(r.controllable);
+  EXPECT_EQ(r.rate_gain_bound_veh_per_s, 0.0);
+  EXPECT_NE(r.reason.find("meter ceiling"), std::string::npos) << r.reason;
+}
+
+TEST(AnalyzeControllability, SlowestSpeedAndDemandReasons) {
+  ControllabilityInput in = DefaultLike();
+  in.min_speed_mps = 9.0;  // q_meter(9) = 1.386 < 1.44
+  EXPECT_NE(AnalyzeControllability(in).reason.find("slowest allowed speed"), std::string::npos);
+  in = DefaultLike();
+  in.demand = [](double) { return 1.5; };
+  const ControllabilityReport r = AnalyzeControllability(in);
+  EXPECT_FALSE(r.controllable);
+  EXPECT_NE(r.reason.find("never exceeds"), std::string::npos) << r.reason;
+  EXPECT_NEAR(r.throughput_gain_bound_pct, 0.0, 1e-12);
+}
+
+TEST(AnalyzeControllability, BadInputThrows) {
+  ControllabilityInput in = DefaultLike();
+  in.alpha = 1.0;
+  EXPECT_THROW(AnalyzeControllability(in), InputError);
+  in = DefaultLike();
+  in.dropped_discharge_veh_per_s = 2.0;  // above the metered capacity
+  EXPECT_THROW(AnalyzeControllability(in), InputError);
+  in = DefaultLike();
+  in.demand = nullptr;
+  EXPECT_THROW(AnalyzeControllability(in), InputError);
+}
+
+}  // namespace
+}  // namespace vsl::design

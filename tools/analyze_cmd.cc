@@ -1,0 +1,103 @@
+// `vsl analyze --config F`: can this corridor be controlled at all? Prints, as key=value
+// lines, the bottleneck zone's metered capacity and dropped discharge, the AV meter
+// ceiling q_meter(w) for the configured alpha, the bound on the throughput gain that
+// follows from them, and the demand's excess volume above the metered capacity
+// (src/design/controllability.h has the equations). A bound <= 0 is an answer, not bad
+// input: exit 0 with `controllable=0` and a one-line `reason=`. Bad input: exit 2.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "envs/env_factory.h"
+#include "src/design/controllability.h"
+#include "src/io/config.h"
+#include "src/model/dynamic_zone.h"
+#include "tools/commands.h"
+
+namespace vsl::tools {
+
+int RunAnalyze(int argc, char** argv) {
+  CLI::App app{"Can this corridor be controlled? Meter ceiling vs capacity drop (key=value).",
+               "vsl analyze"};
+  std::string config_path;
+  std::vector<std::string> sets;
+  double speed_step = 1.0;
+  app.add_option("--config", config_path, "environment config (TOML)")->required();
+  app.add_option("--set", sets, "dotted.key=value override");
+  app.add_option("--speed-step", speed_step, "AV speed step of the meter table (m/s)")
+      ->check(CLI::PositiveNumber);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  io::Config cfg = io::Config::LoadFile(config_path, sets);
+  const envs::EnvConfig env = envs::ParseEnvConfig(cfg.root());
+  cfg.IgnoreTables({"train", "agent", "output", "eval"});
+  cfg.CheckAllKeysUsed();
+
+  const model::ZoneSpec& zone = env.road.zones[env.BottleneckZone()];
+  const double rho_max = env.road.rho_max_veh_per_m;
+  const design::DesignOptions design = env.DesignOptionsForEnv();
+  auto capacity = [&](double severity) {
+    return model::ComputeDynamicZoneCapacity(env.ZoneLawAtSeverity(severity),
+                                             zone.speed_limit_mps, rho_max);
+  };
+  const model::DynamicZoneCapacity nominal = capacity(1.0);
+
+  design::ControllabilityInput in;
+  in.road = env.DesignFd();
+  in.alpha = env.av.alpha;
+  in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
+  in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
+  in.min_speed_mps = design.min_target_speed_mps;
+  in.margin = design.release_margin;
+  in.demand = [&env](double t) { return env.demand.times_s.empty() ? env.demand.constant_veh_per_s
+                                                                   : env.demand.Rate(t); };
+  in.duration_s = env.episode.duration_s;
+  for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
+  const design::ControllabilityReport r = design::AnalyzeControllability(in);
+
+  std::printf("config=%s\n", config_path.c_str());
+  std::printf("road_capacity_veh_per_s=%.6g\n", r.road_capacity_veh_per_s);
+  std::printf("alpha=%.6g\n", in.alpha);
+  std::printf("meter_ceiling_veh_per_s=%.6g\n", r.meter_ceiling_veh_per_s);
+  std::printf("metered_capacity_veh_per_s=%.6g\n", r.metered_capacity_veh_per_s);
+  std::printf("metered_density_veh_per_m=%.6g\n", nominal.metered_density_veh_per_m);
+  std::printf("dropped_discharge_veh_per_s=%.6g\n", r.dropped_discharge_veh_per_s);
+  std::printf("capacity_drop_pct=%.4g\n", 100.0 * r.capacity_drop_fraction);
+  for (double s : {env.episode.severity_min, env.episode.severity_max}) {
+    const model::DynamicZoneCapacity c = capacity(s);
+    std::printf("severity=%.6g metered_capacity_veh_per_s=%.6g dropped_discharge_veh_per_s=%.6g\n",
+                s, c.metered_capacity_veh_per_s, c.overloaded_discharge_veh_per_s);
+  }
+  for (size_t k = 0; k < r.table_speeds_mps.size(); ++k)
+    std::printf("meter_speed_mps=%.6g meter_flow_veh_per_s=%.6g\n", r.table_speeds_mps[k],
+                r.table_meter_flow_veh_per_s[k]);
+  std::printf("min_target_speed_mps=%.6g\n", in.min_speed_mps);
+  std::printf("release_margin=%.6g\n", in.margin);
+  std::printf("meter_target_veh_per_s=%.6g\n", r.meter_target_veh_per_s);
+  std::printf("best_meter_flow_veh_per_s=%.6g\n", r.best_meter_flow_veh_per_s);
+  std::printf("best_meter_speed_mps=%.6g\n", r.best_meter_speed_mps);
+  std::printf("useful_speed_range_mps=%.6g,%.6g\n", r.useful_speed_lo_mps, r.useful_speed_hi_mps);
+  std::printf("rate_gain_bound_veh_per_s=%.6g\n", r.rate_gain_bound_veh_per_s);
+  std::printf("rate_gain_bound_pct=%.4g\n", r.rate_gain_bound_pct);
+  std::printf("peak_demand_veh_per_s=%.6g\n", r.peak_demand_veh_per_s);
+  std::printf("excess_volume_veh=%.6g\n", r.excess_volume_veh);
+  std::printf("point_queue_none_served_veh=%.6g\n", r.none_served_veh);
+  std::printf("point_queue_meter_served_veh=%.6g\n", r.meter_served_veh);
+  std::printf("throughput_gain_bound_pct=%.4g\n", r.throughput_gain_bound_pct);
+  if (r.best_meter_speed_mps > 0.0) {
+    // P5 of buffer_design.h: the stretch holds a stored vehicle at most l_max / u_b.
+    const double l_max = std::min(design.max_buffer_length_m, zone.start_m);
+    std::printf("max_hold_time_s=%.6g\n", l_max / r.best_meter_speed_mps);
+  }
+  std::printf("controllable=%d\n", r.controllable ? 1 : 0);
+  if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
+  return 0;
+}
+
+}  // namespace vsl::tools
