@@ -15,13 +15,29 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(VSL_NATIVE "Tune for the build machine (-march=native)" ON)
+# Portable by default: a binary built here runs on any x86-64 CPU it is copied to. Native
+# tuning (-march=native) is opt-in; README "Measured results" has the speed ratio.
+option(VSL_NATIVE "Tune for the build machine (-march=native; not portable)" OFF)
+# ASan + UBSan build of everything (scripts/test.sh --sanitize uses it in build-sanitize/).
+option(VSL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VSL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; scripts/fuzz.sh)" OFF)
 option(VSL_BUILD_TESTS "Build the GoogleTest suite" ON)
 
 set(VSL_WARNINGS -Wall -Wextra)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 if(VSL_NATIVE)
   add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+endif()
+if(VSL_SANITIZE)
+  # Halt on the first UB report so a test fails instead of printing and going on.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(VSL_FUZZ)
+  # Coverage instrumentation for every library the fuzz targets link (clang only).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(TBB REQUIRED)
@@ -34,6 +50,7 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)  # PNG figures (pngcairo driver)
 find_package(Torch REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 / inflate of policy archives (src/planner/policy_archive.h)
 
 # One static library per directory of DESIGN.md section 2; every .cc in it belongs to it.
 function(vsl_library name dir)
@@ -50,16 +67,27 @@ vsl_library(vsl_design src/design)
 target_link_libraries(vsl_design PUBLIC vsl_model)
 
 vsl_library(vsl_io src/io)
-target_link_libraries(vsl_io PUBLIC vsl_model vsl_design PkgConfig::TOMLPP nlohmann_json::nlohmann_json
+target_link_libraries(vsl_io PUBLIC vsl_model vsl_design vsl_mpc PkgConfig::TOMLPP nlohmann_json::nlohmann_json
   ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} PkgConfig::PLPLOT)
 target_include_directories(vsl_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
 
 vsl_library(vsl_envs envs)
-target_link_libraries(vsl_envs PUBLIC vsl_model vsl_design vsl_io TBB::tbb)
+target_link_libraries(vsl_envs PUBLIC vsl_model vsl_design vsl_io vsl_mpc TBB::tbb)
+
+# The MPC planner (ETA + QP, Ipopt) is its own library without LibTorch, so that envs/ can
+# call it; vsl_planner links it and leaves mpc_planner.cc out of its glob.
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+add_library(vsl_mpc STATIC ${CMAKE_SOURCE_DIR}/src/planner/mpc_planner.cc)
+target_include_directories(vsl_mpc PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_options(vsl_mpc PRIVATE ${VSL_WARNINGS})
+target_link_libraries(vsl_mpc PUBLIC vsl_design PRIVATE PkgConfig::IPOPT)
 
 vsl_library(vsl_planner src/planner)
-target_link_libraries(vsl_planner PUBLIC vsl_design vsl_io "${TORCH_LIBRARIES}")
+get_target_property(VSL_PLANNER_SRCS vsl_planner SOURCES)
+list(FILTER VSL_PLANNER_SRCS EXCLUDE REGEX "/src/planner/mpc_planner\\.cc$")
+set_property(TARGET vsl_planner PROPERTY SOURCES ${VSL_PLANNER_SRCS})
+target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io "${TORCH_LIBRARIES}" ZLIB::ZLIB)
 
 vsl_library(vsl_agents agents)
 target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
@@ -97,6 +125,35 @@ if(VSL_BUILD_TESTS)
   if(TARGET tools_tests)
     add_dependencies(tools_tests vsl)
   endif()
+  # The fuzz targets' seed corpora and regression inputs, replayed in the normal suite
+  # (scripts/fuzz.sh runs the targets themselves under libFuzzer).
+  vsl_tests(fuzz_tests fuzz vsl_planner vsl_envs)
+  # The planner service soak (scripts/soak_planner.py; the README's figures are its
+  # 10,000-update run): a shorter run of the same checks.
+  find_program(VSL_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(VSL_PYTHON3)
+    add_test(NAME PlannerServiceSoak
+             COMMAND ${VSL_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/soak_planner.py 1000
+                     --vsl $<TARGET_FILE:vsl> --timeout-s 300)
+    set_tests_properties(PlannerServiceSoak PROPERTIES TIMEOUT 400 PASS_REGULAR_EXPRESSION "soak_ok=1")
+  endif()
+endif()
+
+# libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DVSL_FUZZ=ON; see
+# scripts/fuzz.sh. One binary per target, every library instrumented for coverage.
+if(VSL_FUZZ)
+  foreach(t config:config_fuzzer tse:csv_fuzzer pings:csv_fuzzer policy:policy_fuzzer)
+    string(REPLACE ":" ";" parts ${t})
+    list(GET parts 0 name)
+    list(GET parts 1 src)
+    string(TOUPPER ${name} upper)
+    add_executable(fuzz_${name} ${CMAKE_SOURCE_DIR}/tests/fuzz/${src}.cc)
+    target_compile_definitions(fuzz_${name} PRIVATE VSL_LIBFUZZER_TARGET_${upper}
+      VSL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_${name} PRIVATE vsl_planner vsl_envs)
+  endforeach()
 endif()
 
 # Google Benchmark micro-benchmarks (not part of the test suite).

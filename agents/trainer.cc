@@ -528,6 +528,9 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
             << Fmt(stats.grad_norm) << ',' << Fmt(lr) << ',' << Fmt(steps_per_s) << ','
             << Fmt(state.wall_s) << '\n';
     metrics.flush();
+    // Appends are crash-safe: a row cut short by a crash is dropped on --resume
+    // (TruncateCsv), and a failed write (disk full) stops the run instead of losing rows.
+    if (!metrics) throw std::runtime_error(RunPath("metrics.csv") + ": write failed (disk full?)");
 
     const bool last = state.update == total_updates;
     bool new_best = false;
@@ -537,6 +540,7 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
                << Fmt(e.mean) << ',' << Fmt(e.std) << ',' << Fmt(e.min) << ',' << Fmt(e.max)
                << ',' << Fmt(e.throughput) << '\n';
       eval_csv.flush();
+      if (!eval_csv) throw std::runtime_error(RunPath("eval.csv") + ": write failed (disk full?)");
       if (e.mean > state.best_eval_return) {
         state.best_eval_return = e.mean;
         state.best_update = state.update;

@@ -218,6 +218,7 @@ void EnvConfig::Validate() const {
   b.design = DesignOptionsForEnv();
   b.Validate();
   reward.Validate();
+  mpc.Validate("mpc");
   if (MaxEpisodeSteps() < 1)
     Bad("episode", "duration_s", episode.duration_s,
         "must be a positive multiple of control.interval_s = " + FormatValue(control.interval_s));

@@ -17,6 +17,7 @@
 #include "src/design/kernel_smoothing.h"
 #include "src/model/input_error.h"
 #include "src/model/road.h"
+#include "src/planner/mpc_planner.h"
 
 namespace vsl::envs {
 
@@ -154,6 +155,10 @@ struct EnvConfig {
   BufferOptions buffer;
   RewardOptions reward;
   AvOptions av;
+  // [mpc] The optimal planner of `vsl evaluate --baseline mpc` (TrafficVecEnv::
+  // SetTargetPlanner): the AVs' targets come from the MPC on the smoothed profile instead of
+  // the buffer design. Defaults of MpcOptions when the table is absent.
+  planner::MpcOptions mpc;
   // Throws EnvConfigError (cross-table checks included: duration and latency multiples of
   // the interval, a dynamic zone present, design FD consistent with the road).
   void Validate() const;

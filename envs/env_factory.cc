@@ -117,6 +117,7 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
         t->GetDouble("shock_residual_tolerance_m", f.shock_residual_tolerance_m);
   }
   if (auto t = table("reward")) c.reward.scale = t->GetDouble("scale", c.reward.scale);
+  if (auto t = table("mpc")) vsl::io::ParseMpcKeys(*t, &c.mpc);
   if (auto t = table("av")) {
     c.av.penetration = t->GetDouble("penetration", c.av.penetration);
     c.av.alpha = t->GetDouble("alpha", c.av.alpha);

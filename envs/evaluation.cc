@@ -84,6 +84,10 @@ ControllerSpec ParseControllerSpec(const std::string& text, const std::string& k
     s.kind = ControllerKind::kSweep;
     return s;
   }
+  if (text == "mpc") {
+    s.kind = ControllerKind::kMpc;
+    return s;
+  }
   const std::string prefix = "constant:";
   if (text.compare(0, prefix.size(), prefix) == 0) {
     const std::string num = text.substr(prefix.size());
@@ -96,7 +100,7 @@ ControllerSpec ParseControllerSpec(const std::string& text, const std::string& k
     }
   }
   throw InputError(key + ": unknown controller \"" + text +
-                   "\" (expected \"none\", \"constant:<rho_b veh/m > 0>\" or \"sweep\")");
+                   "\" (expected \"none\", \"constant:<rho_b veh/m > 0>\", \"sweep\" or \"mpc\")");
 }
 
 std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const EnvConfig& cfg,
@@ -117,11 +121,13 @@ std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const E
 }
 
 EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
-                       int episodes, uint64_t seed, int threads, bool record_fields) {
+                       int episodes, uint64_t seed, int threads, bool record_fields,
+                       TrafficVecEnv::TargetPlanner target) {
   if (episodes < 1) throw InputError("eval.episodes: value " + std::to_string(episodes) + " must be >= 1");
   TrafficVecEnv env(cfg, episodes, threads);
   env.SetAutoreset(false);
   env.SetControlEnabled(controller != nullptr);
+  env.SetTargetPlanner(target);
   const EnvSpec& spec = env.spec();
   std::vector<float> obs;
   env.Reset(seed, &obs);
@@ -192,6 +198,11 @@ std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& 
   for (const ControllerSpec& c : ExpandController(spec, cfg, sweep_points)) {
     if (c.kind == ControllerKind::kNone) {
       out.push_back(RunEpisodes(cfg, c.name, nullptr, episodes, seed, threads, record_fields));
+    } else if (c.kind == ControllerKind::kMpc) {
+      // Actions are ignored; one thread (see the file comment).
+      Controller ctl = [](const std::vector<float>&, int, int, std::vector<float>*) {};
+      out.push_back(RunEpisodes(cfg, c.name, &ctl, episodes, seed, 1, record_fields,
+                                TrafficVecEnv::TargetPlanner::kMpc));
     } else {
       const float v = static_cast<float>(c.rho_b);
       Controller ctl = [v](const std::vector<float>&, int n, int, std::vector<float>* a) {

@@ -8,7 +8,11 @@
 //                     (TrafficVecEnv::SetControlEnabled(false));
 //   "constant:<rho>"  rho_b = <rho> veh/m every interval (clipped to the action bounds);
 //   "sweep"           constants on a grid of `sweep_points` values over the action bounds
-//                     (rho_min + k (rho_max - rho_min) / (points - 1)).
+//                     (rho_min + k (rho_max - rho_min) / (points - 1));
+//   "mpc"             the optimal planner (src/planner/mpc_planner.h, config [mpc]) on the
+//                     smoothed profile sets the AVs' targets every interval
+//                     (TrafficVecEnv::TargetPlanner::kMpc); run on one thread, since
+//                     concurrent Ipopt/MUMPS solves are untested.
 // A learned policy is a Controller callback.
 //
 // Summary metrics per controller (means over episodes):
@@ -26,19 +30,20 @@
 #include <vector>
 
 #include "envs/env_config.h"
+#include "envs/traffic_env.h"
 
 namespace vsl::envs {
 
 using Controller = std::function<void(const std::vector<float>& obs, int num_envs, int obs_dim,
                                       std::vector<float>* rho_b)>;
 
-enum class ControllerKind { kNone, kConstant, kSweep };
+enum class ControllerKind { kNone, kConstant, kSweep, kMpc };
 struct ControllerSpec {
   ControllerKind kind = ControllerKind::kNone;
   double rho_b = 0.0;  // kConstant
   std::string name;    // "none", "constant:0.12", "sweep"
 };
-// Parses "none", "constant:<rho_b>", "sweep"; throws vsl::InputError naming `key`.
+// Parses "none", "constant:<rho_b>", "sweep", "mpc"; throws vsl::InputError naming `key`.
 ControllerSpec ParseControllerSpec(const std::string& text, const std::string& key = "controller");
 // kSweep -> the constants of the sweep; kNone / kConstant -> itself. sweep_points >= 2.
 std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const EnvConfig& cfg,
@@ -88,7 +93,8 @@ struct EvalResult {
 
 // Runs `episodes` episodes (env k seeded seed + k). controller == nullptr: control off.
 EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
-                       int episodes, uint64_t seed, int threads, bool record_fields);
+                       int episodes, uint64_t seed, int threads, bool record_fields,
+                       TrafficVecEnv::TargetPlanner target = TrafficVecEnv::TargetPlanner::kDesign);
 // One baseline spec (kSweep expands to several results).
 std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& spec,
                                     int sweep_points, int episodes, uint64_t seed, int threads,

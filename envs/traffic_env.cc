@@ -242,6 +242,16 @@ void TrafficVecEnv::Design(Env& e, double rho_b) {
     // buffer_design_training).
     for (size_t k = 0; k < ng; ++k) e.grid_rho[k] = fd_.Density(e.observed(grid_x_[k]));
   }
+  if (target_planner_ == TargetPlanner::kMpc) {
+    if (!e.mpc) e.mpc = std::make_unique<planner::MpcPlanner>(cfg_.mpc);
+    const planner::MpcReport rep =
+        e.mpc->Plan(grid_x_.data(), e.grid_vbar.data(), ng, e.grid_target.data());
+    ++mpc_solves_;
+    if (!rep.used()) ++mpc_fallbacks_;
+    std::fill(e.grid_headway.begin(), e.grid_headway.end(), design_opts_.gap_elsewhere);
+    e.design = design::DesignSummary{};
+    return;
+  }
   std::optional<double> x_bn;
   if (cfg_.buffer.locate == LocateMode::kZone) {
     x_bn = cfg_.buffer.zone_anchor_downstream ? zone_end_m_ : zone_start_m_;
@@ -392,7 +402,9 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   const double mean_v = sv / m.cells;
   info->speed_std_mps = std::sqrt(std::max(0.0, svv / m.cells - mean_v * mean_v));
   info->queue_veh = d.queue_veh;
-  info->rho_b = control_enabled_ ? action : std::numeric_limits<double>::quiet_NaN();
+  info->rho_b = control_enabled_ && target_planner_ == TargetPlanner::kDesign
+                    ? action
+                    : std::numeric_limits<double>::quiet_NaN();
   const design::DesignStatus st = e.design.status;
   info->bottleneck_found = st != design::DesignStatus::kNoBottleneck &&
                            st != design::DesignStatus::kOutsideGrid &&

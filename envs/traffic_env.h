@@ -45,7 +45,9 @@
 #ifndef VSL_ENVS_TRAFFIC_ENV_H_
 #define VSL_ENVS_TRAFFIC_ENV_H_
 
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <random>
 #include <string>
@@ -79,6 +81,14 @@ class TrafficVecEnv : public VecEnvBase {
 
   // false: AVs drive with traffic (no target speeds); see above. Default true.
   void SetControlEnabled(bool on) { control_enabled_ = on; }
+  // Where the AVs' target comes from: the buffer design of the action (kDesign, default)
+  // or the optimal planner on the smoothed profile (kMpc, cfg.mpc; actions are ignored,
+  // gap setting 0). One MpcPlanner per env; a solver failure falls back to the smoothed
+  // profile (MpcPlanner::Plan) and is counted in mpc_fallbacks().
+  enum class TargetPlanner { kDesign, kMpc };
+  void SetTargetPlanner(TargetPlanner p) { target_planner_ = p; }
+  int64_t mpc_solves() const { return mpc_solves_; }
+  int64_t mpc_fallbacks() const { return mpc_fallbacks_; }
   bool control_enabled() const { return control_enabled_; }
 
   const EnvConfig& config() const { return cfg_; }
@@ -128,6 +138,7 @@ class TrafficVecEnv : public VecEnvBase {
     design::SpeedProfile observed;
     std::optional<double> standing_bn;
     design::DesignSummary design;
+    std::unique_ptr<planner::MpcPlanner> mpc;  // kMpc only, created on first use
     // Scratch.
     std::vector<double> seg, grid_vbar, grid_rho, grid_target, obs_vbar;
     std::vector<int> grid_headway;
@@ -149,6 +160,8 @@ class TrafficVecEnv : public VecEnvBase {
   design::DesignOptions design_opts_;
   design::GreenshieldsFd fd_;
   bool control_enabled_ = true;
+  TargetPlanner target_planner_ = TargetPlanner::kDesign;
+  std::atomic<int64_t> mpc_solves_{0}, mpc_fallbacks_{0};
   int latency_steps_ = 0;
   int substeps_ = 1;
   double zone_start_m_ = 0.0, zone_end_m_ = 0.0;

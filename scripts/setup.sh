@@ -1,15 +1,31 @@
 #!/usr/bin/env bash
 # Installs the Debian packages vsl needs (idempotent), then configures and builds.
-# Usage: scripts/setup.sh [build-dir [target...]]   (default: build, all targets)
+# Usage: scripts/setup.sh [--deps-only] [--with PKG]... [--cmake -DX=Y]... [build-dir [target...]]
+#   (default: build, all targets; --deps-only installs and stops; --with adds a package the
+#   caller needs, e.g. clang for scripts/fuzz.sh; --cmake passes a configure option)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+DEPS_ONLY=0
+EXTRA_PKGS=()
+CMAKE_EXTRA=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --deps-only) DEPS_ONLY=1; shift ;;
+    --with) EXTRA_PKGS+=("$2"); shift 2 ;;
+    --cmake) CMAKE_EXTRA+=("$2"); shift 2 ;;
+    --*) echo "setup: unknown option $1" >&2; exit 2 ;;
+    *) break ;;
+  esac
+done
 BUILD_DIR="${1:-build}"
 shift || true
 TARGETS=("$@")
 PKGS=(build-essential cmake ninja-build pkg-config
       libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-      libplplot-dev plplot-driver-cairo python3-torch python3-numpy)
+      libplplot-dev plplot-driver-cairo python3-torch python3-numpy coinor-libipopt-dev
+      zlib1g-dev)
+PKGS+=("${EXTRA_PKGS[@]}")
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -20,7 +36,8 @@ if [ "${#missing[@]}" -gt 0 ]; then
   $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q "${missing[@]}"
 fi
-cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release
+[ "$DEPS_ONLY" -eq 1 ] && exit 0
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release "${CMAKE_EXTRA[@]}"
 # Two cores, and LibTorch translation units need ~1.5 GB each: -j2 is the safe maximum.
 if [ "${#TARGETS[@]}" -gt 0 ]; then
   cmake --build "$BUILD_DIR" -j "${VSL_JOBS:-2}" --target "${TARGETS[@]}"

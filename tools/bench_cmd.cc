@@ -1,5 +1,6 @@
 // `vsl bench simulator|env|planner`: throughput figures. Machine-readable key=value lines
-// (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=) plus one human line each.
+// (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=; with `planner --planner mpc`
+// also mpc_solve_ms_per_update= and the other mpc_* figures) plus one human line each.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
@@ -47,9 +48,12 @@ int RunBench(int argc, char** argv) {
   e->add_option("--set", env_sets, "dotted.key=value override");
 
   std::string plan_config = "configs/planner.toml";
+  std::string plan_kind = "rl";
   double plan_seconds = 2.0;
   auto* p = app.add_subcommand("planner", "one plan update (15 km, 3 lanes, fusion)");
   p->add_option("--config", plan_config, "planner config (TOML)");
+  p->add_option("--planner", plan_kind, "rl (policy + buffer design) or mpc (ETA + QP, Ipopt)")
+      ->check(CLI::IsMember({"rl", "mpc"}));
   p->add_option("--seconds", plan_seconds, "wall-clock seconds to run")
       ->check(CLI::PositiveNumber);
 
@@ -84,9 +88,28 @@ int RunBench(int argc, char** argv) {
   }
   if (p->parsed()) {
 #ifdef VSL_HAVE_PLANNER_BENCH
-    const double ms = planner::BenchPlannerUpdateMs(plan_config, plan_seconds);
-    std::printf("plan_update_ms=%.6g\n", ms);
-    std::printf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n", ms);
+    const planner::PlannerKind kind = planner::ParsePlannerKind(plan_kind, "--planner");
+    const planner::PlannerBenchResult r = planner::BenchPlanner(plan_config, plan_seconds, kind);
+    std::printf("plan_update_ms=%.6g\n", r.update_ms);
+    if (kind == planner::PlannerKind::kMpc) {
+      std::printf("mpc_solve_ms_per_update=%.6g\n", r.mpc_solve_ms_per_update);
+      std::printf("mpc_solves_per_update=%.6g\n", r.mpc_solves_per_update);
+      std::printf("mpc_solve_ms_per_solve=%.6g\n", r.mpc_solve_ms_per_solve);
+      std::printf("mpc_iterations_per_solve=%.6g\n", r.mpc_iterations_per_solve);
+      std::printf("mpc_steps=%zu\n", r.mpc_steps);
+      std::printf("mpc_status=%s\n", r.mpc_status.c_str());
+      std::printf("mpc_fallbacks=%ld\n", r.mpc_fallbacks);
+      std::printf(
+          "# planner (mpc): %s, %ld updates (15 km, 3 lanes, fusion): %.3f ms per update, "
+          "of which QP solve %.3f ms (%.3g solves of %.3f ms, %.3g Ipopt iterations, "
+          "%zu time steps; lanes with the same smoothed profile share one)\n",
+          plan_config.c_str(), r.updates, r.update_ms, r.mpc_solve_ms_per_update,
+          r.mpc_solves_per_update, r.mpc_solve_ms_per_solve, r.mpc_iterations_per_solve,
+          r.mpc_steps);
+      return 0;
+    }
+    std::printf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n",
+                r.update_ms);
     return 0;
 #else
     std::fprintf(stderr, "vsl bench planner: not built\n");

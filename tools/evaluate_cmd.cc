@@ -183,7 +183,7 @@ int RunEvaluate(int argc, char** argv) {
   auto* po = app.add_option("--policy", policy_path, "exported TorchScript policy (.pt)");
   ck->excludes(po);
   app.add_option("--baseline", baselines,
-                 "none | constant:<rho_b> | sweep (repeatable; default with a policy: none, "
+                 "none | constant:<rho_b> | sweep | mpc (repeatable; default with a policy: none, "
                  "sweep; without: none)");
   app.add_option("--episodes", episodes, "episodes per controller")->check(CLI::Range(1, 4096));
   app.add_option("--seed", seed, "episode k uses seed + k (same for every controller)");

@@ -4,6 +4,8 @@
 //            [--out-profile P.h5|P.csv] [--set k=v]... [--now UNIX_TIME]
 //   vsl plan --policy P --watch DIR [--pings V.csv] --config F --out speed_planner.json
 //            [--poll-s S] [--max-plans N | --once] ...
+//   vsl plan --planner mpc --tse T.csv ... (or --watch DIR ...): the optimal (MPC)
+//            planner's target (src/planner/mpc_planner.h, config table [mpc]); no --policy.
 //
 // One-shot: every earlier snapshot of T.csv is history for the bottleneck tracker, the
 // latest one is planned on. Bad input -> exit 2 naming file, row and column; no output
@@ -49,7 +51,12 @@ int RunPlan(int argc, char** argv) {
   long max_plans = 0;
   bool once = false;
   std::string demo_policy;
-  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required");
+  std::string planner_name = "rl";
+  app.add_option("--planner", planner_name,
+                 "rl: buffer design with the RL policy's rho_b (default); mpc: the optimal "
+                 "(ETA + QP) planner's target, no policy")
+      ->check(CLI::IsMember({"rl", "mpc"}));
+  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required with rl");
   auto* tse_opt = app.add_option("--tse", tse_path, "segment speeds time_s,position_m,speed_mps");
   app.add_option("--pings", pings_path,
                  "vehicle pings vehicle_id,time_s,position_m,lane,speed_mps (fusion)");
@@ -80,7 +87,9 @@ int RunPlan(int argc, char** argv) {
     planner::WriteSyntheticPolicy(demo_policy, off, 0.05, 0.3);
     return 0;
   }
-  if (policy_path.empty()) throw InputError("--policy is required");
+  const planner::PlannerKind kind = planner::ParsePlannerKind(planner_name, "--planner");
+  if (kind == planner::PlannerKind::kRl && policy_path.empty())
+    throw InputError("--policy is required (or --planner mpc)");
   if (config_path.empty()) throw InputError("--config is required");
   if (out_path.empty()) throw InputError("--out is required");
   if (tse_path.empty() && watch_dir.empty())
@@ -98,10 +107,23 @@ int RunPlan(int argc, char** argv) {
     io::CheckOutputPathWritable(profile_path, "--out-profile");
   }
 
-  planner::TorchPolicy::SetThreads(1);
-  std::shared_ptr<planner::TorchPolicy> policy = planner::TorchPolicy::Load(policy_path);
-  planner::SpeedPlanner sp(opts, policy);
-  std::fprintf(stderr, "vsl plan: policy %s\n", policy->Describe().c_str());
+  std::shared_ptr<planner::TorchPolicy> policy;
+  if (kind == planner::PlannerKind::kRl) {
+    planner::TorchPolicy::SetThreads(1);
+    policy = planner::TorchPolicy::Load(policy_path);
+  } else if (!policy_path.empty()) {
+    std::fprintf(stderr, "vsl plan: --policy is not used with --planner mpc\n");
+  }
+  planner::SpeedPlanner sp(opts, kind, policy);
+  if (policy) {
+    std::fprintf(stderr, "vsl plan: policy %s\n", policy->Describe().c_str());
+  } else {
+    const planner::MpcOptions& m = opts.mpc;
+    std::fprintf(stderr,
+                 "vsl plan: planner mpc (Ipopt QP): d_max %g m, speeds [%g, %g] m/s, horizon "
+                 "%g m, time step %g s\n",
+                 m.d_max_m, m.v_min_mps, m.v_max_mps, m.horizon_m, m.time_step_s);
+  }
 
   if (!watch_dir.empty()) {
     planner::ServiceOptions so;
@@ -145,6 +167,15 @@ int RunPlan(int argc, char** argv) {
                  f.pings_used, f.vehicles, f.pings_outside_window, f.pings_outside_corridor,
                  f.pings_unknown_lane);
   for (const auto& l : plan.lanes) {
+    if (l.mpc) {
+      if (l.mpc_reused_from_lane >= 0)
+        std::fprintf(stderr, "vsl plan: lane %d: mpc plan of lane %d (same smoothed profile)\n",
+                     l.lane_num, l.mpc_reused_from_lane);
+      else
+        std::fprintf(stderr, "vsl plan: lane %d: mpc %s (%.3f ms)\n", l.lane_num,
+                     l.mpc->message.c_str(), l.mpc->solve_ms);
+      continue;
+    }
     if (l.bottleneck.standing_bottleneck_m)
       std::fprintf(stderr,
                    "vsl plan: lane %d: standing bottleneck at %.1f m, rho_b %.4g veh/m, "

@@ -8,6 +8,7 @@
 
 #include "src/design/buffer_design.h"
 #include "src/io/config.h"
+#include "src/planner/mpc_planner.h"
 
 namespace vsl::io {
 
@@ -16,6 +17,12 @@ namespace vsl::io {
 // min_excess_veh, hold_time_s, lookahead_m. Missing keys keep d's values; range
 // checks stay in DesignOptions::Validate (the callers add file and line).
 void ParseDesignKeys(const ConfigTable& buffer, design::DesignOptions* d);
+
+// The [mpc] keys of the optimal planner (src/planner/mpc_planner.h MpcOptions), shared by
+// `vsl plan --planner mpc` and `vsl evaluate --baseline mpc`: d_max_m, v_min_mps,
+// v_max_mps, horizon_m, time_step_s, eta_min_speed_mps, max_iterations, tolerance.
+// Range errors name the key and its line (MpcOptions::FirstViolation).
+void ParseMpcKeys(const ConfigTable& mpc, planner::MpcOptions* o);
 
 }  // namespace vsl::io
 

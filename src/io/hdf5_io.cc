@@ -2,7 +2,10 @@
 
 #include <H5Cpp.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -68,6 +71,7 @@ struct SilenceHdf5 {
 struct H5File::Impl {
   H5::H5File file;
   bool open = true;
+  bool in_memory = false;  // created for writing: the core driver holds the whole file
 
   bool LinkExists(const std::string& abs) const {
     if (abs == "/") return true;
@@ -148,6 +152,8 @@ H5File& H5File::operator=(H5File&&) noexcept = default;
 H5File::~H5File() {
   if (impl_ && impl_->open) {
     try {
+      // A file created for writing lives in memory (core driver, no backing store): closing
+      // it without Close() discards it, and nothing half-written reaches the disk.
       impl_->file.close();
     } catch (...) {
       // Destructors must not throw; Close() is the checked path.
@@ -163,8 +169,19 @@ H5File::Impl& H5File::impl() const {
 H5File H5File::Create(const std::string& path) {
   static SilenceHdf5 silence;
   return Guard(path, "create", [&] {
+    // Written files are built in memory (the core driver without backing store) and reach
+    // the disk only in Close(), through a checked write of the file image. HDF5 1.10's own
+    // handling of a failed disk write is unsafe: after ENOSPC/EFBIG in H5Dwrite, closing
+    // the file segfaults in H5F__close (seen with `ulimit -f`), so it never writes itself.
+    // Fail early, as the disk-backed file did, when path cannot be created at all.
+    std::FILE* probe = std::fopen(path.c_str(), "wb");
+    if (probe == nullptr) throw std::runtime_error("cannot create: " + std::string(std::strerror(errno)));
+    std::fclose(probe);
+    H5::FileAccPropList fapl;
+    fapl.setCore(1 << 20, false);
     auto impl = std::make_unique<Impl>();
-    impl->file = H5::H5File(path, H5F_ACC_TRUNC);
+    impl->file = H5::H5File(path, H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, fapl);
+    impl->in_memory = true;
     return H5File(path, std::move(impl));
   });
 }
@@ -180,11 +197,34 @@ H5File H5File::Open(const std::string& path) {
 
 void H5File::Close() {
   Impl& im = impl();
+  std::vector<char> image;
   Guard(path_, "close", [&] {
     im.file.flush(H5F_SCOPE_GLOBAL);
+    if (im.in_memory) {
+      const hid_t id = im.file.getId();
+      const ssize_t size = H5Fget_file_image(id, nullptr, 0);
+      if (size < 0) throw std::runtime_error("cannot size the file image");
+      image.resize(static_cast<size_t>(size));
+      if (H5Fget_file_image(id, image.data(), image.size()) != size)
+        throw std::runtime_error("cannot copy the file image");
+    }
     im.file.close();
   });
   im.open = false;
+  if (!im.in_memory) return;
+  // The checked write: a full disk is a clear error, and the caller's AtomicOutput removes
+  // the temporary it was writing.
+  std::FILE* f = std::fopen(path_.c_str(), "wb");
+  if (f == nullptr)
+    throw std::runtime_error(path_ + ": cannot create: " + std::strerror(errno));
+  const size_t written = image.empty() ? 0 : std::fwrite(image.data(), 1, image.size(), f);
+  const int err = written == image.size() ? 0 : errno;
+  const bool flushed = std::fflush(f) == 0;
+  const int flush_err = flushed ? 0 : errno;
+  const bool closed = std::fclose(f) == 0;
+  if (written != image.size() || !flushed || !closed)
+    throw std::runtime_error(path_ + ": write failed: " +
+                             std::strerror(err ? err : flush_err ? flush_err : errno));
 }
 
 void H5File::CreateGroup(const std::string& path) {

@@ -67,7 +67,8 @@ class H5File {
   double ReadDoubleAttr(const std::string& object_path, const std::string& name) const;
 
   // Flushes and closes; further calls throw. Errors on close are reported (the destructor
-  // closes silently).
+  // closes silently). A Create()d file is built in memory and written to path() here, in
+  // one checked write: without Close() nothing is written, and a full disk is an error.
   void Close();
   const std::string& path() const { return path_; }
 

@@ -109,6 +109,20 @@ std::string PlanProfileCsv(const Plan& plan) {
        << d.buffer_speed_mps << " decel_start_m=" << d.decel_start_m
        << " decel_length_m=" << d.decel_length_m << " fusion_vehicles=" << L.fusion_vehicles
        << " fusion_cells=" << L.fusion_cells << "\n";
+    if (L.mpc) {
+      const MpcReport& m = *L.mpc;
+      os << "# lane " << L.lane_num << " mpc: status=" << MpcStatusName(m.status)
+         << " ipopt_status=" << (m.ipopt_status.empty() ? "none" : m.ipopt_status)
+         << " iterations=" << m.iterations << " objective=" << m.objective
+         << " solve_ms=" << m.solve_ms << " steps=" << m.steps
+         << " horizon_end_m=" << m.horizon_end_m << " horizon_s=" << m.horizon_s
+         << " max_delay_m=" << m.max_delay_m << " reused_from_lane=";
+      if (L.mpc_reused_from_lane >= 0)
+        os << L.mpc_reused_from_lane;
+      else
+        os << "none";
+      os << " message=\"" << m.message << "\"\n";
+    }
     for (const auto& f : L.bottleneck.frontiers)
       os << "# lane " << L.lane_num << " frontier: type=" << design::FrontierTypeName(f.type)
          << " position_m=" << f.position_m << " mean_position_m=" << f.mean_position_m
@@ -162,6 +176,14 @@ void WritePlanProfileHdf5(const Plan& plan, const std::string& path,
     f.WriteDoubleAttr(g, "buffer_speed_mps", d.buffer_speed_mps);
     f.WriteDoubleAttr(g, "decel_start_m", d.decel_start_m);
     f.WriteDoubleAttr(g, "decel_length_m", d.decel_length_m);
+    f.WriteStringAttr(g, "planner", PlannerKindName(plan.planner));
+    if (L.mpc) {
+      f.WriteStringAttr(g, "mpc_status", MpcStatusName(L.mpc->status));
+      f.WriteStringAttr(g, "mpc_message", L.mpc->message);
+      f.WriteDoubleAttr(g, "mpc_iterations", L.mpc->iterations);
+      f.WriteDoubleAttr(g, "mpc_objective", L.mpc->objective);
+      f.WriteDoubleAttr(g, "mpc_max_delay_m", L.mpc->max_delay_m);
+    }
     std::vector<double> pos, mean, speed, age, type;
     for (const auto& fr : L.bottleneck.frontiers) {
       pos.push_back(fr.position_m);

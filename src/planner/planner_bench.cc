@@ -60,28 +60,35 @@ void AdvanceBenchInputs(BenchInputs* in, double dt) {
   for (Ping& p : in->pings) p.time_s += dt;
 }
 
-std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts,
-                                               const BenchInputs& in) {
-  std::vector<double> off;
-  for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            ("vsl_bench_policy_" + std::to_string(::getpid()) + ".pt"))
-                               .string();
-  WriteSyntheticPolicy(path, off, 0.05, 0.3);
-  std::shared_ptr<TorchPolicy> policy = TorchPolicy::Load(path);
-  std::filesystem::remove(path);
-  auto planner = std::make_unique<SpeedPlanner>(opts, policy);
+std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts, const BenchInputs& in,
+                                               PlannerKind kind) {
+  std::shared_ptr<TorchPolicy> policy;
+  if (kind == PlannerKind::kRl) {
+    std::vector<double> off;
+    for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
+    const std::string path = (std::filesystem::temp_directory_path() /
+                              ("vsl_bench_policy_" + std::to_string(::getpid()) + ".pt"))
+                                 .string();
+    WriteSyntheticPolicy(path, off, 0.05, 0.3);
+    policy = TorchPolicy::Load(path);
+    std::filesystem::remove(path);
+  }
+  auto planner = std::make_unique<SpeedPlanner>(opts, kind, policy);
   for (const TseSnapshot& s : in.history) planner->AddHistory(s);
   return planner;
 }
 
 double BenchPlannerUpdateMs(const std::string& config_path, double seconds) {
+  return BenchPlanner(config_path, seconds, PlannerKind::kRl).update_ms;
+}
+
+PlannerBenchResult BenchPlanner(const std::string& config_path, double seconds, PlannerKind kind) {
   io::Config cfg = io::Config::LoadFile(config_path);
   const PlannerOptions opts = ParsePlannerOptions(cfg);
   cfg.CheckAllKeysUsed();
-  TorchPolicy::SetThreads(1);
+  if (kind == PlannerKind::kRl) TorchPolicy::SetThreads(1);
   BenchInputs in = MakeBenchInputs(opts);
-  std::unique_ptr<SpeedPlanner> planner = MakeBenchPlanner(opts, in);
+  std::unique_ptr<SpeedPlanner> planner = MakeBenchPlanner(opts, in, kind);
   Plan plan;
   using Clock = std::chrono::steady_clock;
   // Warm-up (first forward call of a TorchScript module is slow: profiling executor).
@@ -89,7 +96,8 @@ double BenchPlannerUpdateMs(const std::string& config_path, double seconds) {
     planner->Update(in.latest, in.pings, in.now, &plan);
     AdvanceBenchInputs(&in, 60.0);
   }
-  double total_s = 0.0;
+  PlannerBenchResult r;
+  double total_s = 0.0, solve_ms = 0.0, solves = 0.0, iterations = 0.0;
   long count = 0;
   const auto start = Clock::now();
   while (std::chrono::duration<double>(Clock::now() - start).count() < seconds || count < 10) {
@@ -97,9 +105,28 @@ double BenchPlannerUpdateMs(const std::string& config_path, double seconds) {
     planner->Update(in.latest, in.pings, in.now, &plan);
     total_s += std::chrono::duration<double>(Clock::now() - a).count();
     ++count;
+    solve_ms += plan.mpc_solve_ms;
+    solves += static_cast<double>(plan.mpc_solves);
+    for (const LanePlan& L : plan.lanes) {
+      if (!L.mpc) continue;
+      if (L.mpc_reused_from_lane < 0) iterations += L.mpc->iterations;
+      if (!L.mpc->used()) ++r.mpc_fallbacks;
+    }
     AdvanceBenchInputs(&in, 60.0);
   }
-  return 1e3 * total_s / static_cast<double>(count);
+  r.updates = count;
+  r.update_ms = 1e3 * total_s / static_cast<double>(count);
+  if (kind == PlannerKind::kMpc) {
+    r.mpc_solve_ms_per_update = solve_ms / static_cast<double>(count);
+    r.mpc_solves_per_update = solves / static_cast<double>(count);
+    r.mpc_solve_ms_per_solve = solves > 0 ? solve_ms / solves : 0.0;
+    r.mpc_iterations_per_solve = solves > 0 ? iterations / solves : 0.0;
+    if (!plan.lanes.empty() && plan.lanes[0].mpc) {
+      r.mpc_status = MpcStatusName(plan.lanes[0].mpc->status);
+      r.mpc_steps = plan.lanes[0].mpc->steps;
+    }
+  }
+  return r;
 }
 
 }  // namespace vsl::planner

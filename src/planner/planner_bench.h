@@ -32,14 +32,33 @@ void AdvanceBenchInputs(BenchInputs* in, double dt);
 
 // A planner on opts with the synthetic TorchScript policy (policy.h WriteSyntheticPolicy,
 // 11 observation points from -2000 m to +500 m), with the history of `in` already fed.
-std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts,
-                                               const BenchInputs& in);
+// kind kMpc: the optimal planner instead (no policy).
+std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts, const BenchInputs& in,
+                                               PlannerKind kind = PlannerKind::kRl);
 
 // Mean wall-clock milliseconds of one SpeedPlanner::Update (fusion, smoothing,
 // identification, one policy forward, design) on the workload above, for the corridor of
 // the config at config_path (its [planner] etc. tables; unknown keys are errors), run
 // repeatedly for about `seconds`. The policy runs with one intra-op thread.
 double BenchPlannerUpdateMs(const std::string& config_path, double seconds);
+
+// The same workload for either planner. With kMpc also the QP figures: the solve wall
+// time per update (ETA, QP assembly, Ipopt, target; summed over the lanes solved), the
+// solves per update (lanes with an identical smoothed profile share one: in this
+// workload every lane has the same pings, so 1), the time per solve, the mean Ipopt
+// iterations per solve and the status of the last update's first lane.
+struct PlannerBenchResult {
+  double update_ms = 0.0;
+  long updates = 0;
+  double mpc_solve_ms_per_update = 0.0;
+  double mpc_solves_per_update = 0.0;
+  double mpc_solve_ms_per_solve = 0.0;
+  double mpc_iterations_per_solve = 0.0;
+  std::size_t mpc_steps = 0;  // QP time steps M of the last solve
+  std::string mpc_status;     // "" with kRl
+  long mpc_fallbacks = 0;     // lane plans that fell back to the smoothed profile
+};
+PlannerBenchResult BenchPlanner(const std::string& config_path, double seconds, PlannerKind kind);
 
 }  // namespace vsl::planner
 

@@ -84,6 +84,7 @@ void PlannerOptions::Validate() const {
   smoothing.Validate("smoothing");
   design.Validate("buffer");
   bottleneck.Validate("bottleneck");
+  mpc.Validate("mpc");
 }
 
 std::vector<double> PlannerOptions::Grid() const {
@@ -199,6 +200,7 @@ PlannerOptions ParsePlannerOptions(const io::Config& config) {
     f.shock_residual_tolerance_m =
         b->GetDouble("shock_residual_tolerance_m", f.shock_residual_tolerance_m);
   }
+  if (auto m = root.GetTable("mpc")) vsl::io::ParseMpcKeys(*m, &o.mpc);
   WithSource(config, [&] { o.Validate(); });
   return o;
 }

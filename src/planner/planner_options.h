@@ -10,6 +10,9 @@
 //                calibration_csv (+ calibration_fit) to fit it by least squares
 //   [buffer]     design::DesignOptions (queue threshold, a_d, l_max, floor, gap rule)
 //   [bottleneck] design::FrontierOptions (PeMS frontier rule and track classification)
+//   [mpc]        MpcOptions of the optimal planner (vsl plan --planner mpc): d_max_m,
+//                v_min_mps, v_max_mps, horizon_m, time_step_s, eta_min_speed_mps,
+//                max_iterations, tolerance. Read and validated with either planner.
 #ifndef VSL_SRC_PLANNER_PLANNER_OPTIONS_H_
 #define VSL_SRC_PLANNER_PLANNER_OPTIONS_H_
 
@@ -20,6 +23,7 @@
 #include "src/design/buffer_design.h"
 #include "src/design/kernel_smoothing.h"
 #include "src/io/config.h"
+#include "src/planner/mpc_planner.h"
 
 namespace vsl::planner {
 
@@ -44,6 +48,7 @@ struct PlannerOptions {
   design::KernelOptions smoothing;
   design::DesignOptions design;  // design.fd is the FD of the density estimate
   design::FrontierOptions bottleneck;
+  MpcOptions mpc;
 
   // Throws vsl::InputError naming the key ("planner.grid_step_m ...") and value.
   void Validate() const;
@@ -52,7 +57,7 @@ struct PlannerOptions {
   double length_m() const { return end_m - start_m; }
 };
 
-// Reads the five tables of root (all optional except [planner]; missing keys keep the
+// Reads the six tables of root (all optional except [planner]; missing keys keep the
 // defaults above), validates, and returns the options. Unknown keys inside these tables
 // are left for the caller's Config::CheckAllKeysUsed(). Errors are vsl::InputError naming
 // file:line and the dotted key. A relative fd.calibration_csv is resolved against the

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <filesystem>
 #include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -52,18 +53,29 @@ ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
   std::fflush(log);
   auto stopped = [&] { return stop != nullptr && *stop != 0; };
   while (!stopped()) {
+    // A directory read that races with renames into DIR may miss an entry and still return
+    // a later one (readdir(3) leaves entries added during the scan unspecified); the missed
+    // older file would then look stale next time and its plan be lost (found by
+    // scripts/soak_planner.py). So DIR is re-read until a read finds nothing new.
     std::vector<Pending> pending;
-    std::error_code ec;
-    fs::directory_iterator it(o.watch_dir, ec);
-    if (ec) throw InputError("--watch " + o.watch_dir + ": " + ec.message());
-    for (const auto& e : it) {
-      if (!Candidate(e)) continue;
-      const std::string name = e.path().filename().string();
-      if (done.count(name)) continue;
-      std::error_code ec2;
-      const auto mt = e.last_write_time(ec2);
-      if (ec2) continue;  // vanished meanwhile
-      pending.push_back({mt, name, e.path()});
+    std::set<std::string> seen;
+    for (int pass = 0; pass < 100; ++pass) {
+      std::error_code ec;
+      fs::directory_iterator it(o.watch_dir, ec);
+      if (ec) throw InputError("--watch " + o.watch_dir + ": " + ec.message());
+      bool found = false;
+      for (const auto& e : it) {
+        if (!Candidate(e)) continue;
+        const std::string name = e.path().filename().string();
+        if (done.count(name) || seen.count(name)) continue;
+        std::error_code ec2;
+        const auto mt = e.last_write_time(ec2);
+        if (ec2) continue;  // vanished meanwhile
+        pending.push_back({mt, name, e.path()});
+        seen.insert(name);
+        found = true;
+      }
+      if (!found) break;
     }
     std::sort(pending.begin(), pending.end(), [](const Pending& a, const Pending& b) {
       return a.mtime != b.mtime ? a.mtime < b.mtime : a.name < b.name;
@@ -115,12 +127,20 @@ ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
         const auto t3 = Clock::now();
         ++st.plans;
         std::size_t standing = 0;
-        for (const auto& l : plan.lanes) standing += l.policy_queried ? 1 : 0;
+        std::string mpc;  // --planner mpc: each lane's status, e.g. " mpc=solved,solved,..."
+        for (const auto& l : plan.lanes) {
+          standing += l.bottleneck.standing_bottleneck_m ? 1 : 0;
+          if (l.mpc) mpc += std::string(mpc.empty() ? " mpc=" : ",") + MpcStatusName(l.mpc->status);
+        }
         std::fprintf(log,
                      "vsl plan: %s: planned tse_time_s=%.1f lanes=%zu standing=%zu "
-                     "pings=%zu latency_ms=%.3f total_ms=%.3f\n",
+                     "pings=%zu%s latency_ms=%.3f total_ms=%.3f\n",
                      p.name.c_str(), plan.tse_time_s, plan.lanes.size(), standing,
-                     plan.fusion.pings_used, Ms(t1, t2), Ms(t0, t3));
+                     plan.fusion.pings_used, mpc.c_str(), Ms(t1, t2), Ms(t0, t3));
+        for (const auto& l : plan.lanes)
+          if (l.mpc && !l.mpc->used() && l.mpc_reused_from_lane < 0)
+            std::fprintf(log, "vsl plan: %s: lane %d: mpc %s\n", p.name.c_str(), l.lane_num,
+                         l.mpc->message.c_str());
       } catch (const InputError& e) {
         ++st.skipped_files;
         std::fprintf(log, "vsl plan: skipped %s (last good plan kept): %s\n", p.name.c_str(),
@@ -135,10 +155,14 @@ ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
       if (o.max_plans > 0 && st.plans >= o.max_plans) break;
     }
     if (o.once || (o.max_plans > 0 && st.plans >= o.max_plans)) break;
-    // Sleep in small steps so a signal stops the loop promptly.
-    const auto until = Clock::now() + std::chrono::duration<double>(o.poll_s);
-    while (!stopped() && Clock::now() < until)
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const Clock::time_point until =
+        Clock::now() +
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.poll_s));
+    // Sleep in steps of at most 20 ms (so a signal stops the loop promptly), and no longer
+    // than poll_s asks for.
+    for (auto now = Clock::now(); !stopped() && now < until; now = Clock::now())
+      std::this_thread::sleep_for(std::min<Clock::duration>(until - now,
+                                                            std::chrono::milliseconds(20)));
   }
   std::fprintf(log, "vsl plan: stopped after %ld plans (%ld files skipped)\n", st.plans,
                st.skipped_files);

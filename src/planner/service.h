@@ -10,7 +10,9 @@
 //   snapshots of the file feed the history (SpeedPlanner::AddHistory) and the latest one
 //   is planned on (SpeedPlanner::Update) with the pings file, re-read at every update
 //   when given (missing or invalid pings: logged, planned without fusion).
-// - One log line per plan with the update latency (ms) and the total including I/O.
+// - One log line per plan with the update latency (ms) and the total including I/O (with
+//   --planner mpc also each lane's solve status, and one more line per lane that fell
+//   back to the smoothed profile, saying why).
 // - A bad snapshot file (any vsl::InputError: malformed, absurd, stale, ...) or a failed
 //   write is logged and skipped; the last good plan stays on disk untouched (outputs are
 //   atomic). Other exceptions propagate.

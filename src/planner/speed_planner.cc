@@ -8,11 +8,28 @@
 #include "src/model/input_error.h"
 
 namespace vsl::planner {
+
+const char* PlannerKindName(PlannerKind k) { return k == PlannerKind::kMpc ? "mpc" : "rl"; }
+
+PlannerKind ParsePlannerKind(const std::string& name, const std::string& what) {
+  if (name == "rl") return PlannerKind::kRl;
+  if (name == "mpc") return PlannerKind::kMpc;
+  throw InputError(what + ": expected \"rl\" or \"mpc\", got \"" + name + "\"");
+}
+
 SpeedPlanner::SpeedPlanner(PlannerOptions opts, std::shared_ptr<BufferPolicy> policy)
-    : opts_(std::move(opts)), policy_(std::move(policy)) {
+    : SpeedPlanner(std::move(opts), PlannerKind::kRl, std::move(policy)) {}
+
+SpeedPlanner::SpeedPlanner(PlannerOptions opts, PlannerKind kind,
+                           std::shared_ptr<BufferPolicy> policy)
+    : opts_(std::move(opts)), kind_(kind), policy_(std::move(policy)) {
   opts_.Validate();
-  if (!policy_) throw InputError("planner: no policy given");
-  CheckPolicyCompatible(*policy_, opts_, policy_->Describe());
+  if (kind_ == PlannerKind::kRl) {
+    if (!policy_) throw InputError("planner: no policy given");
+    CheckPolicyCompatible(*policy_, opts_, policy_->Describe());
+  } else {
+    mpc_ = std::make_unique<MpcPlanner>(opts_.mpc);
+  }
   grid_ = opts_.Grid();
   Reset();
 }
@@ -89,6 +106,9 @@ void SpeedPlanner::Update(const TseSnapshot& latest, const std::vector<Ping>& pi
   out->grid_x = grid_;
   out->lanes.resize(nl);
   out->policy_queries = 0;
+  out->planner = kind_;
+  out->mpc_solves = 0;
+  out->mpc_solve_ms = 0.0;
   out->fusion = FuseLanes(opts_, segment_, pings, now, &fused_);
   lane_profiles_.resize(nl);
 
@@ -119,7 +139,17 @@ void SpeedPlanner::Update(const TseSnapshot& latest, const std::vector<Ping>& pi
       L.rho_b_veh_per_m = 0.0;
       L.obs_mps.clear();
       L.obs_outside_corridor = 0;
-      if (L.bottleneck.standing_bottleneck_m) query_lanes.push_back(li);
+      L.mpc.reset();
+      L.mpc_reused_from_lane = -1;
+      if (kind_ == PlannerKind::kRl && L.bottleneck.standing_bottleneck_m)
+        query_lanes.push_back(li);
+    }
+
+    if (kind_ == PlannerKind::kMpc) {
+      PlanMpc(out);
+      last_time_ = latest.time_s;
+      ++updates_;
+      return;
     }
 
     // Step 5: one batched policy query for the lanes with a standing bottleneck.
@@ -170,6 +200,30 @@ void SpeedPlanner::Update(const TseSnapshot& latest, const std::vector<Ping>& pi
   }
   last_time_ = latest.time_s;
   ++updates_;
+}
+
+void SpeedPlanner::PlanMpc(Plan* out) {
+  const std::size_t n = grid_.size();
+  for (std::size_t li = 0; li < out->lanes.size(); ++li) {
+    LanePlan& L = out->lanes[li];
+    L.design = design::DesignSummary();
+    std::fill(L.max_headway.begin(), L.max_headway.end(), opts_.design.gap_elsewhere);
+    // Same input, same QP, same plan: reuse an earlier lane's instead of solving again.
+    for (std::size_t lj = 0; lj < li; ++lj) {
+      const LanePlan& E = out->lanes[lj];
+      if (E.mpc_reused_from_lane < 0 && E.smoothed_mps == L.smoothed_mps) {
+        L.target_mps = E.target_mps;
+        L.mpc = E.mpc;
+        L.mpc->solve_ms = 0.0;  // nothing solved for this lane
+        L.mpc_reused_from_lane = E.lane_num;
+        break;
+      }
+    }
+    if (L.mpc_reused_from_lane >= 0) continue;
+    L.mpc = mpc_->Plan(grid_.data(), L.smoothed_mps.data(), n, L.target_mps.data());
+    ++out->mpc_solves;
+    out->mpc_solve_ms += L.mpc->solve_ms;
+  }
 }
 
 }  // namespace vsl::planner

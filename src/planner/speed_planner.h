@@ -15,6 +15,16 @@
 //   6. the Plan, which plan_output.h writes as speed_planner.json.
 //
 // Lanes with a standing bottleneck are batched into one policy forward call.
+//
+// PlannerKind::kMpc (vsl plan --planner mpc) replaces step 5: no policy and no buffer
+// design; each lane's target is the optimal planner's (mpc_planner.h) on the same smoothed
+// profile (steps 2-4 run as above, the bottleneck report included), for a virtual vehicle
+// entering the corridor's upstream end start_m at plan time `now`: the target at x is the
+// planned speed v^p when the planned trajectory s^p reaches x. Where the solver fails, the
+// lane falls back to the smoothed profile (LanePlan::mpc says why). max_headway is the
+// design's gap_elsewhere everywhere. A lane whose smoothed profile is identical to an
+// earlier lane's (the common case: INRIX segments are per road, not per lane, and only
+// pings make lanes differ) reuses that lane's plan instead of solving the same QP again.
 // Update() is transactional: if it throws (bad snapshot, stale data, a policy output out
 // of bounds), the tracker history is left as it was before the call.
 #ifndef VSL_SRC_PLANNER_SPEED_PLANNER_H_
@@ -23,6 +33,7 @@
 #include <cstddef>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -30,11 +41,18 @@
 #include "src/design/buffer_design.h"
 #include "src/design/profile.h"
 #include "src/planner/fusion.h"
+#include "src/planner/mpc_planner.h"
 #include "src/planner/planner_options.h"
 #include "src/planner/policy.h"
 #include "src/planner/tse_io.h"
 
 namespace vsl::planner {
+
+// Which planner turns the smoothed profile into the target (vsl plan --planner).
+enum class PlannerKind { kRl, kMpc };
+const char* PlannerKindName(PlannerKind k);  // "rl", "mpc"
+// "rl" or "mpc"; vsl::InputError naming `what` (e.g. "--planner") otherwise.
+PlannerKind ParsePlannerKind(const std::string& name, const std::string& what);
 
 // Every stage of one lane on the planner grid (the --out-profile content).
 struct LanePlan {
@@ -43,10 +61,12 @@ struct LanePlan {
   std::vector<double> fused_mps;          // after fusion (== raw without pings)
   std::vector<double> smoothed_mps;       // kernel smoothing of the fused profile
   std::vector<double> density_veh_per_m;  // FD estimate rho~ of the fused speed
-  std::vector<double> target_mps;         // designed target speed (<= smoothed)
+  std::vector<double> target_mps;         // designed target speed (<= smoothed with kRl)
   std::vector<int> max_headway;           // ACC gap setting 0/1/2
   design::BottleneckReport bottleneck;    // frontiers of this update, classified
-  design::DesignSummary design;           // buffer / deceleration extents
+  design::DesignSummary design;           // buffer / deceleration extents (kRl only)
+  std::optional<MpcReport> mpc;           // kMpc only: solve status (or the fallback's why)
+  int mpc_reused_from_lane = -1;          // kMpc: lane_num whose identical plan was reused
   bool policy_queried = false;
   double rho_b_veh_per_m = 0.0;           // valid when policy_queried
   std::vector<double> obs_mps;            // the observation given to the policy
@@ -62,6 +82,9 @@ struct Plan {
   std::vector<LanePlan> lanes;  // order of PlannerOptions::lane_nums
   FusionStats fusion;
   std::size_t policy_queries = 0;  // forward calls in this update (0 or 1)
+  PlannerKind planner = PlannerKind::kRl;
+  std::size_t mpc_solves = 0;  // QPs solved in this update (lanes minus reused ones)
+  double mpc_solve_ms = 0.0;   // their total wall time
 };
 
 class SpeedPlanner {
@@ -69,6 +92,9 @@ class SpeedPlanner {
   // Validates opts and the policy's compatibility with the corridor (vsl::InputError).
   // policy must not be null.
   SpeedPlanner(PlannerOptions opts, std::shared_ptr<BufferPolicy> policy);
+  // kRl: as above. kMpc: policy is not used and may be null; opts.mpc configures the
+  // optimal planner.
+  SpeedPlanner(PlannerOptions opts, PlannerKind kind, std::shared_ptr<BufferPolicy> policy);
 
   // Feeds an earlier snapshot to the bottleneck history only (no fusion, no plan).
   // Same snapshot checks as Update, except staleness.
@@ -85,15 +111,24 @@ class SpeedPlanner {
   const std::vector<double>& grid() const { return grid_; }
   std::size_t updates() const { return updates_; }
   std::optional<double> last_time_s() const { return last_time_; }
-  BufferPolicy& policy() { return *policy_; }
+  PlannerKind kind() const { return kind_; }
+  bool has_policy() const { return policy_ != nullptr; }
+  BufferPolicy& policy() {
+    if (!policy_) throw std::logic_error("planner: no policy (--planner mpc)");
+    return *policy_;
+  }
   void Reset();
 
  private:
   // Knots of the snapshot inside the corridor into seg_x_/seg_v_, after the checks.
   void LoadSnapshot(const TseSnapshot& s);
+  // kMpc step 5 for every lane of *out (steps 2-4 done): target, max_headway, report.
+  void PlanMpc(Plan* out);
 
   PlannerOptions opts_;
+  PlannerKind kind_ = PlannerKind::kRl;
   std::shared_ptr<BufferPolicy> policy_;
+  std::unique_ptr<MpcPlanner> mpc_;  // kMpc only
   std::vector<double> grid_;
   std::vector<design::BottleneckTracker> trackers_;  // one per lane
   std::optional<double> last_time_;

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "src/model/input_error.h"
@@ -66,6 +67,37 @@ TEST(Evaluation, NoneDisablesTargets) {
   const auto r = RunBaseline(cfg, ParseControllerSpec("none"), 0, 1, 5, 1, true);
   for (double v : r[0].fields[0].target_speed) EXPECT_TRUE(std::isnan(v));
   for (double v : r[0].fields[0].rho_b) EXPECT_TRUE(std::isnan(v));
+}
+
+TEST(Evaluation, MpcBaselineTakesTheTargetsOfTheOptimalPlanner) {
+  EXPECT_EQ(ParseControllerSpec("mpc").kind, ControllerKind::kMpc);
+  const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=600"});
+  const auto r = RunBaseline(cfg, ParseControllerSpec("mpc"), 0, 1, 5, 1, true);
+  ASSERT_EQ(r.size(), 1u);
+  const EpisodeFields& f = r[0].fields[0];
+  for (double v : f.rho_b) EXPECT_TRUE(std::isnan(v));  // no buffer action
+  // Every interval has a target on every cell, within the MPC's speed bounds (or the
+  // smoothed profile on a fallback, which is below the road's speed limit).
+  for (int k = 1; k < f.frames(); ++k) {
+    for (int j = 0; j < f.cells(); ++j) {
+      const double v = f.target_speed[static_cast<size_t>(k) * f.cells() + j];
+      ASSERT_FALSE(std::isnan(v)) << k << " " << j;
+      EXPECT_GE(v, 0.0);
+      EXPECT_LE(v, std::max(cfg.mpc.v_max_mps, cfg.road.speed_limit_mps) + 1e-9);
+    }
+  }
+  // The same episode with the same seed without control differs: the targets act.
+  const auto none = RunBaseline(cfg, ParseControllerSpec("none"), 0, 1, 5, 1, false);
+  EXPECT_NE(r[0].travel_time_h, none[0].travel_time_h);
+}
+
+TEST(Evaluation, BadMpcKeyNamesIt) {
+  try {
+    LoadEnvConfig({"mpc.d_max_m=-5"});
+    ADD_FAILURE() << "no throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("mpc.d_max_m"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Evaluation, PolicyControllerIsCalledWithObservations) {

@@ -24,10 +24,8 @@ inline std::string Quote(const std::string& s) {
   return q + "'";
 }
 
-// Runs `vsl args...` and returns its exit code and combined output.
-inline Result RunVsl(const std::vector<std::string>& args) {
-  std::string cmd = Quote(VSL_BINARY);
-  for (const auto& a : args) cmd += " " + Quote(a);
+// Runs a /bin/sh command line and returns its exit code and combined output.
+inline Result RunShell(std::string cmd) {
   cmd += " 2>&1";
   Result r;
   FILE* p = ::popen(cmd.c_str(), "r");
@@ -38,6 +36,13 @@ inline Result RunVsl(const std::vector<std::string>& args) {
   const int status = ::pclose(p);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+// Runs `vsl args...` and returns its exit code and combined output.
+inline Result RunVsl(const std::vector<std::string>& args) {
+  std::string cmd = Quote(VSL_BINARY);
+  for (const auto& a : args) cmd += " " + Quote(a);
+  return RunShell(cmd);
 }
 
 inline std::string Slurp(const std::string& path) {

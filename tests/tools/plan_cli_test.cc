@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -219,6 +220,83 @@ TEST_F(PlanCliTest, ServiceSurvivesABadSnapshotAndKeepsHistory) {
   EXPECT_THAT(r.err, HasSubstr("stopped after 3 plans (1 files skipped)"));
   EXPECT_THAT(r.err, ::testing::Not(HasSubstr("hidden")));
   EXPECT_TRUE(fs::exists(P("svc.json")));
+}
+
+// `vsl plan --planner mpc`: no policy, the same CIRCLES JSON, the solve status logged.
+TEST_F(PlanCliTest, MpcPlannerNeedsNoPolicyAndWritesTheCirclesJson) {
+  Spit(P("mpc_tse.csv"), kHeader + Snapshot(kT0) + Snapshot(kT0 + 60) + Snapshot(kT0 + 120));
+  const std::string out = P("mpc.json");
+  fs::remove(out);
+  Result r = Run("--planner mpc --config " + Config() + " --tse " + P("mpc_tse.csv") + " --out " +
+                 out + " --now 1700000150 --out-profile " + P("mpc_profile.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("vsl plan: planner mpc (Ipopt QP): d_max 300 m"));
+  EXPECT_THAT(r.err, HasSubstr("vsl plan: lane 1: mpc solved: ipopt Solve_Succeeded"));
+  EXPECT_THAT(r.err, HasSubstr("vsl plan: lane 2: mpc plan of lane 1 (same smoothed profile)"));
+  const nlohmann::json j = nlohmann::json::parse(Slurp(out));
+  ASSERT_EQ(j.size(), 3u * 151u);
+  double slowest = 1e9;
+  for (const auto& rec : j) {
+    ASSERT_EQ(rec.size(), 5u);
+    EXPECT_EQ(rec["published_at"], "1700000150.0");
+    EXPECT_EQ(rec["max_headway"], "0");  // gap_elsewhere: the MPC designs no buffer
+    slowest = std::min(slowest, std::stod(rec["target_speed"].get<std::string>()));
+  }
+  EXPECT_LT(slowest, 12.0);  // it slows down for the queue on [8000, 9000]
+  EXPECT_THAT(Slurp(P("mpc_profile.csv")),
+              HasSubstr("# lane 1 mpc: status=solved ipopt_status=Solve_Succeeded"));
+  // Service mode shares the code path.
+  const std::string watch = P("watch_mpc");
+  fs::create_directories(watch);
+  Spit(watch + "/m1.csv", kHeader + Snapshot(kT0 + 120));
+  r = Run("--planner mpc --config " + Config() + " --watch " + watch + " --out " +
+          P("mpc_svc.json") + " --now 1700000150 --once");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("m1.csv: planned tse_time_s=1700000120.0 lanes=3 standing=0 "
+                               "pings=0 mpc=solved,solved,solved"));
+  // An infeasible [mpc] setting still writes a plan (the smoothed profile) and says why.
+  r = Run("--planner mpc --config " + Config() + " --tse " + P("mpc_tse.csv") + " --out " + out +
+          " --now 1700000150 --set mpc.v_max_mps=20");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("lane 1: mpc fallback to the smoothed profile: infeasible: even "
+                               "at mpc.v_max_mps = 20"));
+}
+
+TEST_F(PlanCliTest, MpcBadConfigValueExitsTwoNamingTheKeyAndWritesNothing) {
+  Spit(P("mpc_good.csv"), kHeader + Snapshot(kT0 + 120));
+  std::string text = Slurp(Config());
+  const std::string key = "d_max_m = 300.0";
+  const std::size_t at = text.find(key);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, key.size(), "d_max_m = -5.0");
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+  Spit(P("bad_mpc.toml"), text);
+  const std::string out = P("mpc_none.json");
+  fs::remove(out);
+  auto run = [&](const std::string& config, const std::string& extra) {
+    return Run("--planner mpc --config " + config + " --tse " + P("mpc_good.csv") + " --out " +
+               out + " --now 1700000150 " + extra);
+  };
+  Result r = run(P("bad_mpc.toml"), "");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("bad_mpc.toml:" + std::to_string(line) +
+                               ": key 'mpc.d_max_m': must be finite and > 0, got -5"));
+  EXPECT_FALSE(fs::exists(out));
+  r = run(Config(), "--set mpc.time_step_s=0");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--set: key 'mpc.time_step_s': must be finite and > 0, got 0"));
+  r = run(Config(), "--set mpc.d_max=5");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("key 'mpc.d_max': unknown key"));
+  EXPECT_FALSE(fs::exists(out));
+  // The rl planner validates [mpc] too, and --policy stays required there.
+  r = Run("--config " + P("bad_mpc.toml") + " --tse " + P("mpc_good.csv") + " --out " + out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--policy is required"));
+  r = Run("--planner qp --config " + Config() + " --tse " + P("mpc_good.csv") + " --out " + out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--planner"));
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST_F(PlanCliTest, ServiceStopsCleanlyOnSigterm) {
