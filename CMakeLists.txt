@@ -92,11 +92,20 @@ target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io "${TORCH_LIBR
 vsl_library(vsl_agents agents)
 target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
 
+# The SUMO microsimulation (src/microsim): libsumo, SUMO's C++ library (Debian package
+# sumo: /usr/include/libsumo, libsumocpp.so). No LibTorch; tools/ wires it to the planner.
+find_library(LIBSUMO_LIBRARY NAMES sumocpp REQUIRED)
+find_path(LIBSUMO_INCLUDE_DIR libsumo/libsumo.h REQUIRED)
+vsl_library(vsl_microsim src/microsim)
+target_include_directories(vsl_microsim SYSTEM PUBLIC ${LIBSUMO_INCLUDE_DIR})
+target_link_libraries(vsl_microsim PUBLIC vsl_model vsl_io ${LIBSUMO_LIBRARY})
+
 file(GLOB VSL_TOOL_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cc)
 add_executable(vsl ${VSL_TOOL_SRCS})
 target_compile_options(vsl PRIVATE ${VSL_WARNINGS})
 target_compile_definitions(vsl PRIVATE VSL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(vsl PRIVATE vsl_agents vsl_planner vsl_envs vsl_io CLI11::CLI11 Threads::Threads)
+target_link_libraries(vsl PRIVATE vsl_microsim)
 
 if(VSL_BUILD_TESTS)
   enable_testing()
@@ -120,6 +129,7 @@ if(VSL_BUILD_TESTS)
   vsl_tests(envs_tests envs vsl_envs)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
+  vsl_tests(microsim_tests microsim vsl_microsim)
   # End-to-end tests run the built binary (exit codes, no half-written outputs).
   vsl_tests(tools_tests tools vsl_io)
   if(TARGET tools_tests)

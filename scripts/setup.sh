@@ -24,7 +24,8 @@ PKGS=(build-essential cmake ninja-build pkg-config
       libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       libplplot-dev plplot-driver-cairo python3-torch python3-numpy coinor-libipopt-dev
-      zlib1g-dev)
+      zlib1g-dev
+      sumo)
 PKGS+=("${EXTRA_PKGS[@]}")
 missing=()
 for p in "${PKGS[@]}"; do

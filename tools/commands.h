@@ -13,6 +13,7 @@ int RunExport(int argc, char** argv);
 int RunEvaluate(int argc, char** argv);
 int RunPlan(int argc, char** argv);
 int RunAnalyze(int argc, char** argv);
+int RunMicrosim(int argc, char** argv);
 
 }  // namespace vsl::tools
 

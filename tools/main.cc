@@ -22,6 +22,7 @@ const Command kCommands[] = {
     {"evaluate", vsl::tools::RunEvaluate, "evaluate a policy and baselines headless"},
     {"plan", vsl::tools::RunPlan, "runtime speed planner: TSE in, target-speed plan out"},
     {"analyze", vsl::tools::RunAnalyze, "can this corridor be controlled? (gain bound)"},
+    {"microsim", vsl::tools::RunMicrosim, "the paper's experiment in SUMO, planner in the loop"},
     {"bench", vsl::tools::RunBench, "throughput figures (simulator, env, planner)"},
 };
 

@@ -167,4 +167,67 @@ void WriteLinePlotPng(const std::string& path, const LinePlotOptions& opt,
   Publish(tmp, path);
 }
 
+void ScatterOptions::Validate() const {
+  if (!(colour_max > colour_min)) throw InputError("scatter: colour_max must exceed colour_min");
+  if (width_px < 100 || height_px < 100) throw InputError("scatter: figure too small");
+}
+
+void WriteScatterPng(const std::string& path, const ScatterOptions& opt,
+                     const std::vector<double>& x, const std::vector<double>& y,
+                     const std::vector<double>& colour) {
+  opt.Validate();
+  if (x.size() != y.size() || x.size() != colour.size())
+    throw std::invalid_argument("scatter: x, y and colour sizes differ");
+  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin;
+  double ymin = xmin, ymax = -xmin;
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) continue;
+    xmin = std::min(xmin, x[i]);
+    xmax = std::max(xmax, x[i]);
+    ymin = std::min(ymin, y[i]);
+    ymax = std::max(ymax, y[i]);
+  }
+  if (!std::isfinite(xmin)) {
+    xmin = ymin = 0.0;
+    xmax = ymax = 1.0;
+  }
+  // Axes from 0: densities and flows are non-negative, and the origin anchors the FD.
+  xmin = std::min(0.0, xmin);
+  ymin = std::min(0.0, ymin);
+  if (!(xmax > xmin)) xmax = xmin + 1.0;
+  if (!(ymax > ymin)) ymax = ymin + 1.0;
+  const std::string tmp = TempPath(path);
+  BeginPage(tmp, opt.width_px, opt.height_px);
+  SpeedColourMap();
+  plcol0(1);
+  plvpor(0.1, 0.86, 0.12, 0.9);
+  plwind(xmin, 1.04 * xmax, ymin, 1.04 * ymax);
+  plbox("bcnstg", 0, 0, "bcnstvg", 0, 0);
+  pllab(opt.x_label.c_str(), opt.y_label.c_str(), opt.title.c_str());
+  plssym(0.0, 0.6);
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) continue;
+    const double c = std::isfinite(colour[i]) ? colour[i] : opt.colour_min;
+    plcol1(std::clamp((c - opt.colour_min) / (opt.colour_max - opt.colour_min), 0.0, 1.0));
+    PLFLT px = x[i], py = y[i];
+    plpoin(1, &px, &py, 17);
+  }
+  plcol0(1);
+  PLFLT cw, ch;
+  PLINT label_opts[] = {PL_COLORBAR_LABEL_RIGHT};
+  const char* labels[] = {opt.colour_label.c_str()};
+  const char* axis_opts[] = {"bcvtm"};
+  PLFLT ticks[] = {0.0};
+  PLINT sub_ticks[] = {0};
+  PLINT n_values[] = {2};
+  PLFLT v0[] = {opt.colour_min, opt.colour_max};
+  const PLFLT* vals[] = {v0};
+  plcolorbar(&cw, &ch, PL_COLORBAR_GRADIENT | PL_COLORBAR_LABEL_RIGHT,
+             PL_POSITION_RIGHT | PL_POSITION_VIEWPORT, 0.02, 0.0, 0.03, 0.8, 0, 1, 0, 0.0,
+             0.0, 0, 0.0, 1, label_opts, labels, 1, axis_opts, ticks, sub_ticks, n_values,
+             vals);
+  plend();
+  Publish(tmp, path);
+}
+
 }  // namespace vsl::io

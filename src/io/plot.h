@@ -49,6 +49,26 @@ struct LinePlotOptions {
 void WriteLinePlotPng(const std::string& path, const LinePlotOptions& opt,
                       const std::vector<LineSeries>& series);
 
+// Scatter plot of (x[i], y[i]) with each point coloured by colour[i] on the heatmap's
+// colour scale [colour_min, colour_max] (e.g. the paper's density-throughput scatter of
+// Edie cells coloured by AV share). Points with a non-finite coordinate are skipped; a
+// non-finite colour is drawn at colour_min.
+struct ScatterOptions {
+  std::string title;
+  std::string x_label;
+  std::string y_label;
+  std::string colour_label;
+  double colour_min = 0.0;
+  double colour_max = 1.0;
+  int width_px = 900;
+  int height_px = 600;
+  void Validate() const;
+};
+
+void WriteScatterPng(const std::string& path, const ScatterOptions& opt,
+                     const std::vector<double>& x, const std::vector<double>& y,
+                     const std::vector<double>& colour);
+
 }  // namespace vsl::io
 
 #endif  // VSL_SRC_IO_PLOT_H_

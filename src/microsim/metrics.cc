@@ -1,0 +1,48 @@
+#include "src/microsim/metrics.h"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace vsl::microsim {
+
+std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "controller=%s throughput_veh_per_h=%.2f mpg=%.2f fuel_gal=%.2f vmt_mi=%.2f "
+                "mean_speed_mph=%.2f speed_std_mph=%.2f",
+                controller.c_str(), m.throughput_veh_per_h, m.mpg, m.fuel_gal, m.vmt_mi,
+                m.mean_speed_mph, m.speed_std_mph);
+  return buf;
+}
+
+void MetricsAccumulator::AddSample(double speed_mps, double distance_m, double dt_s,
+                                   double fuel_mg_per_s) {
+  ++samples_;
+  distance_m_ += distance_m;
+  time_s_ += dt_s;
+  fuel_mg_ += fuel_mg_per_s * dt_s;
+  const double d = speed_mps - mean_;
+  mean_ += d / static_cast<double>(samples_);
+  m2_ += d * (speed_mps - mean_);
+}
+
+RunMetrics MetricsAccumulator::Finish(double duration_s) const {
+  if (!(duration_s > 0.0)) throw std::invalid_argument("metrics: duration must be > 0");
+  RunMetrics m;
+  m.duration_s = duration_s;
+  m.crossings = crossings_;
+  m.vehicle_steps = samples_;
+  m.throughput_veh_per_h = static_cast<double>(crossings_) * 3600.0 / duration_s;
+  m.vmt_mi = distance_m_ / kMetersPerMile;
+  // mg -> g -> l -> gal.
+  m.fuel_gal = fuel_mg_ * 1e-3 / kGasolineGramsPerLiter / kLitersPerUsGallon;
+  m.mpg = m.fuel_gal > 0.0 ? m.vmt_mi / m.fuel_gal : 0.0;
+  m.vht_h = time_s_ / 3600.0;
+  m.mean_speed_mph = time_s_ > 0.0 ? distance_m_ / time_s_ / kMpsPerMph : 0.0;
+  m.speed_std_mph =
+      samples_ > 1 ? std::sqrt(m2_ / static_cast<double>(samples_)) / kMpsPerMph : 0.0;
+  return m;
+}
+
+}  // namespace vsl::microsim

@@ -1,0 +1,68 @@
+// The paper's evaluation metrics ("Numerical Experiments", "Evaluation metrics"), in its
+// units (veh/h, miles, US gallons, mph), accumulated from per-vehicle, per-step samples:
+//
+//   throughput   vehicles crossing the downstream end of the weaving zone per hour of
+//                simulated time (the "bottleneck throughput");
+//   VMT          sum of the distance every vehicle drove on the corridor (vehicles still
+//                waiting for insertion drive nothing);
+//   fuel         sum over vehicle-steps of SUMO's fuel rate (libsumo
+//                Vehicle::getFuelConsumption, mg/s in SUMO >= 1.14, emission model of the
+//                vType, default HBEFA3/PC_G_EU4) times the step, converted to volume with
+//                SUMO's own gasoline density 742 g/l (HelpersHBEFA3, the density its
+//                --emissions.volumetric-fuel option uses) and 3.785411784 l per US gallon;
+//   MPG          VMT / fuel (system miles per gallon);
+//   mean speed   VMT / VHT: the space-mean speed of the whole run (total distance over
+//                total vehicle time);
+//   speed std    standard deviation of the instantaneous speed over all vehicle-steps
+//                (every step has the same length, so this is the time-weighted std).
+#ifndef VSL_SRC_MICROSIM_METRICS_H_
+#define VSL_SRC_MICROSIM_METRICS_H_
+
+#include <cstdint>
+#include <string>
+
+namespace vsl::microsim {
+
+inline constexpr double kMetersPerMile = 1609.344;
+inline constexpr double kMpsPerMph = 0.44704;
+inline constexpr double kGasolineGramsPerLiter = 742.0;  // SUMO HelpersHBEFA3
+inline constexpr double kLitersPerUsGallon = 3.785411784;
+
+struct RunMetrics {
+  double throughput_veh_per_h = 0.0;
+  double mpg = 0.0;
+  double fuel_gal = 0.0;
+  double vmt_mi = 0.0;
+  double mean_speed_mph = 0.0;
+  double speed_std_mph = 0.0;
+  // Bookkeeping behind the rows.
+  int64_t crossings = 0;      // vehicles past the zone end
+  int64_t vehicle_steps = 0;  // samples
+  double vht_h = 0.0;         // vehicle hours
+  double duration_s = 0.0;    // simulated time the throughput is taken over
+};
+
+// The machine-readable line of one run:
+// "controller=<c> throughput_veh_per_h=<x> mpg=<m> fuel_gal=<f> vmt_mi=<v>
+//  mean_speed_mph=<s> speed_std_mph=<d>" (one line).
+std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m);
+
+class MetricsAccumulator {
+ public:
+  // One vehicle over one step: its speed at the end of the step (m/s), the distance it
+  // covered (m), the step (s) and SUMO's fuel rate (mg/s).
+  void AddSample(double speed_mps, double distance_m, double dt_s, double fuel_mg_per_s);
+  void AddCrossing() { ++crossings_; }
+  // Rows over `duration_s` of simulated time (> 0).
+  RunMetrics Finish(double duration_s) const;
+
+ private:
+  int64_t samples_ = 0, crossings_ = 0;
+  double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0;
+  // Welford's running mean and M2 of the sampled speeds (numerically stable std).
+  double mean_ = 0.0, m2_ = 0.0;
+};
+
+}  // namespace vsl::microsim
+
+#endif  // VSL_SRC_MICROSIM_METRICS_H_

@@ -1,0 +1,87 @@
+// What a `vsl microsim` run leaves behind: the HDF5 record (atomic), the PNG figures (the
+// paper's time-space speed diagram with the AV trajectories in black, and its
+// density-throughput scatter of Edie cells coloured by AV share), and the printed
+// comparison with the paper's table.
+//
+// HDF5 layout of one run (SI units, attribute "unit" on every dataset):
+//   /edie/{x_m, t_s}                       cell centres of the Edie grid (100 m x 60 s)
+//   /edie/{density_veh_per_m, flow_veh_per_s, speed_mps, av_share}   (t, x) row-major
+//   /speed_map/{x_m, t_s, speed_mps}       the finer grid of the figure
+//   /zone/{t_s, vehicles, speed_limit_mps} the zone law, every step
+//   /av/{t_s, position_m, speed_mps}       AV trajectories (frames, avs), NaN off the road
+//   /targets/{t_s, grid_m, target_mps, max_headway}  every plan sent (updates, grid)
+//   /targets/{rho_b_veh_per_m, bottleneck_m, buffer_start_m, buffer_speed_mps} per update
+//                                          (NaN when no standing bottleneck / no buffer;
+//                                          rho_b as the design used it: one lane, i.e. the
+//                                          policy's output / policy.lane_scale)
+//   /metrics                               one-row table: the paper's rows + bookkeeping
+//   root attributes: vsl_version, config, units, controller, seed
+// A multi-run summary (--seeds / several --controller) has /runs (one row per run,
+// column controller_index into the root attribute "controllers") and attribute "files".
+#ifndef VSL_SRC_MICROSIM_OUTPUT_H_
+#define VSL_SRC_MICROSIM_OUTPUT_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "src/microsim/edie.h"
+#include "src/microsim/metrics.h"
+#include "src/microsim/microsim.h"
+
+namespace vsl::microsim {
+
+// The plans sent to the AVs, one row per update.
+struct TargetLog {
+  std::vector<double> t_s;
+  std::vector<double> grid_m;
+  std::vector<double> target_mps;   // (updates, grid)
+  std::vector<double> max_headway;  // (updates, grid)
+  std::vector<double> rho_b_veh_per_m, bottleneck_m, buffer_start_m, buffer_speed_mps;
+  std::size_t updates() const { return t_s.size(); }
+};
+
+struct RunRecord {
+  std::string controller;
+  int64_t seed = 0;
+  RunMetrics metrics;
+  RunCounts counts;
+  double wall_s = 0.0;
+  double length_m = 0.0, duration_s = 0.0, speed_limit_mps = 30.0;
+  EdieGrid edie, speed_map;
+  ZoneSeries zone;
+  AvTracks avs;
+  TargetLog targets;
+};
+
+// Copies what the record needs out of a finished simulation.
+RunRecord MakeRunRecord(const Microsim& sim, const std::string& controller, int64_t seed,
+                        double wall_s, TargetLog targets);
+
+// Writes the run's HDF5 (layout above) atomically.
+void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& config_toml);
+// Reads /metrics (and the bookkeeping) back: the multi-run parent gathers its children's.
+RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* counts);
+
+// <prefix>.speed.png and <prefix>.edie.png.
+void WriteRunFigures(const std::string& prefix, const RunRecord& r);
+
+// One controller's runs (one per seed), for the table.
+struct ControllerRuns {
+  std::string controller;
+  std::vector<int64_t> seeds;
+  std::vector<RunMetrics> runs;
+};
+
+// The paper's table (IDM baseline, Speed Planner) next to the mean over seeds of every
+// controller, with the relative change against the first controller named "none" (when
+// present) and the seed-to-seed standard deviation.
+std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows);
+
+// Summary HDF5 of a multi-run invocation.
+void WriteSummaryH5(const std::string& path, const std::vector<ControllerRuns>& rows,
+                    const std::vector<std::string>& files, const std::string& config_toml);
+
+}  // namespace vsl::microsim
+
+#endif  // VSL_SRC_MICROSIM_OUTPUT_H_

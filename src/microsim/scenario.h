@@ -1,0 +1,133 @@
+// The SUMO scenario of the paper's numerical experiment ("Numerical Experiments",
+// "Simulator" and "Test environment"): a single-lane corridor with a 600 m weaving zone
+// whose speed limit follows the zone law (zone_law.h), IDM human drivers, a share of AVs
+// (a separate vType) and a morning-peak demand. Everything SUMO reads is generated here
+// from the options: plain .nod/.edg XML compiled by SUMO's netconvert, and a .rou.xml of
+// vTypes and <flow> elements. Nothing is checked in that the config cannot rebuild.
+//
+// Network: nodes at 0, zone.start_m, zone.end_m, length_m on a straight line; edges
+// "up" [0, start], "zone" [start, end], "down" [end, length], one lane each, no internal
+// junction links (so that the corridor position is edge offset + lane position exactly).
+//
+// Demand: the piecewise-linear flow q(t) (knots demand.times_s, demand.flow_veh_per_h;
+// constant beyond the knots) becomes one <flow> per piece of demand.piece_s seconds at the
+// exact mean of q over the piece; arrivals are Poisson (SUMO period="exp(rate)") or
+// uniform (vehsPerHour). Each vehicle is an AV with probability demand.av_share (a
+// vTypeDistribution over the vTypes "human" and "av", drawn with SUMO's --seed).
+//
+// Drivers: IDM (Treiber, Hennecke & Helbing, Phys. Rev. E 62, 2000; parameter values of
+// Treiber & Kesting, "Traffic Flow Dynamics", 2013, Table 11.2 / sec. 11.3.6 for highways:
+// a = 1.0 m/s^2, b = 1.5 m/s^2, s0 = 2 m, delta = 4, T = 1.0-1.5 s; configs/microsim.toml
+// says which T and why). The AV vType is the same IDM with the time headway of ACC gap
+// setting 0 (so that with --controller none the AVs drive as humans do); under control
+// each AV's desired speed and time headway are set every step (microsim.h).
+#ifndef VSL_SRC_MICROSIM_SCENARIO_H_
+#define VSL_SRC_MICROSIM_SCENARIO_H_
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "src/io/config.h"
+#include "src/microsim/zone_law.h"
+
+namespace vsl::microsim {
+
+struct IdmDriver {
+  double accel_mps2 = 1.0;    // a, maximum acceleration
+  double decel_mps2 = 1.5;    // b, comfortable deceleration
+  double tau_s = 1.2;         // T, desired time headway
+  double min_gap_m = 2.0;     // s0, jam distance
+  double length_m = 5.0;      // vehicle length
+  double delta = 4.0;         // acceleration exponent
+  double speed_factor = 1.0;  // SUMO: desired speed = speed_factor * speed limit
+  double speed_dev = 0.0;     // SUMO: std of the per-driver speed factor (0 = homogeneous)
+  std::string emission_class = "HBEFA3/PC_G_EU4";  // SUMO emission (and fuel) model
+  void Validate(const std::string& prefix) const;
+};
+
+struct DemandOptions {
+  std::vector<double> times_s = {0.0, 900.0, 1800.0, 2400.0, 4200.0, 5400.0};
+  std::vector<double> flow_veh_per_h = {1116.0, 1602.0, 1602.0, 1368.0, 1368.0, 1116.0};
+  double piece_s = 60.0;  // one <flow> element per piece
+  double av_share = 0.04;
+  bool poisson = true;  // "poisson" | "uniform" in the config
+  void Validate(const std::string& prefix = "demand") const;
+  // q(t) (veh/h), linear between knots, constant outside.
+  double FlowAt(double t_s) const;
+  // (1 / (b - a)) int_a^b q(t) dt, exact for the piecewise-linear q.
+  double MeanFlow(double a_s, double b_s) const;
+};
+
+// The simulated measurements the planner is given (paper, "TSE Enhancement").
+struct ObservationOptions {
+  double interval_s = 60.0;         // control interval: one TSE snapshot and plan each
+  double latency_s = 180.0;         // INRIX latency (paper: 3 minutes), multiple of interval
+  double segment_length_m = 400.0;  // INRIX-like segment length of the mean speeds
+  double ping_period_s = 2.0;       // AV ping period (paper: 30 pings per 60 s interval)
+  bool pings = true;                // false: no pings, the planner sees the segments only
+  void Validate(const std::string& prefix = "observation") const;
+};
+
+struct AvControlOptions {
+  // ACC gap setting max_headway 0/1/2 of the plan -> the AV's IDM time headway T (s).
+  std::array<double, 3> tau_by_gap_s = {1.2, 1.6, 2.0};
+  double min_target_speed_mps = 1.0;  // targets are floored here (an AV never stops on purpose)
+  void Validate(const std::string& prefix = "av") const;
+};
+
+struct OutputOptions {
+  double edie_dx_m = 100.0;  // Edie cells of the density-throughput scatter (paper: 100 m)
+  double edie_dt_s = 60.0;   // ... and 60 s
+  double map_dx_m = 50.0;    // time-space speed map of the figure
+  double map_dt_s = 10.0;
+  double av_sample_s = 5.0;  // AV trajectory samples (figure overlay, HDF5)
+  bool figures = true;       // PNGs next to --out
+  void Validate(const std::string& prefix = "output") const;
+};
+
+struct MicrosimOptions {
+  double length_m = 11000.0;              // corridor length
+  double speed_limit_mps = 30.0;          // corridor speed limit (and zone limit at low density)
+  double step_length_s = 0.5;             // SUMO step
+  bool ballistic = true;                  // SUMO --step-method.ballistic (better with IDM at 0.5 s)
+  double duration_s = 5400.0;             // simulated time
+  std::string netconvert = "netconvert";  // SUMO's network compiler (PATH lookup)
+  ZoneLaw zone;
+  DemandOptions demand;
+  IdmDriver human;
+  AvControlOptions av;
+  ObservationOptions observation;
+  OutputOptions output;
+  // Checks every part and the cross-key rules; vsl::InputError naming the key.
+  void Validate() const;
+};
+
+// Reads the tables [corridor], [sim], [zone], [demand], [human], [av], [observation],
+// [output] (missing keys keep the defaults above), validates, and returns the options.
+// Keys outside these tables are the caller's (Config::CheckAllKeysUsed).
+MicrosimOptions ParseMicrosimOptions(const io::Config& config);
+
+// The generated SUMO inputs.
+struct ScenarioFiles {
+  std::string net_xml;     // netconvert output
+  std::string routes_xml;  // vTypes + flows
+};
+// The .nod.xml / .edg.xml / .rou.xml texts (tests read them).
+std::string NodesXml(const MicrosimOptions& o);
+std::string EdgesXml(const MicrosimOptions& o);
+std::string RoutesXml(const MicrosimOptions& o);
+// Writes the XML into dir (existing, writable) and runs netconvert; std::runtime_error with
+// netconvert's log when it fails.
+ScenarioFiles WriteScenarioFiles(const MicrosimOptions& o, const std::string& dir);
+
+// Edge ids and their offsets along the corridor.
+inline constexpr const char* kEdgeUp = "up";
+inline constexpr const char* kEdgeZone = "zone";
+inline constexpr const char* kEdgeDown = "down";
+inline constexpr const char* kTypeHuman = "human";
+inline constexpr const char* kTypeAv = "av";
+
+}  // namespace vsl::microsim
+
+#endif  // VSL_SRC_MICROSIM_SCENARIO_H_

@@ -1,0 +1,43 @@
+// The weaving-area law of the microsimulation (paper, "Numerical Experiments", "Test
+// environment": "at each time step, we calculate the instantaneous density rho within the
+// bottleneck area using the number of vehicles n_veh and the length of the bottleneck area
+// L_BN. Then, we derived the corresponding bottleneck speed V_BN using a fundamental
+// diagram").
+//
+// Law (the piecewise-linear law of src/model/dynamic_zone.h, model::DynamicZoneSpeed, on
+// one lane):
+//   rho = n / (end_m - start_m)                                          (veh/m, one lane)
+//   V_BN(rho) = speed_limit                                  for rho <= onset,
+//             = linear down to congested_speed_limit         at rho = full,
+//             = congested_speed_limit                        for rho >= full.
+// V_BN is imposed as the zone's speed limit (libsumo Edge::setMaxSpeed) before every step.
+// The law is a speed *limit*, not a speed: the IDM drivers inside the zone add their own
+// equilibrium gap on top (configs/microsim.toml explains how the congested limit was
+// chosen so that the overloaded zone discharges what the PDE zone does per lane).
+#ifndef VSL_SRC_MICROSIM_ZONE_LAW_H_
+#define VSL_SRC_MICROSIM_ZONE_LAW_H_
+
+#include <string>
+
+namespace vsl::microsim {
+
+struct ZoneLaw {
+  double start_m = 9000.0;        // upstream end of the weaving zone (m from the corridor start)
+  double end_m = 9600.0;          // downstream end: the throughput probe
+  double speed_limit_mps = 30.0;  // limit at and below onset density
+  double onset_density_veh_per_m = 0.0075;  // the limit starts to fall above this
+  double full_density_veh_per_m = 0.04;     // ... reaching the congested limit here
+  double congested_speed_limit_mps = 8.0;   // limit at and above full density (> 0)
+
+  // Throws vsl::InputError naming `prefix`.<key> and the value.
+  void Validate(const std::string& prefix = "zone") const;
+  double length_m() const { return end_m - start_m; }
+  // rho = n / L_zone (veh/m).
+  double Density(int vehicles) const { return vehicles / length_m(); }
+  // V_BN(n / L_zone), see the header comment.
+  double SpeedLimit(int vehicles) const;
+};
+
+}  // namespace vsl::microsim
+
+#endif  // VSL_SRC_MICROSIM_ZONE_LAW_H_

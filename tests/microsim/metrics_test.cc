@@ -1,0 +1,58 @@
+// Fuel / MPG / VMT bookkeeping (src/microsim/metrics.h) on a synthetic constant-speed run.
+#include "src/microsim/metrics.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace vsl::microsim {
+namespace {
+
+TEST(MetricsTest, ConstantSpeedRunByHand) {
+  // 10 vehicles at 20 m/s for 600 s in steps of 0.5 s, each burning 1500 mg/s; 30 cross
+  // the zone end.
+  MetricsAccumulator acc;
+  for (int s = 0; s < 1200; ++s)
+    for (int v = 0; v < 10; ++v) acc.AddSample(20.0, 10.0, 0.5, 1500.0);
+  for (int i = 0; i < 30; ++i) acc.AddCrossing();
+  const RunMetrics m = acc.Finish(600.0);
+  const double meters = 10 * 600.0 * 20.0;
+  EXPECT_NEAR(m.vmt_mi, meters / 1609.344, 1e-9);
+  const double grams = 10 * 600.0 * 1500.0 / 1000.0;  // 9 kg of gasoline
+  const double gallons = grams / 742.0 / 3.785411784;
+  EXPECT_NEAR(m.fuel_gal, gallons, 1e-12);
+  EXPECT_NEAR(m.mpg, m.vmt_mi / gallons, 1e-9);
+  EXPECT_NEAR(m.mean_speed_mph, 20.0 / 0.44704, 1e-9);
+  EXPECT_NEAR(m.speed_std_mph, 0.0, 1e-9);
+  EXPECT_NEAR(m.throughput_veh_per_h, 30 * 6.0, 1e-9);
+  EXPECT_EQ(m.vehicle_steps, 12000);
+  EXPECT_NEAR(m.vht_h, 10 * 600.0 / 3600.0, 1e-12);
+}
+
+TEST(MetricsTest, MeanSpeedIsDistanceOverTimeAndStdIsOverSamples) {
+  MetricsAccumulator acc;
+  // Half the samples at 10 m/s, half at 30 m/s: std 10 m/s, mean 20 m/s.
+  for (int i = 0; i < 100; ++i) {
+    acc.AddSample(10.0, 5.0, 0.5, 0.0);
+    acc.AddSample(30.0, 15.0, 0.5, 0.0);
+  }
+  const RunMetrics m = acc.Finish(50.0);
+  EXPECT_NEAR(m.mean_speed_mph, 20.0 / 0.44704, 1e-9);
+  EXPECT_NEAR(m.speed_std_mph, 10.0 / 0.44704, 1e-9);
+  EXPECT_EQ(m.mpg, 0.0);  // no fuel: MPG undefined, reported 0
+}
+
+TEST(MetricsTest, MachineReadableLine) {
+  RunMetrics m;
+  m.throughput_veh_per_h = 1492.4;
+  m.mpg = 45.16;
+  m.fuel_gal = 163.57;
+  m.vmt_mi = 7387.13;
+  m.mean_speed_mph = 40.92;
+  m.speed_std_mph = 20.81;
+  EXPECT_EQ(FormatMetricsLine("none", m),
+            "controller=none throughput_veh_per_h=1492.40 mpg=45.16 fuel_gal=163.57 "
+            "vmt_mi=7387.13 mean_speed_mph=40.92 speed_std_mph=20.81");
+}
+
+}  // namespace
+}  // namespace vsl::microsim
