@@ -72,8 +72,13 @@ target_link_libraries(vsl_io PUBLIC vsl_model vsl_design vsl_mpc PkgConfig::TOML
 target_include_directories(vsl_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
 
+# TSE prediction without LibTorch (src/tse: dataset, frontier tracking, speed filling,
+# predictor interfaces); envs and the planner use it, the Transformer lives in agents/.
+vsl_library(vsl_tse src/tse)
+target_link_libraries(vsl_tse PUBLIC vsl_model vsl_design vsl_io)
+
 vsl_library(vsl_envs envs)
-target_link_libraries(vsl_envs PUBLIC vsl_model vsl_design vsl_io vsl_mpc TBB::tbb)
+target_link_libraries(vsl_envs PUBLIC vsl_model vsl_design vsl_io vsl_mpc vsl_tse TBB::tbb)
 
 # The MPC planner (ETA + QP, Ipopt) is its own library without LibTorch, so that envs/ can
 # call it; vsl_planner links it and leaves mpc_planner.cc out of its glob.
@@ -87,7 +92,7 @@ vsl_library(vsl_planner src/planner)
 get_target_property(VSL_PLANNER_SRCS vsl_planner SOURCES)
 list(FILTER VSL_PLANNER_SRCS EXCLUDE REGEX "/src/planner/mpc_planner\\.cc$")
 set_property(TARGET vsl_planner PROPERTY SOURCES ${VSL_PLANNER_SRCS})
-target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io "${TORCH_LIBRARIES}" ZLIB::ZLIB)
+target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io vsl_tse "${TORCH_LIBRARIES}" ZLIB::ZLIB)
 
 vsl_library(vsl_agents agents)
 target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
@@ -125,6 +130,7 @@ if(VSL_BUILD_TESTS)
   endfunction()
   vsl_tests(model_tests model vsl_model)
   vsl_tests(design_tests design vsl_design)
+  vsl_tests(tse_tests tse vsl_tse)
   vsl_tests(io_tests io vsl_io)
   vsl_tests(envs_tests envs vsl_envs)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)

@@ -126,6 +126,10 @@ void ObservationOptions::Validate() const {
   Positive("observation", "segment_length_m", segment_length_m);
   NonNegative("observation", "latency_s", latency_s);
   NonNegative("observation", "noise_std_mps", noise_std_mps);
+  if (!(day_start_s >= 0.0 && day_start_s < 86400.0))
+    Bad("observation", "day_start_s", day_start_s, "must lie in [0, 86400) s");
+  if (predictor.empty())
+    throw EnvConfigError("observation", "predictor", "must be \"none\" or a file path");
 }
 
 void ActionOptions::Validate(double rho_max) const {

@@ -9,6 +9,7 @@
 #ifndef VSL_ENVS_ENV_CONFIG_H_
 #define VSL_ENVS_ENV_CONFIG_H_
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@
 #include "src/model/input_error.h"
 #include "src/model/road.h"
 #include "src/planner/mpc_planner.h"
+#include "src/tse/predictor.h"
 
 namespace vsl::envs {
 
@@ -94,6 +96,16 @@ struct ObservationOptions {
   SegmentSpeed segment_speed = SegmentSpeed::kSpaceMean;
   double latency_s = 0.0;       // data latency, a multiple of control.interval_s, >= 0
   double noise_std_mps = 0.0;   // Gaussian measurement noise per segment, >= 0
+  // Time of day (s after midnight, [0, 86400)) of episode time 0: the TSE predictor's
+  // time-of-day input, and the clock of the `vsl tse dataset` mornings. 23400 = 06:30.
+  double day_start_s = 23400.0;
+  // TSE prediction (paper, "Prediction Module"; src/tse/predictor.h): "none", or the path
+  // of an exported predictor (vsl tse export) that forecasts the segment speeds latency_s
+  // ahead of the delayed snapshots; the observation and the design then use the forecast.
+  // envs/ never loads the file (no LibTorch here): the command that builds the env loads
+  // it into predictor_impl (vsl evaluate does); TrafficVecEnv rejects a path without one.
+  std::string predictor = "none";
+  std::shared_ptr<const tse::SpeedPredictor> predictor_impl;
   void Validate() const;
 };
 

@@ -85,6 +85,8 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
                           : SegmentSpeed::kCellMean;
     o.latency_s = t->GetDouble("latency_s", o.latency_s);
     o.noise_std_mps = t->GetDouble("noise_std_mps", o.noise_std_mps);
+    o.day_start_s = t->GetDouble("day_start_s", o.day_start_s);
+    o.predictor = t->GetString("predictor", o.predictor);
   }
   if (auto t = table("smoothing")) {
     design::KernelOptions& k = c.smoothing;

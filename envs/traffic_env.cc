@@ -131,6 +131,35 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     }
   }
   for (double off : cfg_.observation.offsets_m) obs_x_.push_back(zone_start_m_ + off);
+  const ObservationOptions& ob = cfg_.observation;
+  if (ob.predictor != "none") {
+    // The file is loaded by the command (no LibTorch here); its contract must fit this env.
+    if (!ob.predictor_impl)
+      throw EnvConfigError("observation", "predictor",
+                           "'" + ob.predictor + "' is set, but this command does not load TSE "
+                           "predictors (vsl evaluate does); use \"none\"");
+    const tse::SpeedPredictor& p = *ob.predictor_impl;
+    const std::vector<double>& px = p.segment_positions_m();
+    bool same = px.size() == seg_x_.size();
+    for (size_t k = 0; same && k < px.size(); ++k) same = std::abs(px[k] - seg_x_[k]) <= 1e-6;
+    if (!same)
+      throw EnvConfigError("observation", "predictor",
+                           ob.predictor + ": segment_position_m (" + std::to_string(px.size()) +
+                               " segments) does not match the env's " +
+                               std::to_string(seg_x_.size()) + " segment centres (road.length_m, "
+                               "observation.segment_length_m)");
+    if (std::abs(p.step_s() - cfg_.control.interval_s) > 1e-9)
+      throw EnvConfigError("observation", "predictor",
+                           ob.predictor + ": step_s = " + FormatValue(p.step_s()) +
+                               " must equal control.interval_s = " +
+                               FormatValue(cfg_.control.interval_s));
+    if (std::abs(p.horizon_s() - ob.latency_s) > 1e-9)
+      throw EnvConfigError("observation", "latency_s",
+                           "value " + FormatValue(ob.latency_s) + " must equal the horizon_s = " +
+                               FormatValue(p.horizon_s()) + " of the predictor " + ob.predictor);
+    predictor_ = &p;
+    history_len_ = std::max(1, p.history_steps());
+  }
 
   envs_.resize(num_envs);
   for (Env& e : envs_) {
@@ -140,6 +169,10 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     e.grid_target.resize(ng);
     e.grid_headway.resize(ng);
     e.obs_vbar.resize(obs_x_.size());
+    if (predictor_) {
+      e.predicted.resize(seg_x_.size());
+      e.predict_rows.resize(static_cast<size_t>(history_len_));
+    }
   }
 }
 
@@ -156,15 +189,31 @@ double TrafficVecEnv::Gaussian(std::mt19937_64& g) const {
 }
 
 int TrafficVecEnv::LatencySlot(const Env& e) const {
-  const int n = latency_steps_ + 1;
+  const int n = static_cast<int>(e.history.size());  // latency_steps_ + history_len_
   return (e.history_head - latency_steps_ + n) % n;
+}
+
+const std::vector<double>& TrafficVecEnv::ObservedSegments(const Env& e) const {
+  return predictor_ ? e.predicted : e.history[LatencySlot(e)];
+}
+
+void TrafficVecEnv::Predict(Env& e) const {
+  if (!predictor_) return;
+  const int n = static_cast<int>(e.history.size());
+  const int newest = LatencySlot(e);
+  for (int k = 0; k < history_len_; ++k)
+    e.predict_rows[k] = e.history[(newest - (history_len_ - 1 - k) + 2 * n) % n].data();
+  // Time of day of the newest delayed snapshot (the padded start of an episode reads t = 0).
+  const double t = std::max(0.0, e.data.t - cfg_.observation.latency_s);
+  const double tod = std::fmod(cfg_.observation.day_start_s + t, 86400.0);
+  predictor_->Predict(e.predict_rows.data(), tod, e.predicted.data());
 }
 
 const std::vector<double>& TrafficVecEnv::measured_segment_speeds(int i) const {
   return envs_[i].history[envs_[i].history_head];
 }
 const std::vector<double>& TrafficVecEnv::observed_segment_speeds(int i) const {
-  return envs_[i].history[LatencySlot(envs_[i])];
+  return ObservedSegments(envs_[i]);
 }
 
 double TrafficVecEnv::DemandRate(int i, double t) const {
@@ -202,9 +251,10 @@ void TrafficVecEnv::Measure(Env& e) {
   }
   e.history_head = (e.history_head + 1) % static_cast<int>(e.history.size());
   e.history[e.history_head] = e.seg;
+  Predict(e);
   if (cfg_.buffer.locate == LocateMode::kIdentify) {
-    // Frontiers of the observed (delayed) raw profile, stamped with the update time.
-    const std::vector<double>& obs = e.history[LatencySlot(e)];
+    // Frontiers of the observed (delayed or forecast) raw profile, stamped with the update time.
+    const std::vector<double>& obs = ObservedSegments(e);
     design::FindFrontiers(cfg_.buffer.frontier, seg_x_.data(), obs.data(), seg_x_.size(), &e.found);
     e.frontiers.push_back(design::FrontierSnapshot{e.data.t, e.found});
     const size_t keep = static_cast<size_t>(cfg_.buffer.frontier.persistence_updates);
@@ -214,7 +264,7 @@ void TrafficVecEnv::Measure(Env& e) {
 }
 
 void TrafficVecEnv::Refresh(Env& e) {
-  const std::vector<double>& obs = e.history[LatencySlot(e)];
+  const std::vector<double>& obs = ObservedSegments(e);
   e.observed.Assign(seg_x_.data(), obs.data(), seg_x_.size());
   e.standing_bn.reset();
   if (cfg_.buffer.locate == LocateMode::kIdentify) {
@@ -324,11 +374,12 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
   e.next_av_id = n_av;
   e.av_accum = dr.av_phase;
   // Latency history: before any data arrived, every slot holds the first snapshot.
-  e.history.assign(latency_steps_ + 1, std::vector<double>(seg_x_.size(), 0.0));
+  e.history.assign(latency_steps_ + history_len_, std::vector<double>(seg_x_.size(), 0.0));
   e.history_head = 0;
   e.frontiers.clear();
   Measure(e);
   for (auto& h : e.history) h = e.history[e.history_head];
+  Predict(e);  // on the padded history
   e.design = design::DesignSummary{};
   Refresh(e);
   WriteObs(e, obs);
@@ -502,7 +553,7 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
         d.cum_probe_veh.size() != e.model.probe_faces.size())
       throw std::runtime_error("LoadState: road state does not match the configuration");
     const uint64_t nh = Read<uint64_t>(is);
-    if (nh != static_cast<uint64_t>(latency_steps_ + 1))
+    if (nh != static_cast<uint64_t>(latency_steps_ + history_len_))
       throw std::runtime_error("LoadState: corrupt latency history");
     e.history.resize(nh);
     for (auto& h : e.history) {
@@ -521,6 +572,7 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
     }
     e.design = Read<design::DesignSummary>(is);
     e.ws = model::Workspace{};
+    Predict(e);
     Refresh(e);
   }
 }

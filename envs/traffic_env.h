@@ -17,7 +17,11 @@
 //     inserted at the upstream end (see below); AVs that left are dropped afterwards;
 //  4. measurement: segment speeds of the model state (observation.segment_speed), plus
 //     Gaussian noise, pushed into a per-env history; the observation uses the snapshot
-//     observation.latency_s old; obs = vbar of it at anchor + observation.offsets_m, the
+//     observation.latency_s old (with observation.predictor: the TSE predictor's forecast
+//     of the segment speeds latency_s ahead of the last history_steps delayed snapshots,
+//     src/tse/predictor.h, the paper's "Prediction Module" undoing the data latency; the
+//     forecast also feeds the design and the frontier tracker in place of the delayed
+//     snapshot); obs = vbar of it at anchor + observation.offsets_m, the
 //     anchor being the dynamic zone's upstream end (so the obs is defined with or without
 //     a detected bottleneck). Units: m/s.
 //  5. reward = vehicles through the probe at the zone's downstream end during the
@@ -97,7 +101,8 @@ class TrafficVecEnv : public VecEnvBase {
   const EpisodeDraw& episode_draw(int i) const { return envs_[i].draw; }
   // Design applied during the last interval (or evaluated at reset).
   const design::DesignSummary& last_design(int i) const { return envs_[i].design; }
-  // The newest measured segment speeds (before latency) and the observed ones.
+  // The newest measured segment speeds (before latency) and the observed ones (the delayed
+  // snapshot, or the predictor's forecast of it when observation.predictor is set).
   const std::vector<double>& segment_centres_m() const { return seg_x_; }
   const std::vector<double>& measured_segment_speeds(int i) const;
   const std::vector<double>& observed_segment_speeds(int i) const;
@@ -141,6 +146,8 @@ class TrafficVecEnv : public VecEnvBase {
     std::unique_ptr<planner::MpcPlanner> mpc;  // kMpc only, created on first use
     // Scratch.
     std::vector<double> seg, grid_vbar, grid_rho, grid_target, obs_vbar;
+    std::vector<double> predicted;             // TSE forecast (observation.predictor)
+    std::vector<const double*> predict_rows;   // its input rows, oldest first
     std::vector<int> grid_headway;
     std::vector<design::Frontier> found;
   };
@@ -155,6 +162,9 @@ class TrafficVecEnv : public VecEnvBase {
   double Uniform(std::mt19937_64& g, double a, double b) const;
   double Gaussian(std::mt19937_64& g) const;
   int LatencySlot(const Env& e) const;
+  // The segment speeds the env acts on: the delayed snapshot or its forecast.
+  const std::vector<double>& ObservedSegments(const Env& e) const;
+  void Predict(Env& e) const;  // e.predicted from the delayed history (predictor only)
 
   EnvConfig cfg_;
   design::DesignOptions design_opts_;
@@ -163,6 +173,8 @@ class TrafficVecEnv : public VecEnvBase {
   TargetPlanner target_planner_ = TargetPlanner::kDesign;
   std::atomic<int64_t> mpc_solves_{0}, mpc_fallbacks_{0};
   int latency_steps_ = 0;
+  const tse::SpeedPredictor* predictor_ = nullptr;  // cfg_.observation.predictor_impl
+  int history_len_ = 1;  // delayed snapshots the observation reads (predictor: its window)
   int substeps_ = 1;
   double zone_start_m_ = 0.0, zone_end_m_ = 0.0;
   int probe_bn_ = 0, probe_in_ = 0;

@@ -14,6 +14,7 @@ int RunEvaluate(int argc, char** argv);
 int RunPlan(int argc, char** argv);
 int RunAnalyze(int argc, char** argv);
 int RunMicrosim(int argc, char** argv);
+int RunTse(int argc, char** argv);
 
 }  // namespace vsl::tools
 

@@ -25,6 +25,7 @@
 #include "src/io/hdf5_io.h"
 #include "src/io/plot.h"
 #include "src/model/input_error.h"
+#include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
 #include "tools/commands.h"
 
@@ -200,7 +201,17 @@ int RunEvaluate(int argc, char** argv) {
   }
 
   io::Config cfg = io::Config::LoadFile(config_path, sets);
-  const envs::EnvConfig env_cfg = envs::ParseEnvConfig(cfg.root());
+  envs::EnvConfig env_cfg = envs::ParseEnvConfig(cfg.root());
+  // observation.predictor: the TSE predictor is loaded here (LibTorch), never in envs/.
+  if (env_cfg.observation.predictor != "none") {
+    try {
+      env_cfg.observation.predictor_impl = planner::LoadTsePredictor(env_cfg.observation.predictor);
+    } catch (const InputError& e) {
+      throw InputError(config_path + ": key 'observation.predictor': " + e.what());
+    }
+    std::fprintf(stderr, "vsl evaluate: observation.predictor %s\n",
+                 env_cfg.observation.predictor_impl->Describe().c_str());
+  }
   int cfg_sweep = 7;
   if (auto ev = cfg.root().GetTable("eval")) {
     cfg_sweep = static_cast<int>(ev->GetInt("sweep_points", cfg_sweep));

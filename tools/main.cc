@@ -23,6 +23,7 @@ const Command kCommands[] = {
     {"plan", vsl::tools::RunPlan, "runtime speed planner: TSE in, target-speed plan out"},
     {"analyze", vsl::tools::RunAnalyze, "can this corridor be controlled? (gain bound)"},
     {"microsim", vsl::tools::RunMicrosim, "the paper's experiment in SUMO, planner in the loop"},
+    {"tse", vsl::tools::RunTse, "TSE prediction: dataset, train, export, eval"},
     {"bench", vsl::tools::RunBench, "throughput figures (simulator, env, planner)"},
 };
 

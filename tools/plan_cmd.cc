@@ -6,6 +6,9 @@
 //            [--poll-s S] [--max-plans N | --once] ...
 //   vsl plan --planner mpc --tse T.csv ... (or --watch DIR ...): the optimal (MPC)
 //            planner's target (src/planner/mpc_planner.h, config table [mpc]); no --policy.
+//   --tse-predictor P.pt (one-shot only): the latest snapshot is replaced by the TSE
+//            predictor's forecast horizon_s ahead (src/planner/frontier_predictor.h
+//            PredictSnapshot) before fusion and design.
 //
 // One-shot: every earlier snapshot of T.csv is history for the bottleneck tracker, the
 // latest one is planned on. Bad input -> exit 2 naming file, row and column; no output
@@ -24,6 +27,7 @@
 #include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
+#include "src/planner/frontier_predictor.h"
 #include "src/planner/plan_output.h"
 #include "src/planner/planner_options.h"
 #include "src/planner/policy.h"
@@ -68,6 +72,13 @@ int RunPlan(int argc, char** argv) {
   app.add_option("--out-profile", profile_path, "every stage per lane: .h5 or .csv");
   app.add_option("--set", sets, "dotted.key=value config override");
   app.add_option("--now", now_opt, "plan time, Unix s (default: wall clock)");
+  std::string tse_predictor;
+  double tse_utc_offset_s = 0.0;
+  app.add_option("--tse-predictor", tse_predictor,
+                 "TSE predictor (vsl tse export): the latest snapshot is replaced by its forecast "
+                 "horizon_s ahead before the design (paper, Prediction Module)");
+  app.add_option("--tse-utc-offset-s", tse_utc_offset_s,
+                 "local time - UTC (s) for the predictor's time-of-day input (default 0)");
   auto* watch_opt = app.add_option("--watch", watch_dir, "service mode: re-plan on new TSE files in DIR");
   app.add_option("--poll-s", poll_s, "service mode: poll interval (s)")
       ->check(CLI::Range(0.001, 3600.0));
@@ -107,6 +118,13 @@ int RunPlan(int argc, char** argv) {
     io::CheckOutputPathWritable(profile_path, "--out-profile");
   }
 
+  std::shared_ptr<tse::FramePredictor> predictor;
+  if (!tse_predictor.empty()) {
+    if (!watch_dir.empty()) throw InputError("--tse-predictor is not supported with --watch yet");
+    if (!std::isfinite(tse_utc_offset_s)) throw InputError("--tse-utc-offset-s must be finite");
+    predictor = planner::LoadTsePredictor(tse_predictor);
+    std::fprintf(stderr, "vsl plan: TSE predictor %s\n", predictor->Describe().c_str());
+  }
   std::shared_ptr<planner::TorchPolicy> policy;
   if (kind == planner::PlannerKind::kRl) {
     planner::TorchPolicy::SetThreads(1);
@@ -153,6 +171,11 @@ int RunPlan(int argc, char** argv) {
   if (!pings_path.empty()) pings = planner::ReadPingsCsv(pings_path, opts);
   const double now = now_opt ? *now_opt : planner::UnixNow();
   planner::CheckFresh(tse.snapshots.back(), now, opts);
+  // Prediction before the design: the latest snapshot becomes its forecast; the earlier ones
+  // stay as measured for the bottleneck tracker's history.
+  if (predictor)
+    tse.snapshots.back() = planner::PredictSnapshot(*predictor, tse.snapshots, tse_utc_offset_s,
+                                                    "--tse-predictor " + tse_predictor);
   for (std::size_t i = 0; i + 1 < tse.snapshots.size(); ++i) sp.AddHistory(tse.snapshots[i]);
   const auto t0 = std::chrono::steady_clock::now();
   const planner::Plan plan = sp.Update(tse.snapshots.back(), pings, now);
