@@ -9,6 +9,7 @@
 
 #include "src/design/profile.h"
 #include "src/model/input_error.h"
+#include "src/planner/policy_archive.h"
 
 namespace vsl::planner {
 namespace {
@@ -34,6 +35,7 @@ TorchFrontierModel::~TorchFrontierModel() = default;
 std::unique_ptr<TorchFrontierModel> TorchFrontierModel::Load(const std::string& path) {
   std::unique_ptr<TorchFrontierModel> p(new TorchFrontierModel());
   p->path_ = path;
+  CheckPolicyArchiveFile(path);  // a damaged archive is refused before LibTorch parses it
   try {
     p->impl_->module = torch::jit::load(path);
   } catch (const std::exception& e) {

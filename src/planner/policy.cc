@@ -4,8 +4,6 @@
 #include <torch/script.h>
 
 #include <cmath>
-#include <fstream>
-#include <iterator>
 #include <sstream>
 
 #include "src/io/atomic_file.h"
@@ -104,14 +102,9 @@ TorchPolicy::~TorchPolicy() = default;
 std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
   std::unique_ptr<TorchPolicy> p(new TorchPolicy());
   p->path_ = path;
-  {
-    // Refuse a corrupt archive before LibTorch allocates what its lengths claim
-    // (policy_archive.h).
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(path + ": cannot open TorchScript policy");
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    CheckPolicyArchive(bytes, path);
-  }
+  // Refuse a corrupt archive before LibTorch allocates what its lengths claim
+  // (policy_archive.h).
+  CheckPolicyArchiveFile(path);
   try {
     p->impl_->module = torch::jit::load(path);
   } catch (const std::exception& e) {

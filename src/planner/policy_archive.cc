@@ -3,6 +3,8 @@
 
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include <zlib.h>
@@ -198,6 +200,13 @@ void CheckPolicyArchive(const std::string& bytes, const std::string& name,
       CheckPickleLengths(b + data, static_cast<std::size_t>(csize), name + ":" + entry);
     p += static_cast<std::size_t>(46 + name_len + extra_len + comment_len);
   }
+}
+
+void CheckPolicyArchiveFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open TorchScript archive");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CheckPolicyArchive(bytes, path);
 }
 
 }  // namespace vsl::planner

@@ -27,6 +27,10 @@ namespace vsl::planner {
 void CheckPolicyArchive(const std::string& bytes, const std::string& name,
                         std::uint64_t max_entry_bytes = 256ull << 20);
 
+// Reads the file at path and checks it as above; vsl::InputError names the file when it
+// cannot be read. Used by every TorchScript loader (policy, TSE predictor).
+void CheckPolicyArchiveFile(const std::string& path);
+
 // The pickle walk alone (exposed for tests): throws vsl::InputError naming the opcode
 // offset when a length field reaches past the end of data[0..n).
 void CheckPickleLengths(const unsigned char* data, std::size_t n, const std::string& name);
