@@ -2,9 +2,10 @@ cmake_minimum_required(VERSION 3.18)
 project(vsl VERSION 0.1.0 LANGUAGES CXX)
 
 # vsl: Lagrangian variable speed limits with automated vehicles.
-# Layout and dependency direction: ../shared/DESIGN.md section 2.
-#   tools -> agents -> envs -> src/{io,design,model}
-#   tools -> src/planner -> src/design -> src/model
+# Layout and dependency direction: ../shared/DESIGN.md section 2 (README "Layout").
+#   tools -> agents -> envs -> src/control -> src/design -> src/model
+#   tools -> src/planner -> src/control;  tools -> src/closed_loop -> src/{control,microsim}
+#   src/io and src/tse below the control floor; nothing imports upward.
 # Only src/planner, agents and tools see LibTorch.
 
 set(CMAKE_CXX_STANDARD 17)
@@ -67,7 +68,7 @@ vsl_library(vsl_design src/design)
 target_link_libraries(vsl_design PUBLIC vsl_model)
 
 vsl_library(vsl_io src/io)
-target_link_libraries(vsl_io PUBLIC vsl_model vsl_design vsl_mpc PkgConfig::TOMLPP nlohmann_json::nlohmann_json
+target_link_libraries(vsl_io PUBLIC vsl_model PkgConfig::TOMLPP nlohmann_json::nlohmann_json
   ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} PkgConfig::PLPLOT)
 target_include_directories(vsl_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
@@ -77,22 +78,18 @@ target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
 vsl_library(vsl_tse src/tse)
 target_link_libraries(vsl_tse PUBLIC vsl_model vsl_design vsl_io)
 
-vsl_library(vsl_envs envs)
-target_link_libraries(vsl_envs PUBLIC vsl_model vsl_design vsl_io vsl_mpc vsl_tse TBB::tbb)
-
-# The MPC planner (ETA + QP, Ipopt) is its own library without LibTorch, so that envs/ can
-# call it; vsl_planner links it and leaves mpc_planner.cc out of its glob.
+# The control layer (src/control, no LibTorch): the target-speed pipeline every planner
+# caller shares (fusion, smoothing, bottleneck sites, buffer design or the Ipopt MPC), the
+# BufferPolicy interface and the controller registry.
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-add_library(vsl_mpc STATIC ${CMAKE_SOURCE_DIR}/src/planner/mpc_planner.cc)
-target_include_directories(vsl_mpc PUBLIC ${CMAKE_SOURCE_DIR})
-target_compile_options(vsl_mpc PRIVATE ${VSL_WARNINGS})
-target_link_libraries(vsl_mpc PUBLIC vsl_design PRIVATE PkgConfig::IPOPT)
+vsl_library(vsl_control src/control)
+target_link_libraries(vsl_control PUBLIC vsl_design vsl_io PRIVATE PkgConfig::IPOPT)
+
+vsl_library(vsl_envs envs)
+target_link_libraries(vsl_envs PUBLIC vsl_model vsl_design vsl_io vsl_control vsl_tse TBB::tbb)
 
 vsl_library(vsl_planner src/planner)
-get_target_property(VSL_PLANNER_SRCS vsl_planner SOURCES)
-list(FILTER VSL_PLANNER_SRCS EXCLUDE REGEX "/src/planner/mpc_planner\\.cc$")
-set_property(TARGET vsl_planner PROPERTY SOURCES ${VSL_PLANNER_SRCS})
-target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io vsl_tse "${TORCH_LIBRARIES}" ZLIB::ZLIB)
+target_link_libraries(vsl_planner PUBLIC vsl_control vsl_design vsl_io vsl_tse "${TORCH_LIBRARIES}" ZLIB::ZLIB)
 
 vsl_library(vsl_agents agents)
 target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
@@ -105,12 +102,17 @@ vsl_library(vsl_microsim src/microsim)
 target_include_directories(vsl_microsim SYSTEM PUBLIC ${LIBSUMO_INCLUDE_DIR})
 target_link_libraries(vsl_microsim PUBLIC vsl_model vsl_io ${LIBSUMO_LIBRARY})
 
+# The microsimulation's closed loop (src/closed_loop): SUMO with the control layer in the
+# loop, and the process pool of multi-run experiments. No LibTorch.
+vsl_library(vsl_closed_loop src/closed_loop)
+target_link_libraries(vsl_closed_loop PUBLIC vsl_microsim vsl_control)
+
 file(GLOB VSL_TOOL_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cc)
 add_executable(vsl ${VSL_TOOL_SRCS})
 target_compile_options(vsl PRIVATE ${VSL_WARNINGS})
 target_compile_definitions(vsl PRIVATE VSL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(vsl PRIVATE vsl_agents vsl_planner vsl_envs vsl_io CLI11::CLI11 Threads::Threads)
-target_link_libraries(vsl PRIVATE vsl_microsim)
+target_link_libraries(vsl PRIVATE vsl_closed_loop vsl_microsim)
 
 if(VSL_BUILD_TESTS)
   enable_testing()
@@ -132,12 +134,14 @@ if(VSL_BUILD_TESTS)
   vsl_tests(design_tests design vsl_design)
   vsl_tests(tse_tests tse vsl_tse)
   vsl_tests(io_tests io vsl_io)
+  vsl_tests(control_tests control vsl_control)
   vsl_tests(envs_tests envs vsl_envs)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
   vsl_tests(microsim_tests microsim vsl_microsim)
+  vsl_tests(closed_loop_tests closed_loop vsl_closed_loop)
   # End-to-end tests run the built binary (exit codes, no half-written outputs).
-  vsl_tests(tools_tests tools vsl_io)
+  vsl_tests(tools_tests tools vsl_io vsl_envs)
   if(TARGET tools_tests)
     add_dependencies(tools_tests vsl)
   endif()

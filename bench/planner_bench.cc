@@ -2,14 +2,15 @@
 // 100 m grid, three lanes, fusion of 60 vehicles x 30 pings, one TorchScript forward).
 // Goal: < 5 ms per update. Run from the repository root (reads configs/planner.toml):
 //   build/vsl_microbench --benchmark_filter=Planner
+#include "src/planner/planner_bench.h"
+
 #include <benchmark/benchmark.h>
 
 #include <string>
 
+#include "src/control/fusion.h"
 #include "src/design/kernel_smoothing.h"
 #include "src/io/config.h"
-#include "src/planner/fusion.h"
-#include "src/planner/planner_bench.h"
 #include "src/planner/policy.h"
 
 #ifndef VSL_SOURCE_DIR
@@ -18,12 +19,12 @@
 
 namespace {
 
-using vsl::planner::PlannerOptions;
+using PlannerOptions = vsl::control::ControlOptions;
 
 PlannerOptions ShippedOptions() {
   vsl::io::Config cfg =
       vsl::io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner.toml");
-  PlannerOptions o = vsl::planner::ParsePlannerOptions(cfg);
+  PlannerOptions o = vsl::control::ParseControlOptions(cfg);
   cfg.CheckAllKeysUsed();
   return o;
 }
@@ -34,13 +35,13 @@ void BM_PlannerUpdate(benchmark::State& state) {
   vsl::planner::BenchInputs in =
       vsl::planner::MakeBenchInputs(o, static_cast<int>(state.range(0)), 30);
   auto planner = vsl::planner::MakeBenchPlanner(o, in);
-  vsl::planner::Plan plan;
+  vsl::control::Plan plan;
   for (int i = 0; i < 20; ++i) {  // warm up the TorchScript executor
-    planner->Update(in.latest, in.pings, in.now, &plan);
+    planner.Update(in, &plan);
     vsl::planner::AdvanceBenchInputs(&in, 60.0);
   }
   for (auto _ : state) {
-    planner->Update(in.latest, in.pings, in.now, &plan);
+    planner.Update(in, &plan);
     benchmark::DoNotOptimize(plan.lanes.data());
     state.PauseTiming();
     vsl::planner::AdvanceBenchInputs(&in, 60.0);
@@ -54,9 +55,9 @@ void BM_PlannerFusionOnly(benchmark::State& state) {
   const PlannerOptions o = ShippedOptions();
   const vsl::planner::BenchInputs in = vsl::planner::MakeBenchInputs(o, 20, 30);
   const vsl::design::SpeedProfile seg(in.latest.position_m, in.latest.speed_mps);
-  std::vector<vsl::planner::FusedLane> lanes;
+  std::vector<vsl::control::FusedLane> lanes;
   for (auto _ : state) {
-    vsl::planner::FuseLanes(o, seg, in.pings, in.now, &lanes);
+    vsl::control::FuseLanes(o, seg, in.pings, in.now, &lanes);
     benchmark::DoNotOptimize(lanes.data());
   }
 }

@@ -12,7 +12,7 @@ namespace vsl::envs {
 namespace {
 
 [[noreturn]] void Bad(const char* table, const char* key, double value, const std::string& what) {
-  throw EnvConfigError(table, key, "value " + FormatValue(value) + " " + what);
+  throw KeyError(std::string(table) + "." + key, "value " + FormatValue(value) + " " + what);
 }
 
 bool Finite(double v) { return std::isfinite(v); }
@@ -25,12 +25,6 @@ void NonNegative(const char* table, const char* key, double v) {
 }
 
 }  // namespace
-
-EnvConfigError::EnvConfigError(std::string table, std::string key, const std::string& message)
-    : InputError(table + "." + key + ": " + message),
-      table_(std::move(table)),
-      key_(std::move(key)),
-      message_(message) {}
 
 int IntegerRatio(double a, double b) {
   if (!(b > 0.0) || !(a >= 0.0) || !Finite(a) || !Finite(b)) return -1;
@@ -45,9 +39,9 @@ int IntegerRatio(double a, double b) {
 
 void DemandOptions::Validate() const {
   if (times_s.size() != inflow_veh_per_s.size()) {
-    throw EnvConfigError("demand", "inflow_veh_per_s",
-                         "has " + std::to_string(inflow_veh_per_s.size()) +
-                             " values but demand.times_s has " + std::to_string(times_s.size()));
+    throw KeyError("demand.inflow_veh_per_s", "has " + std::to_string(inflow_veh_per_s.size()) +
+                                                  " values but demand.times_s has " +
+                                                  std::to_string(times_s.size()));
   }
   for (size_t k = 0; k < times_s.size(); ++k) {
     if (!Finite(times_s[k])) Bad("demand", "times_s", times_s[k], "must be finite");
@@ -57,7 +51,7 @@ void DemandOptions::Validate() const {
     }
     NonNegative("demand", "inflow_veh_per_s", inflow_veh_per_s[k]);
   }
-  NonNegative("demand", "constant_veh_per_s", constant_veh_per_s);
+  NonNegative("boundary", "inflow_veh_per_s", constant_veh_per_s);  // [boundary] gives it
   Positive("demand", "level_min", level_min);
   Positive("demand", "level_max", level_max);
   if (level_max < level_min) Bad("demand", "level_max", level_max, "must be >= level_min");
@@ -100,22 +94,24 @@ void EpisodeOptions::Validate() const {
   NonNegative("episode", "severity_min", severity_min);
   NonNegative("episode", "severity_max", severity_max);
   if (severity_max < severity_min)
-    Bad("episode", "severity_max", severity_max, "must be >= severity_min = " + FormatValue(severity_min));
+    Bad("episode", "severity_max", severity_max,
+        "must be >= severity_min = " + FormatValue(severity_min));
   NonNegative("episode", "terminate_on_queue_veh", terminate_on_queue_veh);
 }
 
-void ControlOptions::Validate() const {
+void StepOptions::Validate() const {
   Positive("control", "interval_s", interval_s);
   Positive("control", "substep_s", substep_s);
   if (IntegerRatio(interval_s, substep_s) < 1)
     Bad("control", "substep_s", substep_s,
-        "must divide control.interval_s = " + FormatValue(interval_s) + " into an integer number of substeps");
+        "must divide control.interval_s = " + FormatValue(interval_s) +
+            " into an integer number of substeps");
   Positive("control", "grid_step_m", grid_step_m);
   if (!(Finite(cfl) && cfl > 0.0 && cfl <= 1.0)) Bad("control", "cfl", cfl, "must be in (0, 1]");
 }
 
 void ObservationOptions::Validate() const {
-  if (offsets_m.empty()) throw EnvConfigError("observation", "offsets_m", "must not be empty");
+  if (offsets_m.empty()) throw KeyError("observation.offsets_m", "must not be empty");
   for (size_t k = 0; k < offsets_m.size(); ++k) {
     if (!Finite(offsets_m[k])) Bad("observation", "offsets_m", offsets_m[k], "must be finite");
     if (k > 0 && !(offsets_m[k] > offsets_m[k - 1]))
@@ -128,8 +124,7 @@ void ObservationOptions::Validate() const {
   NonNegative("observation", "noise_std_mps", noise_std_mps);
   if (!(day_start_s >= 0.0 && day_start_s < 86400.0))
     Bad("observation", "day_start_s", day_start_s, "must lie in [0, 86400) s");
-  if (predictor.empty())
-    throw EnvConfigError("observation", "predictor", "must be \"none\" or a file path");
+  if (predictor.empty()) throw KeyError("observation.predictor", "must be \"none\" or a file path");
 }
 
 void ActionOptions::Validate(double rho_max) const {
@@ -143,17 +138,13 @@ void ActionOptions::Validate(double rho_max) const {
         "must be < road.rho_max_veh_per_m = " + FormatValue(rho_max));
 }
 
-void BufferOptions::Validate() const {
-  design.Validate("buffer");
-  frontier.Validate("buffer");
-}
-
 void RewardOptions::Validate() const { Positive("reward", "scale", scale); }
 
 void AvOptions::Validate() const {
   if (!(Finite(penetration) && penetration >= 0.0 && penetration <= 1.0))
     Bad("av", "penetration", penetration, "must be in [0, 1]");
-  if (!(Finite(alpha) && alpha > 0.0 && alpha < 1.0)) Bad("av", "alpha", alpha, "must be in (0, 1)");
+  if (!(Finite(alpha) && alpha > 0.0 && alpha < 1.0))
+    Bad("av", "alpha", alpha, "must be in (0, 1)");
 }
 
 int EnvConfig::BottleneckZone() const {
@@ -162,7 +153,7 @@ int EnvConfig::BottleneckZone() const {
   return -1;
 }
 
-design::GreenshieldsFd EnvConfig::DesignFd() const {
+design::GreenshieldsFd EnvConfig::RoadFd() const {
   design::GreenshieldsFd fd;
   fd.gamma_mps = road.speed_limit_mps;
   fd.rho_max_veh_per_m = road.rho_max_veh_per_m;
@@ -177,18 +168,22 @@ model::DynamicZoneLaw EnvConfig::ZoneLawAtSeverity(double severity) const {
   return law;
 }
 
-design::DesignOptions EnvConfig::DesignOptionsForEnv() const {
-  design::DesignOptions d = buffer.design;
-  d.fd = DesignFd();
-  d.alpha = av.alpha;
+control::ControlOptions EnvConfig::PipelineOptions() const {
+  control::ControlOptions o = pipeline;
+  o.start_m = 0.0;
+  o.end_m = road.length_m;
+  o.grid_step_m = std::min(control.grid_step_m, road.length_m);
+  o.lane_nums = {1};
+  if (fd_from_road) o.design.fd = RoadFd();
+  o.design.alpha = av.alpha;
   const int z = BottleneckZone();
-  if (d.metered_capacity_veh_per_s == 0.0 && z >= 0) {
-    d.metered_capacity_veh_per_s =
+  if (o.design.metered_capacity_veh_per_s == 0.0 && z >= 0) {
+    o.design.metered_capacity_veh_per_s =
         model::ComputeDynamicZoneCapacity(ZoneLawAtSeverity(episode.severity_min),
                                           road.zones[z].speed_limit_mps, road.rho_max_veh_per_m)
             .metered_capacity_veh_per_s;
   }
-  return d;
+  return o;
 }
 
 int EnvConfig::MaxEpisodeSteps() const {
@@ -204,25 +199,26 @@ int EnvConfig::SubstepsPerInterval() const {
 void EnvConfig::Validate() const {
   road.Validate();
   if (road.upstream != model::UpstreamBoundary::kInflow)
-    throw EnvConfigError("boundary", "upstream",
-                         "must be \"inflow\": the environment drives the road with [demand]");
+    throw KeyError("boundary.upstream",
+                   "must be \"inflow\": the environment drives the road with [demand]");
   const int z = BottleneckZone();
   if (z < 0)
-    throw EnvConfigError("road", "zone",
-                         "the environment needs a dynamic bottleneck zone ([[road.zone]] with "
-                         "dynamic = true)");
+    throw KeyError("road.zone",
+                   "the environment needs a dynamic bottleneck zone ([[road.zone]] "
+                   "with dynamic = true)");
   demand.Validate();
   episode.Validate();
   control.Validate();
   observation.Validate();
-  smoothing.Validate("smoothing");
   action.Validate(road.rho_max_veh_per_m);
   av.Validate();
-  BufferOptions b = buffer;
-  b.design = DesignOptionsForEnv();
-  b.Validate();
   reward.Validate();
-  mpc.Validate("mpc");
+  const control::ControlOptions p = PipelineOptions();
+  p.Validate();
+  if (p.max_snapshot_age_s > 0.0 && observation.latency_s > p.max_snapshot_age_s)
+    Bad("observation", "latency_s", observation.latency_s,
+        "exceeds planner.max_snapshot_age_s = " + FormatValue(p.max_snapshot_age_s) +
+            ": every snapshot would be stale");
   if (MaxEpisodeSteps() < 1)
     Bad("episode", "duration_s", episode.duration_s,
         "must be a positive multiple of control.interval_s = " + FormatValue(control.interval_s));

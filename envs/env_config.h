@@ -1,8 +1,10 @@
 // Immutable configuration of the traffic RL environment (envpool-style spec/state split):
-// one options struct per config table, each with a Validate() that throws
-// EnvConfigError (a vsl::InputError) naming the dotted key and the value. The factory
-// (env_factory.h) maps these errors to "file:line: key '<table>.<key>': ..." using the
-// config's locations, so every check lives here once.
+// one options struct per config table, each with a Validate() that throws vsl::KeyError
+// naming the dotted key and the value. The factory (env_factory.h) attaches the file and
+// line (io::WithKeyLocations), so every check lives here once. The target-speed pipeline's
+// own tables ([planner] input keys, [smoothing], [fd], [buffer], [bottleneck], [mpc]) are
+// the control layer's (src/control/control_options.h), read by its parser: the keys mean
+// what they mean in `vsl plan`.
 //
 // Units are SI; keys carry their units (DESIGN.md section 5). The documented defaults of
 // the shipped corridor are in configs/default.toml.
@@ -13,27 +15,12 @@
 #include <string>
 #include <vector>
 
-#include "src/design/bottleneck_identification.h"
-#include "src/design/buffer_design.h"
-#include "src/design/kernel_smoothing.h"
+#include "src/control/control_options.h"
 #include "src/model/input_error.h"
 #include "src/model/road.h"
-#include "src/planner/mpc_planner.h"
 #include "src/tse/predictor.h"
 
 namespace vsl::envs {
-
-// A bad option value; table() and key() name it (e.g. "control", "interval_s").
-class EnvConfigError : public InputError {
- public:
-  EnvConfigError(std::string table, std::string key, const std::string& message);
-  const std::string& table() const { return table_; }
-  const std::string& key() const { return key_; }
-  const std::string& message() const { return message_; }
-
- private:
-  std::string table_, key_, message_;
-};
 
 // [demand] Upstream demand d(t) (veh/s, all lanes) over the episode time t in [0, duration]:
 // piecewise linear through (times_s[k], inflow_veh_per_s[k]), constant outside the knots
@@ -73,29 +60,36 @@ struct EpisodeOptions {
   void Validate() const;
 };
 
-// [control]
-struct ControlOptions {
-  double interval_s = 60.0;   // one env step = one control interval, > 0
-  double substep_s = 15.0;    // demand update / AV insertion period; divides interval_s
+// [control] The env's time stepping and the planner grid spacing.
+struct StepOptions {
+  double interval_s = 60.0;    // one env step = one control interval, > 0
+  double substep_s = 15.0;     // demand update / AV insertion period; divides interval_s
   double grid_step_m = 100.0;  // design grid spacing, > 0
   double cfl = 0.9;            // solver CFL number, (0, 1]
   void Validate() const;
 };
 
 enum class SegmentSpeed { kSpaceMean, kCellMean };
+// Where the design's density comes from: kFd, the FD of the fused speeds (what the deployed
+// planner has); kModel, the simulator's cell densities averaged onto the planner grid (an
+// oracle no deployment has; for comparisons).
+enum class DensitySource { kModel, kFd };
 
-// [observation] INRIX-like measurement and the observation vector.
+// [observation] What the env's control layer sees: INRIX-like segment speeds with latency
+// and noise, the AVs' pings, and the observation vector.
 struct ObservationOptions {
-  // Offsets (m) from the anchor (the bottleneck zone's upstream end), strictly increasing;
-  // negative = upstream. The observation is vbar (smoothed segment speed, m/s) there.
+  // Offsets (m) from the primary site's bottleneck head x_bn (the pipeline's, see
+  // src/control/pipeline.h; without any site: the first known head, else the bottleneck
+  // zone's upstream end), strictly increasing; negative = upstream. The observation is the
+  // smoothed fused speed (m/s) there: what the deployed planner gives the policy.
   std::vector<double> offsets_m = {-5000, -4000, -3000, -2000, -1500, -1000,
                                    -500,  -250,  0,     250,   500};
   double segment_length_m = 400.0;  // INRIX-like segment length, > 0
   // Segment speed: kSpaceMean = sum q / sum rho over the segment's cells (space-mean speed,
   // what loop/probe averages estimate), kCellMean = mean of cell speeds.
   SegmentSpeed segment_speed = SegmentSpeed::kSpaceMean;
-  double latency_s = 0.0;       // data latency, a multiple of control.interval_s, >= 0
-  double noise_std_mps = 0.0;   // Gaussian measurement noise per segment, >= 0
+  double latency_s = 0.0;      // data latency, a multiple of control.interval_s, >= 0
+  double noise_std_mps = 0.0;  // Gaussian measurement noise per segment, >= 0
   // Time of day (s after midnight, [0, 86400)) of episode time 0: the TSE predictor's
   // time-of-day input, and the clock of the `vsl tse dataset` mornings. 23400 = 06:30.
   double day_start_s = 23400.0;
@@ -106,6 +100,12 @@ struct ObservationOptions {
   // it into predictor_impl (vsl evaluate does); TrafficVecEnv rejects a path without one.
   std::string predictor = "none";
   std::shared_ptr<const tse::SpeedPredictor> predictor_impl;
+  // AV pings (paper, "Fusion Module"): every AV on the road reports its position and speed
+  // at the end of every substep (control.substep_s; the field's ~2 s pings, averaged per
+  // vehicle over the fusion window, cover the same stretch); the pipeline fuses those of
+  // planner.fusion_window_s. Fresh: pings carry no latency, as in the field.
+  bool pings = true;
+  DensitySource density_source = DensitySource::kFd;
   void Validate() const;
 };
 
@@ -114,33 +114,6 @@ struct ActionOptions {
   double rho_b_min_veh_per_m = 0.05;
   double rho_b_max_veh_per_m = 0.2;
   void Validate(double rho_max) const;
-};
-
-enum class LocateMode { kZone, kIdentify };
-enum class DensitySource { kModel, kFd };
-
-// [buffer] Target design (src/design/buffer_design.h) and bottleneck location.
-struct BufferOptions {
-  // kZone: x_bn = the dynamic zone's upstream end (training default: the head of the queue
-  // is known in simulation); kIdentify: BottleneckTracker logic on the observed segment
-  // speeds, as in the field (no standing bottleneck -> no buffer, target = vbar).
-  LocateMode locate = LocateMode::kZone;
-  // kZone only: x_bn at the zone's upstream end (false) or at its downstream end (true, the
-  // head of the congestion when the zone itself is congested, where the frontier
-  // tracker would put the standing bottleneck).
-  bool zone_anchor_downstream = false;
-  // kModel: the model's cell densities averaged onto the design grid (training);
-  // kFd: Greenshields FD density of the observed segment speeds (field).
-  DensitySource density_source = DensitySource::kModel;
-  // fd and alpha are ignored: the env uses EnvConfig::DesignFd() and av.alpha (the AVs it
-  // simulates). Preventive mode: metered_capacity_veh_per_s = 0 means "the bottleneck
-  // zone's metered capacity at episode.severity_min" (model::ComputeDynamicZoneCapacity),
-  // the largest capacity the zone has in any episode: the design never releases faster
-  // than the best day can take, and never sees the episode's own severity; which slower
-  // rate is safe today is the policy's call (it observes the zone's speeds).
-  design::DesignOptions design;
-  design::FrontierOptions frontier;
-  void Validate() const;
 };
 
 // [reward] reward = bottleneck discharge (veh/h) * scale.
@@ -160,28 +133,32 @@ struct EnvConfig {
   model::RoadSpec road;  // [road], [[road.zone]], [boundary]; upstream must be inflow
   DemandOptions demand;
   EpisodeOptions episode;
-  ControlOptions control;
+  StepOptions control;
   ObservationOptions observation;
-  design::KernelOptions smoothing;
   ActionOptions action;
-  BufferOptions buffer;
   RewardOptions reward;
   AvOptions av;
-  // [mpc] The optimal planner of `vsl evaluate --baseline mpc` (TrafficVecEnv::
-  // SetTargetPlanner): the AVs' targets come from the MPC on the smoothed profile instead of
-  // the buffer design. Defaults of MpcOptions when the table is absent.
-  planner::MpcOptions mpc;
-  // Throws EnvConfigError (cross-table checks included: duration and latency multiples of
-  // the interval, a dynamic zone present, design FD consistent with the road).
+  // The control layer's options as the tables give them ([planner] input and fusion keys,
+  // [smoothing], [fd], [buffer], [bottleneck], [mpc]); the env fills in the rest
+  // (PipelineOptions). buffer.alpha is not a key here: the design takes av.alpha.
+  control::ControlOptions pipeline;
+  bool fd_from_road = true;  // no [fd] table: the design FD is the road's
+  // Throws vsl::KeyError (cross-table checks included: duration and latency multiples of
+  // the interval, a dynamic zone present, latency within planner.max_snapshot_age_s).
   void Validate() const;
   // Index into road.zones of the bottleneck zone: the first dynamic zone (-1 if none).
   int BottleneckZone() const;
-  // The design FD is the road's Greenshields FD (gamma = road.speed_limit_mps, rho_max).
-  design::GreenshieldsFd DesignFd() const;
+  // The road's Greenshields FD (gamma = road.speed_limit_mps, rho_max).
+  design::GreenshieldsFd RoadFd() const;
   // The bottleneck zone's law with its speed drop scaled by severity (episode draw).
   model::DynamicZoneLaw ZoneLawAtSeverity(double severity) const;
-  // buffer.design with the env's FD, alpha and (auto) metered capacity filled in.
-  design::DesignOptions DesignOptionsForEnv() const;
+  // The pipeline the env runs: `pipeline` with the corridor [0, road.length_m], the grid
+  // step control.grid_step_m, one lane (label 1: the PDE lumps the lanes), the road's FD
+  // unless [fd] gives one, the AVs' alpha and, in preventive mode with
+  // buffer.metered_capacity_veh_per_s = 0, the bottleneck zone's metered capacity at
+  // episode.severity_min (the best day's: the design never releases faster than that and
+  // never sees the episode's own severity; which slower rate is safe is the policy's call).
+  control::ControlOptions PipelineOptions() const;
   int MaxEpisodeSteps() const;
   int LatencySteps() const;
   int SubstepsPerInterval() const;

@@ -9,6 +9,8 @@
 #include <sstream>
 
 #include "envs/traffic_env.h"
+#include "src/io/atomic_file.h"
+#include "src/io/hdf5_io.h"
 #include "src/model/flux.h"
 #include "src/model/input_error.h"
 
@@ -34,8 +36,8 @@ struct AvLog {
 };
 
 // Appends one frame of env i to f; AV samples go to log (laid out at the end).
-void RecordFrame(const TrafficVecEnv& env, int i, bool with_target, double throughput,
-                 double rho_b, EpisodeFields* f, AvLog* log) {
+void RecordFrame(const TrafficVecEnv& env, int i, bool with_target, double throughput, double rho_b,
+                 EpisodeFields* f, AvLog* log) {
   const model::RoadModel& m = env.road_model(i);
   const model::RoadData& d = env.road_data(i);
   const size_t frame = f->t_s.size();
@@ -73,61 +75,21 @@ void LayoutAvs(const AvLog& log, EpisodeFields* f) {
 
 }  // namespace
 
-ControllerSpec ParseControllerSpec(const std::string& text, const std::string& key) {
-  ControllerSpec s;
-  s.name = text;
-  if (text == "none") {
-    s.kind = ControllerKind::kNone;
-    return s;
-  }
-  if (text == "sweep") {
-    s.kind = ControllerKind::kSweep;
-    return s;
-  }
-  if (text == "mpc") {
-    s.kind = ControllerKind::kMpc;
-    return s;
-  }
-  const std::string prefix = "constant:";
-  if (text.compare(0, prefix.size(), prefix) == 0) {
-    const std::string num = text.substr(prefix.size());
-    char* end = nullptr;
-    const double v = std::strtod(num.c_str(), &end);
-    if (!num.empty() && end != nullptr && *end == '\0' && std::isfinite(v) && v > 0.0) {
-      s.kind = ControllerKind::kConstant;
-      s.rho_b = v;
-      return s;
-    }
-  }
-  throw InputError(key + ": unknown controller \"" + text +
-                   "\" (expected \"none\", \"constant:<rho_b veh/m > 0>\", \"sweep\" or \"mpc\")");
-}
-
-std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const EnvConfig& cfg,
-                                             int sweep_points) {
-  if (spec.kind != ControllerKind::kSweep) return {spec};
-  if (sweep_points < 2)
-    throw InputError("eval.sweep_points: value " + std::to_string(sweep_points) + " must be >= 2");
-  std::vector<ControllerSpec> out;
-  const double lo = cfg.action.rho_b_min_veh_per_m, hi = cfg.action.rho_b_max_veh_per_m;
-  for (int k = 0; k < sweep_points; ++k) {
-    ControllerSpec c;
-    c.kind = ControllerKind::kConstant;
-    c.rho_b = lo + (hi - lo) * k / (sweep_points - 1);
-    c.name = "constant:" + Fmt(c.rho_b);
-    out.push_back(c);
-  }
-  return out;
+std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,
+                                                      const EnvConfig& cfg, int sweep_points) {
+  return control::ExpandSweep(spec, cfg.action.rho_b_min_veh_per_m, cfg.action.rho_b_max_veh_per_m,
+                              sweep_points, "eval.sweep_points");
 }
 
 EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
                        int episodes, uint64_t seed, int threads, bool record_fields,
-                       TrafficVecEnv::TargetPlanner target) {
-  if (episodes < 1) throw InputError("eval.episodes: value " + std::to_string(episodes) + " must be >= 1");
+                       control::TargetMode target) {
+  if (episodes < 1)
+    throw InputError("eval.episodes: value " + std::to_string(episodes) + " must be >= 1");
   TrafficVecEnv env(cfg, episodes, threads);
   env.SetAutoreset(false);
   env.SetControlEnabled(controller != nullptr);
-  env.SetTargetPlanner(target);
+  env.SetTargetMode(target);
   const EnvSpec& spec = env.spec();
   std::vector<float> obs;
   env.Reset(seed, &obs);
@@ -191,18 +153,21 @@ EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Cont
   return r;
 }
 
-std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& spec,
+std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const control::ControllerSpec& spec,
                                     int sweep_points, int episodes, uint64_t seed, int threads,
                                     bool record_fields) {
+  using control::ControllerKind;
+  if (spec.kind == ControllerKind::kPolicy)
+    throw InputError("controller 'policy' needs a policy (vsl evaluate --policy or --checkpoint)");
   std::vector<EvalResult> out;
-  for (const ControllerSpec& c : ExpandController(spec, cfg, sweep_points)) {
+  for (const control::ControllerSpec& c : ExpandController(spec, cfg, sweep_points)) {
     if (c.kind == ControllerKind::kNone) {
       out.push_back(RunEpisodes(cfg, c.name, nullptr, episodes, seed, threads, record_fields));
     } else if (c.kind == ControllerKind::kMpc) {
       // Actions are ignored; one thread (see the file comment).
       Controller ctl = [](const std::vector<float>&, int, int, std::vector<float>*) {};
       out.push_back(RunEpisodes(cfg, c.name, &ctl, episodes, seed, 1, record_fields,
-                                TrafficVecEnv::TargetPlanner::kMpc));
+                                control::TargetMode::kMpc));
     } else {
       const float v = static_cast<float>(c.rho_b);
       Controller ctl = [v](const std::vector<float>&, int n, int, std::vector<float>* a) {
@@ -214,6 +179,57 @@ std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& 
   return out;
 }
 
+void WriteEvaluationH5(const std::string& path, const std::vector<EvalResult>& results,
+                       const std::string& config_toml, const std::string& policy_source) {
+  io::AtomicOutput guard(path);
+  io::H5File f = io::H5File::Create(guard.temp_path());
+  io::WriteRootAttributes(f, config_toml);
+  io::H5Table table;
+  table.columns = {"controller_index", "throughput_veh_per_h", "mean_speed_mps", "speed_std_mps",
+                   "travel_time_h",    "queue_veh_h",          "episode_return"};
+  std::string names;
+  for (size_t c = 0; c < results.size(); ++c) {
+    const EvalResult& r = results[c];
+    const std::string g = "/" + control::ControllerSpec{{}, 0.0, r.controller}.tag();
+    f.CreateGroup(g);
+    f.WriteStringAttr(g, "controller", r.controller);
+    for (size_t k = 0; k < r.fields.size(); ++k) {
+      const EpisodeFields& e = r.fields[k];
+      const EpisodeSummary& s = r.episodes[k];
+      const std::string eg = g + "/episode_" + std::to_string(k);
+      io::FieldRecord fr;
+      fr.cells = e.cells();
+      fr.avs = static_cast<int>(e.av_ids.size());
+      fr.x = e.x_m;
+      fr.t = e.t_s;
+      fr.density = e.density;
+      fr.speed = e.speed;
+      fr.av_position = e.av_position;
+      fr.av_speed = e.av_speed;
+      fr.inflow = e.cum_inflow;
+      fr.outflow = e.cum_outflow;
+      fr.queue = e.queue;
+      io::WriteFieldRecord(f, eg, fr);
+      f.WriteDataset2D(eg + "/target_speed", e.target_speed, e.t_s.size(), e.x_m.size(), "m/s");
+      f.WriteInt64Dataset1D(eg + "/av/id", e.av_ids, "");
+      f.WriteDataset1D(eg + "/throughput", e.throughput_veh_per_h, "veh/h");
+      f.WriteDataset1D(eg + "/rho_b", e.rho_b, "veh/m");
+      f.WriteDoubleAttr(eg, "throughput_veh_per_h", s.throughput_veh_per_h);
+      f.WriteDoubleAttr(eg, "mean_speed_mps", s.mean_speed_mps);
+      f.WriteDoubleAttr(eg, "speed_std_mps", s.speed_std_mps);
+      f.WriteDoubleAttr(eg, "travel_time_h", s.travel_time_h);
+    }
+    table.rows.push_back({static_cast<double>(c), r.throughput_veh_per_h, r.mean_speed_mps,
+                          r.speed_std_mps, r.travel_time_h, r.queue_veh_h, r.episode_return});
+    names += (c ? "," : "") + r.controller;
+  }
+  f.WriteTable("/summary", table);
+  f.WriteStringAttr("/summary", "controllers", names);
+  if (!policy_source.empty()) f.WriteStringAttr("/", "policy", policy_source);
+  f.Close();
+  guard.Commit();
+}
+
 std::string FormatEvalLine(const EvalResult& r) {
   return "controller=" + r.controller + " throughput_veh_per_h=" + Fmt(r.throughput_veh_per_h) +
          " mean_speed_mps=" + Fmt(r.mean_speed_mps) + " speed_std_mps=" + Fmt(r.speed_std_mps) +
@@ -223,9 +239,10 @@ std::string FormatEvalLine(const EvalResult& r) {
 BaselineGain MeasureBaselineGain(const EnvConfig& cfg, int sweep_points, int episodes,
                                  uint64_t seed, int threads) {
   BaselineGain g;
-  g.none = RunBaseline(cfg, ParseControllerSpec("none"), 0, episodes, seed, threads, false)[0];
-  g.sweep = RunBaseline(cfg, ParseControllerSpec("sweep"), sweep_points, episodes, seed, threads,
-                        false);
+  g.none = RunBaseline(cfg, control::ParseController("none", "baseline"), 0, episodes, seed,
+                       threads, false)[0];
+  g.sweep = RunBaseline(cfg, control::ParseController("sweep", "baseline"), sweep_points, episodes,
+                        seed, threads, false);
   for (size_t k = 0; k < g.sweep.size(); ++k)
     if (g.best < 0 || g.sweep[k].throughput_veh_per_h > g.sweep[g.best].throughput_veh_per_h)
       g.best = static_cast<int>(k);

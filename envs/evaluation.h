@@ -3,17 +3,18 @@
 // TrafficVecEnv (env k is episode k, seeded seed + k), each for max_episode_steps
 // intervals with autoreset off, so the whole episode, its last state included, is seen.
 //
-// Baseline controllers (ControllerSpec):
+// Controllers: the control layer's registry (src/control/controller.h):
 //   "none"            control off: AVs drive with traffic, no target speeds
 //                     (TrafficVecEnv::SetControlEnabled(false));
-//   "constant:<rho>"  rho_b = <rho> veh/m every interval (clipped to the action bounds);
+//   "constant:<rho>"  rho_b = <rho> veh/m every interval (the caller refuses values outside
+//                     the action bounds, control::CheckConstantInBounds);
 //   "sweep"           constants on a grid of `sweep_points` values over the action bounds
 //                     (rho_min + k (rho_max - rho_min) / (points - 1));
-//   "mpc"             the optimal planner (src/planner/mpc_planner.h, config [mpc]) on the
+//   "mpc"             the optimal planner (src/control/mpc_planner.h, config [mpc]) on the
 //                     smoothed profile sets the AVs' targets every interval
-//                     (TrafficVecEnv::TargetPlanner::kMpc); run on one thread, since
-//                     concurrent Ipopt/MUMPS solves are untested.
-// A learned policy is a Controller callback.
+//                     (TrafficVecEnv::SetTargetMode(kMpc)); run on one thread, since
+//                     concurrent Ipopt/MUMPS solves are untested;
+//   "policy"          a learned policy: a Controller callback (RunEpisodes).
 //
 // Summary metrics per controller (means over episodes):
 //   throughput_veh_per_h  mean over the episode's intervals of the bottleneck discharge;
@@ -31,39 +32,32 @@
 
 #include "envs/env_config.h"
 #include "envs/traffic_env.h"
+#include "src/control/controller.h"
 
 namespace vsl::envs {
 
 using Controller = std::function<void(const std::vector<float>& obs, int num_envs, int obs_dim,
                                       std::vector<float>* rho_b)>;
 
-enum class ControllerKind { kNone, kConstant, kSweep, kMpc };
-struct ControllerSpec {
-  ControllerKind kind = ControllerKind::kNone;
-  double rho_b = 0.0;  // kConstant
-  std::string name;    // "none", "constant:0.12", "sweep"
-};
-// Parses "none", "constant:<rho_b>", "sweep", "mpc"; throws vsl::InputError naming `key`.
-ControllerSpec ParseControllerSpec(const std::string& text, const std::string& key = "controller");
-// kSweep -> the constants of the sweep; kNone / kConstant -> itself. sweep_points >= 2.
-std::vector<ControllerSpec> ExpandController(const ControllerSpec& spec, const EnvConfig& cfg,
-                                             int sweep_points);
+// kSweep -> the constants of the sweep over the action bounds; any other kind -> itself.
+std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,
+                                                      const EnvConfig& cfg, int sweep_points);
 
 // Per-episode fields over time and space (frames = interval ends, frame 0 = the initial
 // state), for HDF5 (DESIGN.md section 6 layout) and PNG output.
 struct EpisodeFields {
-  std::vector<double> x_m;                  // cells, cell centres
-  std::vector<double> t_s;                  // frames
-  std::vector<double> density;              // frames x cells, veh/m
-  std::vector<double> speed;                // frames x cells, m/s
-  std::vector<double> target_speed;         // frames x cells, m/s; NaN: no target (control
-                                            // off or frame 0); frame k: applied in (t_{k-1}, t_k]
-  std::vector<int64_t> av_ids;              // AVs seen in the episode (columns)
-  std::vector<double> av_position;          // frames x avs, m, NaN when not on the road
-  std::vector<double> av_speed;             // frames x avs, m/s, NaN when not on the road
+  std::vector<double> x_m;           // cells, cell centres
+  std::vector<double> t_s;           // frames
+  std::vector<double> density;       // frames x cells, veh/m
+  std::vector<double> speed;         // frames x cells, m/s
+  std::vector<double> target_speed;  // frames x cells, m/s; NaN: no target (control
+                                     // off or frame 0); frame k: applied in (t_{k-1}, t_k]
+  std::vector<int64_t> av_ids;       // AVs seen in the episode (columns)
+  std::vector<double> av_position;   // frames x avs, m, NaN when not on the road
+  std::vector<double> av_speed;      // frames x avs, m/s, NaN when not on the road
   std::vector<double> cum_inflow, cum_outflow, queue;  // frames, veh
-  std::vector<double> throughput_veh_per_h;  // frames (frame 0: 0)
-  std::vector<double> rho_b;                 // frames (frame 0 / control off: NaN)
+  std::vector<double> throughput_veh_per_h;            // frames (frame 0: 0)
+  std::vector<double> rho_b;                           // frames (frame 0 / control off: NaN)
   int frames() const { return static_cast<int>(t_s.size()); }
   int cells() const { return static_cast<int>(x_m.size()); }
 };
@@ -74,7 +68,7 @@ struct EpisodeSummary {
   double speed_std_mps = 0.0;
   double travel_time_h = 0.0;
   double distance_km = 0.0;
-  double queue_veh_h = 0.0;   // integral of the upstream point queue (veh h)
+  double queue_veh_h = 0.0;  // integral of the upstream point queue (veh h)
   double episode_return = 0.0;
   double discharged_veh = 0.0;  // vehicles through the bottleneck probe
 };
@@ -94,11 +88,20 @@ struct EvalResult {
 // Runs `episodes` episodes (env k seeded seed + k). controller == nullptr: control off.
 EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
                        int episodes, uint64_t seed, int threads, bool record_fields,
-                       TrafficVecEnv::TargetPlanner target = TrafficVecEnv::TargetPlanner::kDesign);
-// One baseline spec (kSweep expands to several results).
-std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const ControllerSpec& spec,
+                       control::TargetMode target = control::TargetMode::kDesign);
+// One registry spec other than "policy" (kSweep expands to several results).
+std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const control::ControllerSpec& spec,
                                     int sweep_points, int episodes, uint64_t seed, int threads,
                                     bool record_fields);
+
+// Writes the evaluation HDF5 atomically: one group per controller (/none, /constant_0.15,
+// /policy; control::ControllerSpec::tag) with one subgroup per episode: the DESIGN.md
+// section 6 datasets (io::WriteFieldRecord) plus /target_speed (frames, cells), /throughput
+// and /rho_b (frames), /av/id, and the episode's summary attributes; /summary is a table
+// (one row per controller, attribute "controllers" names them); root attributes
+// (io::WriteRootAttributes) and "policy" (the policy's source, when not empty).
+void WriteEvaluationH5(const std::string& path, const std::vector<EvalResult>& results,
+                       const std::string& config_toml, const std::string& policy_source);
 
 // "controller=<name> throughput_veh_per_h=<x> mean_speed_mps=<y> speed_std_mps=<z>
 //  travel_time_h=<t>" (the line `vsl evaluate` prints).

@@ -7,15 +7,14 @@
 #include <limits>
 #include <sstream>
 
-#include "src/design/bottleneck_identification.h"
-#include "src/design/kernel_smoothing.h"
 #include "src/model/flux.h"
+#include "src/model/random.h"
 
 namespace vsl::envs {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr char kMagic[] = "VSLTENV1";
+constexpr char kMagic[] = "VSLTENV2";
 
 EnvSpec MakeSpec(const EnvConfig& cfg) {
   cfg.Validate();
@@ -31,32 +30,6 @@ EnvSpec MakeSpec(const EnvConfig& cfg) {
   return s;
 }
 
-// SplitMix64 finalizer: decorrelates the noise stream from the episode stream of one seed.
-uint64_t Mix(uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
-// Bin edges 0, step, 2 step, ..., length (the last bin may be shorter).
-std::vector<double> Edges(double length, double step) {
-  std::vector<double> e;
-  for (int64_t k = 0;; ++k) {
-    const double x = static_cast<double>(k) * step;
-    if (x >= length * (1.0 - 1e-12)) break;
-    e.push_back(x);
-  }
-  e.push_back(length);
-  return e;
-}
-
-std::vector<double> Centres(const std::vector<double>& edges) {
-  std::vector<double> c(edges.size() - 1);
-  for (size_t k = 0; k + 1 < edges.size(); ++k) c[k] = 0.5 * (edges[k] + edges[k + 1]);
-  return c;
-}
-
 void WriteRng(std::ostream& os, const std::mt19937_64& g) {
   std::ostringstream s;
   s << g;
@@ -68,36 +41,80 @@ void ReadRng(std::istream& is, std::mt19937_64* g) {
   if (!s) throw std::runtime_error("LoadState: corrupt RNG state");
 }
 
-}  // namespace
-
-TrafficVecEnv::Bins TrafficVecEnv::MakeBins(const std::vector<double>& edges, double dx,
-                                            int cells) {
-  Bins b;
-  b.start.push_back(0);
-  for (size_t k = 0; k + 1 < edges.size(); ++k) {
-    const double a = edges[k], e = edges[k + 1];
-    const int j0 = std::clamp(static_cast<int>(std::floor(a / dx)), 0, cells - 1);
-    const int j1 = std::clamp(static_cast<int>(std::ceil(e / dx)), j0 + 1, cells);
-    for (int j = j0; j < j1; ++j) {
-      const double ov = std::min(e, (j + 1) * dx) - std::max(a, j * dx);
-      if (ov <= 1e-12 * dx) continue;
-      b.cell.push_back(j);
-      b.weight.push_back(ov / (e - a));
-    }
-    b.start.push_back(static_cast<int>(b.cell.size()));
+void WritePings(std::ostream& os, const std::vector<control::Ping>& pings) {
+  state_io::Write<uint64_t>(os, pings.size());
+  for (const control::Ping& p : pings) {
+    state_io::WriteString(os, p.vehicle_id);
+    state_io::Write(os, p.time_s);
+    state_io::Write(os, p.position_m);
+    state_io::Write<int32_t>(os, p.lane);
+    state_io::Write(os, p.speed_mps);
   }
-  return b;
 }
+void ReadPings(std::istream& is, std::vector<control::Ping>* pings) {
+  const uint64_t n = state_io::Read<uint64_t>(is);
+  if (n > (uint64_t{1} << 24)) throw std::runtime_error("LoadState: corrupt ping buffer");
+  pings->resize(n);
+  for (control::Ping& p : *pings) {
+    p.vehicle_id = state_io::ReadString(is);
+    p.time_s = state_io::Read<double>(is);
+    p.position_m = state_io::Read<double>(is);
+    p.lane = state_io::Read<int32_t>(is);
+    p.speed_mps = state_io::Read<double>(is);
+  }
+}
+
+void WritePipelineState(std::ostream& os, const control::ControlPipeline::State& s) {
+  state_io::Write<uint64_t>(os, s.history.size());
+  for (size_t l = 0; l < s.history.size(); ++l) {
+    state_io::Write<uint64_t>(os, s.history[l].size());
+    for (const design::FrontierSnapshot& f : s.history[l]) {
+      state_io::Write(os, f.time_s);
+      state_io::WriteVec(os, f.frontiers);
+    }
+    state_io::Write<uint64_t>(os, s.tracker_updates[l]);
+  }
+  state_io::Write<uint8_t>(os, s.last_time_s ? 1 : 0);
+  state_io::Write(os, s.last_time_s.value_or(0.0));
+  state_io::Write<uint64_t>(os, s.updates);
+}
+void ReadPipelineState(std::istream& is, control::ControlPipeline::State* s) {
+  const uint64_t lanes = state_io::Read<uint64_t>(is);
+  if (lanes > 64) throw std::runtime_error("LoadState: corrupt pipeline state");
+  s->history.assign(lanes, {});
+  s->tracker_updates.assign(lanes, 0);
+  for (uint64_t l = 0; l < lanes; ++l) {
+    const uint64_t n = state_io::Read<uint64_t>(is);
+    if (n > 1024) throw std::runtime_error("LoadState: corrupt frontier history");
+    s->history[l].resize(n);
+    for (design::FrontierSnapshot& f : s->history[l]) {
+      f.time_s = state_io::Read<double>(is);
+      state_io::ReadVec(is, &f.frontiers);
+    }
+    s->tracker_updates[l] = state_io::Read<uint64_t>(is);
+  }
+  const bool has_time = state_io::Read<uint8_t>(is) != 0;
+  const double t = state_io::Read<double>(is);
+  s->last_time_s = has_time ? std::optional<double>(t) : std::nullopt;
+  s->updates = state_io::Read<uint64_t>(is);
+}
+
+}  // namespace
 
 TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     : VecEnvBase(MakeSpec(cfg), num_envs, threads), cfg_(std::move(cfg)) {
-  fd_ = cfg_.DesignFd();
-  design_opts_ = cfg_.DesignOptionsForEnv();
+  pipe_opts_ = cfg_.PipelineOptions();
   latency_steps_ = cfg_.LatencySteps();
   substeps_ = cfg_.SubstepsPerInterval();
   const model::ZoneSpec& zone = cfg_.road.zones[cfg_.BottleneckZone()];
   zone_start_m_ = zone.start_m;
   zone_end_m_ = zone.end_m;
+  obs_anchor_m_ = zone_start_m_;
+  for (double x : pipe_opts_.locate.known_m)
+    if (x >= pipe_opts_.start_m && x <= pipe_opts_.end_m) {
+      obs_anchor_m_ = x;
+      break;
+    }
   base_spec_ = cfg_.road;
   base_spec_.cfl = cfg_.control.cfl;
   probe_bn_ = static_cast<int>(base_spec_.probes_m.size());
@@ -106,12 +123,12 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
   base_spec_.probes_m.push_back(zone_start_m_);
   const model::RoadModel m0 = model::BuildRoadModel(base_spec_);
 
-  const std::vector<double> seg_edges = Edges(m0.length_m, cfg_.observation.segment_length_m);
-  seg_x_ = Centres(seg_edges);
-  seg_bins_ = MakeBins(seg_edges, m0.dx, m0.cells);
-  const std::vector<double> grid_edges = Edges(m0.length_m, cfg_.control.grid_step_m);
-  grid_x_ = Centres(grid_edges);
-  grid_bins_ = MakeBins(grid_edges, m0.dx, m0.cells);
+  const std::vector<double> seg_edges =
+      model::SegmentEdges(m0.length_m, cfg_.observation.segment_length_m);
+  seg_x_ = model::Centres(seg_edges);
+  seg_bins_ = model::MakeCellBins(seg_edges, m0.dx, m0.cells);
+  grid_x_ = pipe_opts_.Grid();
+  grid_bins_ = model::MakeCellBins(model::MidpointEdges(grid_x_, m0.length_m), m0.dx, m0.cells);
   const int ng = static_cast<int>(grid_x_.size());
   cell_grid_k_.resize(m0.cells);
   cell_grid_w_.resize(m0.cells);
@@ -125,50 +142,50 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
       cell_grid_w_[j] = 1.0;
     } else {
       const int k =
-          static_cast<int>(std::upper_bound(grid_x_.begin(), grid_x_.end(), c) - grid_x_.begin()) - 1;
+          static_cast<int>(std::upper_bound(grid_x_.begin(), grid_x_.end(), c) - grid_x_.begin()) -
+          1;
       cell_grid_k_[j] = k;
       cell_grid_w_[j] = (c - grid_x_[k]) / (grid_x_[k + 1] - grid_x_[k]);
     }
   }
-  for (double off : cfg_.observation.offsets_m) obs_x_.push_back(zone_start_m_ + off);
   const ObservationOptions& ob = cfg_.observation;
   if (ob.predictor != "none") {
     // The file is loaded by the command (no LibTorch here); its contract must fit this env.
     if (!ob.predictor_impl)
-      throw EnvConfigError("observation", "predictor",
-                           "'" + ob.predictor + "' is set, but this command does not load TSE "
-                           "predictors (vsl evaluate does); use \"none\"");
+      throw KeyError("observation.predictor", "'" + ob.predictor +
+                                                  "' is set, but this command does not load TSE "
+                                                  "predictors (vsl evaluate does); use \"none\"");
     const tse::SpeedPredictor& p = *ob.predictor_impl;
     const std::vector<double>& px = p.segment_positions_m();
     bool same = px.size() == seg_x_.size();
     for (size_t k = 0; same && k < px.size(); ++k) same = std::abs(px[k] - seg_x_[k]) <= 1e-6;
     if (!same)
-      throw EnvConfigError("observation", "predictor",
-                           ob.predictor + ": segment_position_m (" + std::to_string(px.size()) +
-                               " segments) does not match the env's " +
-                               std::to_string(seg_x_.size()) + " segment centres (road.length_m, "
-                               "observation.segment_length_m)");
+      throw KeyError("observation.predictor",
+                     ob.predictor + ": segment_position_m (" + std::to_string(px.size()) +
+                         " segments) does not match the env's " + std::to_string(seg_x_.size()) +
+                         " segment centres (road.length_m, observation.segment_length_m)");
     if (std::abs(p.step_s() - cfg_.control.interval_s) > 1e-9)
-      throw EnvConfigError("observation", "predictor",
-                           ob.predictor + ": step_s = " + FormatValue(p.step_s()) +
-                               " must equal control.interval_s = " +
-                               FormatValue(cfg_.control.interval_s));
+      throw KeyError(
+          "observation.predictor",
+          ob.predictor + ": step_s = " + FormatValue(p.step_s()) +
+              " must equal control.interval_s = " + FormatValue(cfg_.control.interval_s));
     if (std::abs(p.horizon_s() - ob.latency_s) > 1e-9)
-      throw EnvConfigError("observation", "latency_s",
-                           "value " + FormatValue(ob.latency_s) + " must equal the horizon_s = " +
-                               FormatValue(p.horizon_s()) + " of the predictor " + ob.predictor);
+      throw KeyError("observation.latency_s",
+                     "value " + FormatValue(ob.latency_s) + " must equal the horizon_s = " +
+                         FormatValue(p.horizon_s()) + " of the predictor " + ob.predictor);
     predictor_ = &p;
     history_len_ = std::max(1, p.history_steps());
   }
 
-  envs_.resize(num_envs);
-  for (Env& e : envs_) {
+  envs_.reserve(num_envs);
+  for (int i = 0; i < num_envs; ++i) {
+    envs_.emplace_back(MakePipeline());
+    Env& e = envs_.back();
     e.seg.resize(seg_x_.size());
-    e.grid_vbar.resize(ng);
     e.grid_rho.resize(ng);
-    e.grid_target.resize(ng);
-    e.grid_headway.resize(ng);
-    e.obs_vbar.resize(obs_x_.size());
+    e.snap.position_m = seg_x_;
+    e.snap.speed_mps.resize(seg_x_.size());
+    e.snap.source = "env TSE snapshot";
     if (predictor_) {
       e.predicted.resize(seg_x_.size());
       e.predict_rows.resize(static_cast<size_t>(history_len_));
@@ -176,16 +193,14 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
   }
 }
 
-double TrafficVecEnv::Uniform(std::mt19937_64& g, double a, double b) const {
-  const double u = static_cast<double>(g() >> 11) * 0x1.0p-53;  // [0, 1)
-  return a + (b - a) * u;
+control::ControlPipeline TrafficVecEnv::MakePipeline() const {
+  return control::ControlPipeline(pipe_opts_, target_mode_, cfg_.observation.offsets_m);
 }
 
-// Box-Muller without a cached second value, so the RNG is the whole noise state.
-double TrafficVecEnv::Gaussian(std::mt19937_64& g) const {
-  const double u1 = (static_cast<double>(g() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
-  const double u2 = static_cast<double>(g() >> 11) * 0x1.0p-53;
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+void TrafficVecEnv::SetTargetMode(control::TargetMode m) {
+  if (m == target_mode_) return;
+  target_mode_ = m;
+  for (Env& e : envs_) e.pipeline = MakePipeline();
 }
 
 int TrafficVecEnv::LatencySlot(const Env& e) const {
@@ -232,6 +247,7 @@ void TrafficVecEnv::Measure(Env& e) {
   const model::RoadData& d = e.data;
   const bool space_mean = cfg_.observation.segment_speed == SegmentSpeed::kSpaceMean;
   const double noise = cfg_.observation.noise_std_mps;
+  const double vmax = pipe_opts_.max_speed_mps;
   const int ns = static_cast<int>(seg_x_.size());
   for (int k = 0; k < ns; ++k) {
     double sq = 0.0, sr = 0.0, sv = 0.0, sg = 0.0;
@@ -246,71 +262,58 @@ void TrafficVecEnv::Measure(Env& e) {
     }
     // Space-mean speed q / rho; an empty segment reads its free-flow speed.
     double v = space_mean ? (sr > 1e-12 ? sq / sr : sg) : sv;
-    if (noise > 0.0) v = std::max(0.0, v + noise * Gaussian(e.noise_rng));
+    // Noise, clipped to what the planner accepts as a speed reading.
+    if (noise > 0.0) v = std::clamp(v + noise * StandardNormal(e.noise_rng), 0.0, vmax);
     e.seg[k] = v;
   }
   e.history_head = (e.history_head + 1) % static_cast<int>(e.history.size());
   e.history[e.history_head] = e.seg;
   Predict(e);
-  if (cfg_.buffer.locate == LocateMode::kIdentify) {
-    // Frontiers of the observed (delayed or forecast) raw profile, stamped with the update time.
-    const std::vector<double>& obs = ObservedSegments(e);
-    design::FindFrontiers(cfg_.buffer.frontier, seg_x_.data(), obs.data(), seg_x_.size(), &e.found);
-    e.frontiers.push_back(design::FrontierSnapshot{e.data.t, e.found});
-    const size_t keep = static_cast<size_t>(cfg_.buffer.frontier.persistence_updates);
-    if (e.frontiers.size() > keep)
-      e.frontiers.erase(e.frontiers.begin(), e.frontiers.end() - keep);
+}
+
+void TrafficVecEnv::RecordPings(Env& e) {
+  const model::RoadData& d = e.data;
+  const int lane = pipe_opts_.lane_nums.front();
+  for (const model::AvState& a : d.avs) {
+    if (!a.on_road) continue;
+    control::Ping p;
+    p.vehicle_id = std::to_string(a.id);
+    p.time_s = d.t;
+    p.position_m = a.position_m;
+    p.lane = lane;
+    p.speed_mps = std::min(a.speed_mps, pipe_opts_.max_speed_mps);
+    e.pings.push_back(std::move(p));
   }
 }
 
-void TrafficVecEnv::Refresh(Env& e) {
-  const std::vector<double>& obs = ObservedSegments(e);
-  e.observed.Assign(seg_x_.data(), obs.data(), seg_x_.size());
-  e.standing_bn.reset();
-  if (cfg_.buffer.locate == LocateMode::kIdentify) {
-    e.standing_bn = design::ClassifyFrontiers(cfg_.buffer.frontier, e.frontiers).standing_bottleneck_m;
+void TrafficVecEnv::Observe(Env& e, float* obs) {
+  const double now = e.data.t;
+  // The pings of the fusion window (the pipeline filters by the window again).
+  const double t0 = now - pipe_opts_.fusion_window_s;
+  e.pings.erase(std::remove_if(e.pings.begin(), e.pings.end(),
+                               [t0](const control::Ping& p) { return p.time_s < t0; }),
+                e.pings.end());
+  e.snap.time_s = now - cfg_.observation.latency_s;
+  const std::vector<double>& seg = ObservedSegments(e);
+  std::copy(seg.begin(), seg.end(), e.snap.speed_mps.begin());
+  const std::vector<double>* density = nullptr;
+  if (cfg_.observation.density_source == DensitySource::kModel) {
+    for (int k = 0; k < grid_bins_.bins(); ++k)
+      e.grid_rho[k] = grid_bins_.Average(k, e.data.rho.data());
+    density = &e.grid_rho;
   }
-}
-
-void TrafficVecEnv::WriteObs(Env& e, float* obs) {
-  design::SmoothSpeed(cfg_.smoothing, e.observed, obs_x_.data(), obs_x_.size(), e.obs_vbar.data());
-  for (size_t k = 0; k < obs_x_.size(); ++k) obs[k] = static_cast<float>(e.obs_vbar[k]);
-}
-
-void TrafficVecEnv::Design(Env& e, double rho_b) {
-  const size_t ng = grid_x_.size();
-  design::SmoothSpeed(cfg_.smoothing, e.observed, grid_x_.data(), ng, e.grid_vbar.data());
-  if (cfg_.buffer.density_source == DensitySource::kModel) {
-    for (size_t k = 0; k < ng; ++k) {
-      double s = 0.0;
-      for (int p = grid_bins_.start[k]; p < grid_bins_.start[k + 1]; ++p)
-        s += grid_bins_.weight[p] * e.data.rho[grid_bins_.cell[p]];
-      e.grid_rho[k] = s;
-    }
+  e.before = e.pipeline.state();
+  e.pipeline.Observe(e.snap, e.pings, now, &e.plan, density);
+  if (obs == nullptr) return;
+  const control::LanePlan& L = e.plan.lanes.front();
+  const size_t dim = cfg_.observation.offsets_m.size();
+  if (!L.sites.empty()) {
+    for (size_t k = 0; k < dim; ++k) obs[k] = static_cast<float>(L.sites.back().obs_mps[k]);
   } else {
-    // Field pipeline: rho~ = FD^{-1}(v) of the raw observed TSE (paper, Figure
-    // buffer_design_training).
-    for (size_t k = 0; k < ng; ++k) e.grid_rho[k] = fd_.Density(e.observed(grid_x_[k]));
+    e.rho_rows.resize(dim);
+    e.pipeline.ObserveAt(0, obs_anchor_m_, e.rho_rows.data());
+    for (size_t k = 0; k < dim; ++k) obs[k] = static_cast<float>(e.rho_rows[k]);
   }
-  if (target_planner_ == TargetPlanner::kMpc) {
-    if (!e.mpc) e.mpc = std::make_unique<planner::MpcPlanner>(cfg_.mpc);
-    const planner::MpcReport rep =
-        e.mpc->Plan(grid_x_.data(), e.grid_vbar.data(), ng, e.grid_target.data());
-    ++mpc_solves_;
-    if (!rep.used()) ++mpc_fallbacks_;
-    std::fill(e.grid_headway.begin(), e.grid_headway.end(), design_opts_.gap_elsewhere);
-    e.design = design::DesignSummary{};
-    return;
-  }
-  std::optional<double> x_bn;
-  if (cfg_.buffer.locate == LocateMode::kZone) {
-    x_bn = cfg_.buffer.zone_anchor_downstream ? zone_end_m_ : zone_start_m_;
-  } else {
-    x_bn = e.standing_bn;
-  }
-  e.design = design::DesignTargetSpeed(design_opts_, grid_x_.data(), e.grid_vbar.data(),
-                                       e.grid_rho.data(), ng, x_bn, rho_b, e.grid_target.data(),
-                                       e.grid_headway.data());
 }
 
 void TrafficVecEnv::InsertAvs(Env& e, double admitted, double substep_s, double v_enter) {
@@ -342,24 +345,24 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
   Env& e = envs_[i];
   if (reseed) {
     e.rng.seed(seed);
-    e.noise_rng.seed(Mix(seed));
+    e.noise_rng.seed(SplitMix64(seed));
   }
   const DemandOptions& dm = cfg_.demand;
   const EpisodeOptions& ep = cfg_.episode;
   EpisodeDraw& dr = e.draw;
-  dr.demand_level = Uniform(e.rng, dm.level_min, dm.level_max);
-  dr.demand_shift_s = Uniform(e.rng, -dm.time_shift_max_s, dm.time_shift_max_s);
-  dr.severity = Uniform(e.rng, ep.severity_min, ep.severity_max);
+  dr.demand_level = UniformIn(e.rng, dm.level_min, dm.level_max);
+  dr.demand_shift_s = UniformIn(e.rng, -dm.time_shift_max_s, dm.time_shift_max_s);
+  dr.severity = UniformIn(e.rng, ep.severity_min, ep.severity_max);
   dr.initial_density_veh_per_m =
-      Uniform(e.rng, ep.initial_density_min_veh_per_m, ep.initial_density_max_veh_per_m);
-  dr.av_phase = Uniform(e.rng, 0.0, 1.0);
+      UniformIn(e.rng, ep.initial_density_min_veh_per_m, ep.initial_density_max_veh_per_m);
+  dr.av_phase = UniformIn(e.rng, 0.0, 1.0);
 
   e.model = model::BuildRoadModel(EpisodeSpec(dr.severity));
-  e.data = model::InitRoadData(
-      e.model, std::vector<double>(e.model.cells, dr.initial_density_veh_per_m));
+  e.data = model::InitRoadData(e.model,
+                               std::vector<double>(e.model.cells, dr.initial_density_veh_per_m));
   // Initial AVs: the penetration share of the initial vehicles, evenly spread.
-  const int64_t n_av = std::llround(dr.initial_density_veh_per_m * e.model.length_m *
-                                    cfg_.av.penetration);
+  const int64_t n_av =
+      std::llround(dr.initial_density_veh_per_m * e.model.length_m * cfg_.av.penetration);
   for (int64_t k = 0; k < n_av; ++k) {
     model::AvState av;
     av.position_m = (static_cast<double>(k) + 0.5) * e.model.length_m / static_cast<double>(n_av);
@@ -376,13 +379,16 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
   // Latency history: before any data arrived, every slot holds the first snapshot.
   e.history.assign(latency_steps_ + history_len_, std::vector<double>(seg_x_.size(), 0.0));
   e.history_head = 0;
-  e.frontiers.clear();
+  e.pipeline.Reset();
+  e.pings.clear();
   Measure(e);
   for (auto& h : e.history) h = e.history[e.history_head];
   Predict(e);  // on the padded history
   e.design = design::DesignSummary{};
-  Refresh(e);
-  WriteObs(e, obs);
+  e.applied_target.clear();
+  e.applied_headway.clear();
+  if (cfg_.observation.pings) RecordPings(e);
+  Observe(e, obs);
 }
 
 void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, bool* terminated,
@@ -391,22 +397,33 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   model::RoadData& d = e.data;
   const model::RoadModel& m = e.model;
 
-  // 1-2. Target design from the observation the agent saw.
-  Design(e, action);
+  // 1. Target design from the observation the agent saw: the pipeline's Design on the
+  // Observe of the previous step's end, one rho_b for every site.
+  control::Plan& plan = e.plan;
+  e.rho_rows.assign(plan.sites(), action);
+  e.pipeline.Design(e.rho_rows.data(), e.rho_rows.size(), &plan);
+  const control::LanePlan& lane = plan.lanes.front();
+  e.design = lane.design;
+  e.applied_target = lane.target_mps;
+  e.applied_headway = lane.max_headway;
+  if (lane.mpc && lane.mpc_reused_from_lane < 0) {
+    ++mpc_solves_;
+    if (!lane.mpc->used()) ++mpc_fallbacks_;
+  }
   if (control_enabled_) {
     d.target_speed.resize(m.cells);
+    const size_t ng = grid_x_.size();
     for (int j = 0; j < m.cells; ++j) {
       const int k = cell_grid_k_[j];
       const double w = cell_grid_w_[j];
-      d.target_speed[j] = grid_x_.size() == 1
-                              ? e.grid_target[0]
-                              : (1.0 - w) * e.grid_target[k] + w * e.grid_target[k + 1];
+      d.target_speed[j] = ng == 1 ? e.applied_target[0]
+                                  : (1.0 - w) * e.applied_target[k] + w * e.applied_target[k + 1];
     }
   } else {
     d.target_speed.clear();
   }
 
-  // 3. Advance the interval in substeps.
+  // 2. Advance the interval in substeps; AV pings at the end of each.
   const double probe0 = d.cum_probe_veh[probe_bn_];
   const double tt0 = d.total_travel_time_veh_s;
   const double dist0 = d.total_distance_veh_m;
@@ -415,26 +432,25 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   for (int s = 0; s < substeps_; ++s) {
     const double t0 = d.t;
     const double t1 = t_start + (s + 1) * sub;
-    d.inflow_veh_per_s = e.draw.demand_level *
-                         cfg_.demand.Integral(t0 - e.draw.demand_shift_s,
-                                              t1 - e.draw.demand_shift_s) /
-                         (t1 - t0);
+    d.inflow_veh_per_s =
+        e.draw.demand_level *
+        cfg_.demand.Integral(t0 - e.draw.demand_shift_s, t1 - e.draw.demand_shift_s) / (t1 - t0);
     const double in0 = d.cum_inflow_veh;
     model::AdvanceTo(m, d, t1, e.ws);
     double v_enter = model::Speed(d.gamma[0], m.rho_max, d.rho[0]);
     if (!d.target_speed.empty()) v_enter = std::min(v_enter, d.target_speed[0]);
     InsertAvs(e, d.cum_inflow_veh - in0, t1 - t0, v_enter);
+    if (cfg_.observation.pings) RecordPings(e);
   }
   d.avs.erase(std::remove_if(d.avs.begin(), d.avs.end(),
                              [](const model::AvState& a) { return !a.on_road; }),
               d.avs.end());
 
-  // 4. Measurement and observation.
+  // 3. Measurement, the pipeline's Observe and the observation.
   Measure(e);
-  Refresh(e);
-  WriteObs(e, obs);
+  Observe(e, obs);
 
-  // 5. Reward and diagnostics.
+  // 4. Reward and diagnostics.
   const double interval = cfg_.control.interval_s;
   const double discharged = d.cum_probe_veh[probe_bn_] - probe0;
   info->throughput_veh_per_h = discharged / interval * 3600.0;
@@ -453,7 +469,7 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   const double mean_v = sv / m.cells;
   info->speed_std_mps = std::sqrt(std::max(0.0, svv / m.cells - mean_v * mean_v));
   info->queue_veh = d.queue_veh;
-  info->rho_b = control_enabled_ && target_planner_ == TargetPlanner::kDesign
+  info->rho_b = control_enabled_ && target_mode_ == control::TargetMode::kDesign
                     ? action
                     : std::numeric_limits<double>::quiet_NaN();
   const design::DesignStatus st = e.design.status;
@@ -479,6 +495,7 @@ std::string TrafficVecEnv::SaveState() const {
   Write<int32_t>(os, static_cast<int32_t>(seg_x_.size()));
   Write<int32_t>(os, latency_steps_);
   Write<uint8_t>(os, control_enabled_ ? 1 : 0);
+  Write<uint8_t>(os, target_mode_ == control::TargetMode::kMpc ? 1 : 0);
   for (const Env& e : envs_) {
     Write(os, e.draw);
     WriteRng(os, e.rng);
@@ -503,12 +520,11 @@ std::string TrafficVecEnv::SaveState() const {
     Write<uint64_t>(os, e.history.size());
     for (const auto& h : e.history) WriteVec(os, h);
     Write<int32_t>(os, e.history_head);
-    Write<uint64_t>(os, e.frontiers.size());
-    for (const design::FrontierSnapshot& f : e.frontiers) {
-      Write(os, f.time_s);
-      WriteVec(os, f.frontiers);
-    }
+    WritePipelineState(os, e.before);
+    WritePings(os, e.pings);
     Write(os, e.design);
+    WriteVec(os, e.applied_target);
+    WriteVec(os, e.applied_headway);
   }
   return os.str();
 }
@@ -525,6 +541,7 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
       Read<int32_t>(is) != latency_steps_)
     throw std::runtime_error("LoadState: state was saved with a different configuration");
   control_enabled_ = Read<uint8_t>(is) != 0;
+  SetTargetMode(Read<uint8_t>(is) != 0 ? control::TargetMode::kMpc : control::TargetMode::kDesign);
   for (Env& e : envs_) {
     e.draw = Read<EpisodeDraw>(is);
     ReadRng(is, &e.rng);
@@ -563,17 +580,20 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
     e.history_head = Read<int32_t>(is);
     if (e.history_head < 0 || e.history_head >= static_cast<int>(nh))
       throw std::runtime_error("LoadState: corrupt history head");
-    const uint64_t nf = Read<uint64_t>(is);
-    if (nf > 1024) throw std::runtime_error("LoadState: corrupt frontier history");
-    e.frontiers.resize(nf);
-    for (design::FrontierSnapshot& f : e.frontiers) {
-      f.time_s = Read<double>(is);
-      ReadVec(is, &f.frontiers);
-    }
+    ReadPipelineState(is, &e.before);
+    ReadPings(is, &e.pings);
     e.design = Read<design::DesignSummary>(is);
+    ReadVec(is, &e.applied_target);
+    ReadVec(is, &e.applied_headway);
     e.ws = model::Workspace{};
+    // Replay the last Observe from the tracker state before it: the same plan as saved.
+    try {
+      e.pipeline.Restore(e.before);
+    } catch (const InputError& err) {
+      throw std::runtime_error(std::string("LoadState: corrupt pipeline state: ") + err.what());
+    }
     Predict(e);
-    Refresh(e);
+    Observe(e, nullptr);
   }
 }
 

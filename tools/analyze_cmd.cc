@@ -5,7 +5,6 @@
 // (src/design/controllability.h has the equations). A bound <= 0 is an answer, not bad
 // input: exit 0 with `controllable=0` and a one-line `reason=`. Bad input: exit 2.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -41,22 +40,23 @@ int RunAnalyze(int argc, char** argv) {
 
   const model::ZoneSpec& zone = env.road.zones[env.BottleneckZone()];
   const double rho_max = env.road.rho_max_veh_per_m;
-  const design::DesignOptions design = env.DesignOptionsForEnv();
+  const design::DesignOptions design = env.PipelineOptions().design;
   auto capacity = [&](double severity) {
-    return model::ComputeDynamicZoneCapacity(env.ZoneLawAtSeverity(severity),
-                                             zone.speed_limit_mps, rho_max);
+    return model::ComputeDynamicZoneCapacity(env.ZoneLawAtSeverity(severity), zone.speed_limit_mps,
+                                             rho_max);
   };
   const model::DynamicZoneCapacity nominal = capacity(1.0);
 
   design::ControllabilityInput in;
-  in.road = env.DesignFd();
+  in.road = env.RoadFd();
   in.alpha = env.av.alpha;
   in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
   in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
   in.min_speed_mps = design.min_target_speed_mps;
   in.margin = design.release_margin;
-  in.demand = [&env](double t) { return env.demand.times_s.empty() ? env.demand.constant_veh_per_s
-                                                                   : env.demand.Rate(t); };
+  in.demand = [&env](double t) {
+    return env.demand.times_s.empty() ? env.demand.constant_veh_per_s : env.demand.Rate(t);
+  };
   in.duration_s = env.episode.duration_s;
   for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
   const design::ControllabilityReport r = design::AnalyzeControllability(in);

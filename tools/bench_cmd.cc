@@ -1,5 +1,5 @@
 // `vsl bench simulator|env|planner`: throughput figures. Machine-readable key=value lines
-// (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=; with `planner --planner mpc`
+// (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=; with `planner --controller mpc`
 // also mpc_solve_ms_per_update= and the other mpc_* figures) plus one human line each.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -15,6 +15,7 @@
 #define VSL_HAVE_ENV_BENCH 1
 #endif
 #if __has_include("src/planner/planner_bench.h")
+#include "src/control/controller.h"
 #include "src/planner/planner_bench.h"
 #define VSL_HAVE_PLANNER_BENCH 1
 #endif
@@ -31,8 +32,7 @@ int RunBench(int argc, char** argv) {
   s->add_option("--envs", sim.envs, "roads in the batch")->check(CLI::PositiveNumber);
   s->add_option("--cells", sim.cells, "cells per road")->check(CLI::Range(2, 1 << 24));
   s->add_option("--avs", sim.avs, "AVs per road")->check(CLI::NonNegativeNumber);
-  s->add_option("--seconds", sim.seconds, "simulated seconds per road")
-      ->check(CLI::PositiveNumber);
+  s->add_option("--seconds", sim.seconds, "simulated seconds per road")->check(CLI::PositiveNumber);
   s->add_option("--threads", sim.threads, "0 = all cores")->check(CLI::NonNegativeNumber);
 
   std::string env_config;
@@ -42,20 +42,19 @@ int RunBench(int argc, char** argv) {
   auto* e = app.add_subcommand("env", "vectorized environment steps per second");
   e->add_option("--config", env_config, "environment config (TOML)")->required();
   e->add_option("--envs", env_envs, "number of envs")->check(CLI::PositiveNumber);
-  e->add_option("--seconds", env_seconds, "wall-clock seconds to run")
-      ->check(CLI::PositiveNumber);
+  e->add_option("--seconds", env_seconds, "wall-clock seconds to run")->check(CLI::PositiveNumber);
   e->add_option("--threads", env_threads, "0 = all cores")->check(CLI::NonNegativeNumber);
   e->add_option("--set", env_sets, "dotted.key=value override");
 
   std::string plan_config = "configs/planner.toml";
-  std::string plan_kind = "rl";
+  std::string plan_controller = "policy";
   double plan_seconds = 2.0;
   auto* p = app.add_subcommand("planner", "one plan update (15 km, 3 lanes, fusion)");
   p->add_option("--config", plan_config, "planner config (TOML)");
-  p->add_option("--planner", plan_kind, "rl (policy + buffer design) or mpc (ETA + QP, Ipopt)")
-      ->check(CLI::IsMember({"rl", "mpc"}));
-  p->add_option("--seconds", plan_seconds, "wall-clock seconds to run")
-      ->check(CLI::PositiveNumber);
+  p->add_option("--controller", plan_controller,
+                "policy (synthetic policy + buffer design) or mpc (ETA + QP, Ipopt)")
+      ->check(CLI::IsMember({"policy", "mpc"}));
+  p->add_option("--seconds", plan_seconds, "wall-clock seconds to run")->check(CLI::PositiveNumber);
 
   try {
     app.parse(argc, argv);
@@ -67,16 +66,18 @@ int RunBench(int argc, char** argv) {
     const model::SimBenchResult r = model::BenchSimulator(sim);
     std::printf("cell_updates_per_s=%.6g\n", r.cell_updates_per_s);
     std::printf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s);
-    std::printf("# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads: "
-                "%.3g cell updates/s (bare Godunov loop %.3g, ratio %.2f)\n",
-                sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.cell_updates_per_s,
-                r.bare_cell_updates_per_s, r.cell_updates_per_s / r.bare_cell_updates_per_s);
+    std::printf(
+        "# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads: "
+        "%.3g cell updates/s (bare Godunov loop %.3g, ratio %.2f)\n",
+        sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.cell_updates_per_s,
+        r.bare_cell_updates_per_s, r.cell_updates_per_s / r.bare_cell_updates_per_s);
     return 0;
   }
   if (e->parsed()) {
 #ifdef VSL_HAVE_ENV_BENCH
     io::Config cfg = io::Config::LoadFile(env_config, env_sets);
-    const double rate = envs::BenchEnvStepsPerSecond(cfg.root(), env_envs, env_seconds, env_threads);
+    const double rate =
+        envs::BenchEnvStepsPerSecond(cfg.root(), env_envs, env_seconds, env_threads);
     std::printf("env_steps_per_s=%.6g\n", rate);
     std::printf("# env: %s, %d envs, %u hw threads, threads=%d: %.3g env steps/s\n",
                 env_config.c_str(), env_envs, hw, env_threads, rate);
@@ -88,10 +89,11 @@ int RunBench(int argc, char** argv) {
   }
   if (p->parsed()) {
 #ifdef VSL_HAVE_PLANNER_BENCH
-    const planner::PlannerKind kind = planner::ParsePlannerKind(plan_kind, "--planner");
-    const planner::PlannerBenchResult r = planner::BenchPlanner(plan_config, plan_seconds, kind);
+    const control::TargetMode mode =
+        control::ParseController(plan_controller, "--controller").target_mode();
+    const planner::PlannerBenchResult r = planner::RunPlannerBench(plan_config, plan_seconds, mode);
     std::printf("plan_update_ms=%.6g\n", r.update_ms);
-    if (kind == planner::PlannerKind::kMpc) {
+    if (mode == control::TargetMode::kMpc) {
       std::printf("mpc_solve_ms_per_update=%.6g\n", r.mpc_solve_ms_per_update);
       std::printf("mpc_solves_per_update=%.6g\n", r.mpc_solves_per_update);
       std::printf("mpc_solve_ms_per_solve=%.6g\n", r.mpc_solve_ms_per_solve);

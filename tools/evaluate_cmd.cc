@@ -1,5 +1,5 @@
 // `vsl evaluate`: headless evaluation of a learned policy (--checkpoint or --policy) and of
-// the baselines (none | constant:<rho_b> | sweep) on an environment config. Prints one
+// the baselines (none | constant:<rho_b> | sweep | mpc) on an environment config. Prints one
 // machine-readable line per controller, writes E.h5 (per-episode fields + summary table)
 // and PNG figures: time-space heatmaps of speed and target speed per controller, and the
 // learning curve of the run directory when one is known.
@@ -19,10 +19,10 @@
 #include "agents/export.h"
 #include "envs/env_factory.h"
 #include "envs/evaluation.h"
+#include "src/control/controller.h"
 #include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/io/csv.h"
-#include "src/io/hdf5_io.h"
 #include "src/io/plot.h"
 #include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
@@ -34,36 +34,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Replaces characters HDF5 paths and file names should not carry ("constant:0.12").
-std::string Slug(const std::string& name) {
-  std::string s = name;
-  for (char& c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
-      c = '_';
-  return s;
-}
-
-void WriteEpisodeGroup(io::H5File& f, const std::string& group, const envs::EpisodeFields& e,
-                       const envs::EpisodeSummary& s) {
-  const size_t frames = e.t_s.size(), cells = e.x_m.size(), avs = e.av_ids.size();
-  f.WriteDataset1D(group + "/x", e.x_m, "m");
-  f.WriteDataset1D(group + "/t", e.t_s, "s");
-  f.WriteDataset2D(group + "/density", e.density, frames, cells, "veh/m");
-  f.WriteDataset2D(group + "/speed", e.speed, frames, cells, "m/s");
-  f.WriteDataset2D(group + "/target_speed", e.target_speed, frames, cells, "m/s");
-  f.WriteDataset2D(group + "/av/position", e.av_position, frames, avs, "m");
-  f.WriteDataset2D(group + "/av/speed", e.av_speed, frames, avs, "m/s");
-  f.WriteInt64Dataset1D(group + "/av/id", e.av_ids, "");
-  f.WriteDataset1D(group + "/counts/inflow", e.cum_inflow, "veh");
-  f.WriteDataset1D(group + "/counts/outflow", e.cum_outflow, "veh");
-  f.WriteDataset1D(group + "/counts/queue", e.queue, "veh");
-  f.WriteDataset1D(group + "/throughput", e.throughput_veh_per_h, "veh/h");
-  f.WriteDataset1D(group + "/rho_b", e.rho_b, "veh/m");
-  f.WriteDoubleAttr(group, "throughput_veh_per_h", s.throughput_veh_per_h);
-  f.WriteDoubleAttr(group, "mean_speed_mps", s.mean_speed_mps);
-  f.WriteDoubleAttr(group, "speed_std_mps", s.speed_std_mps);
-  f.WriteDoubleAttr(group, "travel_time_h", s.travel_time_h);
-}
+// The controller's name in file names ("constant:0.12" -> "constant_0.12").
+std::string Slug(const std::string& name) { return control::ControllerSpec{{}, 0.0, name}.tag(); }
 
 // Transposes (frames, cells) into PLplot's (x = time, y = space) layout.
 void Heatmap(const std::string& path, const std::string& title, const envs::EpisodeFields& e,
@@ -171,8 +143,7 @@ bool LearningCurve(const std::string& run_dir, const std::string& out_png) {
 }  // namespace
 
 int RunEvaluate(int argc, char** argv) {
-  CLI::App app{"Evaluate a policy and baselines headless on an environment config",
-               "vsl evaluate"};
+  CLI::App app{"Evaluate a policy and baselines headless on an environment config", "vsl evaluate"};
   std::string config_path, checkpoint, policy_path, out, figures_dir, run_dir;
   std::vector<std::string> sets, baselines;
   int episodes = 4, threads = 0, sweep_points = 0;
@@ -189,7 +160,8 @@ int RunEvaluate(int argc, char** argv) {
   app.add_option("--episodes", episodes, "episodes per controller")->check(CLI::Range(1, 4096));
   app.add_option("--seed", seed, "episode k uses seed + k (same for every controller)");
   app.add_option("--threads", threads, "0 = all cores")->check(CLI::NonNegativeNumber);
-  app.add_option("--sweep-points", sweep_points, "constants in a sweep (default eval.sweep_points)");
+  app.add_option("--sweep-points", sweep_points,
+                 "constants in a sweep (default eval.sweep_points)");
   app.add_option("--out", out, "output HDF5 file")->required();
   app.add_option("--figures", figures_dir, "directory for PNG figures (default: next to --out)");
   app.add_option("--run-dir", run_dir, "training run directory for the learning curve");
@@ -222,22 +194,21 @@ int RunEvaluate(int argc, char** argv) {
   cfg.IgnoreTables({"train", "agent", "output"});
   cfg.CheckAllKeysUsed();
 
-  // Controllers: baselines first, then the learned policy.
-  std::vector<envs::ControllerSpec> specs;
+  // Controllers (the registry, src/control/controller.h): baselines first, then the policy.
   const bool have_policy = !checkpoint.empty() || !policy_path.empty();
-  if (baselines.empty()) baselines = have_policy ? std::vector<std::string>{"none", "sweep"}
-                                                 : std::vector<std::string>{"none"};
-  for (const auto& b : baselines) {
-    specs.push_back(envs::ParseControllerSpec(b, "--baseline"));
+  if (baselines.empty())
+    baselines =
+        have_policy ? std::vector<std::string>{"none", "sweep"} : std::vector<std::string>{"none"};
+  std::vector<control::ControllerSpec> specs;
+  for (const control::ControllerSpec& c : control::ParseControllers(baselines, "--baseline")) {
+    if (c.needs_policy())
+      throw InputError("--baseline policy: the policy is given by --policy or --checkpoint");
     // The env clips actions to the bounds; a constant outside them would run as the bound
     // while its results carry the requested value, so it is refused instead.
-    const envs::ControllerSpec& c = specs.back();
-    const double lo = env_cfg.action.rho_b_min_veh_per_m, hi = env_cfg.action.rho_b_max_veh_per_m;
-    if (c.kind == envs::ControllerKind::kConstant && (c.rho_b < lo || c.rho_b > hi))
-      throw InputError("--baseline " + b + ": rho_b outside the action bounds [" +
-                       FormatValue(lo) + ", " + FormatValue(hi) +
-                       "] (action.rho_b_min_veh_per_m / action.rho_b_max_veh_per_m of " +
-                       config_path + ")");
+    control::CheckConstantInBounds(
+        c, env_cfg.action.rho_b_min_veh_per_m, env_cfg.action.rho_b_max_veh_per_m,
+        "action.rho_b_min_veh_per_m / action.rho_b_max_veh_per_m of " + config_path);
+    specs.push_back(c);
   }
 
   std::unique_ptr<planner::TorchPolicy> policy;
@@ -246,8 +217,9 @@ int RunEvaluate(int argc, char** argv) {
     // Evaluate exactly what would be deployed: export to TorchScript, load it back.
     const std::string ckpt = agents::ResolveCheckpointPath(checkpoint);
     if (run_dir.empty()) run_dir = fs::path(ckpt).parent_path().string();
-    const std::string tmp = (fs::temp_directory_path() /
-                             ("vsl_eval_policy_" + std::to_string(::getpid()) + ".pt")).string();
+    const std::string tmp =
+        (fs::temp_directory_path() / ("vsl_eval_policy_" + std::to_string(::getpid()) + ".pt"))
+            .string();
     agents::TorchScriptExporter().Export(agents::LoadExportInput(ckpt, "vsl evaluate"), tmp);
     try {
       policy = planner::TorchPolicy::Load(tmp);
@@ -321,32 +293,7 @@ int RunEvaluate(int argc, char** argv) {
     std::printf("\n");
   }
 
-  // HDF5: /<controller>/episode_<k>/..., /summary table, root attributes.
-  {
-    io::AtomicOutput guard(out);
-    io::H5File f = io::H5File::Create(guard.temp_path());
-    io::WriteRootAttributes(f, cfg.ToToml());
-    io::H5Table table;
-    table.columns = {"controller_index", "throughput_veh_per_h", "mean_speed_mps",
-                     "speed_std_mps", "travel_time_h", "queue_veh_h", "episode_return"};
-    std::string names;
-    for (size_t c = 0; c < results.size(); ++c) {
-      const auto& r = results[c];
-      const std::string g = "/" + Slug(r.controller);
-      f.CreateGroup(g);
-      f.WriteStringAttr(g, "controller", r.controller);
-      for (size_t k = 0; k < r.fields.size(); ++k)
-        WriteEpisodeGroup(f, g + "/episode_" + std::to_string(k), r.fields[k], r.episodes[k]);
-      table.rows.push_back({static_cast<double>(c), r.throughput_veh_per_h, r.mean_speed_mps,
-                            r.speed_std_mps, r.travel_time_h, r.queue_veh_h, r.episode_return});
-      names += (c ? "," : "") + r.controller;
-    }
-    f.WriteTable("/summary", table);
-    f.WriteStringAttr("/summary", "controllers", names);
-    if (!policy_source.empty()) f.WriteStringAttr("/", "policy", policy_source);
-    f.Close();
-    guard.Commit();
-  }
+  envs::WriteEvaluationH5(out, results, cfg.ToToml(), policy_source);
 
   if (!no_figures) {
     fs::path dir = figures_dir.empty() ? fs::path(out).parent_path() : fs::path(figures_dir);
@@ -367,8 +314,8 @@ int RunEvaluate(int argc, char** argv) {
         std::vector<double> tgt = e.target_speed;
         for (double& v : tgt)
           if (!std::isfinite(v)) v = vmax;  // no target: shown as the speed limit
-        Heatmap(base + "_target_speed.png", "target speed, " + r.controller + " (episode 0)",
-                e, tgt, vmax, false);
+        Heatmap(base + "_target_speed.png", "target speed, " + r.controller + " (episode 0)", e,
+                tgt, vmax, false);
         ++written;
       }
       ++written;

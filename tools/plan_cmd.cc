@@ -4,8 +4,11 @@
 //            [--out-profile P.h5|P.csv] [--set k=v]... [--now UNIX_TIME]
 //   vsl plan --policy P --watch DIR [--pings V.csv] --config F --out speed_planner.json
 //            [--poll-s S] [--max-plans N | --once] ...
-//   vsl plan --planner mpc --tse T.csv ... (or --watch DIR ...): the optimal (MPC)
-//            planner's target (src/planner/mpc_planner.h, config table [mpc]); no --policy.
+//   vsl plan --controller mpc --tse T.csv ... (or --watch DIR ...): the optimal (MPC)
+//            planner's target (src/control/mpc_planner.h, config table [mpc]); no --policy.
+//   vsl plan --controller constant:<rho_b> ...: the pipeline with a constant rho_b.
+// The plan is the control layer's (src/control/pipeline.h), the same code the RL env
+// trains on; src/planner only loads the policy and writes the files.
 //   --tse-predictor P.pt (one-shot only): the latest snapshot is replaced by the TSE
 //            predictor's forecast horizon_s ahead (src/planner/frontier_predictor.h
 //            PredictSnapshot) before fusion and design.
@@ -24,15 +27,15 @@
 #include <string>
 #include <vector>
 
+#include "src/control/controller.h"
+#include "src/control/pipeline.h"
 #include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/plan_output.h"
-#include "src/planner/planner_options.h"
 #include "src/planner/policy.h"
 #include "src/planner/service.h"
-#include "src/planner/speed_planner.h"
 #include "src/planner/tse_io.h"
 #include "tools/commands.h"
 
@@ -45,9 +48,10 @@ void PlanStopHandler(int) { g_stop = 1; }
 }  // namespace
 
 int RunPlan(int argc, char** argv) {
-  CLI::App app{"Runtime speed planner: INRIX-like TSE (+ vehicle pings) in, CIRCLES "
-               "speed_planner.json out",
-               "vsl plan"};
+  CLI::App app{
+      "Runtime speed planner: INRIX-like TSE (+ vehicle pings) in, CIRCLES "
+      "speed_planner.json out",
+      "vsl plan"};
   std::string policy_path, tse_path, pings_path, config_path, out_path, profile_path, watch_dir;
   std::vector<std::string> sets;
   std::optional<double> now_opt;
@@ -55,12 +59,11 @@ int RunPlan(int argc, char** argv) {
   long max_plans = 0;
   bool once = false;
   std::string demo_policy;
-  std::string planner_name = "rl";
-  app.add_option("--planner", planner_name,
-                 "rl: buffer design with the RL policy's rho_b (default); mpc: the optimal "
-                 "(ETA + QP) planner's target, no policy")
-      ->check(CLI::IsMember({"rl", "mpc"}));
-  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required with rl");
+  std::string controller_name = "policy";
+  app.add_option("--controller", controller_name,
+                 "policy: buffer design with the policy's rho_b (default); constant:<rho_b>: "
+                 "with a constant rho_b; mpc: the optimal (ETA + QP) planner's target");
+  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required with policy");
   auto* tse_opt = app.add_option("--tse", tse_path, "segment speeds time_s,position_m,speed_mps");
   app.add_option("--pings", pings_path,
                  "vehicle pings vehicle_id,time_s,position_m,lane,speed_mps (fusion)");
@@ -79,7 +82,8 @@ int RunPlan(int argc, char** argv) {
                  "horizon_s ahead before the design (paper, Prediction Module)");
   app.add_option("--tse-utc-offset-s", tse_utc_offset_s,
                  "local time - UTC (s) for the predictor's time-of-day input (default 0)");
-  auto* watch_opt = app.add_option("--watch", watch_dir, "service mode: re-plan on new TSE files in DIR");
+  auto* watch_opt =
+      app.add_option("--watch", watch_dir, "service mode: re-plan on new TSE files in DIR");
   app.add_option("--poll-s", poll_s, "service mode: poll interval (s)")
       ->check(CLI::Range(0.001, 3600.0));
   app.add_option("--max-plans", max_plans, "service mode: stop after N plans (0 = never)")
@@ -98,9 +102,14 @@ int RunPlan(int argc, char** argv) {
     planner::WriteSyntheticPolicy(demo_policy, off, 0.05, 0.3);
     return 0;
   }
-  const planner::PlannerKind kind = planner::ParsePlannerKind(planner_name, "--planner");
-  if (kind == planner::PlannerKind::kRl && policy_path.empty())
-    throw InputError("--policy is required (or --planner mpc)");
+  const control::ControllerSpec controller =
+      control::ParseController(controller_name, "--controller");
+  if (controller.kind == control::ControllerKind::kNone ||
+      controller.kind == control::ControllerKind::kSweep)
+    throw InputError("--controller " + controller_name +
+                     ": vsl plan plans with policy, constant:<rho_b> or mpc");
+  if (controller.needs_policy() && policy_path.empty())
+    throw InputError("--policy is required (or --controller mpc | constant:<rho_b>)");
   if (config_path.empty()) throw InputError("--config is required");
   if (out_path.empty()) throw InputError("--out is required");
   if (tse_path.empty() && watch_dir.empty())
@@ -110,7 +119,7 @@ int RunPlan(int argc, char** argv) {
   if (now_opt && !std::isfinite(*now_opt)) throw InputError("--now must be finite");
 
   io::Config cfg = io::Config::LoadFile(config_path, sets);
-  planner::PlannerOptions opts = planner::ParsePlannerOptions(cfg);
+  const control::ControlOptions opts = control::ParseControlOptions(cfg);
   cfg.CheckAllKeysUsed();
   io::CheckOutputPathWritable(out_path, "--out");
   if (!profile_path.empty()) {
@@ -125,18 +134,23 @@ int RunPlan(int argc, char** argv) {
     predictor = planner::LoadTsePredictor(tse_predictor);
     std::fprintf(stderr, "vsl plan: TSE predictor %s\n", predictor->Describe().c_str());
   }
-  std::shared_ptr<planner::TorchPolicy> policy;
-  if (kind == planner::PlannerKind::kRl) {
+  std::shared_ptr<control::BufferPolicy> policy;
+  if (controller.needs_policy()) {
     planner::TorchPolicy::SetThreads(1);
     policy = planner::TorchPolicy::Load(policy_path);
-  } else if (!policy_path.empty()) {
-    std::fprintf(stderr, "vsl plan: --policy is not used with --planner mpc\n");
+  } else if (controller.kind == control::ControllerKind::kConstant) {
+    policy = std::make_shared<control::ConstantPolicy>(controller.rho_b);
   }
-  planner::SpeedPlanner sp(opts, kind, policy);
+  if (!controller.needs_policy() && !policy_path.empty())
+    std::fprintf(stderr, "vsl plan: --policy is not used with --controller %s\n",
+                 controller.name.c_str());
+  if (policy) control::CheckPolicyCompatible(*policy, opts, policy->Describe());
+  control::ControlPipeline sp(opts, controller.target_mode(),
+                              policy ? policy->obs_positions_m() : std::vector<double>{});
   if (policy) {
     std::fprintf(stderr, "vsl plan: policy %s\n", policy->Describe().c_str());
   } else {
-    const planner::MpcOptions& m = opts.mpc;
+    const control::MpcOptions& m = opts.mpc;
     std::fprintf(stderr,
                  "vsl plan: planner mpc (Ipopt QP): d_max %g m, speeds [%g, %g] m/s, horizon "
                  "%g m, time step %g s\n",
@@ -159,7 +173,7 @@ int RunPlan(int argc, char** argv) {
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
-    planner::RunPlannerService(sp, so, &g_stop, stderr);
+    planner::RunPlannerService(sp, policy.get(), so, &g_stop, stderr);
     return 0;
   }
 
@@ -170,7 +184,7 @@ int RunPlan(int argc, char** argv) {
   std::vector<planner::Ping> pings;
   if (!pings_path.empty()) pings = planner::ReadPingsCsv(pings_path, opts);
   const double now = now_opt ? *now_opt : planner::UnixNow();
-  planner::CheckFresh(tse.snapshots.back(), now, opts);
+  control::CheckFresh(tse.snapshots.back(), now, opts.max_snapshot_age_s);
   // Prediction before the design: the latest snapshot becomes its forecast; the earlier ones
   // stay as measured for the bottleneck tracker's history.
   if (predictor)
@@ -178,7 +192,7 @@ int RunPlan(int argc, char** argv) {
                                                     "--tse-predictor " + tse_predictor);
   for (std::size_t i = 0; i + 1 < tse.snapshots.size(); ++i) sp.AddHistory(tse.snapshots[i]);
   const auto t0 = std::chrono::steady_clock::now();
-  const planner::Plan plan = sp.Update(tse.snapshots.back(), pings, now);
+  const control::Plan plan = sp.Update(tse.snapshots.back(), pings, now, policy.get());
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   planner::WritePlanOutputs(plan, out_path, profile_path, cfg.ToToml());
@@ -199,16 +213,19 @@ int RunPlan(int argc, char** argv) {
                      l.mpc->message.c_str(), l.mpc->solve_ms);
       continue;
     }
-    if (l.bottleneck.standing_bottleneck_m)
+    for (const control::Site& site : l.sites)
       std::fprintf(stderr,
-                   "vsl plan: lane %d: standing bottleneck at %.1f m, rho_b %.4g veh/m, "
+                   "vsl plan: lane %d: %s bottleneck at %.1f m, rho_b %.4g veh/m, "
                    "%s, buffer [%.1f, %.1f] m, deceleration from %.1f m\n",
-                   l.lane_num, *l.bottleneck.standing_bottleneck_m, l.rho_b_veh_per_m,
-                   design::DesignStatusName(l.design.status), l.design.buffer_start_m,
-                   l.design.x_bn_m, l.design.decel_start_m);
+                   l.lane_num, site.known ? "known" : "standing", site.x_m, site.rho_b_veh_per_m,
+                   design::DesignStatusName(site.design.status), site.design.buffer_start_m,
+                   site.design.x_bn_m, site.design.decel_start_m);
   }
-  std::fprintf(stderr, "vsl plan: wrote %s (%zu snapshots, %zu lanes x %zu points) latency_ms=%.3f\n",
-               out_path.c_str(), tse.snapshots.size(), plan.lanes.size(), plan.grid_x.size(), ms);
+  std::fprintf(stderr,
+               "vsl plan: wrote %s (%zu snapshots, %zu lanes x %zu points) policy_queries=%zu "
+               "latency_ms=%.3f\n",
+               out_path.c_str(), tse.snapshots.size(), plan.lanes.size(), plan.grid_x.size(),
+               plan.policy_queries, ms);
   return 0;
 }
 

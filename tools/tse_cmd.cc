@@ -12,7 +12,6 @@
 //       on held-out days: persistence, constant velocity and the predictor.
 // Exit codes: 0 ok, 2 bad input (file and field named), 1 runtime failure.
 #include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -99,10 +98,10 @@ int Dataset(const std::string& config_path, const std::vector<std::string>& sets
   base.segment_length_m = env.observation.segment_length_m;
   base.space_mean = env.observation.segment_speed == envs::SegmentSpeed::kSpaceMean;
   base.day_start_s = env.observation.day_start_s;
-  base.frontier = env.buffer.frontier;
+  base.frontier = env.pipeline.bottleneck;
   const auto t0 = std::chrono::steady_clock::now();
-  const std::string text = "# " + config_path + "\n" + tc.text + "\n# " + tc.env_config + "\n" +
-                           env_cfg.ToToml();
+  const std::string text =
+      "# " + config_path + "\n" + tc.text + "\n# " + tc.env_config + "\n" + env_cfg.ToToml();
   // Environment days: the controller is a constant rho_b per day or the exported policy.
   std::unique_ptr<planner::TorchPolicy> policy;
   if (tc.data.env_days_fraction > 0.0 && tc.data.env_controller == "policy") {
@@ -134,10 +133,11 @@ int Dataset(const std::string& config_path, const std::vector<std::string>& sets
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   int64_t pos = 0;
   for (uint8_t f : ds.frontier) pos += f;
-  std::printf("vsl tse dataset: wrote %s: %d days, %zu samples, %zu segments, %lld frontier "
-              "labels (%.2f per sample), %.1f s\n",
-              out.c_str(), days, ds.samples(), ds.segments(), static_cast<long long>(pos),
-              ds.samples() ? static_cast<double>(pos) / ds.samples() : 0.0, s);
+  std::printf(
+      "vsl tse dataset: wrote %s: %d days, %zu samples, %zu segments, %lld frontier "
+      "labels (%.2f per sample), %.1f s\n",
+      out.c_str(), days, ds.samples(), ds.segments(), static_cast<long long>(pos),
+      ds.samples() ? static_cast<double>(pos) / ds.samples() : 0.0, s);
   return 0;
 }
 
@@ -166,9 +166,10 @@ int Eval(const std::string& data, const std::string& predictor, const std::strin
 }  // namespace
 
 int RunTse(int argc, char** argv) {
-  CLI::App app{"TSE prediction: forecast the congestion frontiers horizon_s ahead (dataset, "
-               "train, export, eval)",
-               "vsl tse"};
+  CLI::App app{
+      "TSE prediction: forecast the congestion frontiers horizon_s ahead (dataset, "
+      "train, export, eval)",
+      "vsl tse"};
   app.require_subcommand(1);
   std::string config_path, out, data, resume, checkpoint, predictor;
   std::vector<std::string> sets, env_sets;

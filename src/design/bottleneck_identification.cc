@@ -9,11 +9,9 @@
 namespace vsl::design {
 namespace {
 
-template <typename T>
-[[noreturn]] void Bad(const std::string& prefix, const char* field, T value, const char* rule) {
-  std::ostringstream os;
-  os << prefix << "." << field << " must be " << rule << ", got " << value;
-  throw InputError(os.str());
+[[noreturn]] void Bad(const std::string& prefix, const char* field, double value,
+                      const char* rule) {
+  FailOption(prefix, field, value, rule);
 }
 
 void CheckTimes(const std::vector<FrontierSnapshot>& history) {
@@ -230,6 +228,17 @@ const BottleneckReport& BottleneckTracker::Update(double time_s, const double* x
 const BottleneckReport& BottleneckTracker::Update(double time_s, const SpeedProfile& speed) {
   if (speed.empty()) throw InputError("bottleneck tracker: empty profile");
   return Update(time_s, speed.x().data(), speed.v().data(), speed.size());
+}
+
+void BottleneckTracker::Restore(std::vector<FrontierSnapshot> history, std::size_t updates) {
+  const std::size_t k_max = static_cast<std::size_t>(opts_.persistence_updates);
+  if (history.size() > k_max || history.size() > updates)
+    throw InputError("bottleneck tracker: a restored history holds " +
+                     std::to_string(history.size()) + " updates, more than K = " +
+                     std::to_string(k_max) + " or the update count " + std::to_string(updates));
+  report_ = ClassifyFrontiers(opts_, history);  // also checks the times
+  history_ = std::move(history);
+  updates_ = updates;
 }
 
 void BottleneckTracker::Reset() {

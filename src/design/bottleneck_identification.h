@@ -117,6 +117,10 @@ class BottleneckTracker {
   const BottleneckReport& report() const { return report_; }
   std::size_t updates() const { return updates_; }
   void Reset();
+  // The kept history (last K updates, oldest first), and a tracker put back into the state
+  // that history describes (its report recomputed): the RL env saves and restores it.
+  const std::vector<FrontierSnapshot>& history() const { return history_; }
+  void Restore(std::vector<FrontierSnapshot> history, std::size_t updates);
 
  private:
   FrontierOptions opts_;

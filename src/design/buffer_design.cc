@@ -12,11 +12,9 @@
 namespace vsl::design {
 namespace {
 
-template <typename T>
-[[noreturn]] void Bad(const std::string& prefix, const char* field, T value, const char* rule) {
-  std::ostringstream os;
-  os << prefix << "." << field << " must be " << rule << ", got " << value;
-  throw InputError(os.str());
+[[noreturn]] void Bad(const std::string& prefix, const char* field, double value,
+                      const char* rule) {
+  FailOption(prefix, field, value, rule);
 }
 
 // Linear interpolation of y on the grid, constant extrapolation (as SpeedProfile).
@@ -52,7 +50,7 @@ double Bisect(F f, double a, double b, double tol) {
 }  // namespace
 
 void DesignOptions::Validate(const std::string& prefix) const {
-  fd.Validate(prefix + ".fd");
+  fd.Validate("fd");  // the [fd] table of the density estimate
   auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
   if (!pos(queue_density_veh_per_m) || !(queue_density_veh_per_m < fd.rho_max_veh_per_m))
     Bad(prefix, "queue_density_veh_per_m", queue_density_veh_per_m,
@@ -316,15 +314,14 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
     const double rho_m = FreeDensityAtFlow(opts.fd, q_t);
     const double l_max = std::min(opts.max_buffer_length_m, xb - grid_x[0]);
     s.meter_target_veh_per_s = q_t;
-    s.excess_veh = ExcessMass(grid_x, density, n, xb, std::min(opts.lookahead_m, xb - grid_x[0]),
-                              rho_m);
+    s.excess_veh =
+        ExcessMass(grid_x, density, n, xb, std::min(opts.lookahead_m, xb - grid_x[0]), rho_m);
     if (!(s.excess_veh >= opts.min_excess_veh) || !(l_max > 0.0)) {
       s.status = DesignStatus::kNoExcess;
       return s;
     }
     const double w_release = MeterSpeed(opts.fd, opts.alpha, q_t).value_or(0.0);
-    s.buffer_speed_mps =
-        std::max({opts.fd.Speed(rho_b), w_release, opts.min_target_speed_mps});
+    s.buffer_speed_mps = std::max({opts.fd.Speed(rho_b), w_release, opts.min_target_speed_mps});
     s.meter_flow_veh_per_s = MeterFlow(opts.fd, opts.alpha, s.buffer_speed_mps);
     const double rho_s = opts.fd.Density(s.buffer_speed_mps);
     const double storage = rho_s > rho_m ? s.excess_veh / (rho_s - rho_m) : l_max;

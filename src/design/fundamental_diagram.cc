@@ -38,16 +38,10 @@ void CheckSamples(const std::vector<double>& density, const std::vector<double>&
 }  // namespace
 
 void GreenshieldsFd::Validate(const std::string& prefix) const {
-  if (!(std::isfinite(gamma_mps) && gamma_mps > 0.0)) {
-    std::ostringstream os;
-    os << prefix << ".gamma_mps must be finite and > 0, got " << gamma_mps;
-    Fail(os.str());
-  }
-  if (!(std::isfinite(rho_max_veh_per_m) && rho_max_veh_per_m > 0.0)) {
-    std::ostringstream os;
-    os << prefix << ".rho_max_veh_per_m must be finite and > 0, got " << rho_max_veh_per_m;
-    Fail(os.str());
-  }
+  if (!(std::isfinite(gamma_mps) && gamma_mps > 0.0))
+    FailOption(prefix, "gamma_mps", gamma_mps, "finite and > 0");
+  if (!(std::isfinite(rho_max_veh_per_m) && rho_max_veh_per_m > 0.0))
+    FailOption(prefix, "rho_max_veh_per_m", rho_max_veh_per_m, "finite and > 0");
 }
 
 double GreenshieldsFd::Speed(double rho) const {

@@ -82,16 +82,10 @@ KernelType ParseKernel(const std::string& name, const std::string& key) {
 }
 
 void KernelOptions::Validate(const std::string& prefix) const {
-  if (!(std::isfinite(window_m) && window_m > 0.0)) {
-    std::ostringstream os;
-    os << prefix << ".window_m must be finite and > 0, got " << window_m;
-    throw InputError(os.str());
-  }
-  if (kernel == KernelType::kGaussian && !(std::isfinite(sigma_m) && sigma_m > 0.0)) {
-    std::ostringstream os;
-    os << prefix << ".sigma_m must be finite and > 0 for the gaussian kernel, got " << sigma_m;
-    throw InputError(os.str());
-  }
+  if (!(std::isfinite(window_m) && window_m > 0.0))
+    FailOption(prefix, "window_m", window_m, "finite and > 0");
+  if (kernel == KernelType::kGaussian && !(std::isfinite(sigma_m) && sigma_m > 0.0))
+    FailOption(prefix, "sigma_m", sigma_m, "finite and > 0 for the gaussian kernel");
 }
 
 double SmoothSpeedAt(const KernelOptions& opts, const SpeedProfile& p, double xa) {

@@ -1,5 +1,7 @@
 #include "src/io/config.h"
 
+#include <toml++/toml.h>
+
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -7,7 +9,6 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "src/model/input_error.h"
 
@@ -25,13 +26,20 @@ std::string LineOf(const toml::node& n) {
 
 std::string TypeName(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "table";
-    case toml::node_type::array: return "array";
-    case toml::node_type::string: return "string";
-    case toml::node_type::integer: return "integer";
-    case toml::node_type::floating_point: return "float";
-    case toml::node_type::boolean: return "boolean";
-    default: return "date/time";
+    case toml::node_type::table:
+      return "table";
+    case toml::node_type::array:
+      return "array";
+    case toml::node_type::string:
+      return "string";
+    case toml::node_type::integer:
+      return "integer";
+    case toml::node_type::floating_point:
+      return "float";
+    case toml::node_type::boolean:
+      return "boolean";
+    default:
+      return "date/time";
   }
 }
 
@@ -129,8 +137,7 @@ Config Config::FromString(const std::string& text, const std::string& source_nam
         n = t->get(parts[i]);
         c.overridden_.insert(prefix);
       }
-      if (!n->is_table())
-        throw InputError("--set '" + ov + "': '" + parts[i] + "' is not a table");
+      if (!n->is_table()) throw InputError("--set '" + ov + "': '" + parts[i] + "' is not a table");
       t = n->as_table();
     }
     // The value is parsed as TOML so numbers, booleans and arrays keep their type; a bare
@@ -160,8 +167,8 @@ void Config::CheckAllKeysUsed() const {
   std::function<void(const toml::table&, const std::string&)> walk =
       [&](const toml::table& t, const std::string& prefix) {
         for (const auto& [k, v] : t) {
-          const std::string path = prefix.empty() ? std::string(k.str())
-                                                  : prefix + "." + std::string(k.str());
+          const std::string path =
+              prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
           if (prefix.empty() && ignored_.count(path)) continue;
           if (!used_.count(path)) {
             std::string where = overridden_.count(path) ? "--set" : source_;
@@ -184,6 +191,38 @@ std::string Config::ToToml() const {
   std::ostringstream os;
   os << toml::toml_formatter(impl_->table);
   return os.str();
+}
+
+std::string Config::WhereKey(const std::string& dotted) const {
+  if (IsOverride(dotted)) return "--set";
+  // Walk "a.b[2].c": tables, and entries of arrays of tables; remember the deepest line.
+  std::string line;
+  const toml::node* n = &impl_->table;
+  std::string part;
+  std::stringstream ss(dotted);
+  while (n != nullptr && std::getline(ss, part, '.')) {
+    const toml::table* t = n->as_table();
+    if (t == nullptr) break;
+    std::size_t index = 0;
+    bool indexed = false;
+    const std::size_t lb = part.find('[');
+    if (lb != std::string::npos && part.back() == ']') {
+      index = static_cast<std::size_t>(std::strtoull(part.c_str() + lb + 1, nullptr, 10));
+      indexed = true;
+      part = part.substr(0, lb);
+    }
+    n = t->get(part);
+    if (n != nullptr && indexed) {
+      const toml::array* a = n->as_array();
+      n = a != nullptr && index < a->size() ? a->get(index) : nullptr;
+    }
+    if (n != nullptr && !LineOf(*n).empty()) line = LineOf(*n);
+  }
+  return line.empty() ? source_ : source_ + ":" + line;
+}
+
+void Config::FailKey(const std::string& dotted, const std::string& message) const {
+  throw InputError(WhereKey(dotted) + ": key '" + dotted + "': " + message);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -211,9 +250,14 @@ void ConfigTable::Fail(const std::string& key, const std::string& message) const
   throw InputError(Where(key) + ": key '" + Path(key) + "': " + message);
 }
 
-bool ConfigTable::Has(const std::string& key) const {
-  return AsTable(table_)->get(key) != nullptr;
+int ConfigTable::GetInt32(const std::string& key, int def) const {
+  const int64_t v = GetInt(key, def);
+  if (v < -1000000000 || v > 1000000000)
+    Fail(key, "value " + std::to_string(v) + " out of range [-1e9, 1e9]");
+  return static_cast<int>(v);
 }
+
+bool ConfigTable::Has(const std::string& key) const { return AsTable(table_)->get(key) != nullptr; }
 
 const void* ConfigTable::Node(const std::string& key) const {
   const toml::node* n = AsTable(table_)->get(key);

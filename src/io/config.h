@@ -26,6 +26,8 @@ class ConfigTable {
   double GetDouble(const std::string& key, double def) const;
   int64_t GetInt(const std::string& key) const;
   int64_t GetInt(const std::string& key, int64_t def) const;
+  // An integer that fits an int (|v| <= 1e9); an error naming the key otherwise.
+  int GetInt32(const std::string& key, int def) const;
   bool GetBool(const std::string& key) const;
   bool GetBool(const std::string& key, bool def) const;
   std::string GetString(const std::string& key) const;
@@ -41,8 +43,9 @@ class ConfigTable {
   double CheckRangeOpen(const std::string& key, double value, double lo, double hi) const;
   // Throws InputError "<where>: key '<path>.<key>': <message>".
   [[noreturn]] void Fail(const std::string& key, const std::string& message) const;
-  std::string Path(const std::string& key) const;  // dotted path of key
-  std::string Where(const std::string& key) const; // "file:line" (or "--set" / file)
+  std::string Path(const std::string& key) const;   // dotted path of key
+  std::string Where(const std::string& key) const;  // "file:line" (or "--set" / file)
+  const Config& config() const { return *config_; }
 
  private:
   friend class Config;
@@ -81,6 +84,11 @@ class Config {
   const std::string& source_name() const { return source_; }
   // Keys given via --set, recorded so errors can say so.
   bool IsOverride(const std::string& dotted) const { return overridden_.count(dotted) > 0; }
+  // "file:line" of a dotted key ("buffer.decel_mps2", "road.zone[1].end_m"): the line of the
+  // key, else of the deepest table on its path that exists; "--set" for an override.
+  std::string WhereKey(const std::string& dotted) const;
+  // Throws InputError "<where>: key '<dotted>': <message>" (the ConfigTable::Fail format).
+  [[noreturn]] void FailKey(const std::string& dotted, const std::string& message) const;
 
  private:
   friend class ConfigTable;
@@ -93,6 +101,28 @@ class Config {
   mutable std::set<std::string> used_;
   mutable std::set<std::string> ignored_;
 };
+
+// The one way a validation error gains its place in the file: runs f() and re-throws a
+// vsl::KeyError it throws as InputError "<file>:<line>: key '<key>': <message>"
+// (Config::FailKey). Other exceptions pass through unchanged. Parse functions call it
+// around the Validate() of the options they built.
+template <typename F>
+decltype(auto) WithKeyLocations(const Config& config, F&& f);
+
+}  // namespace vsl::io
+
+#include "src/model/input_error.h"
+
+namespace vsl::io {
+
+template <typename F>
+decltype(auto) WithKeyLocations(const Config& config, F&& f) {
+  try {
+    return f();
+  } catch (const KeyError& e) {
+    config.FailKey(e.key(), e.message());
+  }
+}
 
 }  // namespace vsl::io
 

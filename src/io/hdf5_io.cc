@@ -175,7 +175,8 @@ H5File H5File::Create(const std::string& path) {
     // the file segfaults in H5F__close (seen with `ulimit -f`), so it never writes itself.
     // Fail early, as the disk-backed file did, when path cannot be created at all.
     std::FILE* probe = std::fopen(path.c_str(), "wb");
-    if (probe == nullptr) throw std::runtime_error("cannot create: " + std::string(std::strerror(errno)));
+    if (probe == nullptr)
+      throw std::runtime_error("cannot create: " + std::string(std::strerror(errno)));
     std::fclose(probe);
     H5::FileAccPropList fapl;
     fapl.setCore(1 << 20, false);
@@ -215,8 +216,7 @@ void H5File::Close() {
   // The checked write: a full disk is a clear error, and the caller's AtomicOutput removes
   // the temporary it was writing.
   std::FILE* f = std::fopen(path_.c_str(), "wb");
-  if (f == nullptr)
-    throw std::runtime_error(path_ + ": cannot create: " + std::strerror(errno));
+  if (f == nullptr) throw std::runtime_error(path_ + ": cannot create: " + std::strerror(errno));
   const size_t written = image.empty() ? 0 : std::fwrite(image.data(), 1, image.size(), f);
   const int err = written == image.size() ? 0 : errno;
   const bool flushed = std::fflush(f) == 0;
@@ -224,7 +224,9 @@ void H5File::Close() {
   const bool closed = std::fclose(f) == 0;
   if (written != image.size() || !flushed || !closed)
     throw std::runtime_error(path_ + ": write failed: " +
-                             std::strerror(err ? err : flush_err ? flush_err : errno));
+                             std::strerror(err         ? err
+                                           : flush_err ? flush_err
+                                                       : errno));
 }
 
 void H5File::CreateGroup(const std::string& path) {
@@ -264,6 +266,54 @@ void H5File::WriteInt64Dataset1D(const std::string& path, const std::vector<int6
   Guard(path_, path, [&] {
     im.WriteNumeric(Normalize(path), data.data(), {data.size()}, H5::PredType::STD_I64LE,
                     H5::PredType::NATIVE_INT64, unit);
+  });
+}
+
+namespace {
+template <typename T>
+void CheckDims(const std::string& file, const std::string& path, const std::vector<T>& data,
+               const std::vector<size_t>& dims, std::vector<hsize_t>* out) {
+  size_t n = 1;
+  for (size_t d : dims) {
+    n *= d;
+    out->push_back(static_cast<hsize_t>(d));
+  }
+  if (n != data.size())
+    throw std::invalid_argument(file + ": " + path + ": data size " + std::to_string(data.size()) +
+                                " does not match the shape (" + std::to_string(n) + " values)");
+}
+}  // namespace
+
+void H5File::WriteFloat32Dataset(const std::string& path, const std::vector<float>& data,
+                                 const std::vector<size_t>& dims, const std::string& unit) {
+  std::vector<hsize_t> d;
+  CheckDims(path_, path, data, dims, &d);
+  Impl& im = impl();
+  Guard(path_, path, [&] {
+    im.WriteNumeric(Normalize(path), data.data(), d, H5::PredType::IEEE_F32LE,
+                    H5::PredType::NATIVE_FLOAT, unit);
+  });
+}
+
+void H5File::WriteUint8Dataset(const std::string& path, const std::vector<uint8_t>& data,
+                               const std::vector<size_t>& dims, const std::string& unit) {
+  std::vector<hsize_t> d;
+  CheckDims(path_, path, data, dims, &d);
+  Impl& im = impl();
+  Guard(path_, path, [&] {
+    im.WriteNumeric(Normalize(path), data.data(), d, H5::PredType::STD_U8LE,
+                    H5::PredType::NATIVE_UINT8, unit);
+  });
+}
+
+void H5File::WriteInt32Dataset(const std::string& path, const std::vector<int32_t>& data,
+                               const std::vector<size_t>& dims, const std::string& unit) {
+  std::vector<hsize_t> d;
+  CheckDims(path_, path, data, dims, &d);
+  Impl& im = impl();
+  Guard(path_, path, [&] {
+    im.WriteNumeric(Normalize(path), data.data(), d, H5::PredType::STD_I32LE,
+                    H5::PredType::NATIVE_INT32, unit);
   });
 }
 
@@ -309,6 +359,16 @@ void H5File::WriteDoubleAttr(const std::string& object_path, const std::string& 
   Guard(path_, object_path + "@" + name, [&] {
     im.WithObject(Normalize(object_path), [&](H5::H5Object& obj) {
       im.NewAttr(obj, name, H5::PredType::IEEE_F64LE).write(H5::PredType::NATIVE_DOUBLE, &value);
+    });
+  });
+}
+
+void H5File::WriteInt64Attr(const std::string& object_path, const std::string& name,
+                            int64_t value) {
+  Impl& im = impl();
+  Guard(path_, object_path + "@" + name, [&] {
+    im.WithObject(Normalize(object_path), [&](H5::H5Object& obj) {
+      im.NewAttr(obj, name, H5::PredType::STD_I64LE).write(H5::PredType::NATIVE_INT64, &value);
     });
   });
 }

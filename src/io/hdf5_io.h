@@ -54,12 +54,21 @@ class H5File {
   void WriteInt64Dataset1D(const std::string& path, const std::vector<int64_t>& data,
                            const std::string& unit);
   void WriteTable(const std::string& path, const H5Table& table);
+  // N-dimensional row-major datasets in compact file types (float32, uint8, int32), for
+  // large data such as the TSE datasets; product(dims) must equal data.size().
+  void WriteFloat32Dataset(const std::string& path, const std::vector<float>& data,
+                           const std::vector<size_t>& dims, const std::string& unit);
+  void WriteUint8Dataset(const std::string& path, const std::vector<uint8_t>& data,
+                         const std::vector<size_t>& dims, const std::string& unit);
+  void WriteInt32Dataset(const std::string& path, const std::vector<int32_t>& data,
+                         const std::vector<size_t>& dims, const std::string& unit);
 
   // Attributes on an existing object ("/" = root). Strings are variable length, so long
   // texts (the effective config) fit.
   void WriteStringAttr(const std::string& object_path, const std::string& name,
                        const std::string& value);
   void WriteDoubleAttr(const std::string& object_path, const std::string& name, double value);
+  void WriteInt64Attr(const std::string& object_path, const std::string& name, int64_t value);
 
   H5Dataset ReadDataset(const std::string& path) const;  // numeric data converted to double
   H5Table ReadTable(const std::string& path) const;

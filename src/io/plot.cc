@@ -9,20 +9,26 @@
 #include <limits>
 #include <stdexcept>
 
+#include "src/io/atomic_file.h"
 #include "src/model/input_error.h"
 
 namespace vsl::io {
 namespace {
 
-std::string TempPath(const std::string& path) {
-  return path + ".tmp." + std::to_string(::getpid()) + ".png";
-}
-
-void Publish(const std::string& tmp, const std::string& path) {
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot write figure " + path);
-  }
+// A colour bar right of the viewport: the cmap1 gradient from vmin to vmax, labelled.
+void ColourBar(const std::string& label, double vmin, double vmax) {
+  PLFLT cw, ch;
+  PLINT label_opts[] = {PL_COLORBAR_LABEL_RIGHT};
+  const char* labels[] = {label.c_str()};
+  const char* axis_opts[] = {"bcvtm"};
+  PLFLT ticks[] = {0.0};
+  PLINT sub_ticks[] = {0};
+  PLINT n_values[] = {2};
+  PLFLT v0[] = {vmin, vmax};
+  const PLFLT* vals[] = {v0};
+  plcolorbar(&cw, &ch, PL_COLORBAR_GRADIENT | PL_COLORBAR_LABEL_RIGHT,
+             PL_POSITION_RIGHT | PL_POSITION_VIEWPORT, 0.02, 0.0, 0.03, 0.8, 0, 1, 0, 0.0, 0.0, 0,
+             0.0, 1, label_opts, labels, 1, axis_opts, ticks, sub_ticks, n_values, vals);
 }
 
 // Opens a pngcairo page with a white background and black colour 1.
@@ -69,8 +75,8 @@ void WriteHeatmapPng(const std::string& path, const HeatmapOptions& opt,
   std::vector<const PLFLT*> rows(nx);
   for (int i = 0; i < nx; ++i) rows[i] = &buf[static_cast<size_t>(i) * ny];
 
-  const std::string tmp = TempPath(path);
-  BeginPage(tmp, opt.width_px, opt.height_px);
+  AtomicOutput out(path);
+  BeginPage(out.temp_path(), opt.width_px, opt.height_px);
   SpeedColourMap();
   plcol0(1);
   plvpor(0.1, 0.86, 0.12, 0.9);
@@ -99,21 +105,9 @@ void WriteHeatmapPng(const std::string& path, const HeatmapOptions& opt,
   plbox("bcnst", 0, 0, "bcnstv", 0, 0);
   pllab(opt.x_label.c_str(), opt.y_label.c_str(), opt.title.c_str());
 
-  PLFLT cw, ch;
-  PLINT label_opts[] = {PL_COLORBAR_LABEL_RIGHT};
-  const char* labels[] = {opt.unit_label.c_str()};
-  const char* axis_opts[] = {"bcvtm"};
-  PLFLT ticks[] = {0.0};
-  PLINT sub_ticks[] = {0};
-  PLINT n_values[] = {2};
-  PLFLT v0[] = {opt.value_min, opt.value_max};
-  const PLFLT* vals[] = {v0};
-  plcolorbar(&cw, &ch, PL_COLORBAR_GRADIENT | PL_COLORBAR_LABEL_RIGHT,
-             PL_POSITION_RIGHT | PL_POSITION_VIEWPORT, 0.02, 0.0, 0.03, 0.8, 0, 1, 0, 0.0,
-             0.0, 0, 0.0, 1, label_opts, labels, 1, axis_opts, ticks, sub_ticks, n_values,
-             vals);
+  ColourBar(opt.unit_label, opt.value_min, opt.value_max);
   plend();
-  Publish(tmp, path);
+  out.Commit();
 }
 
 void WriteLinePlotPng(const std::string& path, const LinePlotOptions& opt,
@@ -137,10 +131,10 @@ void WriteLinePlotPng(const std::string& path, const LinePlotOptions& opt,
   if (!(xmax > xmin)) xmax = xmin + 1;
   if (!(ymax > ymin)) ymax = ymin + 1;
   const double pad = 0.05 * (ymax - ymin);
-  const std::string tmp = TempPath(path);
-  BeginPage(tmp, opt.width_px, opt.height_px);
+  AtomicOutput out(path);
+  BeginPage(out.temp_path(), opt.width_px, opt.height_px);
   // Distinct colours for up to 6 series (PLplot cmap0 indices set here).
-  const int rgb[6][3] = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44},
+  const int rgb[6][3] = {{31, 119, 180}, {214, 39, 40},   {44, 160, 44},
                          {255, 127, 14}, {148, 103, 189}, {23, 190, 207}};
   for (int i = 0; i < 6; ++i) plscol0(2 + i, rgb[i][0], rgb[i][1], rgb[i][2]);
   plcol0(1);
@@ -164,7 +158,7 @@ void WriteLinePlotPng(const std::string& path, const LinePlotOptions& opt,
   }
   plwidth(1.0);
   plend();
-  Publish(tmp, path);
+  out.Commit();
 }
 
 void ScatterOptions::Validate() const {
@@ -196,8 +190,8 @@ void WriteScatterPng(const std::string& path, const ScatterOptions& opt,
   ymin = std::min(0.0, ymin);
   if (!(xmax > xmin)) xmax = xmin + 1.0;
   if (!(ymax > ymin)) ymax = ymin + 1.0;
-  const std::string tmp = TempPath(path);
-  BeginPage(tmp, opt.width_px, opt.height_px);
+  AtomicOutput out(path);
+  BeginPage(out.temp_path(), opt.width_px, opt.height_px);
   SpeedColourMap();
   plcol0(1);
   plvpor(0.1, 0.86, 0.12, 0.9);
@@ -213,21 +207,9 @@ void WriteScatterPng(const std::string& path, const ScatterOptions& opt,
     plpoin(1, &px, &py, 17);
   }
   plcol0(1);
-  PLFLT cw, ch;
-  PLINT label_opts[] = {PL_COLORBAR_LABEL_RIGHT};
-  const char* labels[] = {opt.colour_label.c_str()};
-  const char* axis_opts[] = {"bcvtm"};
-  PLFLT ticks[] = {0.0};
-  PLINT sub_ticks[] = {0};
-  PLINT n_values[] = {2};
-  PLFLT v0[] = {opt.colour_min, opt.colour_max};
-  const PLFLT* vals[] = {v0};
-  plcolorbar(&cw, &ch, PL_COLORBAR_GRADIENT | PL_COLORBAR_LABEL_RIGHT,
-             PL_POSITION_RIGHT | PL_POSITION_VIEWPORT, 0.02, 0.0, 0.03, 0.8, 0, 1, 0, 0.0,
-             0.0, 0, 0.0, 1, label_opts, labels, 1, axis_opts, ticks, sub_ticks, n_values,
-             vals);
+  ColourBar(opt.colour_label, opt.colour_min, opt.colour_max);
   plend();
-  Publish(tmp, path);
+  out.Commit();
 }
 
 }  // namespace vsl::io

@@ -24,7 +24,8 @@ void GetInterval(const ConfigTable& t, double length_m, double& start, double& e
   start = t.CheckRange("start_m", t.GetDouble("start_m"), 0.0, length_m);
   end = t.CheckRange("end_m", t.GetDouble("end_m"), 0.0, length_m);
   if (!(start < end))
-    t.Fail("end_m", "value " + FormatValue(end) + " must be greater than start_m = " + FormatValue(start));
+    t.Fail("end_m",
+           "value " + FormatValue(end) + " must be greater than start_m = " + FormatValue(start));
 }
 
 }  // namespace
@@ -148,7 +149,8 @@ std::vector<model::AvState> ParseAvs(const ConfigTable& root, const model::RoadS
     model::AvState av;
     const double y = a.GetDouble("position_m");
     if (!(y >= 0.0 && y < spec.length_m))
-      a.Fail("position_m", "value " + FormatValue(y) + " outside the road [0, " + FormatValue(spec.length_m) + ")");
+      a.Fail("position_m", "value " + FormatValue(y) + " outside the road [0, " +
+                               FormatValue(spec.length_m) + ")");
     av.position_m = y;
     av.max_speed_mps = GetPositive(a, "max_speed_mps");
     av.alpha = a.CheckRangeOpen("alpha", a.GetDouble("alpha"), 0.0, 1.0);
@@ -165,14 +167,16 @@ SimOptions ParseSim(const ConfigTable& sim, model::RoadSpec& spec) {
   o.t_final_s = GetPositive(sim, "t_final_s");
   // cfl = 1 is the Godunov limit; (0, 1] as in DESIGN.md section 5.
   const double cfl = sim.GetDouble("cfl", 0.9);
-  if (!(cfl > 0.0 && cfl <= 1.0)) sim.Fail("cfl", "value " + FormatValue(cfl) + " out of range (0, 1]");
+  if (!(cfl > 0.0 && cfl <= 1.0))
+    sim.Fail("cfl", "value " + FormatValue(cfl) + " out of range (0, 1]");
   spec.cfl = cfl;
   o.output_every_s = sim.GetDouble("output_every_s", 1.0);
   if (!(o.output_every_s > 0.0))
     sim.Fail("output_every_s", "value " + FormatValue(o.output_every_s) + " must be > 0");
   if (o.t_final_s / o.output_every_s > kMaxFrames)
     sim.Fail("output_every_s", "value " + FormatValue(o.output_every_s) + " gives more than " +
-                                   FormatValue(kMaxFrames) + " frames for t_final_s = " + FormatValue(o.t_final_s));
+                                   FormatValue(kMaxFrames) +
+                                   " frames for t_final_s = " + FormatValue(o.t_final_s));
   const int64_t threads = sim.GetInt("threads", 0);
   if (threads < 0 || threads > 4096)
     sim.Fail("threads", "value " + std::to_string(threads) + " out of range [0, 4096]");
@@ -189,7 +193,7 @@ Scenario ParseScenario(const ConfigTable& root) {
   sc.avs = ParseAvs(root, sc.road);
   sc.sim = ParseSim(RequireTable(root, "sim"), sc.road);
   // Model-side contract check (a backstop: everything above already named file and line).
-  sc.road.Validate();
+  WithKeyLocations(root.config(), [&] { sc.road.Validate(); });
   return sc;
 }
 

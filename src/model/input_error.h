@@ -8,12 +8,28 @@
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace vsl {
 
 class InputError : public std::runtime_error {
  public:
   explicit InputError(const std::string& what) : std::runtime_error(what) {}
+};
+
+// A bad value of a named option. key() is its dotted config path ("buffer.decel_mps2",
+// "road.zone[0].end_m"), message() says what is wrong ("must be > 0, got -1"); what() is
+// "<key> <message>". Options structs' Validate() throw it; io::WithKeyLocations (the one
+// place that attaches a location) re-throws it as "<file>:<line>: key '<key>': <message>".
+class KeyError : public InputError {
+ public:
+  KeyError(std::string key, std::string message)
+      : InputError(key + " " + message), key_(std::move(key)), message_(std::move(message)) {}
+  const std::string& key() const { return key_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string key_, message_;
 };
 
 // A number as error messages print it: the shortest of %.15g / %.17g that reads back
@@ -23,6 +39,13 @@ inline std::string FormatValue(double v) {
   std::snprintf(buf, sizeof(buf), "%.15g", v);
   if (std::strtod(buf, nullptr) != v) std::snprintf(buf, sizeof(buf), "%.17g", v);
   return buf;
+}
+
+// The validators' one form: KeyError("<prefix>.<field>", "must be <rule>, got <value>").
+[[noreturn]] inline void FailOption(const std::string& prefix, const std::string& field,
+                                    double value, const std::string& rule) {
+  throw KeyError(prefix.empty() ? field : prefix + "." + field,
+                 "must be " + rule + ", got " + FormatValue(value));
 }
 
 }  // namespace vsl

@@ -13,7 +13,7 @@ namespace vsl::model {
 namespace {
 
 [[noreturn]] void Fail(const std::string& key, double value, const std::string& what) {
-  throw InputError(key + ": value " + FormatValue(value) + " " + what);
+  throw KeyError(key, "value " + FormatValue(value) + " " + what);
 }
 
 void RequireFinite(const std::string& key, double v) {
@@ -45,10 +45,12 @@ void RoadSpec::Validate() const {
     RequireFinite(ZoneKey(i, "start_m"), z.start_m);
     RequireFinite(ZoneKey(i, "end_m"), z.end_m);
     if (z.start_m < 0.0 || z.start_m > length_m) {
-      Fail(ZoneKey(i, "start_m"), z.start_m, "must be inside the road [0, " + FormatValue(length_m) + "]");
+      Fail(ZoneKey(i, "start_m"), z.start_m,
+           "must be inside the road [0, " + FormatValue(length_m) + "]");
     }
     if (z.end_m < 0.0 || z.end_m > length_m) {
-      Fail(ZoneKey(i, "end_m"), z.end_m, "must be inside the road [0, " + FormatValue(length_m) + "]");
+      Fail(ZoneKey(i, "end_m"), z.end_m,
+           "must be inside the road [0, " + FormatValue(length_m) + "]");
     }
     if (!(z.end_m > z.start_m)) {
       Fail(ZoneKey(i, "end_m"), z.end_m, "must be > start_m = " + FormatValue(z.start_m));

@@ -9,15 +9,10 @@
 
 #include "src/design/profile.h"
 #include "src/model/input_error.h"
-#include "src/planner/policy_archive.h"
+#include "src/planner/torchscript_contract.h"
 
 namespace vsl::planner {
 namespace {
-
-std::string FirstLine(const std::string& s) {
-  const std::size_t eol = s.find('\n');
-  return eol == std::string::npos ? s : s.substr(0, eol);
-}
 
 [[noreturn]] void Mismatch(const std::string& path, const std::string& what) {
   throw InputError(path + ": incompatible TSE predictor: " + what);
@@ -35,43 +30,14 @@ TorchFrontierModel::~TorchFrontierModel() = default;
 std::unique_ptr<TorchFrontierModel> TorchFrontierModel::Load(const std::string& path) {
   std::unique_ptr<TorchFrontierModel> p(new TorchFrontierModel());
   p->path_ = path;
-  CheckPolicyArchiveFile(path);  // a damaged archive is refused before LibTorch parses it
-  try {
-    p->impl_->module = torch::jit::load(path);
-  } catch (const std::exception& e) {
-    throw InputError(path + ": cannot load TorchScript TSE predictor: " + FirstLine(e.what()));
-  }
-  torch::jit::Module& m = p->impl_->module;
-  m.eval();
-  if (!m.find_method("forward")) Mismatch(path, "no forward method");
-  auto attr = [&](const char* name) -> c10::IValue {
-    if (!m.hasattr(name)) Mismatch(path, std::string("missing attribute '") + name + "'");
-    return m.attr(name);
-  };
-  auto integer = [&](const char* name) {
-    const c10::IValue v = attr(name);
-    if (!v.isInt()) Mismatch(path, std::string("attribute '") + name + "' must be an int, got " + v.tagKind());
-    return v.toInt();
-  };
-  auto number = [&](const char* name) {
-    const c10::IValue v = attr(name);
-    if (v.isDouble()) return v.toDouble();
-    if (v.isInt()) return static_cast<double>(v.toInt());
-    Mismatch(path, std::string("attribute '") + name + "' must be a float, got " + v.tagKind());
-  };
+  ScriptContract sc(path, "TSE predictor");
+  auto integer = [&](const char* name) { return sc.Int(name); };
+  auto number = [&](const char* name) { return sc.Number(name); };
   const int64_t fv = integer("format_version");
   if (fv != kTsePredictorFormatVersion)
     Mismatch(path, "attribute 'format_version' is " + std::to_string(fv) + ", this build reads " +
                        std::to_string(kTsePredictorFormatVersion));
-  {
-    const c10::IValue v = attr("segment_position_m");
-    if (!v.isTensor())
-      Mismatch(path, "attribute 'segment_position_m' must be a Tensor, got " + v.tagKind());
-    torch::Tensor t = v.toTensor();
-    if (t.dim() != 1) Mismatch(path, "attribute 'segment_position_m' must be a 1-D tensor");
-    t = t.to(torch::kFloat64).contiguous();
-    p->contract_.segment_position_m.assign(t.data_ptr<double>(), t.data_ptr<double>() + t.numel());
-  }
+  p->contract_.segment_position_m = sc.Vector("segment_position_m", 0);
   tse::PredictorContract& c = p->contract_;
   const int64_t h = integer("history_steps");
   if (h < 1 || h > 1000) Mismatch(path, "attribute 'history_steps' must be in [1, 1000]");
@@ -86,7 +52,9 @@ std::unique_ptr<TorchFrontierModel> TorchFrontierModel::Load(const std::string& 
   } catch (const InputError& e) {
     Mismatch(path, std::string("attribute ") + (std::string(e.what()).substr(path.size() + 2)));
   }
-  if (m.hasattr("fill_max_match_distance_m")) p->fill_.max_match_distance_m = number("fill_max_match_distance_m");
+  torch::jit::Module& m = sc.module();
+  if (m.hasattr("fill_max_match_distance_m"))
+    p->fill_.max_match_distance_m = number("fill_max_match_distance_m");
   if (m.hasattr("fill_new_frontier_speed_mps"))
     p->fill_.new_frontier_speed_mps = number("fill_new_frontier_speed_mps");
   if (m.hasattr("fill_vanish")) {
@@ -103,6 +71,7 @@ std::unique_ptr<TorchFrontierModel> TorchFrontierModel::Load(const std::string& 
   }
   if (m.hasattr("created_by") && m.attr("created_by").isString())
     p->created_by_ = m.attr("created_by").toStringRef();
+  p->impl_->module = m;
 
   // Probe: uniform 0 and 30 m/s.
   const std::size_t s = c.segment_position_m.size();
@@ -123,7 +92,8 @@ void TorchFrontierModel::Probabilities(const float* speed, const double* time_of
                 s = static_cast<int64_t>(contract_.segment_position_m.size());
   const torch::Tensor in = torch::from_blob(const_cast<float*>(speed), {b, h, s}, torch::kFloat32);
   const torch::Tensor tod =
-      torch::from_blob(const_cast<double*>(time_of_day_s), {b}, torch::kFloat64).to(torch::kFloat32);
+      torch::from_blob(const_cast<double*>(time_of_day_s), {b}, torch::kFloat64)
+          .to(torch::kFloat32);
   c10::IValue r;
   try {
     r = impl_->module.forward({in, tod});
@@ -173,10 +143,12 @@ TseSnapshot PredictSnapshot(const tse::SpeedPredictor& p, const std::vector<TseS
                      ", " + FormatValue(px.back()) + "] m is not covered by the TSE positions [" +
                      FormatValue(lo) + ", " + FormatValue(hi) + "] m of " + latest.source);
   const int h = p.history_steps();
-  std::vector<std::vector<double>> rows(static_cast<std::size_t>(h), std::vector<double>(px.size()));
+  std::vector<std::vector<double>> rows(static_cast<std::size_t>(h),
+                                        std::vector<double>(px.size()));
   std::vector<const double*> ptr(static_cast<std::size_t>(h));
   for (int k = 0; k < h; ++k) {
-    const double want = latest.time_s - static_cast<double>(h - 1 - k) * p.step_s() + 0.5 * p.step_s();
+    const double want =
+        latest.time_s - static_cast<double>(h - 1 - k) * p.step_s() + 0.5 * p.step_s();
     std::size_t pick = 0;
     for (std::size_t i = 0; i < history.size(); ++i)
       if (history[i].time_s <= want) pick = i;

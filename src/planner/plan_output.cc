@@ -32,8 +32,8 @@ std::string Lower(std::string s) {
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(),
-                                                suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // Lane indices in increasing lane_num order.
@@ -105,13 +105,17 @@ std::string PlanProfileCsv(const Plan& plan) {
     os << " design_status=" << design::DesignStatusName(d.status)
        << " decel_status=" << design::DecelStatusName(d.decel_status)
        << " queue_start_m=" << d.queue_start_m << " buffer_start_m=" << d.buffer_start_m
-       << " buffer_length_m=" << d.buffer_length_m << " buffer_speed_mps="
-       << d.buffer_speed_mps << " decel_start_m=" << d.decel_start_m
-       << " decel_length_m=" << d.decel_length_m << " fusion_vehicles=" << L.fusion_vehicles
-       << " fusion_cells=" << L.fusion_cells << "\n";
+       << " buffer_length_m=" << d.buffer_length_m << " buffer_speed_mps=" << d.buffer_speed_mps
+       << " decel_start_m=" << d.decel_start_m << " decel_length_m=" << d.decel_length_m
+       << " fusion_vehicles=" << L.fusion_vehicles << " fusion_cells=" << L.fusion_cells << "\n";
+    for (const control::Site& site : L.sites)
+      os << "# lane " << L.lane_num << " site: x_m=" << site.x_m
+         << " known=" << (site.known ? 1 : 0) << " rho_b_veh_per_m=" << site.rho_b_veh_per_m
+         << " design_status=" << design::DesignStatusName(site.design.status)
+         << " buffer_length_m=" << site.design.buffer_length_m << "\n";
     if (L.mpc) {
-      const MpcReport& m = *L.mpc;
-      os << "# lane " << L.lane_num << " mpc: status=" << MpcStatusName(m.status)
+      const control::MpcReport& m = *L.mpc;
+      os << "# lane " << L.lane_num << " mpc: status=" << control::MpcStatusName(m.status)
          << " ipopt_status=" << (m.ipopt_status.empty() ? "none" : m.ipopt_status)
          << " iterations=" << m.iterations << " objective=" << m.objective
          << " solve_ms=" << m.solve_ms << " steps=" << m.steps
@@ -133,9 +137,9 @@ std::string PlanProfileCsv(const Plan& plan) {
   for (std::size_t li : order) {
     const LanePlan& L = plan.lanes[li];
     for (std::size_t i = 0; i < plan.grid_x.size(); ++i)
-      os << L.lane_num << ',' << plan.grid_x[i] << ',' << L.raw_mps[i] << ','
-         << L.fused_mps[i] << ',' << L.smoothed_mps[i] << ',' << L.density_veh_per_m[i] << ','
-         << L.target_mps[i] << ',' << L.max_headway[i] << '\n';
+      os << L.lane_num << ',' << plan.grid_x[i] << ',' << L.raw_mps[i] << ',' << L.fused_mps[i]
+         << ',' << L.smoothed_mps[i] << ',' << L.density_veh_per_m[i] << ',' << L.target_mps[i]
+         << ',' << L.max_headway[i] << '\n';
   }
   return os.str();
 }
@@ -164,9 +168,9 @@ void WritePlanProfileHdf5(const Plan& plan, const std::string& path,
                           std::vector<int64_t>(L.max_headway.begin(), L.max_headway.end()), "");
     const auto& d = L.design;
     f.WriteDoubleAttr(g, "lane_num", L.lane_num);
-    f.WriteDoubleAttr(g, "standing_bottleneck_m",
-                      L.bottleneck.standing_bottleneck_m ? *L.bottleneck.standing_bottleneck_m
-                                                         : NaN());
+    f.WriteDoubleAttr(
+        g, "standing_bottleneck_m",
+        L.bottleneck.standing_bottleneck_m ? *L.bottleneck.standing_bottleneck_m : NaN());
     f.WriteDoubleAttr(g, "rho_b_veh_per_m", L.policy_queried ? L.rho_b_veh_per_m : NaN());
     f.WriteStringAttr(g, "design_status", design::DesignStatusName(d.status));
     f.WriteStringAttr(g, "decel_status", design::DecelStatusName(d.decel_status));
@@ -176,13 +180,28 @@ void WritePlanProfileHdf5(const Plan& plan, const std::string& path,
     f.WriteDoubleAttr(g, "buffer_speed_mps", d.buffer_speed_mps);
     f.WriteDoubleAttr(g, "decel_start_m", d.decel_start_m);
     f.WriteDoubleAttr(g, "decel_length_m", d.decel_length_m);
-    f.WriteStringAttr(g, "planner", PlannerKindName(plan.planner));
+    f.WriteStringAttr(g, "planner", control::TargetModeName(plan.mode));
     if (L.mpc) {
-      f.WriteStringAttr(g, "mpc_status", MpcStatusName(L.mpc->status));
+      f.WriteStringAttr(g, "mpc_status", control::MpcStatusName(L.mpc->status));
       f.WriteStringAttr(g, "mpc_message", L.mpc->message);
       f.WriteDoubleAttr(g, "mpc_iterations", L.mpc->iterations);
       f.WriteDoubleAttr(g, "mpc_objective", L.mpc->objective);
       f.WriteDoubleAttr(g, "mpc_max_delay_m", L.mpc->max_delay_m);
+    }
+    {
+      std::vector<double> sx, known, rho, len;
+      for (const control::Site& site : L.sites) {
+        sx.push_back(site.x_m);
+        known.push_back(site.known ? 1.0 : 0.0);
+        rho.push_back(site.rho_b_veh_per_m);
+        len.push_back(site.design.buffer_length_m);
+      }
+      const std::string sg = g + "/sites";
+      f.CreateGroup(sg);
+      f.WriteDataset1D(sg + "/x_m", sx, "m");
+      f.WriteDataset1D(sg + "/known", known, "");
+      f.WriteDataset1D(sg + "/rho_b_veh_per_m", rho, "veh/m");
+      f.WriteDataset1D(sg + "/buffer_length_m", len, "m");
     }
     std::vector<double> pos, mean, speed, age, type;
     for (const auto& fr : L.bottleneck.frontiers) {

@@ -14,9 +14,12 @@
 
 #include <string>
 
-#include "src/planner/speed_planner.h"
+#include "src/control/pipeline.h"
 
 namespace vsl::planner {
+
+using control::LanePlan;
+using control::Plan;
 
 // The JSON text of the plan (ends with a newline).
 std::string PlanToJson(const Plan& plan);
@@ -27,8 +30,9 @@ enum class ProfileFormat { kHdf5, kCsv };
 ProfileFormat ProfileFormatFor(const std::string& path, const std::string& what);
 
 // CSV stage profile: '#'-prefixed report lines (one per lane: bottleneck, rho_b, buffer
-// and deceleration extents; with --planner mpc one "# lane N mpc: status=..." line; one
-// per frontier), then the header
+// and deceleration extents of the primary site; one "# lane N site: ..." line per site;
+// with the mpc controller one "# lane N mpc: status=..." line; one per frontier), then the
+// header
 // lane_num,position_m,raw_mps,fused_mps,smoothed_mps,density_veh_per_m,target_speed_mps,
 // max_headway and one row per lane and grid position.
 std::string PlanProfileCsv(const Plan& plan);
@@ -39,8 +43,9 @@ std::string PlanProfileCsv(const Plan& plan);
 //   attributes lane_num, standing_bottleneck_m (NaN if none), rho_b_veh_per_m (NaN if
 //   the policy was not queried), design_status, decel_status, queue_start_m,
 //   buffer_start_m, buffer_length_m, buffer_speed_mps, decel_start_m, decel_length_m,
-//   planner ("rl" or "mpc"; with mpc also mpc_status, mpc_message, mpc_iterations,
-//   mpc_objective, mpc_max_delay_m),
+//   planner ("design" or "mpc"; with mpc also mpc_status, mpc_message, mpc_iterations,
+//   mpc_objective, mpc_max_delay_m), /lane_<num>/sites/{x_m, known, rho_b_veh_per_m,
+//   buffer_length_m} (one entry per site, upstream to downstream),
 //   and /lane_<num>/frontiers/{position_m, mean_position_m, speed_mps, age_updates,
 //   type} (type: 0 transient, 1 standing, 2 shockwave; attribute "types" names them).
 //   Root attributes: vsl_version, config (effective TOML), published_at, tse_time_s, units.

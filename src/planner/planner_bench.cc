@@ -12,7 +12,7 @@
 
 namespace vsl::planner {
 
-BenchInputs MakeBenchInputs(const PlannerOptions& opts, int vehicles_per_lane,
+BenchInputs MakeBenchInputs(const control::ControlOptions& opts, int vehicles_per_lane,
                             int pings_per_vehicle) {
   BenchInputs in;
   const double t0 = 1700000000.0;
@@ -60,40 +60,41 @@ void AdvanceBenchInputs(BenchInputs* in, double dt) {
   for (Ping& p : in->pings) p.time_s += dt;
 }
 
-std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts, const BenchInputs& in,
-                                               PlannerKind kind) {
-  std::shared_ptr<TorchPolicy> policy;
-  if (kind == PlannerKind::kRl) {
-    std::vector<double> off;
+BenchPlanner MakeBenchPlanner(const control::ControlOptions& opts, const BenchInputs& in,
+                              control::TargetMode mode) {
+  BenchPlanner b;
+  std::vector<double> off;
+  if (mode == control::TargetMode::kDesign) {
     for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
     const std::string path = (std::filesystem::temp_directory_path() /
                               ("vsl_bench_policy_" + std::to_string(::getpid()) + ".pt"))
                                  .string();
     WriteSyntheticPolicy(path, off, 0.05, 0.3);
-    policy = TorchPolicy::Load(path);
+    b.policy = TorchPolicy::Load(path);
     std::filesystem::remove(path);
   }
-  auto planner = std::make_unique<SpeedPlanner>(opts, kind, policy);
-  for (const TseSnapshot& s : in.history) planner->AddHistory(s);
-  return planner;
+  b.pipeline = std::make_unique<control::ControlPipeline>(opts, mode, off);
+  for (const TseSnapshot& s : in.history) b.pipeline->AddHistory(s);
+  return b;
 }
 
 double BenchPlannerUpdateMs(const std::string& config_path, double seconds) {
-  return BenchPlanner(config_path, seconds, PlannerKind::kRl).update_ms;
+  return RunPlannerBench(config_path, seconds, control::TargetMode::kDesign).update_ms;
 }
 
-PlannerBenchResult BenchPlanner(const std::string& config_path, double seconds, PlannerKind kind) {
+PlannerBenchResult RunPlannerBench(const std::string& config_path, double seconds,
+                                   control::TargetMode mode) {
   io::Config cfg = io::Config::LoadFile(config_path);
-  const PlannerOptions opts = ParsePlannerOptions(cfg);
+  const control::ControlOptions opts = control::ParseControlOptions(cfg);
   cfg.CheckAllKeysUsed();
-  if (kind == PlannerKind::kRl) TorchPolicy::SetThreads(1);
+  if (mode == control::TargetMode::kDesign) TorchPolicy::SetThreads(1);
   BenchInputs in = MakeBenchInputs(opts);
-  std::unique_ptr<SpeedPlanner> planner = MakeBenchPlanner(opts, in, kind);
-  Plan plan;
+  BenchPlanner planner = MakeBenchPlanner(opts, in, mode);
+  control::Plan plan;
   using Clock = std::chrono::steady_clock;
   // Warm-up (first forward call of a TorchScript module is slow: profiling executor).
   for (int i = 0; i < 20; ++i) {
-    planner->Update(in.latest, in.pings, in.now, &plan);
+    planner.Update(in, &plan);
     AdvanceBenchInputs(&in, 60.0);
   }
   PlannerBenchResult r;
@@ -102,12 +103,12 @@ PlannerBenchResult BenchPlanner(const std::string& config_path, double seconds, 
   const auto start = Clock::now();
   while (std::chrono::duration<double>(Clock::now() - start).count() < seconds || count < 10) {
     const auto a = Clock::now();
-    planner->Update(in.latest, in.pings, in.now, &plan);
+    planner.Update(in, &plan);
     total_s += std::chrono::duration<double>(Clock::now() - a).count();
     ++count;
     solve_ms += plan.mpc_solve_ms;
     solves += static_cast<double>(plan.mpc_solves);
-    for (const LanePlan& L : plan.lanes) {
+    for (const control::LanePlan& L : plan.lanes) {
       if (!L.mpc) continue;
       if (L.mpc_reused_from_lane < 0) iterations += L.mpc->iterations;
       if (!L.mpc->used()) ++r.mpc_fallbacks;
@@ -116,13 +117,13 @@ PlannerBenchResult BenchPlanner(const std::string& config_path, double seconds, 
   }
   r.updates = count;
   r.update_ms = 1e3 * total_s / static_cast<double>(count);
-  if (kind == PlannerKind::kMpc) {
+  if (mode == control::TargetMode::kMpc) {
     r.mpc_solve_ms_per_update = solve_ms / static_cast<double>(count);
     r.mpc_solves_per_update = solves / static_cast<double>(count);
     r.mpc_solve_ms_per_solve = solves > 0 ? solve_ms / solves : 0.0;
     r.mpc_iterations_per_solve = solves > 0 ? iterations / solves : 0.0;
     if (!plan.lanes.empty() && plan.lanes[0].mpc) {
-      r.mpc_status = MpcStatusName(plan.lanes[0].mpc->status);
+      r.mpc_status = control::MpcStatusName(plan.lanes[0].mpc->status);
       r.mpc_steps = plan.lanes[0].mpc->steps;
     }
   }

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "src/planner/planner_options.h"
-#include "src/planner/speed_planner.h"
+#include "src/control/control_options.h"
+#include "src/control/pipeline.h"
 #include "src/planner/tse_io.h"
 
 namespace vsl::planner {
@@ -25,24 +25,31 @@ struct BenchInputs {
   std::vector<Ping> pings;
   double now = 0.0;
 };
-BenchInputs MakeBenchInputs(const PlannerOptions& opts, int vehicles_per_lane = 20,
+BenchInputs MakeBenchInputs(const control::ControlOptions& opts, int vehicles_per_lane = 20,
                             int pings_per_vehicle = 30);
 // Shifts every time (latest, pings, now) by dt so the next Update is a new update.
 void AdvanceBenchInputs(BenchInputs* in, double dt);
 
-// A planner on opts with the synthetic TorchScript policy (policy.h WriteSyntheticPolicy,
+// A pipeline on opts with the synthetic TorchScript policy (policy.h WriteSyntheticPolicy,
 // 11 observation points from -2000 m to +500 m), with the history of `in` already fed.
-// kind kMpc: the optimal planner instead (no policy).
-std::unique_ptr<SpeedPlanner> MakeBenchPlanner(const PlannerOptions& opts, const BenchInputs& in,
-                                               PlannerKind kind = PlannerKind::kRl);
+// mode kMpc: the optimal planner instead (no policy).
+struct BenchPlanner {
+  std::unique_ptr<control::ControlPipeline> pipeline;
+  std::shared_ptr<control::BufferPolicy> policy;  // null with kMpc
+  void Update(const BenchInputs& in, control::Plan* plan) {
+    pipeline->Update(in.latest, in.pings, in.now, policy.get(), plan);
+  }
+};
+BenchPlanner MakeBenchPlanner(const control::ControlOptions& opts, const BenchInputs& in,
+                              control::TargetMode mode = control::TargetMode::kDesign);
 
-// Mean wall-clock milliseconds of one SpeedPlanner::Update (fusion, smoothing,
+// Mean wall-clock milliseconds of one ControlPipeline::Update (fusion, smoothing,
 // identification, one policy forward, design) on the workload above, for the corridor of
 // the config at config_path (its [planner] etc. tables; unknown keys are errors), run
 // repeatedly for about `seconds`. The policy runs with one intra-op thread.
 double BenchPlannerUpdateMs(const std::string& config_path, double seconds);
 
-// The same workload for either planner. With kMpc also the QP figures: the solve wall
+// The same workload for either target mode. With kMpc also the QP figures: the solve wall
 // time per update (ETA, QP assembly, Ipopt, target; summed over the lanes solved), the
 // solves per update (lanes with an identical smoothed profile share one: in this
 // workload every lane has the same pings, so 1), the time per solve, the mean Ipopt
@@ -55,10 +62,11 @@ struct PlannerBenchResult {
   double mpc_solve_ms_per_solve = 0.0;
   double mpc_iterations_per_solve = 0.0;
   std::size_t mpc_steps = 0;  // QP time steps M of the last solve
-  std::string mpc_status;     // "" with kRl
+  std::string mpc_status;     // "" with kDesign
   long mpc_fallbacks = 0;     // lane plans that fell back to the smoothed profile
 };
-PlannerBenchResult BenchPlanner(const std::string& config_path, double seconds, PlannerKind kind);
+PlannerBenchResult RunPlannerBench(const std::string& config_path, double seconds,
+                                   control::TargetMode mode);
 
 }  // namespace vsl::planner
 

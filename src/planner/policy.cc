@@ -8,17 +8,10 @@
 
 #include "src/io/atomic_file.h"
 #include "src/model/input_error.h"
-#include "src/planner/policy_archive.h"
-#include "src/planner/planner_options.h"
+#include "src/planner/torchscript_contract.h"
 
 namespace vsl::planner {
 namespace {
-
-// First line of a (long, multi-line) LibTorch error message.
-std::string FirstLine(const std::string& s) {
-  const std::size_t eol = s.find('\n');
-  return eol == std::string::npos ? s : s.substr(0, eol);
-}
 
 [[noreturn]] void Mismatch(const std::string& path, const std::string& what) {
   throw InputError(path + ": incompatible policy: " + what);
@@ -29,10 +22,9 @@ std::string FirstLine(const std::string& s) {
 std::vector<double> Forward(torch::jit::Module& m, const float* obs, std::size_t batch,
                             std::size_t dim, const std::string& path) {
   c10::InferenceMode guard;
-  torch::Tensor in =
-      torch::from_blob(const_cast<float*>(obs),
-                       {static_cast<int64_t>(batch), static_cast<int64_t>(dim)},
-                       torch::TensorOptions().dtype(torch::kFloat32));
+  torch::Tensor in = torch::from_blob(const_cast<float*>(obs),
+                                      {static_cast<int64_t>(batch), static_cast<int64_t>(dim)},
+                                      torch::TensorOptions().dtype(torch::kFloat32));
   c10::IValue out;
   try {
     out = m.forward({in});
@@ -55,43 +47,6 @@ std::vector<double> Forward(torch::jit::Module& m, const float* obs, std::size_t
 
 }  // namespace
 
-void CheckPolicyOutputs(const double* rho_b, std::size_t batch, double lo, double hi,
-                        const std::string& name) {
-  const double tol = 1e-6 * std::max(1.0, std::abs(hi));
-  for (std::size_t i = 0; i < batch; ++i) {
-    if (!std::isfinite(rho_b[i]))
-      throw InputError(name + ": policy output " + FormatValue(rho_b[i]) + " (row " +
-                       std::to_string(i) + ") is not finite");
-    if (rho_b[i] < lo - tol || rho_b[i] > hi + tol)
-      throw InputError(name + ": policy output " + FormatValue(rho_b[i]) + " (row " +
-                       std::to_string(i) + ") is outside [rho_b_min, rho_b_max] = [" +
-                       FormatValue(lo) + ", " + FormatValue(hi) + "]");
-  }
-}
-
-void CheckPolicyCompatible(const BufferPolicy& policy, const PlannerOptions& opts,
-                           const std::string& name) {
-  const std::vector<double>& off = policy.obs_positions_m();
-  if (off.empty()) Mismatch(name, "obs_positions_m is empty");
-  const double len = opts.length_m();
-  for (std::size_t i = 0; i < off.size(); ++i) {
-    if (!std::isfinite(off[i]))
-      Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] is not finite");
-    if (std::abs(off[i]) > len)
-      Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] = " + FormatValue(off[i]) +
-                         " m lies farther from any bottleneck than the corridor is long "
-                         "(planner.end_m - planner.start_m = " + FormatValue(len) + " m)");
-    if (i > 0 && !(off[i] > off[i - 1]))
-      Mismatch(name, "obs_positions_m must be strictly increasing, got [" +
-                         std::to_string(i - 1) + "] = " + FormatValue(off[i - 1]) + " and [" +
-                         std::to_string(i) + "] = " + FormatValue(off[i]));
-  }
-  if (!(std::isfinite(policy.rho_b_min()) && std::isfinite(policy.rho_b_max()) &&
-        policy.rho_b_min() > 0.0 && policy.rho_b_min() <= policy.rho_b_max()))
-    Mismatch(name, "need 0 < rho_b_min <= rho_b_max, got " + FormatValue(policy.rho_b_min()) +
-                       ", " + FormatValue(policy.rho_b_max()));
-}
-
 struct TorchPolicy::Impl {
   torch::jit::Module module;
 };
@@ -102,77 +57,26 @@ TorchPolicy::~TorchPolicy() = default;
 std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
   std::unique_ptr<TorchPolicy> p(new TorchPolicy());
   p->path_ = path;
-  // Refuse a corrupt archive before LibTorch allocates what its lengths claim
-  // (policy_archive.h).
-  CheckPolicyArchiveFile(path);
-  try {
-    p->impl_->module = torch::jit::load(path);
-  } catch (const std::exception& e) {
-    throw InputError(path + ": cannot load TorchScript policy: " + FirstLine(e.what()));
-  }
-  torch::jit::Module& m = p->impl_->module;
-  m.eval();
-  if (!m.find_method("forward")) Mismatch(path, "no forward method");
-  auto attr = [&](const char* name) -> c10::IValue {
-    if (!m.hasattr(name)) Mismatch(path, std::string("missing attribute '") + name + "'");
-    return m.attr(name);
-  };
-  const c10::IValue fv = attr("format_version");
-  if (!fv.isInt()) Mismatch(path, "format_version must be an int, got " + fv.tagKind());
-  p->format_version_ = static_cast<int>(fv.toInt());
+  ScriptContract c(path, "policy");
+  p->format_version_ = static_cast<int>(c.Int("format_version"));
   if (p->format_version_ != kPolicyFormatVersion)
-    Mismatch(path, "unsupported format_version " + std::to_string(p->format_version_) +
-                       " (this planner reads format_version " +
-                       std::to_string(kPolicyFormatVersion) + ")");
-  const c10::IValue ov = attr("obs_positions_m");
-  if (!ov.isTensor()) Mismatch(path, "obs_positions_m must be a Tensor, got " + ov.tagKind());
-  {
-    torch::Tensor t = ov.toTensor();
-    if (t.dim() != 1 || t.numel() < 1) {
-      std::ostringstream os;
-      os << "obs_positions_m must be a non-empty 1-D tensor, got shape " << t.sizes();
-      Mismatch(path, os.str());
-    }
-    if (!t.is_floating_point()) t = t.to(torch::kFloat64);
-    t = t.to(torch::kFloat64).contiguous();
-    const double* d = t.data_ptr<double>();
-    p->obs_positions_m_.assign(d, d + t.numel());
-  }
-  for (std::size_t i = 0; i < p->obs_positions_m_.size(); ++i) {
-    const double o = p->obs_positions_m_[i];
-    if (!std::isfinite(o))
-      Mismatch(path, "obs_positions_m[" + std::to_string(i) + "] is not finite");
-    if (i > 0 && !(o > p->obs_positions_m_[i - 1]))
-      Mismatch(path, "obs_positions_m must be strictly increasing (sorted, no duplicates), "
-                     "got [" + std::to_string(i - 1) + "] = " +
-                         FormatValue(p->obs_positions_m_[i - 1]) + " and [" + std::to_string(i) +
-                         "] = " + FormatValue(o));
-  }
-  auto number = [&](const char* name) {
-    const c10::IValue v = attr(name);
-    double d;
-    if (v.isDouble()) {
-      d = v.toDouble();
-    } else if (v.isInt()) {
-      d = static_cast<double>(v.toInt());
-    } else {
-      Mismatch(path, std::string(name) + " must be a float, got " + v.tagKind());
-    }
-    if (!std::isfinite(d)) Mismatch(path, std::string(name) + " is not finite");
-    return d;
-  };
-  p->rho_b_min_ = number("rho_b_min");
-  p->rho_b_max_ = number("rho_b_max");
+    c.Fail("unsupported format_version " + std::to_string(p->format_version_) +
+           " (this planner reads format_version " + std::to_string(kPolicyFormatVersion) + ")");
+  p->obs_positions_m_ = c.Vector("obs_positions_m");
+  for (std::size_t i = 1; i < p->obs_positions_m_.size(); ++i)
+    if (!(p->obs_positions_m_[i] > p->obs_positions_m_[i - 1]))
+      c.Fail("obs_positions_m must be strictly increasing (sorted, no duplicates), got [" +
+             std::to_string(i - 1) + "] = " + FormatValue(p->obs_positions_m_[i - 1]) + " and [" +
+             std::to_string(i) + "] = " + FormatValue(p->obs_positions_m_[i]));
+  p->rho_b_min_ = c.Number("rho_b_min");
+  p->rho_b_max_ = c.Number("rho_b_max");
   if (!(p->rho_b_min_ > 0.0 && p->rho_b_min_ <= p->rho_b_max_))
-    Mismatch(path, "need 0 < rho_b_min <= rho_b_max, got rho_b_min = " + FormatValue(p->rho_b_min_) +
-                       ", rho_b_max = " + FormatValue(p->rho_b_max_));
-  auto text = [&](const char* name) {
-    const c10::IValue v = attr(name);
-    if (!v.isString()) Mismatch(path, std::string(name) + " must be a str, got " + v.tagKind());
-    return v.toStringRef();
-  };
-  p->config_ = text("config");
-  p->created_by_ = text("created_by");
+    c.Fail("need 0 < rho_b_min <= rho_b_max, got rho_b_min = " + FormatValue(p->rho_b_min_) +
+           ", rho_b_max = " + FormatValue(p->rho_b_max_));
+  p->config_ = c.String("config");
+  p->created_by_ = c.String("created_by");
+  p->impl_->module = c.module();
+  torch::jit::Module& m = p->impl_->module;
 
   // Probe: uniform 0, 10 and 30 m/s at every observation point.
   const std::size_t dim = p->obs_positions_m_.size();
@@ -182,7 +86,7 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
     for (std::size_t j = 0; j < dim; ++j) probe[b * dim + j] = speeds[b];
   const std::vector<double> out = Forward(m, probe.data(), 3, dim, path);
   try {
-    CheckPolicyOutputs(out.data(), 3, p->rho_b_min_, p->rho_b_max_, path);
+    control::CheckPolicyOutputs(out.data(), 3, p->rho_b_min_, p->rho_b_max_, path);
   } catch (const InputError& e) {
     Mismatch(path, std::string("probe input (uniform 0/10/30 m/s): ") + e.what());
   }
@@ -193,7 +97,7 @@ void TorchPolicy::Query(const float* obs, std::size_t batch, double* rho_b) {
   ++queries_;
   const std::vector<double> out =
       Forward(impl_->module, obs, batch, obs_positions_m_.size(), path_);
-  CheckPolicyOutputs(out.data(), batch, rho_b_min_, rho_b_max_, path_);
+  control::CheckPolicyOutputs(out.data(), batch, rho_b_min_, rho_b_max_, path_);
   std::copy(out.begin(), out.end(), rho_b);
 }
 

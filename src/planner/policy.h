@@ -1,9 +1,10 @@
 // The buffer-density policy of the runtime planner (paper, "Buffer Design": the RL policy
 // selects rho_b from the TSE; DESIGN.md section 7 fixes the TorchScript file contract).
 //
-// BufferPolicy is the interface the planner uses (tests and benchmarks may implement it
-// without LibTorch); TorchPolicy loads an exported TorchScript archive. This header stays
-// free of LibTorch: the module lives behind a pointer to an opaque implementation.
+// TorchPolicy loads an exported TorchScript archive and implements the control layer's
+// torch-free control::BufferPolicy (src/control/buffer_policy.h), which the pipeline
+// queries. This header stays free of LibTorch: the module lives behind a pointer to an
+// opaque implementation.
 //
 // Contract checks of TorchPolicy::Load (each failure is a vsl::InputError naming the file
 // and the mismatch; an incompatible policy is never reinterpreted):
@@ -17,12 +18,7 @@
 //     observation point must succeed (obs_dim = number of obs_positions_m: a network
 //     built for another obs_dim fails here, "obs dim mismatch") and return a [3, 1] tensor
 //     of finite values within [rho_b_min, rho_b_max] (tolerance 1e-6 relative).
-// Corridor compatibility (CheckPolicyCompatible, done by SpeedPlanner): every offset must
-// satisfy |offset| <= end_m - start_m, so that x_bn + offset can lie in the corridor for a
-// bottleneck inside it. The smoothed profile is continuous, so any offset is resolvable;
-// points that fall outside the corridor for a particular x_bn take the constant
-// extrapolation of the profile (its value at the corridor edge) and are counted in the
-// plan's report (LanePlan::obs_outside_corridor).
+// Corridor compatibility: control::CheckPolicyCompatible (buffer_policy.h).
 #ifndef VSL_SRC_PLANNER_POLICY_H_
 #define VSL_SRC_PLANNER_POLICY_H_
 
@@ -31,38 +27,13 @@
 #include <string>
 #include <vector>
 
-namespace vsl::planner {
+#include "src/control/buffer_policy.h"
 
-struct PlannerOptions;
+namespace vsl::planner {
 
 inline constexpr int kPolicyFormatVersion = 1;
 
-class BufferPolicy {
- public:
-  virtual ~BufferPolicy() = default;
-  // Offsets (m) from the standing bottleneck where the observation samples the smoothed
-  // speed, in the order the network expects them.
-  virtual const std::vector<double>& obs_positions_m() const = 0;
-  virtual double rho_b_min() const = 0;
-  virtual double rho_b_max() const = 0;
-  // obs: batch rows of obs_positions_m().size() speeds (m/s), row-major. Writes batch
-  // rho_b values (veh/m). Implementations throw vsl::InputError when an output is not
-  // finite or outside [rho_b_min, rho_b_max].
-  virtual void Query(const float* obs, std::size_t batch, double* rho_b) = 0;
-  // A short description for logs ("policy.pt (format 1, 12 obs, created_by ...)").
-  virtual std::string Describe() const = 0;
-};
-
-// Throws vsl::InputError naming the offending offset when the policy's observation points
-// cannot be used on this corridor (see header comment).
-void CheckPolicyCompatible(const BufferPolicy& policy, const PlannerOptions& opts,
-                           const std::string& name);
-
-// Checks one batch of outputs against the policy bounds (shared by every implementation).
-void CheckPolicyOutputs(const double* rho_b, std::size_t batch, double lo, double hi,
-                        const std::string& name);
-
-class TorchPolicy : public BufferPolicy {
+class TorchPolicy : public control::BufferPolicy {
  public:
   // Loads and checks the archive (see header comment). vsl::InputError on any mismatch.
   static std::unique_ptr<TorchPolicy> Load(const std::string& path);

@@ -40,15 +40,15 @@ struct Pending {
 }  // namespace
 
 double UnixNow() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
-                               const volatile std::sig_atomic_t* stop, std::FILE* log) {
+ServiceStats RunPlannerService(control::ControlPipeline& planner, control::BufferPolicy* policy,
+                               const ServiceOptions& o, const volatile std::sig_atomic_t* stop,
+                               std::FILE* log) {
   ServiceStats st;
   std::set<std::string> done;
-  const PlannerOptions& popts = planner.options();
+  const control::ControlOptions& popts = planner.options();
   std::fprintf(log, "vsl plan: watching %s (poll %.3g s)\n", o.watch_dir.c_str(), o.poll_s);
   std::fflush(log);
   auto stopped = [&] { return stop != nullptr && *stop != 0; };
@@ -92,19 +92,20 @@ ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
         std::vector<TseSnapshot>& snaps = tse.snapshots;
         if (planner.last_time_s()) {
           const double last = *planner.last_time_s();
-          const auto keep = std::remove_if(snaps.begin(), snaps.end(), [&](const TseSnapshot& s) {
-            return !(s.time_s > last);
-          });
+          const auto keep = std::remove_if(
+              snaps.begin(), snaps.end(), [&](const TseSnapshot& s) { return !(s.time_s > last); });
           const std::size_t dropped = static_cast<std::size_t>(snaps.end() - keep);
           snaps.erase(keep, snaps.end());
           if (dropped > 0)
-            std::fprintf(log, "vsl plan: %s: dropped %zu snapshots not after the last update "
-                              "(time_s %.1f)\n", p.name.c_str(), dropped, last);
+            std::fprintf(log,
+                         "vsl plan: %s: dropped %zu snapshots not after the last update "
+                         "(time_s %.1f)\n",
+                         p.name.c_str(), dropped, last);
           if (snaps.empty())
             throw InputError(p.path.string() + ": no snapshot after the last update");
         }
         const double now = o.fixed_now ? *o.fixed_now : UnixNow();
-        CheckFresh(snaps.back(), now, popts);
+        control::CheckFresh(snaps.back(), now, popts.max_snapshot_age_s);
         std::vector<Ping> pings;
         if (!o.pings_path.empty()) {
           if (!fs::exists(o.pings_path)) {
@@ -121,21 +122,23 @@ ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
         }
         for (std::size_t i = 0; i + 1 < snaps.size(); ++i) planner.AddHistory(snaps[i]);
         const auto t1 = Clock::now();
-        const Plan plan = planner.Update(snaps.back(), pings, now);
+        const control::Plan plan = planner.Update(snaps.back(), pings, now, policy);
         const auto t2 = Clock::now();
         WritePlanOutputs(plan, o.out_json, o.out_profile, o.config_toml);
         const auto t3 = Clock::now();
         ++st.plans;
-        std::size_t standing = 0;
-        std::string mpc;  // --planner mpc: each lane's status, e.g. " mpc=solved,solved,..."
+        std::size_t standing = 0, sites = 0;
+        std::string mpc;  // mpc controller: each lane's status, e.g. " mpc=solved,solved,..."
         for (const auto& l : plan.lanes) {
           standing += l.bottleneck.standing_bottleneck_m ? 1 : 0;
-          if (l.mpc) mpc += std::string(mpc.empty() ? " mpc=" : ",") + MpcStatusName(l.mpc->status);
+          sites += l.sites.size();
+          if (l.mpc)
+            mpc += std::string(mpc.empty() ? " mpc=" : ",") + control::MpcStatusName(l.mpc->status);
         }
         std::fprintf(log,
-                     "vsl plan: %s: planned tse_time_s=%.1f lanes=%zu standing=%zu "
+                     "vsl plan: %s: planned tse_time_s=%.1f lanes=%zu standing=%zu sites=%zu "
                      "pings=%zu%s latency_ms=%.3f total_ms=%.3f\n",
-                     p.name.c_str(), plan.tse_time_s, plan.lanes.size(), standing,
+                     p.name.c_str(), plan.tse_time_s, plan.lanes.size(), standing, sites,
                      plan.fusion.pings_used, mpc.c_str(), Ms(t1, t2), Ms(t0, t3));
         for (const auto& l : plan.lanes)
           if (l.mpc && !l.mpc->used() && l.mpc_reused_from_lane < 0)
@@ -148,21 +151,20 @@ ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& o,
       } catch (const std::runtime_error& e) {
         // Output failures (disk full, permissions): keep serving.
         ++st.skipped_files;
-        std::fprintf(log, "vsl plan: failed on %s (last good plan kept): %s\n",
-                     p.name.c_str(), e.what());
+        std::fprintf(log, "vsl plan: failed on %s (last good plan kept): %s\n", p.name.c_str(),
+                     e.what());
       }
       std::fflush(log);
       if (o.max_plans > 0 && st.plans >= o.max_plans) break;
     }
     if (o.once || (o.max_plans > 0 && st.plans >= o.max_plans)) break;
-    const Clock::time_point until =
-        Clock::now() +
-        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.poll_s));
+    const Clock::time_point until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                       std::chrono::duration<double>(o.poll_s));
     // Sleep in steps of at most 20 ms (so a signal stops the loop promptly), and no longer
     // than poll_s asks for.
     for (auto now = Clock::now(); !stopped() && now < until; now = Clock::now())
-      std::this_thread::sleep_for(std::min<Clock::duration>(until - now,
-                                                            std::chrono::milliseconds(20)));
+      std::this_thread::sleep_for(
+          std::min<Clock::duration>(until - now, std::chrono::milliseconds(20)));
   }
   std::fprintf(log, "vsl plan: stopped after %ld plans (%ld files skipped)\n", st.plans,
                st.skipped_files);

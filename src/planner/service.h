@@ -7,11 +7,11 @@
 //   file is processed once, new files in (mtime, name) order; files already present at
 //   start are processed first, in the same order, as the history they are.
 // - A file's snapshots not later than the last update are dropped (logged); earlier
-//   snapshots of the file feed the history (SpeedPlanner::AddHistory) and the latest one
-//   is planned on (SpeedPlanner::Update) with the pings file, re-read at every update
+//   snapshots of the file feed the history (ControlPipeline::AddHistory) and the latest one
+//   is planned on (ControlPipeline::Update) with the pings file, re-read at every update
 //   when given (missing or invalid pings: logged, planned without fusion).
 // - One log line per plan with the update latency (ms) and the total including I/O (with
-//   --planner mpc also each lane's solve status, and one more line per lane that fell
+//   the mpc controller also each lane's solve status, and one more line per lane that fell
 //   back to the smoothed profile, saying why).
 // - A bad snapshot file (any vsl::InputError: malformed, absurd, stale, ...) or a failed
 //   write is logged and skipped; the last good plan stays on disk untouched (outputs are
@@ -26,18 +26,19 @@
 #include <optional>
 #include <string>
 
-#include "src/planner/speed_planner.h"
+#include "src/control/buffer_policy.h"
+#include "src/control/pipeline.h"
 
 namespace vsl::planner {
 
 struct ServiceOptions {
   std::string watch_dir;
-  std::string pings_path;    // empty: no fusion
-  std::string out_json;      // speed_planner.json
-  std::string out_profile;   // empty: none
-  std::string config_toml;   // for the HDF5 profile's config attribute
+  std::string pings_path;   // empty: no fusion
+  std::string out_json;     // speed_planner.json
+  std::string out_profile;  // empty: none
+  std::string config_toml;  // for the HDF5 profile's config attribute
   double poll_s = 0.5;
-  long max_plans = 0;        // 0: unlimited
+  long max_plans = 0;  // 0: unlimited
   bool once = false;
   std::optional<double> fixed_now;  // plan time for every update (tests); else wall clock
 };
@@ -48,8 +49,10 @@ struct ServiceStats {
 };
 
 // Runs until a stop condition (header). log receives one line per event.
-ServiceStats RunPlannerService(SpeedPlanner& planner, const ServiceOptions& opts,
-                               const volatile std::sig_atomic_t* stop, std::FILE* log);
+// policy: the buffer policy the pipeline queries (null with the mpc controller).
+ServiceStats RunPlannerService(control::ControlPipeline& pipeline, control::BufferPolicy* policy,
+                               const ServiceOptions& opts, const volatile std::sig_atomic_t* stop,
+                               std::FILE* log);
 
 // Wall-clock Unix time in seconds.
 double UnixNow();

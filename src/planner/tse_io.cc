@@ -5,7 +5,6 @@
 
 #include "src/io/csv.h"
 #include "src/model/input_error.h"
-#include "src/planner/planner_options.h"
 
 namespace vsl::planner {
 namespace {
@@ -17,16 +16,17 @@ double FiniteDouble(const io::CsvDocument& d, std::size_t r, std::size_t c) {
 }
 
 double Speed(const io::CsvDocument& d, std::size_t r, std::size_t c,
-             const PlannerOptions& opts) {
+             const control::ControlOptions& opts) {
   const double v = FiniteDouble(d, r, c);
   if (v < 0.0) d.Fail(r, c, "speed " + FormatValue(v) + " m/s is negative");
   if (v > opts.max_speed_mps)
-    d.Fail(r, c, "speed " + FormatValue(v) + " m/s exceeds planner.max_speed_mps = " +
-                     FormatValue(opts.max_speed_mps));
+    d.Fail(r, c,
+           "speed " + FormatValue(v) +
+               " m/s exceeds planner.max_speed_mps = " + FormatValue(opts.max_speed_mps));
   return v;
 }
 
-TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts) {
+TseReadResult FromDocument(const io::CsvDocument& d, const control::ControlOptions& opts) {
   enum { kTime, kPos, kSpeed };
   TseReadResult out;
   out.rows = d.rows();
@@ -39,8 +39,9 @@ TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts)
     const double v = Speed(d, r, kSpeed, opts);
     const bool new_snapshot = r == 0 || t != prev_t;
     if (r > 0 && t < prev_t)
-      d.Fail(r, kTime, "time " + FormatValue(t) + " is earlier than " + FormatValue(prev_t) + " on row " +
-                           std::to_string(prev_row + 1) + " (rows must be sorted by time)");
+      d.Fail(r, kTime,
+             "time " + FormatValue(t) + " is earlier than " + FormatValue(prev_t) + " on row " +
+                 std::to_string(prev_row + 1) + " (rows must be sorted by time)");
     if (!new_snapshot && !(x > prev_x))
       d.Fail(r, kPos,
              std::string(x == prev_x ? "duplicate" : "unsorted") + " position " + FormatValue(x) +
@@ -49,14 +50,14 @@ TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts)
                  "; positions must increase strictly)");
     if (new_snapshot) {
       if (!out.snapshots.empty() && out.snapshots.back().position_m.empty())
-        throw InputError(out.snapshots.back().source + ": snapshot at time_s = " +
-                         FormatValue(out.snapshots.back().time_s) +
+        throw InputError(out.snapshots.back().source +
+                         ": snapshot at time_s = " + FormatValue(out.snapshots.back().time_s) +
                          " has no segment inside the corridor [planner.start_m, "
                          "planner.end_m]");
       TseSnapshot s;
       s.time_s = t;
-      s.source = d.source_name() + ":" + std::to_string(d.line(r)) + ": row " +
-                 std::to_string(r + 1);
+      s.source =
+          d.source_name() + ":" + std::to_string(d.line(r)) + ": row " + std::to_string(r + 1);
       out.snapshots.push_back(std::move(s));
     }
     prev_t = t;
@@ -70,13 +71,13 @@ TseReadResult FromDocument(const io::CsvDocument& d, const PlannerOptions& opts)
     out.snapshots.back().speed_mps.push_back(v);
   }
   if (out.snapshots.back().position_m.empty())
-    throw InputError(out.snapshots.back().source + ": snapshot at time_s = " +
-                     FormatValue(out.snapshots.back().time_s) +
+    throw InputError(out.snapshots.back().source +
+                     ": snapshot at time_s = " + FormatValue(out.snapshots.back().time_s) +
                      " has no segment inside the corridor [planner.start_m, planner.end_m]");
   return out;
 }
 
-std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const PlannerOptions& opts) {
+std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const control::ControlOptions& opts) {
   enum { kId, kTime, kPos, kLane, kSpeed };
   std::vector<Ping> out;
   out.reserve(d.rows());
@@ -107,33 +108,20 @@ const std::vector<std::string>& PingColumns() {
 
 }  // namespace
 
-TseReadResult ReadTseCsv(const std::string& path, const PlannerOptions& opts) {
+TseReadResult ReadTseCsv(const std::string& path, const control::ControlOptions& opts) {
   return FromDocument(io::CsvDocument::Load(path, TseColumns()), opts);
 }
 TseReadResult ParseTseCsv(const std::string& text, const std::string& source_name,
-                          const PlannerOptions& opts) {
+                          const control::ControlOptions& opts) {
   return FromDocument(io::CsvDocument::Parse(text, source_name, TseColumns()), opts);
 }
 
-std::vector<Ping> ReadPingsCsv(const std::string& path, const PlannerOptions& opts) {
+std::vector<Ping> ReadPingsCsv(const std::string& path, const control::ControlOptions& opts) {
   return PingsFromDocument(io::CsvDocument::Load(path, PingColumns()), opts);
 }
 std::vector<Ping> ParsePingsCsv(const std::string& text, const std::string& source_name,
-                                const PlannerOptions& opts) {
+                                const control::ControlOptions& opts) {
   return PingsFromDocument(io::CsvDocument::Parse(text, source_name, PingColumns()), opts);
-}
-
-void CheckFresh(const TseSnapshot& latest, double now, const PlannerOptions& opts) {
-  if (opts.max_snapshot_age_s <= 0.0) return;
-  const double age = now - latest.time_s;
-  if (age > opts.max_snapshot_age_s) {
-    std::ostringstream os;
-    os.precision(12);
-    os << latest.source << ": column 'time_s': stale TSE: the latest snapshot (time_s = "
-       << latest.time_s << ") is " << age << " s old at now = " << now
-       << ", more than planner.max_snapshot_age_s = " << opts.max_snapshot_age_s;
-    throw InputError(os.str());
-  }
 }
 
 }  // namespace vsl::planner

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "src/io/atomic_file.h"
+#include "src/io/hdf5_io.h"
 #include "src/model/input_error.h"
 
 #ifndef VSL_VERSION
@@ -35,31 +36,6 @@ int64_t IntRatio(double a, double b) {
 // ---------------------------------------------------------------------------------------
 // Writing.
 
-void WriteStrAttr(H5::H5Object& o, const char* name, const std::string& v) {
-  H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
-  H5::Attribute a = o.createAttribute(name, t, H5::DataSpace(H5S_SCALAR));
-  a.write(t, v);
-}
-void WriteDoubleAttr(H5::H5Object& o, const char* name, double v) {
-  H5::Attribute a = o.createAttribute(name, H5::PredType::IEEE_F64LE, H5::DataSpace(H5S_SCALAR));
-  a.write(H5::PredType::NATIVE_DOUBLE, &v);
-}
-void WriteIntAttr(H5::H5Object& o, const char* name, int64_t v) {
-  H5::Attribute a = o.createAttribute(name, H5::PredType::STD_I64LE, H5::DataSpace(H5S_SCALAR));
-  a.write(H5::PredType::NATIVE_INT64, &v);
-}
-
-template <typename T>
-void WriteData(H5::H5File& f, const char* name, const std::vector<hsize_t>& dims,
-               const H5::PredType& file_type, const H5::PredType& mem_type,
-               const std::vector<T>& data, const char* unit) {
-  H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
-  H5::DataSet ds = f.createDataSet(name, file_type, space);
-  if (!data.empty()) ds.write(data.data(), mem_type);
-  if (unit[0] != '\0') WriteStrAttr(ds, "unit", unit);
-}
-
-// ---------------------------------------------------------------------------------------
 // Reading: every failure names the file and the field.
 
 struct Reader {
@@ -179,8 +155,7 @@ void TseDataset::Validate(const std::string& what) const {
     for (std::size_t i = 0; i < v.size(); ++i) {
       if (!std::isfinite(v[i]) || v[i] < 0.0f || v[i] > 200.0f) {
         std::ostringstream os;
-        os << "speeds must be finite in [0, 200] m/s, got " << v[i] << " in sample "
-           << i / row;
+        os << "speeds must be finite in [0, 200] m/s, got " << v[i] << " in sample " << i / row;
         Bad(what, field, os.str());
       }
     }
@@ -241,9 +216,10 @@ void AppendDaySamples(const DaySeries& day, TseDataset* out) {
     const double* target = day.speed_mps.data() + (k + ahead) * s;
     const std::vector<uint8_t> flags = FrontierVector(fo, x, target, s);
     out->frontier.insert(out->frontier.end(), flags.begin(), flags.end());
-    for (std::size_t j = 0; j < s; ++j) out->target_speed_mps.push_back(static_cast<float>(target[j]));
-    const double tod = std::fmod(day.time_of_day0_s + static_cast<double>(k) * out->step_s,
-                                 kSecondsPerDay);
+    for (std::size_t j = 0; j < s; ++j)
+      out->target_speed_mps.push_back(static_cast<float>(target[j]));
+    const double tod =
+        std::fmod(day.time_of_day0_s + static_cast<double>(k) * out->step_s, kSecondsPerDay);
     out->time_of_day_s.push_back(tod < 0.0 ? tod + kSecondsPerDay : tod);
     out->day.push_back(day.day);
   }
@@ -251,38 +227,29 @@ void AppendDaySamples(const DaySeries& day, TseDataset* out) {
 
 void WriteTseDataset(const std::string& path, const TseDataset& d) {
   d.Validate(path);
-  H5::Exception::dontPrint();
+  // Through io::H5File: the file is built in memory and written in one checked write, so a
+  // full disk is an error, not a crash inside HDF5 1.10 (src/io/hdf5_io.h).
   io::AtomicOutput out(path);
-  try {
-    H5::H5File f(out.temp_path(), H5F_ACC_TRUNC);
-    const hsize_t n = d.samples(), s = d.segments(), h = static_cast<hsize_t>(d.history_steps);
-    WriteData(f, "/segment_position_m", {s}, H5::PredType::IEEE_F64LE,
-              H5::PredType::NATIVE_DOUBLE, d.segment_position_m, "m");
-    WriteData(f, "/speed_mps", {n, h, s}, H5::PredType::IEEE_F32LE, H5::PredType::NATIVE_FLOAT,
-              d.speed_mps, "m/s");
-    WriteData(f, "/time_of_day_s", {n}, H5::PredType::IEEE_F64LE, H5::PredType::NATIVE_DOUBLE,
-              d.time_of_day_s, "s");
-    WriteData(f, "/frontier", {n, s}, H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8,
-              d.frontier, "");
-    WriteData(f, "/target_speed_mps", {n, s}, H5::PredType::IEEE_F32LE,
-              H5::PredType::NATIVE_FLOAT, d.target_speed_mps, "m/s");
-    WriteData(f, "/day", {n}, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT32, d.day, "");
-    H5::Group root = f.openGroup("/");
-    WriteStrAttr(root, "format", kDatasetFormat);
-    WriteIntAttr(root, "format_version", kDatasetFormatVersion);
-    WriteDoubleAttr(root, "step_s", d.step_s);
-    WriteIntAttr(root, "history_steps", d.history_steps);
-    WriteDoubleAttr(root, "horizon_s", d.horizon_s);
-    WriteDoubleAttr(root, "congested_speed_mps", d.congested_speed_mps);
-    WriteDoubleAttr(root, "min_speed_drop_mps", d.min_speed_drop_mps);
-    WriteStrAttr(root, "source", d.source);
-    WriteStrAttr(root, "config", d.config);
-    WriteStrAttr(root, "units", kUnits);
-    WriteStrAttr(root, "vsl_version", VSL_VERSION);
-    f.close();
-  } catch (const H5::Exception& e) {
-    throw std::runtime_error(path + ": HDF5 error while writing the dataset: " + e.getDetailMsg());
-  }
+  io::H5File f = io::H5File::Create(out.temp_path());
+  const size_t n = d.samples(), s = d.segments(), h = static_cast<size_t>(d.history_steps);
+  f.WriteDataset1D("/segment_position_m", d.segment_position_m, "m");
+  f.WriteFloat32Dataset("/speed_mps", d.speed_mps, {n, h, s}, "m/s");
+  f.WriteDataset1D("/time_of_day_s", d.time_of_day_s, "s");
+  f.WriteUint8Dataset("/frontier", d.frontier, {n, s}, "");
+  f.WriteFloat32Dataset("/target_speed_mps", d.target_speed_mps, {n, s}, "m/s");
+  f.WriteInt32Dataset("/day", d.day, {n}, "");
+  f.WriteStringAttr("/", "format", kDatasetFormat);
+  f.WriteInt64Attr("/", "format_version", kDatasetFormatVersion);
+  f.WriteDoubleAttr("/", "step_s", d.step_s);
+  f.WriteInt64Attr("/", "history_steps", d.history_steps);
+  f.WriteDoubleAttr("/", "horizon_s", d.horizon_s);
+  f.WriteDoubleAttr("/", "congested_speed_mps", d.congested_speed_mps);
+  f.WriteDoubleAttr("/", "min_speed_drop_mps", d.min_speed_drop_mps);
+  f.WriteStringAttr("/", "source", d.source);
+  f.WriteStringAttr("/", "config", d.config);
+  f.WriteStringAttr("/", "units", kUnits);
+  f.WriteStringAttr("/", "vsl_version", VSL_VERSION);
+  f.Close();
   out.Commit();
 }
 

@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "src/model/flux.h"
+#include "src/model/grid_util.h"
 #include "src/model/input_error.h"
+#include "src/model/random.h"
 #include "src/model/time_stepper.h"
 
 namespace vsl::tse {
@@ -15,68 +17,13 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// The environment's draws (envs/traffic_env.cc Uniform): 53 random bits -> [0, 1).
-double Uniform(std::mt19937_64& g, double a, double b) {
-  const double u = static_cast<double>(g() >> 11) * 0x1.0p-53;
-  return a + (b - a) * u;
-}
+double Uniform(std::mt19937_64& g, double a, double b) { return UniformIn(g, a, b); }
 int UniformInt(std::mt19937_64& g, int lo, int hi) {  // inclusive
   return lo + static_cast<int>(std::floor(Uniform(g, 0.0, 1.0) * (hi - lo + 1)));
 }
-// Box-Muller (envs/traffic_env.cc Gaussian).
-double Gaussian(std::mt19937_64& g) {
-  const double u1 = (static_cast<double>(g() >> 11) + 1.0) * 0x1.0p-53;
-  const double u2 = static_cast<double>(g() >> 11) * 0x1.0p-53;
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
-}
-// SplitMix64 finalizer: a noise stream independent of the day's draws.
-uint64_t Mix(uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
 
-// Segment edges 0, L, 2L, ..., length (envs/traffic_env.cc Edges).
-std::vector<double> Edges(double length, double step) {
-  std::vector<double> e;
-  for (int64_t k = 0;; ++k) {
-    const double x = static_cast<double>(k) * step;
-    if (x >= length * (1.0 - 1e-12)) break;
-    e.push_back(x);
-  }
-  e.push_back(length);
-  return e;
-}
-
-// Overlap weights of segment k over the cells (envs/traffic_env.cc MakeBins).
-struct Bins {
-  std::vector<int> start, cell;
-  std::vector<double> weight;
-};
-Bins MakeBins(const std::vector<double>& edges, double dx, int cells) {
-  Bins b;
-  b.start.push_back(0);
-  for (std::size_t k = 0; k + 1 < edges.size(); ++k) {
-    const double a = edges[k], e = edges[k + 1];
-    const int j0 = std::clamp(static_cast<int>(std::floor(a / dx)), 0, cells - 1);
-    const int j1 = std::clamp(static_cast<int>(std::ceil(e / dx)), j0 + 1, cells);
-    for (int j = j0; j < j1; ++j) {
-      const double ov = std::min(e, (j + 1) * dx) - std::max(a, j * dx);
-      if (ov <= 1e-12 * dx) continue;
-      b.cell.push_back(j);
-      b.weight.push_back(ov / (e - a));
-    }
-    b.start.push_back(static_cast<int>(b.cell.size()));
-  }
-  return b;
-}
-
-template <typename T>
-[[noreturn]] void Bad(const std::string& prefix, const char* key, T value, const char* rule) {
-  std::ostringstream os;
-  os << prefix << "." << key << " must be " << rule << ", got " << value;
-  throw InputError(os.str());
+[[noreturn]] void Bad(const std::string& prefix, const char* key, double value, const char* rule) {
+  FailOption(prefix, key, value, rule);
 }
 
 }  // namespace
@@ -85,8 +32,9 @@ double DemandCurve::Rate(double t) const {
   if (times_s.empty()) return constant_veh_per_s;
   if (t <= times_s.front()) return inflow_veh_per_s.front();
   if (t >= times_s.back()) return inflow_veh_per_s.back();
-  const std::size_t k =
-      static_cast<std::size_t>(std::upper_bound(times_s.begin(), times_s.end(), t) - times_s.begin()) - 1;
+  const std::size_t k = static_cast<std::size_t>(
+                            std::upper_bound(times_s.begin(), times_s.end(), t) - times_s.begin()) -
+                        1;
   const double w = (t - times_s[k]) / (times_s[k + 1] - times_s[k]);
   return (1.0 - w) * inflow_veh_per_s[k] + w * inflow_veh_per_s[k + 1];
 }
@@ -108,7 +56,8 @@ double DemandCurve::Integral(double a, double b) const {
 void DatasetOptions::Validate(const std::string& p) const {
   auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
   auto nonneg = [](double v) { return std::isfinite(v) && v >= 0.0; };
-  if (history_steps < 1 || history_steps > 120) Bad(p, "history_steps", history_steps, "in [1, 120]");
+  if (history_steps < 1 || history_steps > 120)
+    Bad(p, "history_steps", history_steps, "in [1, 120]");
   if (!pos(step_s)) Bad(p, "step_s", step_s, "finite and > 0");
   if (!pos(horizon_s)) Bad(p, "horizon_s", horizon_s, "finite and > 0");
   const double r = horizon_s / step_s;
@@ -125,13 +74,15 @@ void DatasetOptions::Validate(const std::string& p) const {
     Bad(p, "bottleneck_shift_max_m", bottleneck_shift_max_m, ">= 0");
   range("initial_density_min_veh_per_m", initial_density_min_veh_per_m,
         "initial_density_max_veh_per_m", initial_density_max_veh_per_m, false);
-  if (incidents_max < 0 || incidents_max > 100) Bad(p, "incidents_max", incidents_max, "in [0, 100]");
+  if (incidents_max < 0 || incidents_max > 100)
+    Bad(p, "incidents_max", incidents_max, "in [0, 100]");
   if (!pos(incident_length_m)) Bad(p, "incident_length_m", incident_length_m, "> 0");
   range("incident_speed_min_mps", incident_speed_min_mps, "incident_speed_max_mps",
         incident_speed_max_mps, true);
   range("incident_duration_min_s", incident_duration_min_s, "incident_duration_max_s",
         incident_duration_max_s, true);
-  if (slowdowns_max < 0 || slowdowns_max > 100) Bad(p, "slowdowns_max", slowdowns_max, "in [0, 100]");
+  if (slowdowns_max < 0 || slowdowns_max > 100)
+    Bad(p, "slowdowns_max", slowdowns_max, "in [0, 100]");
   range("slowdown_speed_min_mps", slowdown_speed_min_mps, "slowdown_speed_max_mps",
         slowdown_speed_max_mps, true);
   range("slowdown_alpha_min", slowdown_alpha_min, "slowdown_alpha_max", slowdown_alpha_max, true);
@@ -142,20 +93,17 @@ void DatasetOptions::Validate(const std::string& p) const {
   if (!(env_days_fraction >= 0.0 && env_days_fraction <= 1.0))
     Bad(p, "env_days_fraction", env_days_fraction, "in [0, 1]");
   if (env_controller != "constant" && env_controller != "policy")
-    Bad(p, "env_controller", "\"" + env_controller + "\"", "\"constant\" or \"policy\"");
+    throw KeyError(p + ".env_controller",
+                   "must be \"constant\" or \"policy\", got \"" + env_controller + "\"");
   if (env_controller == "policy" && env_days_fraction > 0.0 && env_policy.empty())
-    Bad(p, "env_policy", "\"\"", "a policy file when env_controller = \"policy\"");
+    throw KeyError(p + ".env_policy",
+                   "must be a policy file when env_controller = \"policy\", got \"\"");
 }
 
-bool IsEnvDay(double f, int k) {
-  return std::floor((k + 1) * f + 1e-9) > std::floor(k * f + 1e-9);
-}
+bool IsEnvDay(double f, int k) { return std::floor((k + 1) * f + 1e-9) > std::floor(k * f + 1e-9); }
 
 std::vector<double> SegmentCentres(const DayBase& base) {
-  const std::vector<double> e = Edges(base.road.length_m, base.segment_length_m);
-  std::vector<double> c(e.size() - 1);
-  for (std::size_t k = 0; k + 1 < e.size(); ++k) c[k] = 0.5 * (e[k] + e[k + 1]);
-  return c;
+  return model::Centres(model::SegmentEdges(base.road.length_m, base.segment_length_m));
 }
 
 DaySeries SimulateDay(const DayBase& base, const DatasetOptions& o, uint64_t seed, int32_t day,
@@ -172,7 +120,8 @@ DaySeries SimulateDay(const DayBase& base, const DatasetOptions& o, uint64_t see
   if (base.bottleneck_zone >= 0) {
     const model::ZoneSpec& z = base.road.zones[base.bottleneck_zone];
     // Whole cells, and the zone stays at least one segment inside the road.
-    double shift = dx * std::round(Uniform(g, -o.bottleneck_shift_max_m, o.bottleneck_shift_max_m) / dx);
+    double shift =
+        dx * std::round(Uniform(g, -o.bottleneck_shift_max_m, o.bottleneck_shift_max_m) / dx);
     const double lo = base.segment_length_m - z.start_m;
     const double hi = base.road.length_m - base.segment_length_m - z.end_m;
     shift = std::clamp(shift, std::min(lo, 0.0), std::max(hi, 0.0));
@@ -213,7 +162,7 @@ DaySeries SimulateDay(const DayBase& base, const DatasetOptions& o, uint64_t see
     dr.slowdowns.push_back(s);
   }
   if (draw_out) *draw_out = dr;
-  return SimulateDraw(base, o, dr, Mix(seed + static_cast<uint64_t>(day)), day);
+  return SimulateDraw(base, o, dr, SplitMix64(seed + static_cast<uint64_t>(day)), day);
 }
 
 DaySeries SimulateDraw(const DayBase& base, const DatasetOptions& o, const DayDraw& dr,
@@ -228,15 +177,16 @@ DaySeries SimulateDraw(const DayBase& base, const DatasetOptions& o, const DayDr
         z.speed_limit_mps - dr.severity * (z.speed_limit_mps - z.law.congested_speed_limit_mps);
   }
   const model::RoadModel m = model::BuildRoadModel(spec);
-  model::RoadData d = model::InitRoadData(m, std::vector<double>(m.cells, dr.initial_density_veh_per_m));
+  model::RoadData d =
+      model::InitRoadData(m, std::vector<double>(m.cells, dr.initial_density_veh_per_m));
   model::Workspace ws;
   std::mt19937_64 noise(noise_seed);
   std::vector<char> dynamic_cell(m.cells, 0);
   for (const auto& z : m.dynamic_zones)
     for (int j = z.first_cell; j < z.last_cell; ++j) dynamic_cell[j] = 1;
 
-  const std::vector<double> edges = Edges(m.length_m, base.segment_length_m);
-  const Bins bins = MakeBins(edges, m.dx, m.cells);
+  const std::vector<double> edges = model::SegmentEdges(m.length_m, base.segment_length_m);
+  const model::CellBins bins = model::MakeCellBins(edges, m.dx, m.cells);
   const std::size_t ns = edges.size() - 1;
   DaySeries out;
   out.day = day;
@@ -254,13 +204,14 @@ DaySeries SimulateDraw(const DayBase& base, const DatasetOptions& o, const DayDr
         sg += w * d.gamma[j];
       }
       double v = base.space_mean ? (sr > 1e-12 ? sq / sr : sg) : sv;
-      if (o.noise_std_mps > 0.0) v = std::max(0.0, v + o.noise_std_mps * Gaussian(noise));
+      if (o.noise_std_mps > 0.0) v = std::max(0.0, v + o.noise_std_mps * StandardNormal(noise));
       out.speed_mps.push_back(v);
     }
   };
   measure();
   const int64_t frames = static_cast<int64_t>(std::floor(base.duration_s / o.step_s + 1e-9));
-  const int64_t subs = std::max<int64_t>(1, static_cast<int64_t>(std::round(o.step_s / base.substep_s)));
+  const int64_t subs =
+      std::max<int64_t>(1, static_cast<int64_t>(std::round(o.step_s / base.substep_s)));
   const double sub = o.step_s / static_cast<double>(subs);
   std::vector<char> slow_active(dr.slowdowns.size(), 0);
   std::vector<int64_t> slow_id(dr.slowdowns.size(), -1);
@@ -285,7 +236,8 @@ DaySeries SimulateDraw(const DayBase& base, const DatasetOptions& o, const DayDr
           av.max_speed_mps = sd.speed_mps;
           av.alpha = sd.alpha;
           const int cell = std::clamp(static_cast<int>(av.position_m / m.dx), 0, m.cells - 1);
-          av.speed_mps = std::min(sd.speed_mps, model::Speed(d.gamma[cell], m.rho_max, d.rho[cell]));
+          av.speed_mps =
+              std::min(sd.speed_mps, model::Speed(d.gamma[cell], m.rho_max, d.rho[cell]));
           av.id = static_cast<int64_t>(k);
           slow_id[k] = av.id;
           slow_active[k] = 1;

@@ -40,11 +40,9 @@ double PieceValue(const double* x, const double* w, std::size_t n, double a, dou
 
 void FillOptions::Validate(const std::string& prefix) const {
   if (!(std::isfinite(max_match_distance_m) && max_match_distance_m > 0.0))
-    throw InputError(prefix + ".max_match_distance_m must be finite and > 0, got " +
-                     FormatValue(max_match_distance_m));
+    FailOption(prefix, "max_match_distance_m", max_match_distance_m, "finite and > 0");
   if (!(std::isfinite(new_frontier_speed_mps) && new_frontier_speed_mps >= 0.0))
-    throw InputError(prefix + ".new_frontier_speed_mps must be finite and >= 0, got " +
-                     FormatValue(new_frontier_speed_mps));
+    FailOption(prefix, "new_frontier_speed_mps", new_frontier_speed_mps, "finite and >= 0");
 }
 
 void FillPredictedSpeeds(const design::FrontierOptions& fo, const FillOptions& o, const double* x,

@@ -5,32 +5,6 @@
 #include "src/model/input_error.h"
 
 namespace vsl::tse {
-namespace {
-
-int GetInt32(const io::ConfigTable& t, const char* key, int def) {
-  const int64_t v = t.GetInt(key, def);
-  if (v < -1000000 || v > 1000000) t.Fail(key, "value out of range");
-  return static_cast<int>(v);
-}
-
-// Runs validate(); an InputError "<prefix>.<key> ..." becomes the config's
-// "<file>:<line>: key '<prefix>.<key>': ..." through t.Fail.
-template <typename F>
-void ValidateIn(const io::ConfigTable& t, const std::string& prefix, F&& validate) {
-  try {
-    validate();
-  } catch (const InputError& e) {
-    const std::string msg = e.what();
-    if (msg.compare(0, prefix.size() + 1, prefix + ".") == 0) {
-      const std::size_t end = msg.find(' ', prefix.size() + 1);
-      const std::string key = msg.substr(prefix.size() + 1, end - prefix.size() - 1);
-      if (t.Has(key)) t.Fail(key, msg.substr(end + 1));
-    }
-    throw;
-  }
-}
-
-}  // namespace
 
 DatasetOptions ParseDatasetOptions(const std::optional<io::ConfigTable>& tse) {
   DatasetOptions o;
@@ -40,7 +14,7 @@ DatasetOptions ParseDatasetOptions(const std::optional<io::ConfigTable>& tse) {
     o.Validate();
     return o;
   }
-  o.history_steps = GetInt32(*t, "history_steps", o.history_steps);
+  o.history_steps = t->GetInt32("history_steps", o.history_steps);
   o.step_s = t->GetDouble("step_s", o.step_s);
   o.horizon_s = t->GetDouble("horizon_s", o.horizon_s);
   o.demand_level_min = t->GetDouble("demand_level_min", o.demand_level_min);
@@ -53,13 +27,13 @@ DatasetOptions ParseDatasetOptions(const std::optional<io::ConfigTable>& tse) {
       t->GetDouble("initial_density_min_veh_per_m", o.initial_density_min_veh_per_m);
   o.initial_density_max_veh_per_m =
       t->GetDouble("initial_density_max_veh_per_m", o.initial_density_max_veh_per_m);
-  o.incidents_max = GetInt32(*t, "incidents_max", o.incidents_max);
+  o.incidents_max = t->GetInt32("incidents_max", o.incidents_max);
   o.incident_length_m = t->GetDouble("incident_length_m", o.incident_length_m);
   o.incident_speed_min_mps = t->GetDouble("incident_speed_min_mps", o.incident_speed_min_mps);
   o.incident_speed_max_mps = t->GetDouble("incident_speed_max_mps", o.incident_speed_max_mps);
   o.incident_duration_min_s = t->GetDouble("incident_duration_min_s", o.incident_duration_min_s);
   o.incident_duration_max_s = t->GetDouble("incident_duration_max_s", o.incident_duration_max_s);
-  o.slowdowns_max = GetInt32(*t, "slowdowns_max", o.slowdowns_max);
+  o.slowdowns_max = t->GetInt32("slowdowns_max", o.slowdowns_max);
   o.slowdown_speed_min_mps = t->GetDouble("slowdown_speed_min_mps", o.slowdown_speed_min_mps);
   o.slowdown_speed_max_mps = t->GetDouble("slowdown_speed_max_mps", o.slowdown_speed_max_mps);
   o.slowdown_alpha_min = t->GetDouble("slowdown_alpha_min", o.slowdown_alpha_min);
@@ -70,7 +44,7 @@ DatasetOptions ParseDatasetOptions(const std::optional<io::ConfigTable>& tse) {
   o.env_days_fraction = t->GetDouble("env_days_fraction", o.env_days_fraction);
   o.env_controller = t->GetString("env_controller", o.env_controller);
   o.env_policy = t->GetString("env_policy", o.env_policy);
-  ValidateIn(*t, "tse.data", [&] { o.Validate("tse.data"); });
+  io::WithKeyLocations(t->config(), [&] { o.Validate("tse.data"); });
   return o;
 }
 
@@ -89,7 +63,7 @@ FillOptions ParseFillOptions(const std::optional<io::ConfigTable>& tse) {
   } else {
     t->Fail("vanish", "unknown value \"" + vanish + "\" (expected \"hold\" or \"dissolve\")");
   }
-  ValidateIn(*t, "tse.fill", [&] { o.Validate("tse.fill"); });
+  io::WithKeyLocations(t->config(), [&] { o.Validate("tse.fill"); });
   return o;
 }
 

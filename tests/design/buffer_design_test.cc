@@ -352,7 +352,13 @@ TEST(DesignOptions, ValidateNamesTheOffendingKey) {
   expect_key(o, "gap_elsewhere");
   o = DesignOptions{};
   o.fd.gamma_mps = 0.0;
-  expect_key(o, "fd.gamma_mps");
+  // The density estimate's FD is its own table, [fd], whatever the design's prefix.
+  try {
+    o.Validate("env.buffer");
+    ADD_FAILURE() << "no throw for fd.gamma_mps";
+  } catch (const KeyError& e) {
+    EXPECT_EQ(e.key(), "fd.gamma_mps");
+  }
 }
 
 TEST(DesignTargetSpeed, DecelerationBoundedEverywhereUpstreamOfTheBottleneck) {
@@ -370,8 +376,8 @@ TEST(DesignTargetSpeed, DecelerationBoundedEverywhereUpstreamOfTheBottleneck) {
     const double u0 = d.target_speed_mps[i], u1 = d.target_speed_mps[i + 1];
     EXPECT_LE((u0 * u0 - u1 * u1) / (2.0 * (x[i + 1] - x[i])), o.decel_mps2 + 1e-9) << x[i];
     EXPECT_LE(u0, vbar[i]) << x[i];
-    steepest_vbar = std::max(steepest_vbar, (vbar[i] * vbar[i] - vbar[i + 1] * vbar[i + 1]) /
-                                                (2.0 * (x[i + 1] - x[i])));
+    steepest_vbar = std::max(
+        steepest_vbar, (vbar[i] * vbar[i] - vbar[i + 1] * vbar[i + 1]) / (2.0 * (x[i + 1] - x[i])));
   }
   EXPECT_GT(steepest_vbar, 10.0 * o.decel_mps2);  // the case really needs the cap
   // Downstream of x_bn the target is the smoothed profile, untouched.
@@ -380,7 +386,6 @@ TEST(DesignTargetSpeed, DecelerationBoundedEverywhereUpstreamOfTheBottleneck) {
     EXPECT_EQ(d.target_speed_mps[i], vbar[i]) << x[i];
   }
 }
-
 
 // ---------------------------------------------------------------------------------------
 // Preventive mode (header, P1-P6) on synthetic profiles of the default 4-lane road.
@@ -509,8 +514,8 @@ TEST(PreventiveDesign, StaysOnWhileStoredVehiclesRemain) {
   const DesignSummary s = c.Run(o, 0.27);
   ASSERT_TRUE(s.has_buffer());
   const double rho_m = FreeDensityAtFlow(o.fd, 0.95 * 1.633);
-  EXPECT_NEAR(s.excess_veh, (0.2 - rho_m) * 1000.0 + 0.5 * (0.2 - rho_m) * (0.2 - rho_m) / (0.22 - rho_m),
-              1e-6);
+  EXPECT_NEAR(s.excess_veh,
+              (0.2 - rho_m) * 1000.0 + 0.5 * (0.2 - rho_m) * (0.2 - rho_m) / (0.22 - rho_m), 1e-6);
   // A small remainder below min_excess_veh switches it off.
   PreventiveCase small = Surge(8500.0, 8520.0, 0.2);
   EXPECT_EQ(small.Run(o, 0.27).status, DesignStatus::kNoExcess);

@@ -31,19 +31,18 @@ TEST(EnvConfig, IntegerRatio) {
 }
 
 TEST(EnvConfig, ErrorsNameTableAndKey) {
-  ControlOptions c;
+  StepOptions c;
   c.interval_s = -1.0;
   try {
     c.Validate();
     FAIL();
-  } catch (const EnvConfigError& e) {
-    EXPECT_EQ(e.table(), "control");
-    EXPECT_EQ(e.key(), "interval_s");
+  } catch (const KeyError& e) {
+    EXPECT_EQ(e.key(), "control.interval_s");
     EXPECT_NE(std::string(e.what()).find("control.interval_s"), std::string::npos);
   }
   AvOptions a;
   a.penetration = 2.0;
-  EXPECT_THROW(a.Validate(), EnvConfigError);
+  EXPECT_THROW(a.Validate(), KeyError);
 }
 
 }  // namespace

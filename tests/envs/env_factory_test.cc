@@ -21,9 +21,18 @@ TEST(EnvFactory, ShippedConfigParsesAndUsesEveryKey) {
   const EnvConfig c = LoadEnvConfig();  // CheckAllKeysUsed inside
   EXPECT_EQ(c.control.interval_s, 60.0);
   EXPECT_EQ(c.av.penetration, 0.04);
-  EXPECT_EQ(c.observation.latency_s, 0.0);
-  EXPECT_EQ(c.buffer.locate, LocateMode::kZone);
-  EXPECT_EQ(c.buffer.density_source, DensitySource::kModel);
+  // The deployment pipeline: INRIX latency, AV pings, FD densities, the known zone head.
+  EXPECT_EQ(c.observation.latency_s, 180.0);
+  EXPECT_TRUE(c.observation.pings);
+  EXPECT_EQ(c.observation.density_source, DensitySource::kFd);
+  ASSERT_EQ(c.pipeline.locate.known_m.size(), 1u);
+  EXPECT_EQ(c.pipeline.locate.known_m[0], c.road.zones[c.BottleneckZone()].start_m);
+  EXPECT_TRUE(c.pipeline.locate.identify);
+  const control::ControlOptions p = c.PipelineOptions();
+  EXPECT_EQ(p.end_m, c.road.length_m);
+  EXPECT_EQ(p.lane_nums, std::vector<int>{1});
+  EXPECT_EQ(p.design.alpha, c.av.alpha);
+  EXPECT_EQ(p.design.fd.gamma_mps, c.road.speed_limit_mps);
   EXPECT_GE(c.BottleneckZone(), 0);
   EXPECT_TRUE(c.road.zones[c.BottleneckZone()].dynamic);
   EXPECT_EQ(c.road.upstream, model::UpstreamBoundary::kInflow);
@@ -113,11 +122,19 @@ INSTANTIATE_TEST_SUITE_P(
         std::make_pair("demand.times_s=[0.0, 10.0]", "demand.inflow_veh_per_s"),
         std::make_pair("demand.times_s=[0.0, 0.0, 1.0, 2.0, 3.0, 4.0]", "demand.times_s"),
         std::make_pair("boundary.upstream=free", "boundary.upstream"),
-        std::make_pair("buffer.locate=guess", "buffer.locate"),
-        std::make_pair("buffer.density_source=radar", "buffer.density_source"),
-        std::make_pair("buffer.zone_anchor=middle", "buffer.zone_anchor"),
+        std::make_pair("observation.density_source=radar", "observation.density_source"),
+        std::make_pair("observation.pings=maybe", "observation.pings"),
+        std::make_pair("observation.latency_s=360", "observation.latency_s"),  // > max age
         std::make_pair("buffer.queue_density_veh_per_m=0.5", "buffer.queue_density_veh_per_m"),
-        std::make_pair("buffer.persistence_updates=1", "buffer.persistence_updates"),
+        std::make_pair("buffer.alpha=0.5", "buffer.alpha"),  // av.alpha is the design's
+        std::make_pair("buffer.decel_mps2=0", "buffer.decel_mps2"),
+        std::make_pair("bottleneck.persistence_updates=1", "bottleneck.persistence_updates"),
+        std::make_pair("bottleneck.known_m=[9000.0, 8000.0]", "bottleneck.known_m"),
+        std::make_pair("bottleneck.known_match_m=-1", "bottleneck.known_match_m"),
+        std::make_pair("planner.end_m=5000", "planner.end_m"),  // the corridor is the road
+        std::make_pair("planner.fusion_cell_m=0", "planner.fusion_cell_m"),
+        std::make_pair("fd.gamma_mps=-3", "fd.gamma_mps"),
+        std::make_pair("mpc.d_max_m=0", "mpc.d_max_m"),
         std::make_pair("smoothing.window_m=0", "smoothing.window_m"),
         std::make_pair("smoothing.kernel=box", "smoothing.kernel"),
         std::make_pair("reward.scale=0", "reward.scale")));
@@ -145,6 +162,24 @@ TEST(EnvFactory, ErrorsCarryFileAndLine) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("test.toml:20"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("observation.latency_s"), std::string::npos) << e.what();
+  }
+  // A pipeline key's error carries its own file and line (the control layer's parser, one
+  // way to attach them: io::WithKeyLocations).
+  vsl::io::Config cfg2 = vsl::io::Config::FromString(
+      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
+      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
+      "congested_speed_limit_mps = 20.0\n"
+      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n"
+      "[buffer]\ndecel_mps2 = -1.0\n",
+      "test2.toml");
+  try {
+    ParseEnvConfig(cfg2.root());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("test2.toml:18: key 'buffer.decel_mps2'"),
+              std::string::npos)
+        << e.what();
   }
 }
 

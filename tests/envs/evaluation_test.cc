@@ -14,30 +14,27 @@ namespace {
 
 using testing::LoadEnvConfig;
 
-TEST(Evaluation, ParsesControllerSpecs) {
-  EXPECT_EQ(ParseControllerSpec("none").kind, ControllerKind::kNone);
-  EXPECT_EQ(ParseControllerSpec("sweep").kind, ControllerKind::kSweep);
-  const ControllerSpec c = ParseControllerSpec("constant:0.125");
-  EXPECT_EQ(c.kind, ControllerKind::kConstant);
-  EXPECT_DOUBLE_EQ(c.rho_b, 0.125);
-  EXPECT_THROW(ParseControllerSpec("constant:"), InputError);
-  EXPECT_THROW(ParseControllerSpec("constant:abc"), InputError);
-  EXPECT_THROW(ParseControllerSpec("constant:-1"), InputError);
-  EXPECT_THROW(ParseControllerSpec("policy"), InputError);
+control::ControllerSpec Spec(const std::string& text) {
+  return control::ParseController(text, "--baseline");
+}
+
+TEST(Evaluation, PolicyIsNotABaseline) {
+  const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=300"});
+  EXPECT_THROW(RunBaseline(cfg, Spec("policy"), 0, 1, 5, 1, false), InputError);
 }
 
 TEST(Evaluation, SweepCoversTheActionBounds) {
   const EnvConfig cfg = LoadEnvConfig();
-  const auto s = ExpandController(ParseControllerSpec("sweep"), cfg, 5);
+  const auto s = ExpandController(Spec("sweep"), cfg, 5);
   ASSERT_EQ(s.size(), 5u);
   EXPECT_DOUBLE_EQ(s.front().rho_b, cfg.action.rho_b_min_veh_per_m);
   EXPECT_DOUBLE_EQ(s.back().rho_b, cfg.action.rho_b_max_veh_per_m);
-  EXPECT_THROW(ExpandController(ParseControllerSpec("sweep"), cfg, 1), InputError);
+  EXPECT_THROW(ExpandController(Spec("sweep"), cfg, 1), InputError);
 }
 
 TEST(Evaluation, RecordsFieldsOverTheEpisode) {
   const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=600"});
-  const auto r = RunBaseline(cfg, ParseControllerSpec("constant:0.15"), 0, 2, 5, 1, true);
+  const auto r = RunBaseline(cfg, Spec("constant:0.15"), 0, 2, 5, 1, true);
   ASSERT_EQ(r.size(), 1u);
   const EvalResult& e = r[0];
   ASSERT_EQ(e.fields.size(), 2u);
@@ -64,15 +61,14 @@ TEST(Evaluation, RecordsFieldsOverTheEpisode) {
 
 TEST(Evaluation, NoneDisablesTargets) {
   const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=300"});
-  const auto r = RunBaseline(cfg, ParseControllerSpec("none"), 0, 1, 5, 1, true);
+  const auto r = RunBaseline(cfg, Spec("none"), 0, 1, 5, 1, true);
   for (double v : r[0].fields[0].target_speed) EXPECT_TRUE(std::isnan(v));
   for (double v : r[0].fields[0].rho_b) EXPECT_TRUE(std::isnan(v));
 }
 
 TEST(Evaluation, MpcBaselineTakesTheTargetsOfTheOptimalPlanner) {
-  EXPECT_EQ(ParseControllerSpec("mpc").kind, ControllerKind::kMpc);
   const EnvConfig cfg = LoadEnvConfig({"episode.duration_s=600"});
-  const auto r = RunBaseline(cfg, ParseControllerSpec("mpc"), 0, 1, 5, 1, true);
+  const auto r = RunBaseline(cfg, Spec("mpc"), 0, 1, 5, 1, true);
   ASSERT_EQ(r.size(), 1u);
   const EpisodeFields& f = r[0].fields[0];
   for (double v : f.rho_b) EXPECT_TRUE(std::isnan(v));  // no buffer action
@@ -83,11 +79,11 @@ TEST(Evaluation, MpcBaselineTakesTheTargetsOfTheOptimalPlanner) {
       const double v = f.target_speed[static_cast<size_t>(k) * f.cells() + j];
       ASSERT_FALSE(std::isnan(v)) << k << " " << j;
       EXPECT_GE(v, 0.0);
-      EXPECT_LE(v, std::max(cfg.mpc.v_max_mps, cfg.road.speed_limit_mps) + 1e-9);
+      EXPECT_LE(v, std::max(cfg.pipeline.mpc.v_max_mps, cfg.road.speed_limit_mps) + 1e-9);
     }
   }
   // The same episode with the same seed without control differs: the targets act.
-  const auto none = RunBaseline(cfg, ParseControllerSpec("none"), 0, 1, 5, 1, false);
+  const auto none = RunBaseline(cfg, Spec("none"), 0, 1, 5, 1, false);
   EXPECT_NE(r[0].travel_time_h, none[0].travel_time_h);
 }
 

@@ -38,10 +38,10 @@ void Append(const StepResult& r, Trace* t) {
   t->term.insert(t->term.end(), r.terminated.begin(), r.terminated.end());
   t->trunc.insert(t->trunc.end(), r.truncated.begin(), r.truncated.end());
   for (const EnvInfo& i : r.info) {
-    for (double v : {i.throughput_veh_per_h, i.mean_speed_mps, i.speed_std_mps,
-                     i.travel_time_veh_h, i.distance_veh_km, i.queue_veh, i.rho_b,
-                     static_cast<double>(i.episode_step), i.bottleneck_found ? 1.0 : 0.0,
-                     i.episode_return, i.buffer_length_m, i.buffer_speed_mps})
+    for (double v :
+         {i.throughput_veh_per_h, i.mean_speed_mps, i.speed_std_mps, i.travel_time_veh_h,
+          i.distance_veh_km, i.queue_veh, i.rho_b, static_cast<double>(i.episode_step),
+          i.bottleneck_found ? 1.0 : 0.0, i.episode_return, i.buffer_length_m, i.buffer_speed_mps})
       t->info.push_back(v);
   }
 }
@@ -60,7 +60,8 @@ Trace RunTrace(const EnvConfig& cfg, int n, int threads, uint64_t seed, int step
 
 template <class T>
 bool BitEqual(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
 TEST(TrafficEnv, SpecFollowsConfig) {
@@ -77,9 +78,9 @@ TEST(TrafficEnv, SpecFollowsConfig) {
 }
 
 TEST(TrafficEnv, IdenticalForAnyThreadCount) {
-  // Latency, noise and frontier tracking on, so every stateful part is exercised.
-  const EnvConfig cfg = LoadEnvConfig({"observation.latency_s=120", "observation.noise_std_mps=0.5",
-                                       "buffer.locate=identify", "episode.duration_s=1200"});
+  // Latency, noise, pings and frontier tracking on, so every stateful part is exercised.
+  const EnvConfig cfg = LoadEnvConfig(
+      {"observation.latency_s=120", "observation.noise_std_mps=0.5", "episode.duration_s=1200"});
   const Trace a = RunTrace(cfg, 5, 1, 42, 30);
   const Trace b = RunTrace(cfg, 5, 2, 42, 30);
   EXPECT_TRUE(BitEqual(a.obs, b.obs));
@@ -148,8 +149,8 @@ TEST(TrafficEnv, SameStepAutoresetKeepsFinalObs) {
 }
 
 TEST(TrafficEnv, SaveLoadContinuesBitForBit) {
-  const EnvConfig cfg = LoadEnvConfig({"observation.latency_s=180", "observation.noise_std_mps=0.7",
-                                       "buffer.locate=identify", "episode.duration_s=600"});
+  const EnvConfig cfg = LoadEnvConfig(
+      {"observation.latency_s=180", "observation.noise_std_mps=0.7", "episode.duration_s=600"});
   TrafficVecEnv env(cfg, 3, 2);
   std::vector<float> obs;
   env.Reset(11, &obs);
@@ -241,8 +242,9 @@ TEST(TrafficEnv, VehiclesAreConservedOverAnEpisode) {
     EXPECT_NEAR(d.cum_demand_veh, d.cum_inflow_veh + d.queue_veh, 1e-9 * scale);
     // The demand that arrived is the episode's demand profile integrated exactly.
     const EpisodeDraw& dr = env.episode_draw(i);
-    const double demand = dr.demand_level * cfg.demand.Integral(-dr.demand_shift_s,
-                                                                cfg.episode.duration_s - dr.demand_shift_s);
+    const double demand =
+        dr.demand_level *
+        cfg.demand.Integral(-dr.demand_shift_s, cfg.episode.duration_s - dr.demand_shift_s);
     EXPECT_NEAR(d.cum_demand_veh, demand, 1e-9 * scale);
     EXPECT_GE(d.queue_veh, -1e-9);
   }
@@ -287,9 +289,9 @@ TEST(TrafficEnv, AvInflowFollowsPenetration) {
 
 TEST(TrafficEnv, LatencyShiftsObservationByWholeIntervals) {
   // Control off: the dynamics do not depend on the observation, so the delayed run sees
-  // exactly the undelayed observations three intervals later.
-  const EnvConfig fresh = LoadEnvConfig({"observation.noise_std_mps=0"});
-  const EnvConfig late = LoadEnvConfig({"observation.latency_s=180"});
+  // exactly the undelayed observations three intervals later (pings off: they are fresh).
+  const EnvConfig fresh = LoadEnvConfig({"observation.latency_s=0", "observation.pings=false"});
+  const EnvConfig late = LoadEnvConfig({"observation.latency_s=180", "observation.pings=false"});
   TrafficVecEnv a(fresh, 2, 1), b(late, 2, 2);
   a.SetControlEnabled(false);
   b.SetControlEnabled(false);
@@ -313,8 +315,9 @@ TEST(TrafficEnv, LatencyShiftsObservationByWholeIntervals) {
 }
 
 TEST(TrafficEnv, NoiseIsSeededPerEnv) {
-  const EnvConfig cfg = LoadEnvConfig({"observation.noise_std_mps=1.0", "episode.initial_density_min_veh_per_m=0.04",
-                                       "episode.initial_density_max_veh_per_m=0.04"});
+  const EnvConfig cfg =
+      LoadEnvConfig({"observation.noise_std_mps=1.0", "episode.initial_density_min_veh_per_m=0.04",
+                     "episode.initial_density_max_veh_per_m=0.04"});
   TrafficVecEnv env(cfg, 2, 1);
   std::vector<float> obs;
   env.Reset(3, &obs);
@@ -324,7 +327,8 @@ TEST(TrafficEnv, NoiseIsSeededPerEnv) {
 }
 
 TEST(TrafficEnv, ObservationIsSmoothedSegmentSpeedAtOffsets) {
-  const EnvConfig cfg = LoadEnvConfig();
+  // Without pings the fused profile is the segment profile; x_bn is the known zone head.
+  const EnvConfig cfg = LoadEnvConfig({"observation.pings=false"});
   TrafficVecEnv env(cfg, 1, 1);
   std::vector<float> obs;
   env.Reset(2, &obs);
@@ -333,7 +337,8 @@ TEST(TrafficEnv, ObservationIsSmoothedSegmentSpeedAtOffsets) {
   design::SpeedProfile p(env.segment_centres_m(), env.observed_segment_speeds(0));
   for (size_t k = 0; k < cfg.observation.offsets_m.size(); ++k) {
     const double x = env.zone_start_m() + cfg.observation.offsets_m[k];
-    EXPECT_FLOAT_EQ(r.obs[k], static_cast<float>(design::SmoothSpeedAt(cfg.smoothing, p, x)));
+    EXPECT_FLOAT_EQ(r.obs[k],
+                    static_cast<float>(design::SmoothSpeedAt(cfg.pipeline.smoothing, p, x)));
   }
   // Space-mean segment speeds lie within the range of their cells' speeds.
   for (float v : r.obs) {
@@ -344,8 +349,8 @@ TEST(TrafficEnv, ObservationIsSmoothedSegmentSpeedAtOffsets) {
 
 TEST(TrafficEnv, TerminatesOnQueueGuardOnlyWhenEnabled) {
   // Demand three times the peak exceeds the road's capacity: the point queue grows.
-  const EnvConfig cfg = LoadEnvConfig({"episode.terminate_on_queue_veh=1e-6",
-                                       "demand.level_min=3.0", "demand.level_max=3.0"});
+  const EnvConfig cfg = LoadEnvConfig(
+      {"episode.terminate_on_queue_veh=1e-6", "demand.level_min=3.0", "demand.level_max=3.0"});
   TrafficVecEnv env(cfg, 1, 1);
   std::vector<float> obs;
   env.Reset(1, &obs);

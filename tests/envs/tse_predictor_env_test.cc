@@ -114,8 +114,8 @@ TEST(TseInTheLoop, ContractMismatchNamesTheKey) {
     try {
       TrafficVecEnv env(cfg, 1, 1);
       FAIL() << "no error for " << key;
-    } catch (const EnvConfigError& e) {
-      EXPECT_EQ(std::string(e.table()) + "." + e.key(), key) << e.what();
+    } catch (const KeyError& e) {
+      EXPECT_EQ(e.key(), key) << e.what();
     }
   };
   EnvConfig cfg = LoadEnvConfig({"observation.latency_s=180"});

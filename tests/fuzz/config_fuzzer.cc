@@ -3,9 +3,9 @@
 #include <vector>
 
 #include "envs/env_factory.h"
+#include "src/control/control_options.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
-#include "src/planner/planner_options.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace vsl::fuzz {
@@ -33,7 +33,7 @@ int FuzzConfig(const uint8_t* data, size_t size) {
   }
   try {
     const io::Config plan = io::Config::FromString(text, "fuzz.toml", sets);
-    planner::ParsePlannerOptions(plan);
+    control::ParseControlOptions(plan);
   } catch (const InputError&) {
   }
   return 0;

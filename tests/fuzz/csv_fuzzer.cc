@@ -3,11 +3,11 @@
 #include <string>
 #include <vector>
 
+#include "src/control/buffer_policy.h"
+#include "src/control/control_options.h"
+#include "src/control/pipeline.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
-#include "src/planner/planner_options.h"
-#include "src/planner/policy.h"
-#include "src/planner/speed_planner.h"
 #include "src/planner/tse_io.h"
 #include "tests/fuzz/fuzz_targets.h"
 
@@ -15,29 +15,14 @@ namespace vsl::fuzz {
 namespace {
 
 // The shipped planner corridor (15 km, 3 lanes), without the staleness check.
-const planner::PlannerOptions& Options() {
-  static const planner::PlannerOptions o = [] {
+const control::ControlOptions& Options() {
+  static const control::ControlOptions o = [] {
     const io::Config c = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner.toml",
                                               {"planner.max_snapshot_age_s=0"});
-    return planner::ParsePlannerOptions(c);
+    return control::ParseControlOptions(c);
   }();
   return o;
 }
-
-// A constant rho_b policy: the fuzz target exercises the planner, not LibTorch.
-class ConstantPolicy : public planner::BufferPolicy {
- public:
-  const std::vector<double>& obs_positions_m() const override { return pos_; }
-  double rho_b_min() const override { return 0.05; }
-  double rho_b_max() const override { return 0.3; }
-  void Query(const float*, std::size_t batch, double* rho_b) override {
-    for (std::size_t i = 0; i < batch; ++i) rho_b[i] = 0.2;
-  }
-  std::string Describe() const override { return "constant 0.2"; }
-
- private:
-  std::vector<double> pos_ = {-2000.0, -1000.0, -500.0, 0.0, 500.0};
-};
 
 }  // namespace
 
@@ -46,9 +31,11 @@ int FuzzTseCsv(const uint8_t* data, size_t size) {
   try {
     planner::TseReadResult r = planner::ParseTseCsv(text, "fuzz.csv", Options());
     if (r.snapshots.empty()) return 0;
-    planner::SpeedPlanner sp(Options(), std::make_shared<ConstantPolicy>());
+    // A constant rho_b policy: the fuzz target exercises the pipeline, not LibTorch.
+    control::ConstantPolicy policy(0.2, {-2000.0, -1000.0, -500.0, 0.0, 500.0});
+    control::ControlPipeline sp(Options(), control::TargetMode::kDesign, policy.obs_positions_m());
     for (std::size_t i = 0; i + 1 < r.snapshots.size(); ++i) sp.AddHistory(r.snapshots[i]);
-    sp.Update(r.snapshots.back(), {}, r.snapshots.back().time_s);
+    sp.Update(r.snapshots.back(), {}, r.snapshots.back().time_s, &policy);
   } catch (const InputError&) {
   }
   return 0;

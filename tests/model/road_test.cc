@@ -36,25 +36,25 @@ ZoneSpec Zone(double a, double b, double v) {
 TEST(RoadTest, DefaultSpecIsValid) { EXPECT_NO_THROW(RoadSpec().Validate()); }
 
 TEST(RoadTest, ValidateNamesTheKey) {
-  ExpectInvalid([](RoadSpec& s) { s.cells = 1; }, "road.cells: value 1 must be >= 2");
-  ExpectInvalid([](RoadSpec& s) { s.length_m = 0; }, "road.length_m: value 0 must be > 0");
+  ExpectInvalid([](RoadSpec& s) { s.cells = 1; }, "road.cells value 1 must be >= 2");
+  ExpectInvalid([](RoadSpec& s) { s.length_m = 0; }, "road.length_m value 0 must be > 0");
   ExpectInvalid([](RoadSpec& s) { s.rho_max_veh_per_m = -1; }, "road.rho_max_veh_per_m");
   ExpectInvalid([](RoadSpec& s) { s.speed_limit_mps = 0; }, "road.speed_limit_mps");
-  ExpectInvalid([](RoadSpec& s) { s.cfl = 0; }, "sim.cfl: value 0 must be in (0, 1]");
-  ExpectInvalid([](RoadSpec& s) { s.cfl = 1.5; }, "sim.cfl: value 1.5 must be in (0, 1]");
+  ExpectInvalid([](RoadSpec& s) { s.cfl = 0; }, "sim.cfl value 0 must be in (0, 1]");
+  ExpectInvalid([](RoadSpec& s) { s.cfl = 1.5; }, "sim.cfl value 1.5 must be in (0, 1]");
   ExpectInvalid([](RoadSpec& s) { s.inflow_veh_per_s = -0.1; }, "boundary.inflow_veh_per_s");
   ExpectInvalid([](RoadSpec& s) { s.zones = {Zone(0, 3500, 10)}; },
-                "road.zone[0].end_m: value 3500 must be inside the road");
+                "road.zone[0].end_m value 3500 must be inside the road");
   ExpectInvalid(
       [](RoadSpec& s) {
         s.zones = {Zone(0, 10, 10), Zone(-5, 10, 10)};
       },
-      "road.zone[1].start_m: value -5");
+      "road.zone[1].start_m value -5");
   ExpectInvalid([](RoadSpec& s) { s.zones = {Zone(100, 100, 10)}; },
-                "road.zone[0].end_m: value 100 must be > start_m = 100");
+                "road.zone[0].end_m value 100 must be > start_m = 100");
   ExpectInvalid([](RoadSpec& s) { s.zones = {Zone(0, 10, 0)}; },
-                "road.zone[0].speed_limit_mps: value 0 must be > 0");
-  ExpectInvalid([](RoadSpec& s) { s.probes_m = {3001}; }, "road.probes_m[0]: value 3001");
+                "road.zone[0].speed_limit_mps value 0 must be > 0");
+  ExpectInvalid([](RoadSpec& s) { s.probes_m = {3001}; }, "road.probes_m[0] value 3001");
 }
 
 TEST(RoadTest, ValidateDynamicLaw) {
@@ -66,10 +66,10 @@ TEST(RoadTest, ValidateDynamicLaw) {
       s.zones = {z};
     };
   };
-  ExpectInvalid(dyn(0.1, 0.1, 10), "road.zone[0].full_density_veh_per_m: value 0.1 must be >");
+  ExpectInvalid(dyn(0.1, 0.1, 10), "road.zone[0].full_density_veh_per_m value 0.1 must be >");
   ExpectInvalid(dyn(-0.1, 0.2, 10), "road.zone[0].onset_density_veh_per_m");
   ExpectInvalid(dyn(0.1, 0.5, 10), "must be <= road.rho_max_veh_per_m");
-  ExpectInvalid(dyn(0.1, 0.2, 0), "road.zone[0].congested_speed_limit_mps: value 0");
+  ExpectInvalid(dyn(0.1, 0.2, 0), "road.zone[0].congested_speed_limit_mps value 0");
   ExpectInvalid(dyn(0.1, 0.2, 40), "must be <= speed_limit_mps = 30");
   RoadSpec ok;
   dyn(0.05, 0.25, 10)(ok);

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "src/control/control_options.h"
+#include "src/control/pipeline.h"
 #include "src/model/input_error.h"
-#include "src/planner/planner_options.h"
-#include "src/planner/speed_planner.h"
 
 namespace vsl::planner {
 namespace {
@@ -27,8 +27,9 @@ struct Spec {
   double lo = 0.05, hi = 0.3;
   int net_dim = -1;  // input width the network accepts (-1: obs.size())
   // forward body; y = obs @ w = mean(obs); default: clamp(hi - y / 100, lo, hi)
-  std::string body = "    return torch.clamp(self.rho_b_max - y / 100.0, "
-                     "self.rho_b_min, self.rho_b_max)\n";
+  std::string body =
+      "    return torch.clamp(self.rho_b_max - y / 100.0, "
+      "self.rho_b_min, self.rho_b_max)\n";
   bool with_config = true;
 };
 
@@ -46,11 +47,12 @@ std::string Write(const Spec& s, const std::string& stem) {
   const int dim = s.net_dim < 0 ? static_cast<int>(s.obs.size()) : s.net_dim;
   // A linear layer of the given width makes a wrong obs_dim fail like a real network.
   m.register_parameter("w", torch::ones({dim, 1}) / dim, false);
-  m.define("def forward(self, obs: Tensor) -> Tensor:\n"
-           "    y = torch.matmul(obs, self.w)\n" +
-           s.body);
-  const std::string path = ::testing::TempDir() + "/policy_test_" +
-                           std::to_string(::getpid()) + "_" + stem + ".pt";
+  m.define(
+      "def forward(self, obs: Tensor) -> Tensor:\n"
+      "    y = torch.matmul(obs, self.w)\n" +
+      s.body);
+  const std::string path =
+      ::testing::TempDir() + "/policy_test_" + std::to_string(::getpid()) + "_" + stem + ".pt";
   m.save(path);
   return path;
 }
@@ -153,11 +155,12 @@ TEST(PolicyTest, SyntheticPolicyHonoursTheContractAndDrivesThePlanner) {
   const std::string path = ::testing::TempDir() + "/policy_test_synth.pt";
   WriteSyntheticPolicy(path, {-2000.0, -1000.0, 0.0, 500.0}, 0.05, 0.3);
   std::shared_ptr<TorchPolicy> p = TorchPolicy::Load(path);
-  PlannerOptions o;
+  control::ControlOptions o;
   o.design.queue_density_veh_per_m = 0.16;
-  SpeedPlanner sp(o, p);
+  control::CheckPolicyCompatible(*p, o, p->Describe());
+  control::ControlPipeline sp(o, control::TargetMode::kDesign, p->obs_positions_m());
   auto snap = [](double t) {
-    TseSnapshot s;
+    control::TseSnapshot s;
     s.time_s = t;
     for (double x = 250.0; x < 15000.0; x += 500.0) {
       s.position_m.push_back(x);
@@ -167,7 +170,7 @@ TEST(PolicyTest, SyntheticPolicyHonoursTheContractAndDrivesThePlanner) {
   };
   sp.AddHistory(snap(1000));
   sp.AddHistory(snap(1060));
-  const Plan plan = sp.Update(snap(1120), {}, 1120);
+  const control::Plan plan = sp.Update(snap(1120), {}, 1120, p.get());
   EXPECT_EQ(p->queries(), 1u);
   for (const auto& L : plan.lanes) {
     ASSERT_TRUE(L.policy_queried);

@@ -5,16 +5,16 @@
 
 #include <string>
 
+#include "src/control/control_options.h"
 #include "src/model/input_error.h"
-#include "src/planner/planner_options.h"
 
 namespace vsl::planner {
 namespace {
 
 using ::testing::HasSubstr;
 
-PlannerOptions Opts() {
-  PlannerOptions o;
+control::ControlOptions Opts() {
+  control::ControlOptions o;
   o.start_m = 1000.0;
   o.end_m = 5000.0;
   o.grid_step_m = 100.0;
@@ -89,18 +89,18 @@ TEST(TseIoTest, EveryBadInputNamesFileRowAndColumn) {
 TEST(TseIoTest, StaleSnapshotNamesRowAndColumn) {
   const TseReadResult r =
       ParseTseCsv("time_s,position_m,speed_mps\n1000,1500,20\n1000,2500,20\n", "t.csv", Opts());
-  const PlannerOptions o = Opts();  // max age 300 s
-  EXPECT_NO_THROW(CheckFresh(r.snapshots.back(), 1300.0, o));
+  const control::ControlOptions o = Opts();  // max age 300 s
+  EXPECT_NO_THROW(control::CheckFresh(r.snapshots.back(), 1300.0, o.max_snapshot_age_s));
   try {
-    CheckFresh(r.snapshots.back(), 1300.5, o);
+    control::CheckFresh(r.snapshots.back(), 1300.5, o.max_snapshot_age_s);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("t.csv:2: row 1: column 'time_s': stale TSE"));
     EXPECT_THAT(e.what(), HasSubstr("planner.max_snapshot_age_s = 300"));
   }
-  PlannerOptions off = o;
+  control::ControlOptions off = o;
   off.max_snapshot_age_s = 0.0;
-  EXPECT_NO_THROW(CheckFresh(r.snapshots.back(), 1e12, off));
+  EXPECT_NO_THROW(control::CheckFresh(r.snapshots.back(), 1e12, off.max_snapshot_age_s));
 }
 
 TEST(TseIoTest, PingsAreCheckedCellByCell) {

@@ -24,10 +24,13 @@ using vsl::testing::RunVsl;
 const std::string kConfig = std::string(VSL_SOURCE_DIR) + "/configs/microsim.toml";
 
 // A short corridor: 3 km, zone [2000, 2600], 10 minutes; the planner sees all of it.
-const std::vector<std::string> kShort = {
-    "--set", "corridor.length_m=3000", "--set", "zone.start_m=2000",
-    "--set", "zone.end_m=2600",        "--set", "planner.end_m=3000",
-    "--set", "sim.duration_s=600",     "--set", "demand.av_share=0.1"};
+const std::vector<std::string> kShort = {"--set", "corridor.length_m=3000",
+                                         "--set", "zone.start_m=2000",
+                                         "--set", "zone.end_m=2600",
+                                         "--set", "planner.end_m=3000",
+                                         "--set", "sim.duration_s=600",
+                                         "--set", "demand.av_share=0.1",
+                                         "--set", "bottleneck.known_m=[2000.0]"};
 
 class MicrosimCliTest : public ::testing::Test {
  protected:
@@ -57,14 +60,26 @@ TEST_F(MicrosimCliTest, UnknownControllerExits2) {
   EXPECT_EQ(c.code, 2) << c.output;
   EXPECT_THAT(c.output, HasSubstr("rho_b"));
   EXPECT_TRUE(Empty());
+  // The registry's names only ("planner" was the old spelling of "policy").
+  const Result p = Run({"--controller", "planner", "--out", P("m.h5")});
+  EXPECT_EQ(p.code, 2) << p.output;
+  EXPECT_THAT(p.output, HasSubstr("unknown controller 'planner'"));
+  // A constant outside [action] is refused, naming the bounds; so is a repeat.
+  const Result b = Run({"--controller", "constant:0.5", "--out", P("m.h5")});
+  EXPECT_EQ(b.code, 2) << b.output;
+  EXPECT_THAT(b.output, HasSubstr("outside the action bounds [0.15, 0.3]"));
+  const Result d = Run({"--controller", "none", "--controller", "none", "--out", P("m.h5")});
+  EXPECT_EQ(d.code, 2) << d.output;
+  EXPECT_THAT(d.output, HasSubstr("given twice"));
+  EXPECT_TRUE(Empty());
 }
 
 TEST_F(MicrosimCliTest, MissingPolicyExits2) {
-  const Result r = Run({"--controller", "planner", "--policy", P("nope.pt"), "--out", P("m.h5")});
+  const Result r = Run({"--controller", "policy", "--policy", P("nope.pt"), "--out", P("m.h5")});
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("nope.pt"));
   EXPECT_TRUE(Empty());
-  const Result n = Run({"--controller", "planner", "--out", P("m.h5")});
+  const Result n = Run({"--controller", "policy", "--out", P("m.h5")});
   EXPECT_EQ(n.code, 2) << n.output;
   EXPECT_THAT(n.output, HasSubstr("--policy is required"));
   EXPECT_TRUE(Empty());
@@ -118,16 +133,21 @@ TEST_F(MicrosimCliTest, ShortConstantRunWritesRecordFiguresAndLine) {
 TEST_F(MicrosimCliTest, SeedsRunInParallelProcessesAndPlannerRuns) {
   // The synthetic policy of `vsl plan` (obs offsets -2000..500 m) fits the 3 km corridor.
   ASSERT_EQ(RunVsl({"plan", "--write-demo-policy", P("policy.pt")}).code, 0);
-  const Result r = Run({"--controller", "planner", "--policy", P("policy.pt"), "--seeds", "1,2",
+  const Result r = Run({"--controller", "policy", "--policy", P("policy.pt"), "--seeds", "1,2",
                         "--no-figures", "--out", P("s.h5")});
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"s.h5", "s.planner.s1.h5", "s.planner.s2.h5"})
+  for (const char* f : {"s.h5", "s.policy.s1.h5", "s.policy.s2.h5"})
     EXPECT_TRUE(fs::exists(P(f))) << f;
-  EXPECT_THAT(r.output, HasSubstr("controller=planner throughput_veh_per_h="));
-  EXPECT_THAT(r.output, HasSubstr("planner (2 seeds)"));
+  EXPECT_THAT(r.output, HasSubstr("controller=policy throughput_veh_per_h="));
+  EXPECT_THAT(r.output, HasSubstr("policy (2 seeds)"));
   const vsl::io::H5File f = vsl::io::H5File::Open(P("s.h5"));
   EXPECT_EQ(f.ReadTable("/runs").rows.size(), 2u);
-  EXPECT_EQ(f.ReadStringAttr("/", "controllers"), "planner");
+  EXPECT_EQ(f.ReadStringAttr("/", "controllers"), "policy");
+  // The known head is a site from the first plan on: the policy is asked every update.
+  const vsl::io::H5File one = vsl::io::H5File::Open(P("s.policy.s1.h5"));
+  const auto rho = one.ReadDataset("/targets/rho_b_veh_per_m").data;
+  ASSERT_FALSE(rho.empty());
+  for (double v : rho) EXPECT_FALSE(std::isnan(v));
 }
 
 }  // namespace

@@ -56,8 +56,8 @@ class PlanCliTest : public ::testing::Test {
     dir_ = new std::string(::testing::TempDir() + "/plan_cli_" + std::to_string(::getpid()));
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
-    const std::string cmd = std::string(VSL_BINARY) + " plan --write-demo-policy " + *dir_ +
-                            "/policy.pt";
+    const std::string cmd =
+        std::string(VSL_BINARY) + " plan --write-demo-policy " + *dir_ + "/policy.pt";
     ASSERT_EQ(std::system(cmd.c_str()), 0);
   }
   static void TearDownTestSuite() {
@@ -118,8 +118,9 @@ TEST_F(PlanCliTest, StandingBottleneckPlanInCirclesFormat) {
 
 TEST_F(PlanCliTest, PreventiveModeMetersUpstreamOfTheBottleneck) {
   Spit(P("tse.csv"), kHeader + Snapshot(kT0) + Snapshot(kT0 + 60) + Snapshot(kT0 + 120));
-  const Result r = Plan(P("tse.csv"), "--set buffer.mode='\"preventive\"' "
-                                      "--set buffer.metered_capacity_veh_per_s=1.6");
+  const Result r = Plan(P("tse.csv"),
+                        "--set buffer.mode='\"preventive\"' "
+                        "--set buffer.metered_capacity_veh_per_s=1.6");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("standing bottleneck at 9000.0 m"));
   // The queue (6 m/s = 0.32 veh/m on the FD) is far above the metered density: a stretch
@@ -192,8 +193,8 @@ TEST_F(PlanCliTest, FusionUsesPingsOfTheLastInterval) {
   for (int k = 0; k < 30; ++k)
     pings << "av1," << kT0 + 150 - 2 * (29 - k) << "," << 3000 + 10 * k << ",2,12\n";
   Spit(P("pings.csv"), pings.str());
-  const Result r = Plan(P("free.csv"), "--pings " + P("pings.csv") + " --out-profile " +
-                                           P("profile.csv"));
+  const Result r =
+      Plan(P("free.csv"), "--pings " + P("pings.csv") + " --out-profile " + P("profile.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("pings: 30 used (1 vehicles)"));
   const std::string prof = Slurp(P("profile.csv"));
@@ -222,13 +223,13 @@ TEST_F(PlanCliTest, ServiceSurvivesABadSnapshotAndKeepsHistory) {
   EXPECT_TRUE(fs::exists(P("svc.json")));
 }
 
-// `vsl plan --planner mpc`: no policy, the same CIRCLES JSON, the solve status logged.
+// `vsl plan --controller mpc`: no policy, the same CIRCLES JSON, the solve status logged.
 TEST_F(PlanCliTest, MpcPlannerNeedsNoPolicyAndWritesTheCirclesJson) {
   Spit(P("mpc_tse.csv"), kHeader + Snapshot(kT0) + Snapshot(kT0 + 60) + Snapshot(kT0 + 120));
   const std::string out = P("mpc.json");
   fs::remove(out);
-  Result r = Run("--planner mpc --config " + Config() + " --tse " + P("mpc_tse.csv") + " --out " +
-                 out + " --now 1700000150 --out-profile " + P("mpc_profile.csv"));
+  Result r = Run("--controller mpc --config " + Config() + " --tse " + P("mpc_tse.csv") +
+                 " --out " + out + " --now 1700000150 --out-profile " + P("mpc_profile.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("vsl plan: planner mpc (Ipopt QP): d_max 300 m"));
   EXPECT_THAT(r.err, HasSubstr("vsl plan: lane 1: mpc solved: ipopt Solve_Succeeded"));
@@ -249,13 +250,13 @@ TEST_F(PlanCliTest, MpcPlannerNeedsNoPolicyAndWritesTheCirclesJson) {
   const std::string watch = P("watch_mpc");
   fs::create_directories(watch);
   Spit(watch + "/m1.csv", kHeader + Snapshot(kT0 + 120));
-  r = Run("--planner mpc --config " + Config() + " --watch " + watch + " --out " +
+  r = Run("--controller mpc --config " + Config() + " --watch " + watch + " --out " +
           P("mpc_svc.json") + " --now 1700000150 --once");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("m1.csv: planned tse_time_s=1700000120.0 lanes=3 standing=0 "
-                               "pings=0 mpc=solved,solved,solved"));
+                               "sites=0 pings=0 mpc=solved,solved,solved"));
   // An infeasible [mpc] setting still writes a plan (the smoothed profile) and says why.
-  r = Run("--planner mpc --config " + Config() + " --tse " + P("mpc_tse.csv") + " --out " + out +
+  r = Run("--controller mpc --config " + Config() + " --tse " + P("mpc_tse.csv") + " --out " + out +
           " --now 1700000150 --set mpc.v_max_mps=20");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("lane 1: mpc fallback to the smoothed profile: infeasible: even "
@@ -274,7 +275,7 @@ TEST_F(PlanCliTest, MpcBadConfigValueExitsTwoNamingTheKeyAndWritesNothing) {
   const std::string out = P("mpc_none.json");
   fs::remove(out);
   auto run = [&](const std::string& config, const std::string& extra) {
-    return Run("--planner mpc --config " + config + " --tse " + P("mpc_good.csv") + " --out " +
+    return Run("--controller mpc --config " + config + " --tse " + P("mpc_good.csv") + " --out " +
                out + " --now 1700000150 " + extra);
   };
   Result r = run(P("bad_mpc.toml"), "");
@@ -293,9 +294,13 @@ TEST_F(PlanCliTest, MpcBadConfigValueExitsTwoNamingTheKeyAndWritesNothing) {
   r = Run("--config " + P("bad_mpc.toml") + " --tse " + P("mpc_good.csv") + " --out " + out);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("--policy is required"));
-  r = Run("--planner qp --config " + Config() + " --tse " + P("mpc_good.csv") + " --out " + out);
+  r = Run("--controller qp --config " + Config() + " --tse " + P("mpc_good.csv") + " --out " + out);
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--planner"));
+  EXPECT_THAT(r.err, HasSubstr("--controller: unknown controller 'qp'"));
+  r = Run("--controller none --config " + Config() + " --tse " + P("mpc_good.csv") + " --out " +
+          out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--controller none"));
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -32,14 +32,14 @@ class TseCliTest : public ::testing::Test {
     dir_ = new std::string(::testing::TempDir() + "/vsl_tse_cli_" + std::to_string(::getpid()));
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
-    auto r = RunVsl({"tse", "dataset", "--config", kTse, "--days", "4", "--seed", "3", "--out",
-                     P("d.h5")});
+    auto r = RunVsl(
+        {"tse", "dataset", "--config", kTse, "--days", "4", "--seed", "3", "--out", P("d.h5")});
     ASSERT_EQ(r.code, 0) << r.output;
     // A tiny network, one epoch: seconds.
     r = RunVsl({"tse", "train", "--config", kTse, "--data", P("d.h5"), "--quiet", "--set",
                 "tse.output.run_dir=\"" + P("run") + "\"", "--set", "tse.train.epochs=1", "--set",
-                "tse.model.d_model=8", "--set", "tse.model.heads=2", "--set",
-                "tse.model.layers=1", "--set", "tse.model.ffn_dim=8"});
+                "tse.model.d_model=8", "--set", "tse.model.heads=2", "--set", "tse.model.layers=1",
+                "--set", "tse.model.ffn_dim=8"});
     ASSERT_EQ(r.code, 0) << r.output;
     r = RunVsl({"tse", "export", "--checkpoint", P("run"), "--out", P("p.pt")});
     ASSERT_EQ(r.code, 0) << r.output;
@@ -131,9 +131,9 @@ TEST_F(TseCliTest, EvaluateWithThePredictorInTheLoop) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("controller=constant:0.25 "));
   // The predictor undoes a 180 s latency; any other latency is refused.
-  r = RunVsl({"evaluate", "--config", kDefault, "--set",
-              "observation.predictor=\"" + P("p.pt") + "\"", "--episodes", "1", "--out",
-              P("e2.h5"), "--no-figures"});
+  r = RunVsl({"evaluate", "--config", kDefault, "--set", "observation.latency_s=120", "--set",
+              "observation.predictor=\"" + P("p.pt") + "\"", "--episodes", "1", "--out", P("e2.h5"),
+              "--no-figures"});
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("observation.latency_s"));
 }

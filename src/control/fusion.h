@@ -18,18 +18,19 @@
 // (a, v_seg(a)), (centre of each covered cell, its u), (b, v_seg(b)): outside the runs it
 // coincides with the segment estimate exactly, at covered cell centres it equals the
 // observations, and the change happens within half a cell of each run end.
-#ifndef VSL_SRC_PLANNER_FUSION_H_
-#define VSL_SRC_PLANNER_FUSION_H_
+#ifndef VSL_SRC_CONTROL_FUSION_H_
+#define VSL_SRC_CONTROL_FUSION_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
+#include "src/control/tse.h"
 #include "src/design/profile.h"
-#include "src/planner/tse_io.h"
 
-namespace vsl::planner {
+namespace vsl::control {
 
-struct PlannerOptions;
+struct ControlOptions;
 
 struct FusionStats {
   std::size_t pings_used = 0;              // in window, corridor and a known lane
@@ -45,13 +46,26 @@ struct FusedLane {
   std::size_t cells_overridden = 0;  // covered cells in this lane
 };
 
+// Working storage of FuseLanes, kept between calls by a caller that fuses often (the
+// pipeline) so that an update allocates nothing.
+struct FusionScratch {
+  struct Use {
+    std::size_t lane, ping;
+    uint64_t id_hash;
+  };
+  std::vector<Use> use;
+  std::vector<double> sum, count;
+};
+
 // Fuses the pings into one profile per lane (lanes in the order of opts.lane_nums).
 // segment: the segment profile of the snapshot (knots inside the corridor). Reuses the
-// storage of *lanes (resized to the lane count).
-FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& segment,
-                      const std::vector<Ping>& pings, double now,
-                      std::vector<FusedLane>* lanes);
+// storage of *lanes (resized to the lane count). Groups are formed and summed in a fixed
+// order (lane, then a 64-bit FNV-1a hash of the vehicle id, then the id, then ping order),
+// so the result depends on the pings' content and order only.
+FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& segment,
+                      const std::vector<Ping>& pings, double now, std::vector<FusedLane>* lanes,
+                      FusionScratch* scratch = nullptr);
 
-}  // namespace vsl::planner
+}  // namespace vsl::control
 
-#endif  // VSL_SRC_PLANNER_FUSION_H_
+#endif  // VSL_SRC_CONTROL_FUSION_H_

@@ -1,4 +1,4 @@
-#include "src/planner/fusion.h"
+#include "src/control/fusion.h"
 
 #include <gtest/gtest.h>
 
@@ -6,16 +6,16 @@
 #include <string>
 #include <vector>
 
-#include "src/planner/planner_options.h"
-#include "src/planner/speed_planner.h"
+#include "src/control/control_options.h"
+#include "tests/control/test_planner.h"
 
-namespace vsl::planner {
+namespace vsl::control {
 namespace {
 
 constexpr double kNow = 1700000000.0;
 
-PlannerOptions Corridor() {
-  PlannerOptions o;
+ControlOptions Corridor() {
+  ControlOptions o;
   o.start_m = 0.0;
   o.end_m = 15000.0;
   o.grid_step_m = 100.0;
@@ -35,8 +35,8 @@ design::SpeedProfile Segments() {
 }
 
 // One vehicle driving from x0 to x1 with 30 pings 2 s apart ending at `end_t`.
-std::vector<Ping> Drive(const std::string& id, int lane, double x0, double x1,
-                        double mean_speed, double end_t) {
+std::vector<Ping> Drive(const std::string& id, int lane, double x0, double x1, double mean_speed,
+                        double end_t) {
   std::vector<Ping> out;
   for (int k = 0; k < 30; ++k) {
     Ping p;
@@ -64,7 +64,7 @@ TEST(FusionTest, WithoutPingsEveryLaneKeepsTheSegmentEstimate) {
 }
 
 TEST(FusionTest, OverridesOnlyTheRightLaneAndSubSegment) {
-  const PlannerOptions o = Corridor();
+  const ControlOptions o = Corridor();
   const design::SpeedProfile seg = Segments();
   // Lane label 2 (index 1), drove 5010 -> 5490 m: cells [5000, 5500).
   const std::vector<Ping> pings = Drive("av7", 2, 5010.0, 5490.0, 9.0, kNow - 1.0);
@@ -97,7 +97,7 @@ TEST(FusionTest, OverridesOnlyTheRightLaneAndSubSegment) {
     std::string Describe() const override { return "const"; }
     std::vector<double> off_{0.0};
   };
-  SpeedPlanner sp(o, std::make_shared<ConstPolicy>());
+  TestPlanner sp(o, std::make_shared<ConstPolicy>());
   TseSnapshot s;
   s.time_s = kNow - 30.0;
   s.position_m = seg.x();
@@ -120,7 +120,7 @@ TEST(FusionTest, OverridesOnlyTheRightLaneAndSubSegment) {
 }
 
 TEST(FusionTest, FiltersWindowCorridorAndLanesAndAveragesOverlaps) {
-  const PlannerOptions o = Corridor();
+  const ControlOptions o = Corridor();
   const design::SpeedProfile seg = Segments();
   std::vector<Ping> pings = Drive("a", 1, 1000.0, 1240.0, 10.0, kNow);
   for (const Ping& p : Drive("b", 1, 1100.0, 1340.0, 20.0, kNow)) pings.push_back(p);
@@ -145,9 +145,9 @@ TEST(FusionTest, FiltersWindowCorridorAndLanesAndAveragesOverlaps) {
   EXPECT_EQ(st.pings_unknown_lane, 1u);
   EXPECT_EQ(st.vehicles, 2u);
   design::SpeedProfile fused(lanes[0].x, lanes[0].v);
-  EXPECT_DOUBLE_EQ(fused(1025.0), 10.0);  // only a
-  EXPECT_DOUBLE_EQ(fused(1175.0), 15.0);  // a and b: mean of the two vehicle means
-  EXPECT_DOUBLE_EQ(fused(1325.0), 20.0);  // only b
+  EXPECT_DOUBLE_EQ(fused(1025.0), 10.0);     // only a
+  EXPECT_DOUBLE_EQ(fused(1175.0), 15.0);     // a and b: mean of the two vehicle means
+  EXPECT_DOUBLE_EQ(fused(1325.0), 20.0);     // only b
   EXPECT_EQ(lanes[0].cells_overridden, 7u);  // [1000, 1350)
 }
 
@@ -163,4 +163,4 @@ TEST(FusionTest, VehicleChangingLanesContributesToEachLane) {
 }
 
 }  // namespace
-}  // namespace vsl::planner
+}  // namespace vsl::control

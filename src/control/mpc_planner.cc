@@ -1,4 +1,4 @@
-#include "src/planner/mpc_planner.h"
+#include "src/control/mpc_planner.h"
 
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
@@ -12,7 +12,7 @@
 
 #include "src/model/input_error.h"
 
-namespace vsl::planner {
+namespace vsl::control {
 namespace {
 
 // Ipopt treats |bound| >= 1e19 as "no bound" (nlp_{lower,upper}_bound_inf).
@@ -247,8 +247,7 @@ std::optional<MpcOptions::Violation> MpcOptions::FirstViolation() const {
 
 void MpcOptions::Validate(const std::string& prefix) const {
   if (auto v = FirstViolation())
-    throw InputError(prefix + "." + v->key + " must be " + v->rule + ", got " +
-                     FormatValue(v->value));
+    throw KeyError(prefix + "." + v->key, "must be " + v->rule + ", got " + FormatValue(v->value));
 }
 
 const char* MpcStatusName(MpcStatus s) {
@@ -572,4 +571,4 @@ MpcReport MpcPlanner::Plan(const double* grid_x, const double* vbar, std::size_t
   return rep;
 }
 
-}  // namespace vsl::planner
+}  // namespace vsl::control

@@ -1,7 +1,7 @@
 // The optimal (MPC) speed planner, the optimization-based benchmark of the RL planner
 // (paper, sidebar "Optimal Planner", paragraphs "Estimated time of arrival (ETA)" and
-// "Speed Planning"). Built as its own library vsl_mpc (vsl_design + Ipopt, no LibTorch),
-// so that the RL environment (envs/) can call it as well as the runtime planner.
+// "Speed Planning"). Part of the torch-free control layer (src/control, + Ipopt): the
+// pipeline (pipeline.h) runs it for the env, `vsl plan` and the microsim alike.
 //
 // What is planned. The plan is computed for a virtual vehicle that enters the corridor's
 // upstream end s_0 = grid_x[0] at plan time (t_0 = 0; all times are relative to the plan
@@ -62,8 +62,8 @@
 // Cost: with Debian's Ipopt 3.11.9 + MUMPS the 15 km corridor at the default options (about
 // 180 time steps, 16 iterations) takes about 30 ms per solve on one core, most of it fixed
 // per-factorisation overhead of MUMPS rather than the size of the QP.
-#ifndef VSL_SRC_PLANNER_MPC_PLANNER_H_
-#define VSL_SRC_PLANNER_MPC_PLANNER_H_
+#ifndef VSL_SRC_CONTROL_MPC_PLANNER_H_
+#define VSL_SRC_CONTROL_MPC_PLANNER_H_
 
 #include <cstddef>
 #include <memory>
@@ -71,7 +71,7 @@
 #include <string>
 #include <vector>
 
-namespace vsl::planner {
+namespace vsl::control {
 
 // Config table [mpc] (configs/planner.toml documents every key).
 struct MpcOptions {
@@ -91,7 +91,7 @@ struct MpcOptions {
   };
   // The first invalid field (in declaration order), or nullopt.
   std::optional<Violation> FirstViolation() const;
-  // Throws vsl::InputError "<prefix>.<key> must be <rule>, got <value>".
+  // Throws vsl::KeyError "<prefix>.<key>": "must be <rule>, got <value>".
   void Validate(const std::string& prefix = "mpc") const;
 };
 
@@ -170,6 +170,6 @@ class MpcPlanner {
   std::vector<double> eta_s_, eta_v_, eta_t_;
 };
 
-}  // namespace vsl::planner
+}  // namespace vsl::control
 
-#endif  // VSL_SRC_PLANNER_MPC_PLANNER_H_
+#endif  // VSL_SRC_CONTROL_MPC_PLANNER_H_

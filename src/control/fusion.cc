@@ -1,22 +1,39 @@
-#include "src/planner/fusion.h"
+#include "src/control/fusion.h"
 
 #include <algorithm>
 #include <cmath>
 #include <string>
 
-#include "src/planner/planner_options.h"
+#include "src/control/control_options.h"
 
-namespace vsl::planner {
+namespace vsl::control {
 
-FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& segment,
-                      const std::vector<Ping>& pings, double now,
-                      std::vector<FusedLane>* lanes) {
+namespace {
+
+// FNV-1a, 64 bit (Fowler, Noll, Vo): a portable hash, so that the group order (and the
+// floating-point sums that follow it) is the same on every platform.
+uint64_t Fnv1a(const std::string& s) {
+  uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+}  // namespace
+
+FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& segment,
+                      const std::vector<Ping>& pings, double now, std::vector<FusedLane>* lanes,
+                      FusionScratch* scratch) {
+  FusionScratch local;
+  FusionScratch& sc = scratch != nullptr ? *scratch : local;
   FusionStats st;
   const std::size_t nl = opts.lane_nums.size();
   lanes->resize(nl);
   const double c = opts.fusion_cell_m;
-  const std::size_t ncells = std::max<std::size_t>(
-      1, static_cast<std::size_t>(std::ceil(opts.length_m() / c - 1e-9)));
+  const std::size_t ncells =
+      std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(opts.length_m() / c - 1e-9)));
   auto cell_of = [&](double x) {
     const double k = std::floor((x - opts.start_m) / c);
     return std::min(ncells - 1, static_cast<std::size_t>(std::max(0.0, k)));
@@ -26,9 +43,9 @@ FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& se
     return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
   };
 
-  // Usable pings, as (lane index, ping index), grouped by (lane, vehicle).
-  std::vector<std::pair<std::size_t, std::size_t>> use;
-  use.reserve(pings.size());
+  // Usable pings, as (lane index, ping index, id hash), grouped by (lane, vehicle).
+  std::vector<FusionScratch::Use>& use = sc.use;
+  use.clear();
   for (std::size_t i = 0; i < pings.size(); ++i) {
     const Ping& p = pings[i];
     if (!(p.time_s >= now - opts.fusion_window_s && p.time_s <= now)) {
@@ -44,16 +61,21 @@ FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& se
       ++st.pings_unknown_lane;
       continue;
     }
-    use.push_back({static_cast<std::size_t>(it - opts.lane_nums.begin()), i});
+    use.push_back({static_cast<std::size_t>(it - opts.lane_nums.begin()), i, Fnv1a(p.vehicle_id)});
   }
   st.pings_used = use.size();
-  std::sort(use.begin(), use.end(), [&](const auto& a, const auto& b) {
-    if (a.first != b.first) return a.first < b.first;
-    const int cmp = pings[a.second].vehicle_id.compare(pings[b.second].vehicle_id);
-    return cmp != 0 ? cmp < 0 : a.second < b.second;
+  // The string compare only breaks a hash tie (the same vehicle, or a collision).
+  std::sort(use.begin(), use.end(), [&](const FusionScratch::Use& a, const FusionScratch::Use& b) {
+    if (a.lane != b.lane) return a.lane < b.lane;
+    if (a.id_hash != b.id_hash) return a.id_hash < b.id_hash;
+    const int cmp = pings[a.ping].vehicle_id.compare(pings[b.ping].vehicle_id);
+    return cmp != 0 ? cmp < 0 : a.ping < b.ping;
   });
 
-  std::vector<double> sum(ncells), count(ncells);
+  std::vector<double>& sum = sc.sum;
+  std::vector<double>& count = sc.count;
+  sum.resize(ncells);
+  count.resize(ncells);
   std::size_t g = 0;
   for (std::size_t li = 0; li < nl; ++li) {
     FusedLane& lane = (*lanes)[li];
@@ -61,13 +83,13 @@ FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& se
     lane.cells_overridden = 0;
     std::fill(sum.begin(), sum.end(), 0.0);
     std::fill(count.begin(), count.end(), 0.0);
-    while (g < use.size() && use[g].first == li) {
+    while (g < use.size() && use[g].lane == li) {
       // One (lane, vehicle) group: [g, e).
       std::size_t e = g;
-      double s = 0.0, lo = pings[use[g].second].position_m, hi = lo;
-      while (e < use.size() && use[e].first == li &&
-             pings[use[e].second].vehicle_id == pings[use[g].second].vehicle_id) {
-        const Ping& p = pings[use[e].second];
+      double s = 0.0, lo = pings[use[g].ping].position_m, hi = lo;
+      while (e < use.size() && use[e].lane == li && use[e].id_hash == use[g].id_hash &&
+             pings[use[e].ping].vehicle_id == pings[use[g].ping].vehicle_id) {
+        const Ping& p = pings[use[e].ping];
         s += p.speed_mps;
         lo = std::min(lo, p.position_m);
         hi = std::max(hi, p.position_m);
@@ -127,4 +149,4 @@ FusionStats FuseLanes(const PlannerOptions& opts, const design::SpeedProfile& se
   return st;
 }
 
-}  // namespace vsl::planner
+}  // namespace vsl::control

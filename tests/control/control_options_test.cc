@@ -1,4 +1,4 @@
-#include "src/planner/planner_options.h"
+#include "src/control/control_options.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -9,7 +9,7 @@
 #include "src/io/config.h"
 #include "src/model/input_error.h"
 
-namespace vsl::planner {
+namespace vsl::control {
 namespace {
 
 using ::testing::HasSubstr;
@@ -17,7 +17,7 @@ using ::testing::HasSubstr;
 std::string Error(const std::string& toml) {
   try {
     io::Config c = io::Config::FromString(toml, "p.toml");
-    ParsePlannerOptions(c);
+    ParseControlOptions(c);
     c.CheckAllKeysUsed();
   } catch (const InputError& e) {
     return e.what();
@@ -27,7 +27,7 @@ std::string Error(const std::string& toml) {
 
 TEST(PlannerOptionsTest, ShippedConfigIsValidAndFullyUsed) {
   io::Config c = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner.toml");
-  const PlannerOptions o = ParsePlannerOptions(c);
+  const ControlOptions o = ParseControlOptions(c);
   EXPECT_NO_THROW(c.CheckAllKeysUsed());
   EXPECT_DOUBLE_EQ(o.length_m(), 15000.0);
   EXPECT_EQ(o.lane_nums, (std::vector<int>{1, 2, 3}));
@@ -36,7 +36,7 @@ TEST(PlannerOptionsTest, ShippedConfigIsValidAndFullyUsed) {
 }
 
 TEST(PlannerOptionsTest, GridEndsAtTheCorridorEnd) {
-  PlannerOptions o;
+  ControlOptions o;
   o.start_m = 100.0;
   o.end_m = 350.0;
   o.grid_step_m = 100.0;
@@ -47,15 +47,12 @@ TEST(PlannerOptionsTest, ErrorsNameKeyAndLine) {
   EXPECT_THAT(Error("[planner]\nlanes = 2\nlane_nums = [1, 2, 3]\n"),
               HasSubstr("p.toml:3: key 'planner.lane_nums': has 3 labels but lanes = 2"));
   EXPECT_THAT(Error("[planner]\nlane_nums = [1, 1]\n"), HasSubstr("duplicate label 1"));
-  EXPECT_THAT(Error("[planner]\nstart_m = 10.0\nend_m = 5.0\n"),
-              HasSubstr("key 'planner.end_m'"));
+  EXPECT_THAT(Error("[planner]\nstart_m = 10.0\nend_m = 5.0\n"), HasSubstr("key 'planner.end_m'"));
   EXPECT_THAT(Error("[planner]\ngrid_step = 100.0\n"), HasSubstr("planner.grid_step"));
-  EXPECT_THAT(Error("[planner]\n[buffer]\ndecel_mps2 = -1.0\n"),
-              HasSubstr("buffer.decel_mps2"));
+  EXPECT_THAT(Error("[planner]\n[buffer]\ndecel_mps2 = -1.0\n"), HasSubstr("buffer.decel_mps2"));
   EXPECT_THAT(Error("[planner]\n[buffer]\ngap_in_buffer = 3\n"),
               HasSubstr("key 'buffer.gap_in_buffer'"));
-  EXPECT_THAT(Error("[planner]\n[smoothing]\nkernel = \"box\"\n"),
-              HasSubstr("p.toml:3"));
+  EXPECT_THAT(Error("[planner]\n[smoothing]\nkernel = \"box\"\n"), HasSubstr("p.toml:3"));
   EXPECT_THAT(Error("[smoothing]\nwindow_m = 100.0\n"), HasSubstr("[planner]"));
   EXPECT_EQ(Error("[planner]\nlanes = 2\n"), "no error");
 }
@@ -68,9 +65,9 @@ TEST(PlannerOptionsTest, FdCalibrationFromCsv) {
     f << "density_veh_per_m,speed_mps\n";
     for (double r = 0.0; r <= 0.35; r += 0.05) f << r << "," << 25.0 * (1.0 - r / 0.5) << "\n";
   }
-  io::Config c = io::Config::FromString(
-      "[planner]\n[fd]\ncalibration_csv = \"" + csv + "\"\n", "p.toml");
-  const PlannerOptions o = ParsePlannerOptions(c);
+  io::Config c =
+      io::Config::FromString("[planner]\n[fd]\ncalibration_csv = \"" + csv + "\"\n", "p.toml");
+  const ControlOptions o = ParseControlOptions(c);
   c.CheckAllKeysUsed();
   EXPECT_NEAR(o.design.fd.gamma_mps, 25.0, 1e-9);
   EXPECT_NEAR(o.design.fd.rho_max_veh_per_m, 0.5, 1e-9);
@@ -79,4 +76,4 @@ TEST(PlannerOptionsTest, FdCalibrationFromCsv) {
 }
 
 }  // namespace
-}  // namespace vsl::planner
+}  // namespace vsl::control

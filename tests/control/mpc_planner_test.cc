@@ -1,4 +1,4 @@
-#include "src/planner/mpc_planner.h"
+#include "src/control/mpc_planner.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
+#include "src/control/control_options.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
-#include "src/planner/planner_options.h"
-#include "src/planner/speed_planner.h"
+#include "tests/control/test_planner.h"
 
-namespace vsl::planner {
+namespace vsl::control {
 namespace {
 
 using ::testing::HasSubstr;
@@ -321,7 +321,7 @@ TEST(MpcOptionsTest, ValidateNamesTheKeyAndValue) {
 std::string ConfigError(const std::string& toml) {
   try {
     io::Config c = io::Config::FromString(toml, "p.toml");
-    ParsePlannerOptions(c);
+    ParseControlOptions(c);
     c.CheckAllKeysUsed();
   } catch (const InputError& e) {
     return e.what();
@@ -343,7 +343,7 @@ TEST(MpcOptionsTest, ConfigTableIsStrictAndNamesFileLineAndKey) {
   EXPECT_EQ(ConfigError("[planner]\n[mpc]\nd_max_m = 150.0\ntime_step_s = 3\n"), "no error");
   // The shipped config documents the defaults.
   io::Config c = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner.toml");
-  const MpcOptions m = ParsePlannerOptions(c).mpc, d;
+  const MpcOptions m = ParseControlOptions(c).mpc, d;
   EXPECT_EQ(m.d_max_m, d.d_max_m);
   EXPECT_EQ(m.v_min_mps, d.v_min_mps);
   EXPECT_EQ(m.v_max_mps, d.v_max_mps);
@@ -367,12 +367,10 @@ TseSnapshot Snapshot(double t, double q0, double q1, double queue = 6.0) {
 }
 
 TEST(MpcSpeedPlannerTest, PlansEveryLaneWithoutAPolicyAndSharesIdenticalLanes) {
-  PlannerOptions o;
+  ControlOptions o;
   o.design.queue_density_veh_per_m = 0.16;
-  EXPECT_THROW(SpeedPlanner(o, PlannerKind::kRl, nullptr), InputError);
-  SpeedPlanner sp(o, PlannerKind::kMpc, nullptr);
-  EXPECT_EQ(sp.kind(), PlannerKind::kMpc);
-  EXPECT_FALSE(sp.has_policy());
+  TestPlanner sp(o, nullptr, TargetMode::kMpc);
+  EXPECT_EQ(sp.pipeline().mode(), TargetMode::kMpc);
   sp.AddHistory(Snapshot(kT0, 8000, 9000));
   sp.AddHistory(Snapshot(kT0 + 60, 8000, 9000));
   // Pings slow lane 3 down near 3000 m: its profile differs, lanes 1 and 2 share a plan.
@@ -380,7 +378,7 @@ TEST(MpcSpeedPlannerTest, PlansEveryLaneWithoutAPolicyAndSharesIdenticalLanes) {
   for (int k = 0; k < 30; ++k)
     pings.push_back({"av", kT0 + 150 - 2.0 * (29 - k), 3000.0 + 10.0 * k, 3, 12.0});
   const Plan plan = sp.Update(Snapshot(kT0 + 120, 8000, 9000), pings, kT0 + 150);
-  EXPECT_EQ(plan.planner, PlannerKind::kMpc);
+  EXPECT_EQ(plan.mode, TargetMode::kMpc);
   EXPECT_EQ(plan.policy_queries, 0u);
   EXPECT_EQ(plan.mpc_solves, 2u);
   ASSERT_EQ(plan.lanes.size(), 3u);
@@ -405,9 +403,9 @@ TEST(MpcSpeedPlannerTest, PlansEveryLaneWithoutAPolicyAndSharesIdenticalLanes) {
 }
 
 TEST(MpcSpeedPlannerTest, SolverFallbackKeepsThePlanValid) {
-  PlannerOptions o;
+  ControlOptions o;
   o.mpc.v_max_mps = 20.0;  // free flow at 28 m/s cannot be followed within d_max
-  SpeedPlanner sp(o, PlannerKind::kMpc, nullptr);
+  TestPlanner sp(o, nullptr, TargetMode::kMpc);
   const Plan plan = sp.Update(Snapshot(kT0, 0, 0), {}, kT0 + 10);
   for (const LanePlan& L : plan.lanes) {
     ASSERT_TRUE(L.mpc.has_value());
@@ -418,4 +416,4 @@ TEST(MpcSpeedPlannerTest, SolverFallbackKeepsThePlanValid) {
 }
 
 }  // namespace
-}  // namespace vsl::planner
+}  // namespace vsl::control

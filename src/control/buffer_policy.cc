@@ -1,0 +1,81 @@
+#include "src/control/buffer_policy.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "src/control/control_options.h"
+#include "src/model/input_error.h"
+
+namespace vsl::control {
+namespace {
+
+[[noreturn]] void Mismatch(const std::string& name, const std::string& what) {
+  throw InputError(name + ": incompatible policy: " + what);
+}
+
+}  // namespace
+
+void CheckPolicyOutputs(const double* rho_b, std::size_t batch, double lo, double hi,
+                        const std::string& name) {
+  const double tol = 1e-6 * std::max(1.0, std::abs(hi));
+  for (std::size_t i = 0; i < batch; ++i) {
+    if (!std::isfinite(rho_b[i]))
+      throw InputError(name + ": policy output " + FormatValue(rho_b[i]) + " (row " +
+                       std::to_string(i) + ") is not finite");
+    if (rho_b[i] < lo - tol || rho_b[i] > hi + tol)
+      throw InputError(name + ": policy output " + FormatValue(rho_b[i]) + " (row " +
+                       std::to_string(i) + ") is outside [rho_b_min, rho_b_max] = [" +
+                       FormatValue(lo) + ", " + FormatValue(hi) + "]");
+  }
+}
+
+void CheckPolicyCompatible(const BufferPolicy& policy, const ControlOptions& opts,
+                           const std::string& name) {
+  const std::vector<double>& off = policy.obs_positions_m();
+  if (off.empty()) Mismatch(name, "obs_positions_m is empty");
+  const double len = opts.length_m();
+  for (std::size_t i = 0; i < off.size(); ++i) {
+    if (!std::isfinite(off[i]))
+      Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] is not finite");
+    if (std::abs(off[i]) > len)
+      Mismatch(name, "obs_positions_m[" + std::to_string(i) + "] = " + FormatValue(off[i]) +
+                         " m lies farther from any bottleneck than the corridor is long "
+                         "(planner.end_m - planner.start_m = " +
+                         FormatValue(len) + " m)");
+    if (i > 0 && !(off[i] > off[i - 1]))
+      Mismatch(name, "obs_positions_m must be strictly increasing, got [" + std::to_string(i - 1) +
+                         "] = " + FormatValue(off[i - 1]) + " and [" + std::to_string(i) +
+                         "] = " + FormatValue(off[i]));
+  }
+  if (!(std::isfinite(policy.rho_b_min()) && std::isfinite(policy.rho_b_max()) &&
+        policy.rho_b_min() > 0.0 && policy.rho_b_min() <= policy.rho_b_max()))
+    Mismatch(name, "need 0 < rho_b_min <= rho_b_max, got " + FormatValue(policy.rho_b_min()) +
+                       ", " + FormatValue(policy.rho_b_max()));
+}
+
+ConstantPolicy::ConstantPolicy(double rho_b, std::vector<double> obs_positions_m)
+    : rho_b_(rho_b), obs_(std::move(obs_positions_m)) {}
+
+void ConstantPolicy::Query(const float*, std::size_t batch, double* rho_b) {
+  std::fill(rho_b, rho_b + batch, rho_b_);
+}
+
+std::string ConstantPolicy::Describe() const { return "constant rho_b " + FormatValue(rho_b_); }
+
+ScaledPolicy::ScaledPolicy(std::shared_ptr<BufferPolicy> inner, double scale)
+    : inner_(std::move(inner)), scale_(scale) {
+  if (!inner_) throw std::logic_error("ScaledPolicy: no policy");
+  if (!(std::isfinite(scale_) && scale_ > 0.0))
+    throw InputError("policy.lane_scale must be finite and > 0, got " + FormatValue(scale_));
+}
+
+void ScaledPolicy::Query(const float* obs, std::size_t batch, double* rho_b) {
+  inner_->Query(obs, batch, rho_b);
+  for (std::size_t i = 0; i < batch; ++i) rho_b[i] /= scale_;
+}
+
+std::string ScaledPolicy::Describe() const {
+  return inner_->Describe() + ", rho_b / " + FormatValue(scale_);
+}
+
+}  // namespace vsl::control

@@ -1,0 +1,23 @@
+#include "src/control/tse.h"
+
+#include <sstream>
+
+#include "src/model/input_error.h"
+
+namespace vsl::control {
+
+void CheckFresh(const TseSnapshot& latest, double now, double max_snapshot_age_s) {
+  if (max_snapshot_age_s <= 0.0) return;
+  const double age = now - latest.time_s;
+  if (age > max_snapshot_age_s) {
+    std::ostringstream os;
+    os.precision(12);
+    os << latest.source
+       << ": column 'time_s': stale TSE: the latest snapshot (time_s = " << latest.time_s << ") is "
+       << age << " s old at now = " << now
+       << ", more than planner.max_snapshot_age_s = " << max_snapshot_age_s;
+    throw InputError(os.str());
+  }
+}
+
+}  // namespace vsl::control

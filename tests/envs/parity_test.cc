@@ -1,0 +1,127 @@
+// Train what you deploy: the env's control step and the deployed planner are one pipeline.
+// The same TSE snapshot and pings, fed to the env's control step (TrafficVecEnv on
+// configs/default.toml) and to the planner (control::ControlPipeline::Update on
+// configs/planner_default.toml, what `vsl plan --controller constant:<rho_b>` runs), give
+// bit-identical targets, headways, rho_b and observations. A change to either side alone
+// (its options, its config, its call sequence) breaks this.
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "envs/traffic_env.h"
+#include "src/control/buffer_policy.h"
+#include "src/control/control_options.h"
+#include "src/control/pipeline.h"
+#include "src/io/config.h"
+#include "tests/envs/test_config.h"
+
+namespace vsl::envs {
+namespace {
+
+control::ControlOptions PlannerDefault() {
+  io::Config c =
+      io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner_default.toml");
+  control::ControlOptions o = control::ParseControlOptions(c);
+  c.CheckAllKeysUsed();
+  return o;
+}
+
+TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
+  const EnvConfig cfg = testing::LoadEnvConfig({"episode.duration_s=4200"});
+  ASSERT_GT(cfg.observation.latency_s, 0.0);
+  ASSERT_TRUE(cfg.observation.pings);
+  TrafficVecEnv env(cfg, 1, 1);
+  env.SetAutoreset(false);
+  const control::ControlOptions po = PlannerDefault();
+  control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
+  std::vector<float> obs;
+  env.Reset(7, &obs);
+  StepResult step;
+  int buffered = 0, with_pings = 0;
+  for (int k = 0; k < 70; ++k) {
+    // A float action, as the env receives it (VecEnv actions are float32).
+    const double action = static_cast<float>(0.15 + 0.01 * (k % 15));
+    // The deployed planner on the env's last snapshot and pings, at the env's time.
+    control::ConstantPolicy policy(action, cfg.observation.offsets_m);
+    const control::Plan plan =
+        planner.Update(env.last_snapshot(0), env.last_pings(0), env.road_data(0).t, &policy);
+    const control::LanePlan& L = plan.lanes[0];
+    // The observation the agent saw is the planner's policy input.
+    const std::vector<double>& pobs = L.sites.empty() ? std::vector<double>{} : L.obs_mps;
+    if (!L.sites.empty()) {
+      ASSERT_EQ(pobs.size(), obs.size());
+      for (size_t j = 0; j < obs.size(); ++j)
+        ASSERT_EQ(obs[j], static_cast<float>(pobs[j])) << "step " << k << " obs " << j;
+    }
+    with_pings += env.last_pings(0).empty() ? 0 : 1;
+    env.Step({static_cast<float>(action)}, &step);
+    obs = step.obs;
+    ASSERT_EQ(env.applied_target(0), L.target_mps) << "step " << k;
+    ASSERT_EQ(env.applied_headway(0), L.max_headway) << "step " << k;
+    ASSERT_EQ(env.last_design(0).status, L.design.status) << "step " << k;
+    ASSERT_EQ(env.last_design(0).buffer_length_m, L.design.buffer_length_m) << "step " << k;
+    for (const control::Site& s : L.sites) ASSERT_EQ(s.rho_b_veh_per_m, action);
+    ASSERT_EQ(step.info[0].rho_b, action);
+    buffered += L.design.has_buffer() ? 1 : 0;
+  }
+  // Not vacuous: buffers were designed, and pings were fused, under latency.
+  EXPECT_GT(buffered, 5);
+  EXPECT_GT(with_pings, 60);
+}
+
+TEST(Parity, KnownBottleneckLaysABufferBeforeBreakdown) {
+  const EnvConfig cfg = testing::LoadEnvConfig({"episode.duration_s=3000"});
+  TrafficVecEnv env(cfg, 1, 1);
+  env.SetAutoreset(false);
+  std::vector<float> obs;
+  env.Reset(3, &obs);
+  StepResult step;
+  int first_buffer = -1;
+  for (int k = 0; k < 50 && first_buffer < 0; ++k) {
+    env.Step({0.26f}, &step);
+    if (env.last_design(0).has_buffer()) first_buffer = k;
+  }
+  ASSERT_GE(first_buffer, 0) << "no buffer in 50 minutes";
+  // At that step no queue stands anywhere: no frontier in the snapshot the design used,
+  // and the zone's speed limit is still above its congested value.
+  const control::Plan& p = env.plan(0);
+  EXPECT_FALSE(p.lanes[0].bottleneck.standing_bottleneck_m.has_value());
+  const model::ZoneSpec& z = cfg.road.zones[cfg.BottleneckZone()];
+  const model::RoadModel& m = env.road_model(0);
+  const int j = static_cast<int>(0.5 * (z.start_m + z.end_m) / m.dx);
+  EXPECT_GT(env.road_data(0).gamma[j], z.law.congested_speed_limit_mps + 1.0);
+  // Today's behaviour (identification only) stays selectable, and does not act then.
+  const EnvConfig id_only =
+      testing::LoadEnvConfig({"episode.duration_s=3000", "bottleneck.known_m=[]"});
+  TrafficVecEnv env2(id_only, 1, 1);
+  env2.SetAutoreset(false);
+  env2.Reset(3, &obs);
+  for (int k = 0; k <= first_buffer; ++k) env2.Step({0.26f}, &step);
+  EXPECT_FALSE(env2.last_design(0).has_buffer());
+  EXPECT_TRUE(env2.plan(0).lanes[0].sites.empty() || !env2.plan(0).lanes[0].sites.back().known);
+}
+
+TEST(Parity, IdentificationStillFindsAnUnknownBottleneck) {
+  // A known head in the wrong place; without control the zone breaks down, and the
+  // standing queue it holds is found as a site of its own.
+  const EnvConfig cfg =
+      testing::LoadEnvConfig({"episode.duration_s=5400", "bottleneck.known_m=[3000.0]"});
+  TrafficVecEnv env(cfg, 1, 1);
+  env.SetAutoreset(false);
+  env.SetControlEnabled(false);
+  std::vector<float> obs;
+  env.Reset(11, &obs);
+  StepResult step;
+  bool found = false;
+  for (int k = 0; k < 90 && !found; ++k) {
+    env.Step({0.2f}, &step);
+    for (const control::Site& s : env.plan(0).lanes[0].sites)
+      if (!s.known && s.x_m > 8000.0 && s.x_m < 10000.0) found = true;
+  }
+  EXPECT_TRUE(found);
+}
+
+}  // namespace
+}  // namespace vsl::envs

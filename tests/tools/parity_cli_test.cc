@@ -1,0 +1,129 @@
+// Train what you deploy, through the binary: the env's control step (configs/default.toml)
+// and `vsl plan` (configs/planner_default.toml, the shipped twin) on the same TSE snapshot
+// and pings give bit-identical targets and headways; and `vsl plan` lays a buffer at a known
+// bottleneck before any queue exists, querying the policy.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "envs/env_factory.h"
+#include "envs/traffic_env.h"
+#include "src/io/config.h"
+#include "src/io/hdf5_io.h"
+#include "tests/tools/cli_test_util.h"
+
+namespace vsl {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using testing::RunVsl;
+
+std::string Src(const std::string& rel) { return std::string(VSL_SOURCE_DIR) + "/" + rel; }
+
+std::string Exact(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+class ParityCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/parity_cli_" + std::to_string(::getpid());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string P(const std::string& n) const { return dir_ + "/" + n; }
+  std::string dir_;
+};
+
+envs::EnvConfig DefaultEnv(const std::vector<std::string>& sets) {
+  io::Config c = io::Config::LoadFile(Src("configs/default.toml"), sets);
+  envs::EnvConfig e = envs::ParseEnvConfig(c.root());
+  return e;
+}
+
+void WriteInputs(const envs::TrafficVecEnv& env, const std::string& tse, const std::string& pings) {
+  std::ofstream t(tse);
+  t << "time_s,position_m,speed_mps\n";
+  const control::TseSnapshot& s = env.last_snapshot(0);
+  for (size_t j = 0; j < s.position_m.size(); ++j)
+    t << Exact(s.time_s) << "," << Exact(s.position_m[j]) << "," << Exact(s.speed_mps[j]) << "\n";
+  std::ofstream p(pings);
+  p << "vehicle_id,time_s,position_m,lane,speed_mps\n";
+  for (const control::Ping& g : env.last_pings(0))
+    p << g.vehicle_id << "," << Exact(g.time_s) << "," << Exact(g.position_m) << "," << g.lane
+      << "," << Exact(g.speed_mps) << "\n";
+}
+
+TEST_F(ParityCli, EnvControlStepEqualsVslPlanBitForBit) {
+  // Identification off on both sides: `vsl plan` one-shot sees no earlier updates, so only
+  // the known site may design (the library test covers the tracker history).
+  const std::vector<std::string> sets = {"bottleneck.identify=false"};
+  envs::TrafficVecEnv env(DefaultEnv(sets), 1, 1);
+  env.SetAutoreset(false);
+  std::vector<float> obs;
+  env.Reset(5, &obs);
+  envs::StepResult step;
+  int compared = 0;
+  for (int k = 0; k < 45 && compared < 3; ++k) {
+    const float action = 0.15f + 0.01f * static_cast<float>(k % 16);
+    WriteInputs(env, P("tse.csv"), P("pings.csv"));
+    const double now = env.road_data(0).t;
+    env.Step({action}, &step);
+    if (!env.last_design(0).has_buffer()) continue;
+    const testing::Result r =
+        RunVsl({"plan", "--controller", "constant:" + Exact(static_cast<double>(action)),
+                "--config", Src("configs/planner_default.toml"), "--set",
+                "bottleneck.identify=false", "--tse", P("tse.csv"), "--pings", P("pings.csv"),
+                "--now", Exact(now), "--out", P("plan.json"), "--out-profile", P("profile.h5")});
+    ASSERT_EQ(r.code, 0) << r.output;
+    const io::H5File f = io::H5File::Open(P("profile.h5"));
+    const std::vector<double> target = f.ReadDataset("/lane_1/target_speed_mps").data;
+    const std::vector<double> gap = f.ReadDataset("/lane_1/max_headway").data;
+    ASSERT_EQ(target, env.applied_target(0)) << "step " << k;
+    ASSERT_EQ(gap.size(), env.applied_headway(0).size());
+    for (size_t i = 0; i < gap.size(); ++i) ASSERT_EQ(gap[i], env.applied_headway(0)[i]);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 3) << "too few steps with a buffer to compare";
+}
+
+TEST_F(ParityCli, PlanActsAtAKnownBottleneckBeforeBreakdown) {
+  // A rising approach density (0.09 veh/m over four lanes, 21.6 m/s) and no queue.
+  std::ofstream t(P("rising.csv"));
+  t << "time_s,position_m,speed_mps\n";
+  for (double x = 200.0; x < 10000.0; x += 400.0) t << "1700000000," << x << ",21.5625\n";
+  t.close();
+  ASSERT_EQ(RunVsl({"plan", "--write-demo-policy", P("demo.pt")}).code, 0);
+  const testing::Result r =
+      RunVsl({"plan", "--policy", P("demo.pt"), "--config", Src("configs/planner_default.toml"),
+              "--tse", P("rising.csv"), "--now", "1700000060", "--out", P("plan.json"),
+              "--out-profile", P("profile.csv")});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("policy_queries=1"));
+  EXPECT_THAT(r.output, HasSubstr("lane 1: known bottleneck at 8600.0 m"));
+  const std::string prof = testing::Slurp(P("profile.csv"));
+  EXPECT_THAT(prof, HasSubstr("standing_bottleneck_m=none"));
+  EXPECT_THAT(prof, HasSubstr("site: x_m=8600 known=1"));
+  EXPECT_THAT(prof, ::testing::AnyOf(HasSubstr("design_status=converged"),
+                                     HasSubstr("design_status=clamped_to_max")));
+  // Identification only (today's planner): the same snapshot, no site, no query.
+  const testing::Result id =
+      RunVsl({"plan", "--policy", P("demo.pt"), "--config", Src("configs/planner_default.toml"),
+              "--set", "bottleneck.known_m=[]", "--tse", P("rising.csv"), "--now", "1700000060",
+              "--out", P("plan2.json")});
+  ASSERT_EQ(id.code, 0) << id.output;
+  EXPECT_THAT(id.output, HasSubstr("policy_queries=0"));
+}
+
+}  // namespace
+}  // namespace vsl
