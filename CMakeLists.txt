@@ -15,8 +15,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-# Portable by default: a binary built here runs on any x86-64 CPU it is copied to. Native
-# tuning (-march=native) is opt-in; README "Measured results" has the speed ratio.
+# Portable by default: a binary built here runs on any x86-64 CPU it is copied to, and the
+# solver's hot loops pick an AVX2 or AVX-512 path at start-up (src/model/isa.h). Native
+# tuning (-march=native, one path) is opt-in; README "Portable and fast" has the ratios.
 option(VSL_NATIVE "Tune for the build machine (-march=native; not portable)" OFF)
 # ASan + UBSan build of everything (scripts/test.sh --sanitize uses it in build-sanitize/).
 option(VSL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
@@ -25,8 +26,14 @@ option(VSL_BUILD_TESTS "Build the GoogleTest suite" ON)
 
 set(VSL_WARNINGS -Wall -Wextra)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+# The same numbers on every CPU: GCC fuses a * b + c into one FMA (one rounding instead of
+# two) wherever the target has FMA, so an AVX2 path or a -march=native build would round
+# differently from the baseline path. With contraction off every path and build does the
+# same IEEE operations (tests/model/step_kernels_test.cc, tests/tools/isa_cli_test.cc).
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>)
 if(VSL_NATIVE)
   add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+  add_compile_definitions(VSL_NATIVE_BUILD)
 endif()
 if(VSL_SANITIZE)
   # Halt on the first UB report so a test fails instead of printing and going on.
@@ -62,6 +69,12 @@ endfunction()
 
 vsl_library(vsl_model src/model)
 target_link_libraries(vsl_model PUBLIC TBB::tbb)
+# The solver's kernels may evaluate both sides of a selection (the moving-bottleneck pass
+# is branch-free so that it vectorizes across AVs); without this GCC keeps a branch around
+# any floating-point operation it would move, because the operation might trap. No value
+# changes: vsl never enables FP traps or reads exception flags.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/model/step_kernels.cc PROPERTIES
+  COMPILE_OPTIONS -fno-trapping-math)
 
 vsl_library(vsl_design src/design)
 target_link_libraries(vsl_design PUBLIC vsl_model)

@@ -1,10 +1,15 @@
 // Google Benchmark micro-benchmarks of one road step (src/model/time_stepper.h): plain
-// Godunov, with AVs (moving-bottleneck pass) and with a dynamic zone. Reports cells/s.
+// Godunov, with AVs (moving-bottleneck pass) and with a dynamic zone, on every
+// instruction-set path this CPU runs (src/model/isa.h; the path is the last argument,
+// in AvailableIsas() order). Reports cells/s.
 #include <benchmark/benchmark.h>
 
+#include <tuple>
 #include <vector>
 
+#include "src/model/isa.h"
 #include "src/model/road.h"
+#include "src/model/step_kernels.h"
 #include "src/model/time_stepper.h"
 
 namespace {
@@ -30,6 +35,9 @@ void BM_Step(benchmark::State& state) {
     z.law = {0.05, 0.25, 10.0};
     spec.zones = {z};
   }
+  const vsl::model::SolverKernels& kernels =
+      vsl::model::KernelsFor(vsl::model::AvailableIsas().at(state.range(3)));
+  state.SetLabel(vsl::model::IsaName(vsl::model::AvailableIsas().at(state.range(3))));
   const RoadModel m = BuildRoadModel(spec);
   std::vector<double> rho(m.cells);
   for (int j = 0; j < m.cells; ++j) rho[j] = 0.05 + 0.3 * ((j * 37) % 100) / 100.0;
@@ -50,18 +58,23 @@ void BM_Step(benchmark::State& state) {
       }
       state.ResumeTiming();
     }
-    vsl::model::Step(m, d, dt, ws);
+    kernels.step(m, d, dt, ws);
     benchmark::DoNotOptimize(d.rho.data());
     ++n;
   }
   state.SetItemsProcessed(state.iterations() * m.cells);
 }
-BENCHMARK(BM_Step)
-    ->ArgNames({"cells", "avs", "dynamic_zone"})
-    ->Args({512, 0, 0})
-    ->Args({512, 4, 0})
-    ->Args({512, 0, 1})
-    ->Args({4096, 0, 0});
+void StepArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"cells", "avs", "dynamic_zone", "isa"});
+  const int paths = static_cast<int>(vsl::model::AvailableIsas().size());
+  for (int isa = 0; isa < paths; ++isa) {
+    for (auto [cells, avs, zone] : {std::tuple{512, 0, 0}, {512, 4, 0}, {512, 16, 0},
+                                    {512, 0, 1}, {4096, 0, 0}}) {
+      b->Args({cells, avs, zone, isa});
+    }
+  }
+}
+BENCHMARK(BM_Step)->Apply(StepArgs);
 
 }  // namespace
 

@@ -34,6 +34,9 @@ int RunBench(int argc, char** argv) {
   s->add_option("--seconds", sim.seconds, "simulated seconds per road")
       ->check(CLI::PositiveNumber);
   s->add_option("--threads", sim.threads, "0 = all cores")->check(CLI::NonNegativeNumber);
+  s->add_option("--isa", sim.isa,
+                "instruction-set path of the batch: baseline, avx2, avx512 (native in a "
+                "-DVSL_NATIVE=ON build); default: $VSL_ISA, else the best this CPU runs");
 
   std::string env_config;
   int env_envs = 64, env_threads = 0;
@@ -67,10 +70,13 @@ int RunBench(int argc, char** argv) {
     const model::SimBenchResult r = model::BenchSimulator(sim);
     std::printf("cell_updates_per_s=%.6g\n", r.cell_updates_per_s);
     std::printf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s);
-    std::printf("# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads: "
-                "%.3g cell updates/s (bare Godunov loop %.3g, ratio %.2f)\n",
-                sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.cell_updates_per_s,
-                r.bare_cell_updates_per_s, r.cell_updates_per_s / r.bare_cell_updates_per_s);
+    std::printf("isa=%s\n", r.isa.c_str());
+    std::printf("bare_isa=%s\n", r.bare_isa.c_str());
+    std::printf("# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
+                "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
+                sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
+                r.bare_isa.c_str(), r.bare_cell_updates_per_s,
+                r.cell_updates_per_s / r.bare_cell_updates_per_s);
     return 0;
   }
   if (e->parsed()) {

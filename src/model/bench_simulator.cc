@@ -13,7 +13,9 @@
 #include <vector>
 
 #include "src/model/input_error.h"
+#include "src/model/isa.h"
 #include "src/model/road_batch.h"
+#include "src/model/step_kernels.h"
 
 namespace vsl::model {
 namespace {
@@ -46,27 +48,19 @@ void Run(int threads, const F& body) {
   }
 }
 
-// One step of the bare scheme with free (zero-gradient) boundaries: demand and supply per
-// cell, face fluxes min(D_{j-1}, S_j), conservative update.
-void BareStep(double* __restrict rho, double* __restrict dem, double* __restrict sup,
-              double* __restrict flux, int n, double lam) {
-  const double rc = 0.5 * kRhoMax;
-  const double inv = 1.0 / kRhoMax;
-  for (int j = 0; j < n; ++j) {
-    const double a = std::min(rho[j], rc);
-    const double b = std::max(rho[j], rc);
-    dem[j] = kGamma * a * (1.0 - a * inv);
-    sup[j] = kGamma * b * (1.0 - b * inv);
+// Restores the solver's path when the benchmark forced another one.
+class ScopedIsa {
+ public:
+  explicit ScopedIsa(const std::string& isa) : saved_(ActiveIsa()) {
+    if (!isa.empty()) SetActiveIsa(ParseIsa(isa, "bench.isa"), "bench.isa");
   }
-  flux[0] = std::min(dem[0], sup[0]);
-  for (int j = 1; j < n; ++j) {
-    const double x = dem[j - 1];
-    const double y = sup[j];
-    flux[j] = x < y ? x : y;
-  }
-  flux[n] = std::min(dem[n - 1], sup[n - 1]);
-  for (int j = 0; j < n; ++j) rho[j] += lam * (flux[j] - flux[j + 1]);
-}
+  ~ScopedIsa() { SetActiveIsa(saved_, "bench.isa"); }
+  ScopedIsa(const ScopedIsa&) = delete;
+  ScopedIsa& operator=(const ScopedIsa&) = delete;
+
+ private:
+  Isa saved_;
+};
 
 }  // namespace
 
@@ -82,12 +76,22 @@ void SimBenchOptions::Validate() const {
   if (threads < 0) {
     throw InputError("bench.threads: value " + std::to_string(threads) + " must be >= 0");
   }
+  if (!isa.empty() && !IsaAvailable(ParseIsa(isa, "bench.isa"))) {
+    throw InputError("bench.isa: value '" + isa + "': this CPU or binary has no such path " +
+                     "(available: " + AvailableIsaList() + ")");
+  }
 }
 
 SimBenchResult BenchSimulator(const SimBenchOptions& o) {
   o.Validate();
   using Clock = std::chrono::steady_clock;
+  const ScopedIsa scoped_isa(o.isa);
   SimBenchResult res;
+  res.isa = IsaName(ActiveIsa());
+  // The reference is what this machine allows: the bare loop always runs the best path.
+  const Isa bare_isa = BestIsa();
+  res.bare_isa = IsaName(bare_isa);
+  const auto bare_step = KernelsFor(bare_isa).bare_godunov_step;
   RoadSpec spec;
   spec.length_m = kLength;
   spec.cells = o.cells;
@@ -143,8 +147,8 @@ SimBenchResult BenchSimulator(const SimBenchOptions& o) {
                               double t = 0.0;
                               for (int64_t s = 0; s < steps; ++s) {
                                 const double h = std::min(dt, o.seconds - t);
-                                BareStep(rho[i].data(), dem.data(), sup.data(), flux.data(),
-                                         o.cells, h / model.dx);
+                                bare_step(rho[i].data(), dem.data(), sup.data(), flux.data(),
+                                          o.cells, kGamma, kRhoMax, h / model.dx);
                                 t += h;
                               }
                             }

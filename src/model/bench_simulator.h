@@ -1,11 +1,13 @@
 // Throughput of the simulator (`vsl bench simulator`): the full RoadBatch (Godunov fluxes,
 // moving-bottleneck pass, counters, TBB over roads) and, side by side in the same run, a
 // bare Godunov loop (same roads and cells, no AVs, zones or counters, also TBB over roads)
-// as the reference for what the hardware allows.
+// as the reference for what the hardware allows: the bare loop runs the best instruction-
+// set path of this CPU (isa.h), whichever path the batch is forced to.
 #ifndef VSL_SRC_MODEL_BENCH_SIMULATOR_H_
 #define VSL_SRC_MODEL_BENCH_SIMULATOR_H_
 
 #include <cstdint>
+#include <string>
 
 namespace vsl::model {
 
@@ -16,6 +18,7 @@ struct SimBenchOptions {
   double seconds = 60;      // simulated horizon per repetition
   int threads = 0;          // 0 = all cores
   double min_wall_s = 0.5;  // repeat the horizon until at least this much wall time
+  std::string isa;          // instruction-set path of the batch (isa.h); "" = the active one
   void Validate() const;    // throws vsl::InputError naming the option
 };
 
@@ -29,6 +32,8 @@ struct SimBenchResult {
   int repetitions = 0;
   int bare_repetitions = 0;
   double checksum = 0.0;  // final mass over all roads (keeps the work observable)
+  std::string isa;        // path the batch ran (isa.h)
+  std::string bare_isa;   // path the bare loop ran: always the best one this CPU has
 };
 
 SimBenchResult BenchSimulator(const SimBenchOptions& options);

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "src/model/step_kernels.h"
+
 namespace vsl::model {
 
 double DynamicZoneSpeed(const DynamicZoneLaw& law, double speed_limit_mps, double rho_bar) {
@@ -56,13 +58,7 @@ DynamicZoneCapacity ComputeDynamicZoneCapacity(const DynamicZoneLaw& law, double
 }
 
 void ApplyDynamicZones(const RoadModel& m, RoadData& d) {
-  for (const RoadModel::DynamicZone& z : m.dynamic_zones) {
-    double s = 0.0;
-    for (int j = z.first_cell; j < z.last_cell; ++j) s += d.rho[j];
-    const double mean = s / (z.last_cell - z.first_cell);
-    const double g = DynamicZoneSpeed(z.law, z.speed_limit_mps, mean);
-    for (int j = z.first_cell; j < z.last_cell; ++j) d.gamma[j] = g;
-  }
+  ActiveKernels().apply_dynamic_zones(m, d);
 }
 
 }  // namespace vsl::model

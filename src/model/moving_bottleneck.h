@@ -27,37 +27,99 @@
 #ifndef VSL_SRC_MODEL_MOVING_BOTTLENECK_H_
 #define VSL_SRC_MODEL_MOVING_BOTTLENECK_H_
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "src/model/av_shock.h"
+#include "src/model/flux.h"
+#include "src/model/riemann.h"
 #include "src/model/road.h"
 #include "src/model/time_stepper.h"
 
 namespace vsl::model {
 
 // Cell holding position y (clamped to [0, cells - 1]).
-int AvCell(const RoadModel& m, double y);
+inline int AvCell(const RoadModel& m, double y) {
+  const int j = static_cast<int>(std::floor(y / m.dx));
+  return std::clamp(j, 0, m.cells - 1);
+}
 // V at the AV: min(max_speed_mps, d.target_speed[cell]) when a profile is set.
-double AvMaxSpeed(const RoadData& d, const AvState& av, int cell);
+inline double AvMaxSpeed(const RoadData& d, const AvState& av, int cell) {
+  double v = av.max_speed_mps;
+  if (!d.target_speed.empty()) v = std::min(v, d.target_speed[cell]);
+  return std::max(v, 0.0);  // a negative target means "stop", not "reverse"
+}
 
-// Step 1: is the flux constraint active for neighbour states rho_l, rho_r?
-bool ConstraintActive(double gamma, double rho_max, double alpha, double v, double rho_l,
-                      double rho_r);
+// Step 1: is the flux constraint active for neighbour states rho_l, rho_r? An AV at or
+// above the speed limit constrains nothing. Branch-free (see ReconstructAvCell).
+inline bool ConstraintActive(const AvShock& s, double rho_max, double rho_l, double rho_r) {
+  const double r = SampleClassicalRiemann(s.gamma, rho_max, rho_l, rho_r, s.v);
+  const bool violated = Flux(s.gamma, rho_max, r) - s.v * r > s.f_alpha;
+  return (s.v < s.gamma) & violated;
+}
+inline bool ConstraintActive(double gamma, double rho_max, double alpha, double v, double rho_l,
+                             double rho_r) {
+  return ConstraintActive(MakeAvShock(gamma, rho_max, alpha, v), rho_max, rho_l, rho_r);
+}
 
 struct CellReconstruction {
-  bool active = false;         // step 1
-  bool reconstructed = false;  // active and 0 <= d <= 1
-  double rho_hat = 0.0, rho_chk = 0.0, d = 0.0;
-  double left_flux = 0.0, right_flux = 0.0;  // valid when reconstructed
+  bool active = false;                           // step 1
+  bool reconstructed = false;                    // active and 0 <= d <= 1
+  double rho_hat = 0.0, rho_chk = 0.0, d = 0.0;  // valid when active
+  double left_flux = 0.0, right_flux = 0.0;      // valid when reconstructed
   double av_speed = 0.0;
 };
-// Steps 1-4 for one AV in a cell with speed limit gamma. demand_left: demand offered at the
-// cell's left face (D of cell m-1, or the upstream boundary demand); supply_right: supply at
-// its right face (S of cell m+1, or the downstream boundary supply).
-CellReconstruction ReconstructAvCell(double gamma, double rho_max, double alpha, double v,
-                                     double rho_left, double rho_m, double rho_right,
-                                     double demand_left, double supply_right, double dx, double dt);
+// Steps 1-4 for one AV (shock states s) in a cell with density rho_m; speed_m = v(gamma,
+// rho_m). demand_left: demand offered at the cell's left face (D of cell m-1, or the
+// upstream boundary demand); supply_right: supply at its right face (S of cell m+1, or the
+// downstream boundary supply).
+// Branch-free: every quantity (and every comparison, which may trap on NaN and so is never
+// speculated by the compiler) is computed and the results are selected, so that the pass
+// over independent AVs has no unpredictable branch, their divisions overlap and the loop
+// vectorizes; a selected value is the same number as with branches.
+inline CellReconstruction ReconstructAvCell(const AvShock& s, double rho_max, double speed_m,
+                                            double rho_left, double rho_m, double rho_right,
+                                            double demand_left, double supply_right, double dx,
+                                            double dt) {
+  const bool active = ConstraintActive(s, rho_max, rho_left, rho_right);
+  const double v = std::max(s.v, 0.0);
+  const double d = (rho_m - s.rho_chk) / (s.rho_hat - s.rho_chk);
+  const bool reconstructed = active & (d >= 0.0) & (d <= 1.0);
+  const double g_chk = std::min(s.demand_chk, supply_right);
+  const double f_hat = std::min(s.flux_hat, supply_right);
+  // Time until the jump reaches the right face (never for an AV at rest).
+  const double reach = (1.0 - d) * dx / v;
+  const double dt_r = v > 0.0 ? reach : std::numeric_limits<double>::infinity();
+  const double mixed = (dt_r * g_chk + (dt - dt_r) * f_hat) / dt;
+  const double right = dt_r >= dt ? g_chk : mixed;
+  const double left = std::min(demand_left, s.supply_hat);
+  const double free_speed = std::min(s.v, speed_m);
+  CellReconstruction c;
+  c.active = active;
+  c.reconstructed = reconstructed;
+  c.rho_hat = active ? s.rho_hat : 0.0;
+  c.rho_chk = active ? s.rho_chk : 0.0;
+  c.d = active ? d : 0.0;
+  c.left_flux = reconstructed ? left : 0.0;
+  c.right_flux = reconstructed ? right : 0.0;
+  c.av_speed = reconstructed ? v : free_speed;
+  return c;
+}
+// The same for one AV with speed limit gamma, capacity reduction alpha and maximal speed v.
+inline CellReconstruction ReconstructAvCell(double gamma, double rho_max, double alpha, double v,
+                                            double rho_left, double rho_m, double rho_right,
+                                            double demand_left, double supply_right, double dx,
+                                            double dt) {
+  return ReconstructAvCell(MakeAvShock(gamma, rho_max, alpha, v), rho_max,
+                           Speed(gamma, rho_max, rho_m), rho_left, rho_m, rho_right, demand_left,
+                           supply_right, dx, dt);
+}
 
 // The AV correction pass of one step: reads ws.demand / ws.supply, overwrites
 // ws.face_flux at the faces of reconstructed AV cells and writes ws.av_speed (0 for AVs
-// off the road). No allocation once ws is sized for d.avs.
+// off the road). No allocation once ws is sized for d.avs. Runs the active instruction-set
+// path (step_kernels.inc).
 void ApplyMovingBottlenecks(const RoadModel& m, const RoadData& d, double dt,
                             double upstream_demand, double downstream_supply, Workspace& ws);
 

@@ -22,19 +22,6 @@ double CongestedRoot(double gamma, double rho_max, double q) {
 
 }  // namespace
 
-double SampleClassicalRiemann(double gamma, double rho_max, double rho_l, double rho_r, double xi) {
-  if (rho_l <= rho_r) {
-    // Shock (or constant state) at the Rankine-Hugoniot speed.
-    const double s = gamma * (1.0 - (rho_l + rho_r) / rho_max);
-    return xi < s ? rho_l : rho_r;
-  }
-  const double a = CharSpeed(gamma, rho_max, rho_l);
-  const double b = CharSpeed(gamma, rho_max, rho_r);
-  if (xi <= a) return rho_l;
-  if (xi >= b) return rho_r;
-  return 0.5 * rho_max * (1.0 - xi / gamma);  // inverse of f'(rho) = xi
-}
-
 RiemannSolution SolveRiemann(double rho_l, double rho_r, double gamma_l, double gamma_r,
                              double rho_max) {
   RiemannSolution s;

@@ -16,13 +16,29 @@
 #ifndef VSL_SRC_MODEL_RIEMANN_H_
 #define VSL_SRC_MODEL_RIEMANN_H_
 
+#include "src/model/flux.h"
+
 namespace vsl::model {
 
 // Classical Riemann problem of rho_t + f(gamma, rho)_x = 0 with constant gamma, sampled at
 // xi = x / t: a shock (rho_l < rho_r) at the Rankine-Hugoniot speed
 // gamma (1 - (rho_l + rho_r) / rho_max), or a rarefaction (rho_l > rho_r) with
 // rho(xi) = rho_max / 2 (1 - xi / gamma) between f'(rho_l) and f'(rho_r).
-double SampleClassicalRiemann(double gamma, double rho_max, double rho_l, double rho_r, double xi);
+// Inline and branch-free: the moving-bottleneck pass samples it for every AV in every step,
+// in a loop over AVs that the compiler vectorizes. Both wave patterns are evaluated and the
+// one that applies is selected, so the value is the same as with branches.
+inline double SampleClassicalRiemann(double gamma, double rho_max, double rho_l, double rho_r,
+                                     double xi) {
+  const double s = gamma * (1.0 - (rho_l + rho_r) / rho_max);  // Rankine-Hugoniot speed
+  const double shock = xi < s ? rho_l : rho_r;                 // shock (or constant state)
+  const double a = CharSpeed(gamma, rho_max, rho_l);
+  const double b = CharSpeed(gamma, rho_max, rho_r);
+  const double fan = 0.5 * rho_max * (1.0 - xi / gamma);  // inverse of f'(rho) = xi
+  const bool before_fan = xi <= a;  // comparisons first: none is evaluated conditionally
+  const bool after_fan = xi >= b;
+  const double rarefaction = before_fan ? rho_l : (after_fan ? rho_r : fan);
+  return rho_l <= rho_r ? shock : rarefaction;
+}
 
 // Solution of the Riemann problem with a gamma jump at x = 0 (see 1. above).
 struct RiemannSolution {

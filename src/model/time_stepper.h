@@ -4,9 +4,9 @@
 #ifndef VSL_SRC_MODEL_TIME_STEPPER_H_
 #define VSL_SRC_MODEL_TIME_STEPPER_H_
 
-#include <utility>
 #include <vector>
 
+#include "src/model/av_shock.h"
 #include "src/model/road.h"
 
 namespace vsl::model {
@@ -16,11 +16,20 @@ struct Workspace {
   std::vector<double> face_flux;  // cells + 1
   std::vector<double> demand;     // cells
   std::vector<double> supply;     // cells
-  // Moving-bottleneck correction pass (moving_bottleneck.h); sized to the AV count.
-  std::vector<double> av_speed;                    // per AV: dy/dt used this step
-  std::vector<int> av_cell;                        // per AV: cell index, -1 if off road
-  std::vector<int> av_order;                       // AV indices sorted by cell
-  std::vector<std::pair<int, double>> face_override;  // (face, flux) from AV cells
+  // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc); sized to
+  // the AV count.
+  std::vector<double> av_speed;    // per AV: dy/dt used this step
+  std::vector<int> av_cell;        // per AV: cell index, -1 if off road
+  std::vector<int> av_order;       // AV indices sorted by cell
+  std::vector<AvShock> av_shock;   // per AV: shock states, kept while (gamma, alpha, V) hold
+  struct AvResult {  // per AV in cell order: steps 1-3 of moving_bottleneck.h
+    double free_speed = 0.0;  // min(V, v(rho_m))
+    double flux_hat = 0.0;    // f(rho_hat): ranks the AVs of one cell
+    double left_flux = 0.0, right_flux = 0.0, av_speed = 0.0;
+    bool reconstructed = false;
+  };
+  std::vector<AvResult> av_result;
+  int reconstructed_cells = 0;     // cells the last step reconstructed (a diagnostic)
 };
 
 // Largest stable step: cfl * dx / max|f'| and, with AVs, V dt <= dx.

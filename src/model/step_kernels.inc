@@ -1,0 +1,343 @@
+// The solver's hot loops, one instance per instruction-set path (step_kernels.h, isa.h).
+// step_kernels.cc includes this file once per path, inside
+//   namespace vsl::model::<path> { ... }
+// with VSL_KERNEL_FN set to that path's target attribute; everything here is private to the
+// path's namespace, so no two paths share an out-of-line copy of a function.
+// No #include here: the headers come before the first instance (their inline functions
+// keep the default target and are inlined into every path).
+//
+// Per-cell arithmetic is the same on every path (no contraction; reductions in a fixed
+// order), so every path gives bit-identical results.
+//
+// The scheme: Godunov fluxes in demand/supply form (Lebacque 1996; exact across gamma
+// jumps, flux.h), the conservative moving-bottleneck reconstruction at AV cells (Chalons,
+// Delle Monache & Goatin 2017, moving_bottleneck.h), AV ODE dy/dt = min(V, v(rho(y+)))
+// (paper eq. E:main, forward Euler), dynamic zones (dynamic_zone.h), boundaries with a
+// point queue, and counters (time_stepper.h).
+
+namespace {
+
+// Sum with independent partial sums so the compiler vectorizes it without -ffast-math;
+// the summation order is fixed, so results depend neither on threads nor on the path.
+// 32 lanes = four AVX-512 (eight AVX2, sixteen SSE2) accumulators, hiding the add latency.
+VSL_KERNEL_FN double BlockedSum(const double* __restrict x, int n) {
+  constexpr int kLanes = 32;
+  double acc[kLanes] = {};
+  int j = 0;
+  for (; j + kLanes <= n; j += kLanes) {
+    for (int k = 0; k < kLanes; ++k) acc[k] += x[j + k];
+  }
+  double s = 0.0;
+  for (; j < n; ++j) s += x[j];
+  for (int k = 0; k < kLanes; ++k) s += acc[k];
+  return s;
+}
+
+VSL_KERNEL_FN double MaxSpeedBound(const RoadModel& m, const RoadData& d) {
+  double g = 0.0;
+  for (double x : d.gamma) g = std::max(g, x);
+  // Dynamic zones may raise their cells up to the zone's speed limit during the step.
+  for (const RoadModel::DynamicZone& z : m.dynamic_zones) g = std::max(g, z.speed_limit_mps);
+  return g;
+}
+
+}  // namespace
+
+VSL_KERNEL_FN double StableDtKernel(const RoadModel& m, const RoadData& d) {
+  // |f'(rho)| <= gamma on [0, rho_max] (eq. E:flux).
+  double dt = m.cfl * m.dx / MaxSpeedBound(m, d);
+  // The reconstructed jump moves at V and must cross at most one face per step.
+  for (const AvState& av : d.avs) {
+    if (!av.on_road) continue;
+    const int cell = AvCell(m, av.position_m);
+    const double v = std::min(AvMaxSpeed(d, av, cell), d.gamma[cell]);
+    if (v > 0.0) dt = std::min(dt, m.dx / v);
+  }
+  return dt;
+}
+
+VSL_KERNEL_FN void DynamicZonesKernel(const RoadModel& m, RoadData& d) {
+  for (const RoadModel::DynamicZone& z : m.dynamic_zones) {
+    double s = 0.0;
+    for (int j = z.first_cell; j < z.last_cell; ++j) s += d.rho[j];
+    const double mean = s / (z.last_cell - z.first_cell);
+    const double g = DynamicZoneSpeed(z.law, z.speed_limit_mps, mean);
+    for (int j = z.first_cell; j < z.last_cell; ++j) d.gamma[j] = g;
+  }
+}
+
+// The AVs of a step in blocks of kAvLanes (one AVX-512 vector of doubles), one array per
+// quantity: ReconstructAvLanes reads the inputs and writes the outputs of all lanes.
+constexpr int kAvLanes = 8;
+struct AvLanes {
+  // Inputs: the cell's speed limit, the AV's V and shock states (av_shock.h), the densities
+  // of cells m-1, m, m+1, the demand at the left face and the supply at the right one.
+  double gamma[kAvLanes], v[kAvLanes], f_alpha[kAvLanes], rho_hat[kAvLanes], rho_chk[kAvLanes];
+  double flux_hat[kAvLanes], supply_hat[kAvLanes], demand_chk[kAvLanes];
+  double rho_l[kAvLanes], rho_m[kAvLanes], rho_r[kAvLanes], dem_l[kAvLanes], sup_r[kAvLanes];
+  // Outputs: v(gamma, rho_m), CellReconstruction's reconstructed (1 or 0), fluxes and speed.
+  double speed_m[kAvLanes], reconstructed[kAvLanes], left[kAvLanes], right[kAvLanes];
+  double av_speed[kAvLanes];
+};
+
+// Steps 1-3 of moving_bottleneck.h for kAvLanes independent AVs. ReconstructAvCell has no
+// branch, so this loop vectorizes (all lanes of a block at once) and the divisions of
+// different AVs overlap.
+VSL_KERNEL_FN void ReconstructAvLanes(AvLanes& x, double rho_max, double dx, double dt) {
+  for (int q = 0; q < kAvLanes; ++q) {
+    x.speed_m[q] = Speed(x.gamma[q], rho_max, x.rho_m[q]);
+    AvShock s;
+    s.gamma = x.gamma[q];
+    s.rho_max = rho_max;
+    s.v = x.v[q];
+    s.f_alpha = x.f_alpha[q];
+    s.rho_hat = x.rho_hat[q];
+    s.rho_chk = x.rho_chk[q];
+    s.flux_hat = x.flux_hat[q];
+    s.supply_hat = x.supply_hat[q];
+    s.demand_chk = x.demand_chk[q];
+    const CellReconstruction rec =
+        ReconstructAvCell(s, rho_max, x.speed_m[q], x.rho_l[q], x.rho_m[q], x.rho_r[q], x.dem_l[q],
+                          x.sup_r[q], dx, dt);
+    x.reconstructed[q] = rec.reconstructed ? 1.0 : 0.0;
+    x.left[q] = rec.left_flux;
+    x.right[q] = rec.right_flux;
+    x.av_speed[q] = rec.av_speed;
+  }
+}
+
+VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d, double dt,
+                                           double upstream_demand, double downstream_supply,
+                                           Workspace& ws) {
+  const int n_av = static_cast<int>(d.avs.size());
+  ws.av_speed.assign(n_av, 0.0);
+  ws.av_cell.resize(n_av);
+  ws.av_shock.resize(n_av);
+  ws.av_order.resize(n_av);  // within the capacity reserved by the caller: no allocation
+  int* __restrict cell_of = ws.av_cell.data();
+  int* __restrict order = ws.av_order.data();
+  // AVs usually come in cell order already (the environment inserts new AVs upstream, at
+  // the front), so the sort by (cell, index) runs only when they do not.
+  int count = 0;
+  bool in_order = true;
+  for (int i = 0, prev = 0; i < n_av; ++i) {
+    const AvState& av = d.avs[i];
+    cell_of[i] = -1;
+    if (!av.on_road) continue;
+    const int cell = AvCell(m, av.position_m);
+    cell_of[i] = cell;
+    in_order &= cell >= prev;
+    prev = cell;
+    order[count++] = i;
+  }
+  ws.av_order.resize(count);
+  if (!in_order) {
+    std::sort(order, order + count, [cell_of](int a, int b) {
+      return cell_of[a] != cell_of[b] ? cell_of[a] < cell_of[b] : a < b;
+    });
+  }
+  ws.av_result.resize(count);
+  // Steps 1-3 per AV in cell order, a block of lanes at a time; the last block repeats its
+  // last AV in the unused lanes.
+  const int n = m.cells;
+  const double rho_max = m.rho_max;
+  const double* __restrict gamma_of = d.gamma.data();
+  const double* __restrict rho = d.rho.data();
+  const double* __restrict demand = ws.demand.data();
+  const double* __restrict supply = ws.supply.data();
+  AvShock* __restrict shocks = ws.av_shock.data();
+  Workspace::AvResult* __restrict res = ws.av_result.data();
+  AvLanes x;
+  for (int q0 = 0; q0 < count; q0 += kAvLanes) {
+    for (int l = 0; l < kAvLanes; ++l) {
+      const int i = order[std::min(q0 + l, count - 1)];
+      const AvState& av = d.avs[i];
+      const int cell = cell_of[i];
+      const double gamma = gamma_of[cell];
+      const double v = AvMaxSpeed(d, av, cell);
+      // Shock states are kept per AV while gamma, rho_max, alpha and V stay the same.
+      AvShock& shock = shocks[i];
+      if (!shock.Matches(gamma, rho_max, av.alpha, v)) {
+        shock = MakeAvShock(gamma, rho_max, av.alpha, v);
+      }
+      x.gamma[l] = gamma;
+      x.v[l] = v;
+      x.f_alpha[l] = shock.f_alpha;
+      x.rho_hat[l] = shock.rho_hat;
+      x.rho_chk[l] = shock.rho_chk;
+      x.flux_hat[l] = shock.flux_hat;
+      x.supply_hat[l] = shock.supply_hat;
+      x.demand_chk[l] = shock.demand_chk;
+      x.rho_l[l] = rho[std::max(cell - 1, 0)];
+      x.rho_m[l] = rho[cell];
+      x.rho_r[l] = rho[std::min(cell + 1, n - 1)];
+      x.dem_l[l] = cell > 0 ? demand[cell - 1] : upstream_demand;
+      x.sup_r[l] = cell + 1 < n ? supply[cell + 1] : downstream_supply;
+    }
+    ReconstructAvLanes(x, rho_max, m.dx, dt);
+    for (int l = 0; l < kAvLanes && q0 + l < count; ++l) {
+      Workspace::AvResult& r = res[q0 + l];
+      r.free_speed = std::min(x.v[l], x.speed_m[l]);
+      r.reconstructed = x.reconstructed[l] != 0.0;
+      r.flux_hat = x.flux_hat[l];
+      r.left_flux = x.left[l];
+      r.right_flux = x.right[l];
+      r.av_speed = x.av_speed[l];
+    }
+  }
+
+  // Per cell: every AV moves at min(V, v(rho_m)), except the one that reconstructs the cell
+  // (the most restrictive, moving_bottleneck.h), which moves at V and sets the fluxes of
+  // the cell's faces. Cells come in increasing order, so a face shared with the previous
+  // reconstructed cell was written last and takes the smaller flux (one flux per face:
+  // conservation).
+  int last_face = -1;
+  double* __restrict face_flux = ws.face_flux.data();
+  double* __restrict av_speed = ws.av_speed.data();
+  for (int q = 0; q < count;) {
+    const int cell = cell_of[order[q]];
+    int e = q + 1;
+    while (e < count && cell_of[order[e]] == cell) ++e;
+    int best = -1;
+    for (int k = q; k < e; ++k) {
+      const int i = order[k];
+      av_speed[i] = res[k].free_speed;
+      if (!res[k].reconstructed) continue;
+      if (best < 0 || res[k].flux_hat < res[best].flux_hat ||
+          (res[k].flux_hat == res[best].flux_hat &&
+           d.avs[i].position_m > d.avs[order[best]].position_m)) {
+        best = k;
+      }
+    }
+    if (best >= 0) {
+      const Workspace::AvResult& r = res[best];
+      av_speed[order[best]] = r.av_speed;
+      face_flux[cell] = last_face == cell ? std::min(face_flux[cell], r.left_flux) : r.left_flux;
+      face_flux[cell + 1] = r.right_flux;
+      last_face = cell + 1;
+      ++ws.reconstructed_cells;
+    }
+    q = e;
+  }
+}
+
+VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
+  const int n = m.cells;
+  ws.face_flux.resize(n + 1);
+  ws.demand.resize(n);
+  ws.supply.resize(n);
+  if (ws.av_order.capacity() < d.avs.size()) ws.av_order.reserve(d.avs.size());
+  if (!m.dynamic_zones.empty()) DynamicZonesKernel(m, d);
+
+  double* __restrict rho = d.rho.data();
+  const double* __restrict gamma = d.gamma.data();
+  double* __restrict dem = ws.demand.data();
+  double* __restrict sup = ws.supply.data();
+  double* __restrict flux = ws.face_flux.data();
+  const double rc = CriticalDensity(m.rho_max);
+  const double inv_rho_max = 1.0 / m.rho_max;
+
+  // Demand and supply per cell (flux.h), branch-free so the loop vectorizes.
+  for (int j = 0; j < n; ++j) {
+    const double a = std::min(rho[j], rc);
+    const double b = std::max(rho[j], rc);
+    dem[j] = gamma[j] * a * (1.0 - a * inv_rho_max);
+    sup[j] = gamma[j] * b * (1.0 - b * inv_rho_max);
+  }
+  const double up_demand = UpstreamDemand(m, d, dt);
+  const double down_supply = DownstreamSupply(m, d);
+  flux[0] = std::min(up_demand, sup[0]);
+  for (int j = 1; j < n; ++j) {
+    const double x = dem[j - 1];
+    const double y = sup[j];
+    flux[j] = x < y ? x : y;
+  }
+  flux[n] = std::min(dem[n - 1], down_supply);
+
+  ws.reconstructed_cells = 0;
+  if (!d.avs.empty()) MovingBottlenecksKernel(m, d, dt, up_demand, down_supply, ws);
+
+  // Counters use the state at the start of the step (left Riemann sums in time); the
+  // face fluxes are summed by the trapezoid rule (boundary faces count half).
+  const double mass_dx = BlockedSum(rho, n) * m.dx;
+  const double face_sum = BlockedSum(flux + 1, n - 1) + 0.5 * (flux[0] + flux[n]);
+
+  // Conservative update rho_j -= dt/dx (F_{j+1/2} - F_{j-1/2}).
+  const double lam = dt / m.dx;
+  for (int j = 0; j < n; ++j) rho[j] += lam * (flux[j] - flux[j + 1]);
+
+  // AV ODE (forward Euler with the speeds of the correction pass).
+  for (size_t i = 0; i < d.avs.size(); ++i) {
+    AvState& av = d.avs[i];
+    if (!av.on_road) continue;
+    av.speed_mps = ws.av_speed[i];
+    av.position_m += dt * av.speed_mps;
+    if (av.position_m >= m.length_m) av.on_road = false;
+  }
+
+  // Boundaries and counters.
+  const double in = flux[0] * dt;
+  if (m.upstream == UpstreamBoundary::kInflow) {
+    const double arrived = d.inflow_veh_per_s * dt;
+    d.cum_demand_veh += arrived;
+    d.queue_veh += arrived - in;
+    // An emptied queue may land a few ulps below zero (in = arrived + queue, rounded);
+    // report it as empty. The road's mass balance uses cum_inflow, which is unaffected.
+    if (d.queue_veh < 0.0 && d.queue_veh > -1e-9) d.queue_veh = 0.0;
+  } else {
+    d.cum_demand_veh += in;
+  }
+  d.cum_inflow_veh += in;
+  d.cum_outflow_veh += flux[n] * dt;
+  for (size_t k = 0; k < m.probe_faces.size(); ++k) {
+    d.cum_probe_veh[k] += flux[m.probe_faces[k]] * dt;
+  }
+  d.total_travel_time_veh_s += mass_dx * dt;
+  d.total_distance_veh_m += face_sum * m.dx * dt;
+  d.t += dt;
+  ++d.steps;
+}
+
+VSL_KERNEL_FN void AdvanceToKernel(const RoadModel& m, RoadData& d, double t_end, Workspace& ws) {
+  // The bound holds for the whole call: static gamma does not change, dynamic zones stay
+  // below their speed limit, and an AV's effective V never exceeds its cell's gamma.
+  const double dt_max = StableDtKernel(m, d);
+  while (d.t < t_end) {
+    const double remaining = t_end - d.t;
+    // The last step is shortened to land on t_end; a step within round-off of the
+    // remainder is taken as the last one so no sliver step is left.
+    if (remaining <= dt_max * (1.0 + 1e-12)) {
+      StepKernel(m, d, remaining, ws);
+      d.t = t_end;
+      break;
+    }
+    StepKernel(m, d, dt_max, ws);
+  }
+}
+
+// The benchmark's bare Godunov step (Lebacque 1996 demand/supply form, free boundaries):
+// demand and supply per cell, face fluxes min(D_{j-1}, S_j), conservative update.
+VSL_KERNEL_FN void BareGodunovStep(double* __restrict rho, double* __restrict dem,
+                                   double* __restrict sup, double* __restrict flux, int n,
+                                   double gamma, double rho_max, double lam) {
+  const double rc = 0.5 * rho_max;
+  const double inv = 1.0 / rho_max;
+  for (int j = 0; j < n; ++j) {
+    const double a = std::min(rho[j], rc);
+    const double b = std::max(rho[j], rc);
+    dem[j] = gamma * a * (1.0 - a * inv);
+    sup[j] = gamma * b * (1.0 - b * inv);
+  }
+  flux[0] = std::min(dem[0], sup[0]);
+  for (int j = 1; j < n; ++j) {
+    const double x = dem[j - 1];
+    const double y = sup[j];
+    flux[j] = x < y ? x : y;
+  }
+  flux[n] = std::min(dem[n - 1], sup[n - 1]);
+  for (int j = 0; j < n; ++j) rho[j] += lam * (flux[j] - flux[j + 1]);
+}
+
+constexpr SolverKernels kKernels = {&StableDtKernel,     &StepKernel,
+                                    &AdvanceToKernel,    &MovingBottlenecksKernel,
+                                    &DynamicZonesKernel, &BareGodunovStep};

@@ -1,0 +1,231 @@
+// Every instruction-set path gives bit-identical results: the same simulation (inflow with
+// a queue, a dynamic zone, a probe, AVs with a target-speed profile, in the same and in
+// neighbouring cells, leaving the road) on each available path, compared bit for bit, and
+// the benchmark's bare loop likewise. Cell counts that are not multiples of any vector
+// width exercise the loops' remainders.
+#include "src/model/step_kernels.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+namespace vsl::model {
+namespace {
+
+uint64_t Bits(double x) {
+  uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+void ExpectSameBits(const std::vector<double>& a, const std::vector<double>& b,
+                    const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(Bits(a[i]), Bits(b[i])) << what << "[" << i << "]: " << a[i] << " vs " << b[i];
+  }
+}
+
+void ExpectSameRoad(const RoadData& a, const RoadData& b, const std::string& path) {
+  ExpectSameBits(a.rho, b.rho, path + " rho");
+  ExpectSameBits(a.gamma, b.gamma, path + " gamma");
+  ExpectSameBits(a.cum_probe_veh, b.cum_probe_veh, path + " cum_probe_veh");
+  ASSERT_EQ(a.avs.size(), b.avs.size());
+  for (size_t i = 0; i < a.avs.size(); ++i) {
+    EXPECT_EQ(Bits(a.avs[i].position_m), Bits(b.avs[i].position_m)) << path << " av " << i;
+    EXPECT_EQ(Bits(a.avs[i].speed_mps), Bits(b.avs[i].speed_mps)) << path << " av " << i;
+    EXPECT_EQ(a.avs[i].on_road, b.avs[i].on_road) << path << " av " << i;
+  }
+  EXPECT_EQ(a.steps, b.steps) << path;
+  EXPECT_EQ(Bits(a.t), Bits(b.t)) << path;
+  for (auto [x, y, name] : {std::tuple{a.queue_veh, b.queue_veh, "queue"},
+                            {a.cum_demand_veh, b.cum_demand_veh, "cum_demand"},
+                            {a.cum_inflow_veh, b.cum_inflow_veh, "cum_inflow"},
+                            {a.cum_outflow_veh, b.cum_outflow_veh, "cum_outflow"},
+                            {a.total_travel_time_veh_s, b.total_travel_time_veh_s, "ttt"},
+                            {a.total_distance_veh_m, b.total_distance_veh_m, "ttd"}}) {
+    EXPECT_EQ(Bits(x), Bits(y)) << path << " " << name << ": " << x << " vs " << y;
+  }
+}
+
+struct Scenario {
+  RoadModel model;
+  RoadData data;
+};
+
+// 3 km with an inflow above capacity of the zone (a queue forms), a dynamic zone, a probe,
+// and AVs: two in one cell, one in the next, slow ones behind a target-speed profile, and
+// one near the end that leaves during the run.
+Scenario MakeScenario(int cells) {
+  RoadSpec spec;
+  spec.length_m = 3000.0;
+  spec.cells = cells;
+  spec.upstream = UpstreamBoundary::kInflow;
+  spec.inflow_veh_per_s = 3.5;  // above the capacity of 3 veh/s: a queue
+  spec.downstream = DownstreamBoundary::kFree;
+  ZoneSpec zone;
+  zone.start_m = 2000.0;
+  zone.end_m = 2400.0;
+  zone.speed_limit_mps = 30.0;
+  zone.dynamic = true;
+  zone.law = {0.05, 0.25, 12.0};
+  ZoneSpec slow{600.0, 900.0, 24.0, false, {}};
+  spec.zones = {slow, zone};
+  spec.probes_m = {2400.0};
+  const RoadModel m = BuildRoadModel(spec);
+  std::vector<double> rho(m.cells);
+  for (int j = 0; j < m.cells; ++j) {
+    rho[j] = 0.04 + 0.3 * std::pow(std::sin(0.037 * j + 0.2), 2) * (j % 7 < 4 ? 1.0 : 0.4);
+  }
+  RoadData d = InitRoadData(m, rho);
+  d.inflow_veh_per_s = spec.inflow_veh_per_s;
+  d.target_speed.assign(m.cells, std::numeric_limits<double>::infinity());
+  for (int j = m.cells / 3; j < m.cells / 2; ++j) d.target_speed[j] = 11.0;
+  const double dx = m.dx;
+  const double pos[] = {1100.0, 1100.0 + 0.3 * dx, 1100.0 + 1.2 * dx, 400.0, 1500.0, 2950.0};
+  for (int k = 0; k < 6; ++k) {
+    AvState av;
+    av.position_m = pos[k];
+    av.max_speed_mps = 9.0 + 2.0 * k;
+    av.alpha = 0.5 + 0.05 * k;
+    av.id = k;
+    d.avs.push_back(av);
+  }
+  return {m, d};
+}
+
+class StepKernelsScenarioTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(StepKernelsScenarioTest, EveryPathGivesTheSameBits) {
+  const Scenario s = MakeScenario(GetParam());
+  const std::vector<Isa> paths = AvailableIsas();
+  // Reference: the slowest path, stepped through the entry points one interval at a time
+  // (as the environment does), counting the steps in which an AV reconstructs its cell.
+  const SolverKernels& ref_k = KernelsFor(paths.front());
+  RoadData ref = s.data;
+  Workspace ref_ws;
+  int reconstructing_steps = 0;
+  for (int interval = 1; interval <= 20; ++interval) {
+    const double t_end = 10.0 * interval;
+    const double dt_max = ref_k.stable_dt(s.model, ref);
+    while (ref.t < t_end) {
+      const double remaining = t_end - ref.t;
+      if (remaining <= dt_max * (1.0 + 1e-12)) {
+        ref_k.step(s.model, ref, remaining, ref_ws);
+        ref.t = t_end;
+      } else {
+        ref_k.step(s.model, ref, dt_max, ref_ws);
+      }
+      reconstructing_steps += ref_ws.reconstructed_cells > 0;
+    }
+  }
+  // The scenario exercises what it claims: the AV pass, a queue, a leaving AV.
+  EXPECT_GT(reconstructing_steps, 10);
+  EXPECT_GT(ref.cum_demand_veh, ref.cum_inflow_veh);
+  EXPECT_FALSE(ref.avs.back().on_road);
+  EXPECT_TRUE(ref.avs.front().on_road);
+
+  for (Isa isa : paths) {
+    const SolverKernels& k = KernelsFor(isa);
+    RoadData d = s.data;
+    Workspace ws;
+    for (int interval = 1; interval <= 20; ++interval)
+      k.advance_to(s.model, d, 10.0 * interval, ws);
+    ExpectSameRoad(ref, d, IsaName(isa));
+  }
+}
+
+TEST_P(StepKernelsScenarioTest, EntryPointsRunTheActivePath) {
+  const Scenario s = MakeScenario(GetParam());
+  const Isa saved = ActiveIsa();
+  RoadData first;
+  for (Isa isa : AvailableIsas()) {
+    SetActiveIsa(isa, "test");
+    RoadData d = s.data;
+    Workspace ws;
+    AdvanceTo(s.model, d, 120.0, ws);
+    if (first.rho.empty()) {
+      first = d;
+    } else {
+      ExpectSameRoad(first, d, IsaName(isa));
+    }
+  }
+  SetActiveIsa(saved, "test");
+}
+
+// The shock states kept per AV (Workspace::av_shock) change no result: stepping with one
+// workspace and with a fresh one every step gives the same bits, while the AVs cross cells
+// of different target speeds and gamma (a speed-limit zone, a dynamic zone) and the AV
+// order changes (AVs sorted against their index order).
+TEST_P(StepKernelsScenarioTest, KeptShockStatesChangeNothing) {
+  Scenario s = MakeScenario(GetParam());
+  for (int j = 0; j < s.model.cells; ++j) {
+    if (j % 9 < 4) s.data.target_speed[j] = 10.0 + 0.5 * (j % 9);
+  }
+  std::swap(s.data.avs[0], s.data.avs[4]);  // not in cell order: the sort runs
+  for (Isa isa : AvailableIsas()) {
+    const SolverKernels& k = KernelsFor(isa);
+    RoadData kept = s.data, fresh = s.data;
+    Workspace ws;
+    int reconstructions = 0;
+    while (kept.t < 200.0) {
+      const double dt = k.stable_dt(s.model, kept);
+      k.step(s.model, kept, dt, ws);
+      Workspace scratch;
+      k.step(s.model, fresh, dt, scratch);
+      reconstructions += scratch.reconstructed_cells;
+    }
+    EXPECT_GT(reconstructions, 10);
+    ExpectSameRoad(kept, fresh, IsaName(isa));
+  }
+}
+
+// 400: the default road; 397 and 61: remainders of every vector width.
+INSTANTIATE_TEST_SUITE_P(Cells, StepKernelsScenarioTest, ::testing::Values(400, 397, 61));
+
+TEST(StepKernelsTest, BareLoopGivesTheSameBits) {
+  // 3: fewer cells than one vector; 61, 397: remainders of every vector width.
+  for (int n : {3, 61, 397, 512}) {
+    std::vector<double> init(n);
+    for (int j = 0; j < n; ++j) init[j] = 0.4 * std::pow(std::sin(0.05 * j * j), 2);
+    std::vector<double> ref;
+    for (Isa isa : AvailableIsas()) {
+      std::vector<double> rho = init, dem(n), sup(n), flux(n + 1);
+      for (int s = 0; s < 200; ++s) {
+        KernelsFor(isa).bare_godunov_step(rho.data(), dem.data(), sup.data(), flux.data(), n, 30.0,
+                                          0.4, 0.9 / 30.0);
+      }
+      if (ref.empty()) {
+        ref = rho;
+      } else {
+        ExpectSameBits(ref, rho, std::string(IsaName(isa)) + " n=" + std::to_string(n));
+      }
+    }
+    ASSERT_FALSE(ref.empty());
+    for (double r : ref) {  // the state stays physical
+      EXPECT_GE(r, 0.0);
+      EXPECT_LE(r, 0.4);
+    }
+  }
+}
+
+TEST(StepKernelsTest, UnavailablePathIsRefused) {
+  int refused = 0;
+  for (Isa isa : {Isa::kBaseline, Isa::kAvx2, Isa::kAvx512, Isa::kNative}) {
+    if (IsaAvailable(isa)) continue;
+    EXPECT_THROW(KernelsFor(isa), std::invalid_argument) << IsaName(isa);
+    ++refused;
+  }
+  EXPECT_GE(refused, 1);
+}
+
+}  // namespace
+}  // namespace vsl::model
