@@ -5,7 +5,7 @@ project(vsl VERSION 0.1.0 LANGUAGES CXX)
 # Layout and dependency direction: ../shared/DESIGN.md section 2.
 #   tools -> agents -> envs -> src/{io,design,model}
 #   tools -> src/planner -> src/design -> src/model
-# Only src/planner, agents and tools see LibTorch.
+# Only src/planner, agents and tools see LibTorch; -DVSL_TORCH=OFF builds everything else.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -19,12 +19,19 @@ endif()
 # solver's hot loops pick an AVX2 or AVX-512 path at start-up (src/model/isa.h). Native
 # tuning (-march=native, one path) is opt-in; README "Portable and fast" has the ratios.
 option(VSL_NATIVE "Tune for the build machine (-march=native; not portable)" OFF)
+# OFF: only the torch-free libraries and their tests (model, design, io, mpc, tse, envs,
+# microsim; no vsl binary). The CI sanitizer job (scripts/test.sh --sanitize-core) uses it.
+option(VSL_TORCH "Build the LibTorch parts (src/planner, agents, tools, the vsl binary)" ON)
+option(VSL_WERROR "Treat compiler warnings as errors (CI: .ci/run)" OFF)
 # ASan + UBSan build of everything (scripts/test.sh --sanitize uses it in build-sanitize/).
 option(VSL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VSL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; scripts/fuzz.sh)" OFF)
 option(VSL_BUILD_TESTS "Build the GoogleTest suite" ON)
 
 set(VSL_WARNINGS -Wall -Wextra)
+if(VSL_WERROR)
+  list(APPEND VSL_WARNINGS -Werror)
+endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # The same numbers on every CPU: GCC fuses a * b + c into one FMA (one rounding instead of
 # two) wherever the target has FMA, so an AVX2 path or a -march=native build would round
@@ -55,7 +62,9 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)  # PNG figures (pngcairo driver)
-find_package(Torch REQUIRED)
+if(VSL_TORCH)
+  find_package(Torch REQUIRED)
+endif()
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # CRC-32 / inflate of policy archives (src/planner/policy_archive.h)
 
@@ -101,14 +110,16 @@ target_include_directories(vsl_mpc PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_options(vsl_mpc PRIVATE ${VSL_WARNINGS})
 target_link_libraries(vsl_mpc PUBLIC vsl_design PRIVATE PkgConfig::IPOPT)
 
-vsl_library(vsl_planner src/planner)
-get_target_property(VSL_PLANNER_SRCS vsl_planner SOURCES)
-list(FILTER VSL_PLANNER_SRCS EXCLUDE REGEX "/src/planner/mpc_planner\\.cc$")
-set_property(TARGET vsl_planner PROPERTY SOURCES ${VSL_PLANNER_SRCS})
-target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io vsl_tse "${TORCH_LIBRARIES}" ZLIB::ZLIB)
+if(VSL_TORCH)
+  vsl_library(vsl_planner src/planner)
+  get_target_property(VSL_PLANNER_SRCS vsl_planner SOURCES)
+  list(FILTER VSL_PLANNER_SRCS EXCLUDE REGEX "/src/planner/mpc_planner\\.cc$")
+  set_property(TARGET vsl_planner PROPERTY SOURCES ${VSL_PLANNER_SRCS})
+  target_link_libraries(vsl_planner PUBLIC vsl_mpc vsl_design vsl_io vsl_tse "${TORCH_LIBRARIES}" ZLIB::ZLIB)
 
-vsl_library(vsl_agents agents)
-target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
+  vsl_library(vsl_agents agents)
+  target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
+endif()
 
 # The SUMO microsimulation (src/microsim): libsumo, SUMO's C++ library (Debian package
 # sumo: /usr/include/libsumo, libsumocpp.so). No LibTorch; tools/ wires it to the planner.
@@ -118,12 +129,14 @@ vsl_library(vsl_microsim src/microsim)
 target_include_directories(vsl_microsim SYSTEM PUBLIC ${LIBSUMO_INCLUDE_DIR})
 target_link_libraries(vsl_microsim PUBLIC vsl_model vsl_io ${LIBSUMO_LIBRARY})
 
-file(GLOB VSL_TOOL_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cc)
-add_executable(vsl ${VSL_TOOL_SRCS})
-target_compile_options(vsl PRIVATE ${VSL_WARNINGS})
-target_compile_definitions(vsl PRIVATE VSL_VERSION="${PROJECT_VERSION}")
-target_link_libraries(vsl PRIVATE vsl_agents vsl_planner vsl_envs vsl_io CLI11::CLI11 Threads::Threads)
-target_link_libraries(vsl PRIVATE vsl_microsim)
+if(VSL_TORCH)
+  file(GLOB VSL_TOOL_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cc)
+  add_executable(vsl ${VSL_TOOL_SRCS})
+  target_compile_options(vsl PRIVATE ${VSL_WARNINGS})
+  target_compile_definitions(vsl PRIVATE VSL_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(vsl PRIVATE vsl_agents vsl_planner vsl_envs vsl_io CLI11::CLI11 Threads::Threads)
+  target_link_libraries(vsl PRIVATE vsl_microsim)
+endif()
 
 if(VSL_BUILD_TESTS)
   enable_testing()
@@ -141,14 +154,19 @@ if(VSL_BUILD_TESTS)
       gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
     endif()
   endfunction()
+  # Torch-free tests: also built and run under ASan + UBSan by the CI sanitizer job
+  # (-DVSL_TORCH=OFF; scripts/test.sh --sanitize-core). A new torch-free module adds its
+  # line here; one that needs LibTorch goes in the if(VSL_TORCH) block below.
   vsl_tests(model_tests model vsl_model)
   vsl_tests(design_tests design vsl_design)
   vsl_tests(tse_tests tse vsl_tse)
   vsl_tests(io_tests io vsl_io)
   vsl_tests(envs_tests envs vsl_envs)
+  vsl_tests(microsim_tests microsim vsl_microsim)
+endif()
+if(VSL_BUILD_TESTS AND VSL_TORCH)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
-  vsl_tests(microsim_tests microsim vsl_microsim)
   # End-to-end tests run the built binary (exit codes, no half-written outputs).
   vsl_tests(tools_tests tools vsl_io)
   if(TARGET tools_tests)
@@ -170,7 +188,7 @@ endif()
 
 # libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DVSL_FUZZ=ON; see
 # scripts/fuzz.sh. One binary per target, every library instrumented for coverage.
-if(VSL_FUZZ)
+if(VSL_FUZZ AND VSL_TORCH)
   foreach(t config:config_fuzzer tse:csv_fuzzer pings:csv_fuzzer policy:policy_fuzzer)
     string(REPLACE ":" ";" parts ${t})
     list(GET parts 0 name)
@@ -187,7 +205,7 @@ endif()
 
 # Google Benchmark micro-benchmarks (not part of the test suite).
 find_package(benchmark QUIET)
-if(benchmark_FOUND)
+if(benchmark_FOUND AND VSL_TORCH)
   file(GLOB VSL_BENCH_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cc)
   if(VSL_BENCH_SRCS)
     add_executable(vsl_microbench ${VSL_BENCH_SRCS})

@@ -76,7 +76,9 @@ TEST(TseInTheLoop, PredictorReadsTheDelayedWindow) {
     c.Step({0.2f, 0.2f}, &r);
     EXPECT_EQ(a.observed_segment_speeds(1), b.observed_segment_speeds(1)) << k;
     seg_a.push_back(a.observed_segment_speeds(1));
-    if (k >= 5) EXPECT_EQ(c.observed_segment_speeds(1), seg_a[k - 5]) << k;
+    if (k >= 5) {
+      EXPECT_EQ(c.observed_segment_speeds(1), seg_a[k - 5]) << k;
+    }
   }
   // Time of day of the newest delayed snapshot: day_start + t - latency (>= 0).
   const std::vector<double> tods = rec->tods();
