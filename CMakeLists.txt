@@ -78,12 +78,6 @@ endfunction()
 
 vsl_library(vsl_model src/model)
 target_link_libraries(vsl_model PUBLIC TBB::tbb)
-# The solver's kernels may evaluate both sides of a selection (the moving-bottleneck pass
-# is branch-free so that it vectorizes across AVs); without this GCC keeps a branch around
-# any floating-point operation it would move, because the operation might trap. No value
-# changes: vsl never enables FP traps or reads exception flags.
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/model/step_kernels.cc PROPERTIES
-  COMPILE_OPTIONS -fno-trapping-math)
 
 vsl_library(vsl_design src/design)
 target_link_libraries(vsl_design PUBLIC vsl_model)

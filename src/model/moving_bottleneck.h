@@ -74,10 +74,10 @@ struct CellReconstruction {
 // rho_m). demand_left: demand offered at the cell's left face (D of cell m-1, or the
 // upstream boundary demand); supply_right: supply at its right face (S of cell m+1, or the
 // downstream boundary supply).
-// Branch-free: every quantity (and every comparison, which may trap on NaN and so is never
-// speculated by the compiler) is computed and the results are selected, so that the pass
-// over independent AVs has no unpredictable branch, their divisions overlap and the loop
-// vectorizes; a selected value is the same number as with branches.
+// Branch-free: every quantity (and every comparison, which the compiler does not speculate
+// because it may trap on NaN) is computed and the results are selected, so that the pass
+// over the AVs has no unpredictable branch and the divisions of consecutive AVs overlap; a
+// selected value is the same number as with branches.
 inline CellReconstruction ReconstructAvCell(const AvShock& s, double rho_max, double speed_m,
                                             double rho_left, double rho_m, double rho_right,
                                             double demand_left, double supply_right, double dx,

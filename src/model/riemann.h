@@ -24,9 +24,9 @@ namespace vsl::model {
 // xi = x / t: a shock (rho_l < rho_r) at the Rankine-Hugoniot speed
 // gamma (1 - (rho_l + rho_r) / rho_max), or a rarefaction (rho_l > rho_r) with
 // rho(xi) = rho_max / 2 (1 - xi / gamma) between f'(rho_l) and f'(rho_r).
-// Inline and branch-free: the moving-bottleneck pass samples it for every AV in every step,
-// in a loop over AVs that the compiler vectorizes. Both wave patterns are evaluated and the
-// one that applies is selected, so the value is the same as with branches.
+// Inline and branch-free: the moving-bottleneck pass samples it for every AV in every step
+// (moving_bottleneck.h, ReconstructAvCell). Both wave patterns are evaluated and the one
+// that applies is selected, so the value is the same as with branches.
 inline double SampleClassicalRiemann(double gamma, double rho_max, double rho_l, double rho_r,
                                      double xi) {
   const double s = gamma * (1.0 - (rho_l + rho_r) / rho_max);  // Rankine-Hugoniot speed

@@ -66,46 +66,6 @@ VSL_KERNEL_FN void DynamicZonesKernel(const RoadModel& m, RoadData& d) {
   }
 }
 
-// The AVs of a step in blocks of kAvLanes (one AVX-512 vector of doubles), one array per
-// quantity: ReconstructAvLanes reads the inputs and writes the outputs of all lanes.
-constexpr int kAvLanes = 8;
-struct AvLanes {
-  // Inputs: the cell's speed limit, the AV's V and shock states (av_shock.h), the densities
-  // of cells m-1, m, m+1, the demand at the left face and the supply at the right one.
-  double gamma[kAvLanes], v[kAvLanes], f_alpha[kAvLanes], rho_hat[kAvLanes], rho_chk[kAvLanes];
-  double flux_hat[kAvLanes], supply_hat[kAvLanes], demand_chk[kAvLanes];
-  double rho_l[kAvLanes], rho_m[kAvLanes], rho_r[kAvLanes], dem_l[kAvLanes], sup_r[kAvLanes];
-  // Outputs: v(gamma, rho_m), CellReconstruction's reconstructed (1 or 0), fluxes and speed.
-  double speed_m[kAvLanes], reconstructed[kAvLanes], left[kAvLanes], right[kAvLanes];
-  double av_speed[kAvLanes];
-};
-
-// Steps 1-3 of moving_bottleneck.h for kAvLanes independent AVs. ReconstructAvCell has no
-// branch, so this loop vectorizes (all lanes of a block at once) and the divisions of
-// different AVs overlap.
-VSL_KERNEL_FN void ReconstructAvLanes(AvLanes& x, double rho_max, double dx, double dt) {
-  for (int q = 0; q < kAvLanes; ++q) {
-    x.speed_m[q] = Speed(x.gamma[q], rho_max, x.rho_m[q]);
-    AvShock s;
-    s.gamma = x.gamma[q];
-    s.rho_max = rho_max;
-    s.v = x.v[q];
-    s.f_alpha = x.f_alpha[q];
-    s.rho_hat = x.rho_hat[q];
-    s.rho_chk = x.rho_chk[q];
-    s.flux_hat = x.flux_hat[q];
-    s.supply_hat = x.supply_hat[q];
-    s.demand_chk = x.demand_chk[q];
-    const CellReconstruction rec =
-        ReconstructAvCell(s, rho_max, x.speed_m[q], x.rho_l[q], x.rho_m[q], x.rho_r[q], x.dem_l[q],
-                          x.sup_r[q], dx, dt);
-    x.reconstructed[q] = rec.reconstructed ? 1.0 : 0.0;
-    x.left[q] = rec.left_flux;
-    x.right[q] = rec.right_flux;
-    x.av_speed[q] = rec.av_speed;
-  }
-}
-
 VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d, double dt,
                                            double upstream_demand, double downstream_supply,
                                            Workspace& ws) {
@@ -136,89 +96,66 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
       return cell_of[a] != cell_of[b] ? cell_of[a] < cell_of[b] : a < b;
     });
   }
-  ws.av_result.resize(count);
-  // Steps 1-3 per AV in cell order, a block of lanes at a time; the last block repeats its
-  // last AV in the unused lanes.
+
+  // One pass over the AVs in cell order: steps 1-4 of moving_bottleneck.h per AV (branch-
+  // free, so that consecutive AVs overlap), and per cell the most restrictive reconstruction
+  // (lowest f(rho_hat); ties: downstream-most, then lower index), written when the next
+  // cell starts. Cells come in increasing order, so a face shared with the previous
+  // reconstructed cell was written last and takes the smaller flux (one flux per face).
   const int n = m.cells;
   const double rho_max = m.rho_max;
   const double* __restrict gamma_of = d.gamma.data();
   const double* __restrict rho = d.rho.data();
   const double* __restrict demand = ws.demand.data();
   const double* __restrict supply = ws.supply.data();
-  AvShock* __restrict shocks = ws.av_shock.data();
-  Workspace::AvResult* __restrict res = ws.av_result.data();
-  AvLanes x;
-  for (int q0 = 0; q0 < count; q0 += kAvLanes) {
-    for (int l = 0; l < kAvLanes; ++l) {
-      const int i = order[std::min(q0 + l, count - 1)];
-      const AvState& av = d.avs[i];
-      const int cell = cell_of[i];
-      const double gamma = gamma_of[cell];
-      const double v = AvMaxSpeed(d, av, cell);
-      // Shock states are kept per AV while gamma, rho_max, alpha and V stay the same.
-      AvShock& shock = shocks[i];
-      if (!shock.Matches(gamma, rho_max, av.alpha, v)) {
-        shock = MakeAvShock(gamma, rho_max, av.alpha, v);
-      }
-      x.gamma[l] = gamma;
-      x.v[l] = v;
-      x.f_alpha[l] = shock.f_alpha;
-      x.rho_hat[l] = shock.rho_hat;
-      x.rho_chk[l] = shock.rho_chk;
-      x.flux_hat[l] = shock.flux_hat;
-      x.supply_hat[l] = shock.supply_hat;
-      x.demand_chk[l] = shock.demand_chk;
-      x.rho_l[l] = rho[std::max(cell - 1, 0)];
-      x.rho_m[l] = rho[cell];
-      x.rho_r[l] = rho[std::min(cell + 1, n - 1)];
-      x.dem_l[l] = cell > 0 ? demand[cell - 1] : upstream_demand;
-      x.sup_r[l] = cell + 1 < n ? supply[cell + 1] : downstream_supply;
-    }
-    ReconstructAvLanes(x, rho_max, m.dx, dt);
-    for (int l = 0; l < kAvLanes && q0 + l < count; ++l) {
-      Workspace::AvResult& r = res[q0 + l];
-      r.free_speed = std::min(x.v[l], x.speed_m[l]);
-      r.reconstructed = x.reconstructed[l] != 0.0;
-      r.flux_hat = x.flux_hat[l];
-      r.left_flux = x.left[l];
-      r.right_flux = x.right[l];
-      r.av_speed = x.av_speed[l];
-    }
-  }
-
-  // Per cell: every AV moves at min(V, v(rho_m)), except the one that reconstructs the cell
-  // (the most restrictive, moving_bottleneck.h), which moves at V and sets the fluxes of
-  // the cell's faces. Cells come in increasing order, so a face shared with the previous
-  // reconstructed cell was written last and takes the smaller flux (one flux per face:
-  // conservation).
-  int last_face = -1;
   double* __restrict face_flux = ws.face_flux.data();
   double* __restrict av_speed = ws.av_speed.data();
-  for (int q = 0; q < count;) {
-    const int cell = cell_of[order[q]];
-    int e = q + 1;
-    while (e < count && cell_of[order[e]] == cell) ++e;
-    int best = -1;
-    for (int k = q; k < e; ++k) {
-      const int i = order[k];
-      av_speed[i] = res[k].free_speed;
-      if (!res[k].reconstructed) continue;
-      if (best < 0 || res[k].flux_hat < res[best].flux_hat ||
-          (res[k].flux_hat == res[best].flux_hat &&
-           d.avs[i].position_m > d.avs[order[best]].position_m)) {
-        best = k;
-      }
+  AvShock* __restrict shocks = ws.av_shock.data();
+  int last_face = -1;
+  int group_cell = -1;
+  int best = -1;  // AV index of the cell's reconstruction, -1: none yet
+  double best_f = 0.0, best_pos = 0.0, best_left = 0.0, best_right = 0.0, best_speed = 0.0;
+  auto flush = [&] {
+    if (best < 0) return;
+    av_speed[best] = best_speed;
+    face_flux[group_cell] =
+        last_face == group_cell ? std::min(face_flux[group_cell], best_left) : best_left;
+    face_flux[group_cell + 1] = best_right;
+    last_face = group_cell + 1;
+    ++ws.reconstructed_cells;
+  };
+  for (int q = 0; q < count; ++q) {
+    const int i = order[q];
+    const AvState& av = d.avs[i];
+    const int cell = cell_of[i];
+    if (cell != group_cell) {
+      flush();
+      group_cell = cell;
+      best = -1;
     }
-    if (best >= 0) {
-      const Workspace::AvResult& r = res[best];
-      av_speed[order[best]] = r.av_speed;
-      face_flux[cell] = last_face == cell ? std::min(face_flux[cell], r.left_flux) : r.left_flux;
-      face_flux[cell + 1] = r.right_flux;
-      last_face = cell + 1;
-      ++ws.reconstructed_cells;
-    }
-    q = e;
+    const double gamma = gamma_of[cell];
+    const double v = AvMaxSpeed(d, av, cell);
+    AvShock& shock = shocks[i];
+    if (!shock.Matches(gamma, rho_max, av.alpha, v))
+      shock = MakeAvShock(gamma, rho_max, av.alpha, v);
+    const double rho_m = rho[cell];
+    const double speed_m = Speed(gamma, rho_max, rho_m);
+    const CellReconstruction rec = ReconstructAvCell(
+        shock, rho_max, speed_m, rho[std::max(cell - 1, 0)], rho_m, rho[std::min(cell + 1, n - 1)],
+        cell > 0 ? demand[cell - 1] : upstream_demand,
+        cell + 1 < n ? supply[cell + 1] : downstream_supply, m.dx, dt);
+    av_speed[i] = std::min(v, speed_m);
+    const double f = shock.flux_hat;
+    const bool take = rec.reconstructed &
+                      ((best < 0) | (f < best_f) | ((f == best_f) & (av.position_m > best_pos)));
+    best = take ? i : best;
+    best_f = take ? f : best_f;
+    best_pos = take ? av.position_m : best_pos;
+    best_left = take ? rec.left_flux : best_left;
+    best_right = take ? rec.right_flux : best_right;
+    best_speed = take ? rec.av_speed : best_speed;
   }
+  flush();
 }
 
 VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {

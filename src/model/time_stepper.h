@@ -22,13 +22,6 @@ struct Workspace {
   std::vector<int> av_cell;        // per AV: cell index, -1 if off road
   std::vector<int> av_order;       // AV indices sorted by cell
   std::vector<AvShock> av_shock;   // per AV: shock states, kept while (gamma, alpha, V) hold
-  struct AvResult {  // per AV in cell order: steps 1-3 of moving_bottleneck.h
-    double free_speed = 0.0;  // min(V, v(rho_m))
-    double flux_hat = 0.0;    // f(rho_hat): ranks the AVs of one cell
-    double left_flux = 0.0, right_flux = 0.0, av_speed = 0.0;
-    bool reconstructed = false;
-  };
-  std::vector<AvResult> av_result;
   int reconstructed_cells = 0;     // cells the last step reconstructed (a diagnostic)
 };
 
