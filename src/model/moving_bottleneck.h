@@ -116,10 +116,11 @@ inline CellReconstruction ReconstructAvCell(double gamma, double rho_max, double
                            supply_right, dx, dt);
 }
 
-// The AV correction pass of one step: reads ws.demand / ws.supply, overwrites
-// ws.face_flux at the faces of reconstructed AV cells and writes ws.av_speed (0 for AVs
-// off the road). No allocation once ws is sized for d.avs. Runs the active instruction-set
-// path (step_kernels.inc).
+// The AV correction pass of one step: reads d.rho and d.gamma (the demand and supply at
+// the faces of AV cells) and upstream_demand / downstream_supply at the road's ends,
+// overwrites ws.face_flux at the faces of reconstructed AV cells and writes ws.av_speed
+// (0 for AVs off the road). No allocation once ws is sized for d.avs. Runs the active
+// instruction-set path (step_kernels.inc).
 void ApplyMovingBottlenecks(const RoadModel& m, const RoadData& d, double dt,
                             double upstream_demand, double downstream_supply, Workspace& ws);
 

@@ -41,6 +41,17 @@ VSL_KERNEL_FN double MaxSpeedBound(const RoadModel& m, const RoadData& d) {
   return g;
 }
 
+// Demand D = f(min(rho, rho_c)) and supply S = f(max(rho, rho_c)) of one cell (flux.h),
+// written with 1 / rho_max so that the loops vectorize with multiplications only.
+VSL_KERNEL_FN inline double CellDemand(double gamma, double rho, double rc, double inv_rho_max) {
+  const double a = std::min(rho, rc);
+  return gamma * a * (1.0 - a * inv_rho_max);
+}
+VSL_KERNEL_FN inline double CellSupply(double gamma, double rho, double rc, double inv_rho_max) {
+  const double b = std::max(rho, rc);
+  return gamma * b * (1.0 - b * inv_rho_max);
+}
+
 }  // namespace
 
 VSL_KERNEL_FN double StableDtKernel(const RoadModel& m, const RoadData& d) {
@@ -106,8 +117,8 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   const double rho_max = m.rho_max;
   const double* __restrict gamma_of = d.gamma.data();
   const double* __restrict rho = d.rho.data();
-  const double* __restrict demand = ws.demand.data();
-  const double* __restrict supply = ws.supply.data();
+  const double rc = CriticalDensity(rho_max);
+  const double inv_rho_max = 1.0 / rho_max;
   double* __restrict face_flux = ws.face_flux.data();
   double* __restrict av_speed = ws.av_speed.data();
   AvShock* __restrict shocks = ws.av_shock.data();
@@ -142,8 +153,10 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
     const double speed_m = Speed(gamma, rho_max, rho_m);
     const CellReconstruction rec = ReconstructAvCell(
         shock, rho_max, speed_m, rho[std::max(cell - 1, 0)], rho_m, rho[std::min(cell + 1, n - 1)],
-        cell > 0 ? demand[cell - 1] : upstream_demand,
-        cell + 1 < n ? supply[cell + 1] : downstream_supply, m.dx, dt);
+        cell > 0 ? CellDemand(gamma_of[cell - 1], rho[cell - 1], rc, inv_rho_max) : upstream_demand,
+        cell + 1 < n ? CellSupply(gamma_of[cell + 1], rho[cell + 1], rc, inv_rho_max)
+                     : downstream_supply,
+        m.dx, dt);
     av_speed[i] = std::min(v, speed_m);
     const double f = shock.flux_hat;
     const bool take = rec.reconstructed &
@@ -161,36 +174,25 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
 VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
   const int n = m.cells;
   ws.face_flux.resize(n + 1);
-  ws.demand.resize(n);
-  ws.supply.resize(n);
   if (ws.av_order.capacity() < d.avs.size()) ws.av_order.reserve(d.avs.size());
   if (!m.dynamic_zones.empty()) DynamicZonesKernel(m, d);
 
   double* __restrict rho = d.rho.data();
   const double* __restrict gamma = d.gamma.data();
-  double* __restrict dem = ws.demand.data();
-  double* __restrict sup = ws.supply.data();
   double* __restrict flux = ws.face_flux.data();
   const double rc = CriticalDensity(m.rho_max);
   const double inv_rho_max = 1.0 / m.rho_max;
 
-  // Demand and supply per cell (flux.h), branch-free so the loop vectorizes.
-  for (int j = 0; j < n; ++j) {
-    const double a = std::min(rho[j], rc);
-    const double b = std::max(rho[j], rc);
-    dem[j] = gamma[j] * a * (1.0 - a * inv_rho_max);
-    sup[j] = gamma[j] * b * (1.0 - b * inv_rho_max);
-  }
+  // Face fluxes min(D_{j-1}, S_j) straight from the densities (branch-free: vectorizes).
   const double up_demand = UpstreamDemand(m, d, dt);
   const double down_supply = DownstreamSupply(m, d);
-  flux[0] = std::min(up_demand, sup[0]);
+  flux[0] = std::min(up_demand, CellSupply(gamma[0], rho[0], rc, inv_rho_max));
   for (int j = 1; j < n; ++j) {
-    const double x = dem[j - 1];
-    const double y = sup[j];
+    const double x = CellDemand(gamma[j - 1], rho[j - 1], rc, inv_rho_max);
+    const double y = CellSupply(gamma[j], rho[j], rc, inv_rho_max);
     flux[j] = x < y ? x : y;
   }
-  flux[n] = std::min(dem[n - 1], down_supply);
-
+  flux[n] = std::min(CellDemand(gamma[n - 1], rho[n - 1], rc, inv_rho_max), down_supply);
   ws.reconstructed_cells = 0;
   if (!d.avs.empty()) MovingBottlenecksKernel(m, d, dt, up_demand, down_supply, ws);
 

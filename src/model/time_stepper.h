@@ -14,8 +14,6 @@ namespace vsl::model {
 // Scratch buffers reused across steps (no allocation in the hot loop).
 struct Workspace {
   std::vector<double> face_flux;  // cells + 1
-  std::vector<double> demand;     // cells
-  std::vector<double> supply;     // cells
   // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc); sized to
   // the AV count.
   std::vector<double> av_speed;    // per AV: dy/dt used this step
