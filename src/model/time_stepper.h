@@ -4,9 +4,9 @@
 #ifndef VSL_SRC_MODEL_TIME_STEPPER_H_
 #define VSL_SRC_MODEL_TIME_STEPPER_H_
 
-#include <utility>
 #include <vector>
 
+#include "src/model/av_shock.h"
 #include "src/model/road.h"
 
 namespace vsl::model {
@@ -14,13 +14,13 @@ namespace vsl::model {
 // Scratch buffers reused across steps (no allocation in the hot loop).
 struct Workspace {
   std::vector<double> face_flux;  // cells + 1
-  std::vector<double> demand;     // cells
-  std::vector<double> supply;     // cells
-  // Moving-bottleneck correction pass (moving_bottleneck.h); sized to the AV count.
-  std::vector<double> av_speed;                    // per AV: dy/dt used this step
-  std::vector<int> av_cell;                        // per AV: cell index, -1 if off road
-  std::vector<int> av_order;                       // AV indices sorted by cell
-  std::vector<std::pair<int, double>> face_override;  // (face, flux) from AV cells
+  // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc); sized to
+  // the AV count.
+  std::vector<double> av_speed;    // per AV: dy/dt used this step
+  std::vector<int> av_cell;        // per AV: cell index, -1 if off road
+  std::vector<int> av_order;       // AV indices sorted by cell
+  std::vector<AvShock> av_shock;   // per AV: shock states, kept while (gamma, alpha, V) hold
+  int reconstructed_cells = 0;     // cells the last step reconstructed (a diagnostic)
 };
 
 // Largest stable step: cfl * dx / max|f'| and, with AVs, V dt <= dx.
