@@ -49,6 +49,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)  # PNG figures (pngcairo driver)
 find_package(Torch REQUIRED)
+# Distributed training (agents/communicator.cc) includes LibTorch's c10d headers, which include
+# Gloo's (libgloo-dev; libtorch_cpu has Gloo built in and TORCH_LIBRARIES defines
+# USE_C10D_GLOO).
+find_path(GLOO_INCLUDE_DIR gloo/algorithm.h REQUIRED)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # CRC-32 / inflate of policy archives (src/planner/policy_archive.h)
 
@@ -135,6 +139,12 @@ if(VSL_BUILD_TESTS)
   vsl_tests(envs_tests envs vsl_envs)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
+  # One rank of a distributed toy run: the multi-process tests of tests/agents start it.
+  add_executable(agents_dist_worker ${CMAKE_SOURCE_DIR}/tests/agents/worker/dist_worker.cc)
+  target_link_libraries(agents_dist_worker PRIVATE vsl_agents)
+  add_dependencies(agents_tests agents_dist_worker)
+  target_compile_definitions(agents_tests PRIVATE
+    VSL_DIST_WORKER="$<TARGET_FILE:agents_dist_worker>")
   vsl_tests(microsim_tests microsim vsl_microsim)
   # End-to-end tests run the built binary (exit codes, no half-written outputs).
   vsl_tests(tools_tests tools vsl_io)

@@ -1,10 +1,21 @@
 // Common base of the policy-gradient updates (A2C, PPO): one Adam optimizer over all
 // parameters of the ActorCritic, global gradient-norm clipping, the learning rate set per
 // update by the trainer's schedule, and a finiteness check of every loss.
+//
+// Data parallel (DD-PPO, Wijmans et al. 2020; agents/trainer.h): with a Communicator of W > 1
+// ranks, each rank holds the rollout of its own E envs, and an update computes what one
+// process would on the W * E envs' batch (sample g = t * W E + r E + j is rank r's (t, j)):
+// the same global minibatch permutation on every rank (shared generator), each rank's part of
+// every minibatch, advantage statistics and losses as sums over all ranks divided by the
+// global count, and the gradients summed by one all-reduce before the clip and the Adam step.
+// The parameters stay bit-identical on all ranks (the all-reduce gives every rank the same
+// bytes); against one process with W * E envs only the float summation order differs.
 #ifndef VSL_AGENTS_ALGORITHM_H_
 #define VSL_AGENTS_ALGORITHM_H_
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
@@ -14,6 +25,7 @@
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/optim/adam.h>
 
+#include "agents/communicator.h"
 #include "agents/options.h"
 #include "agents/policy.h"
 #include "agents/rollout_buffer.h"
@@ -39,6 +51,8 @@ class Algorithm {
   virtual UpdateStats Update(const RolloutBuffer& buffer, double learning_rate,
                              at::Generator& gen) = 0;
   torch::optim::Adam& optimizer() { return optimizer_; }
+  // Makes the updates data parallel over comm's ranks (null or one rank: a single process).
+  void set_communicator(Communicator* comm) { comm_ = comm; }
 
  protected:
   Algorithm(ActorCritic policy, const TrainOptions& options)
@@ -47,15 +61,53 @@ class Algorithm {
         optimizer_(policy_->parameters(), torch::optim::AdamOptions(options.learning_rate)
                                               .eps(options.adam_eps)) {}
 
-  // zero_grad, backward, global norm clip, Adam step at `lr`. Returns false (and takes no
-  // step) when the loss or the gradient norm is not finite.
-  bool GradientStep(const torch::Tensor& loss, double lr, UpdateStats* stats) {
-    if (!std::isfinite(loss.item<double>())) {
-      stats->finite = false;
-      return false;
+  int world() const { return comm_ != nullptr ? comm_->world_size() : 1; }
+
+  // zero_grad, backward, (all-reduce,) global norm clip, Adam step at `lr`. Returns false (and
+  // takes no step) when the loss or the gradient norm is not finite. Data parallel: `loss` is
+  // this rank's share of the global loss, and `extras` (diagnostics of the same kind) are
+  // summed over the ranks in the same all-reduce.
+  bool GradientStep(const torch::Tensor& loss, double lr, UpdateStats* stats,
+                    std::vector<double>* extras = nullptr) {
+    if (world() == 1) {
+      if (!std::isfinite(loss.item<double>())) {
+        stats->finite = false;
+        return false;
+      }
+      optimizer_.zero_grad();
+      loss.backward();
+    } else {
+      optimizer_.zero_grad();
+      loss.backward();
+      // One flat buffer: every gradient, then the loss and the extras.
+      std::vector<torch::Tensor> parts;
+      const auto params = policy_->parameters();
+      for (const auto& p : params)
+        parts.push_back(p.grad().defined() ? p.grad().reshape({-1}) : torch::zeros({p.numel()}));
+      std::vector<float> tail{static_cast<float>(loss.item<double>())};
+      if (extras != nullptr)
+        for (double e : *extras) tail.push_back(static_cast<float>(e));
+      parts.push_back(torch::from_blob(tail.data(), {static_cast<int64_t>(tail.size())},
+                                       torch::kFloat32));
+      torch::Tensor flat = torch::cat(parts).contiguous();
+      comm_->AllReduceSum(flat);
+      int64_t off = 0;
+      for (const auto& p : params) {
+        const torch::Tensor g = flat.slice(0, off, off + p.numel()).view(p.sizes());
+        if (p.grad().defined())
+          p.mutable_grad().copy_(g);
+        else
+          p.mutable_grad() = g.clone();
+        off += p.numel();
+      }
+      const float* t = flat.data_ptr<float>() + off;
+      if (extras != nullptr)
+        for (size_t k = 0; k < extras->size(); ++k) (*extras)[k] = t[1 + k];
+      if (!std::isfinite(t[0])) {
+        stats->finite = false;
+        return false;
+      }
     }
-    optimizer_.zero_grad();
-    loss.backward();
     const double max_norm =
         options_.max_grad_norm > 0.0 ? options_.max_grad_norm : std::numeric_limits<double>::infinity();
     const double norm = torch::nn::utils::clip_grad_norm_(policy_->parameters(), max_norm);
@@ -71,6 +123,20 @@ class Algorithm {
     return true;
   }
 
+  // The mean over the global batch of a per-sample quantity of which this rank holds `x`
+  // (n_global samples in all): x.mean() in a single process.
+  torch::Tensor GlobalMean(const torch::Tensor& x, int64_t n_global) const {
+    return world() == 1 ? x.mean() : x.sum() / static_cast<double>(n_global);
+  }
+  // Sum over ranks of a few doubles (identity in a single process).
+  void SumOverRanks(std::vector<double>* v) const {
+    if (world() == 1 || v->empty()) return;
+    torch::Tensor t = torch::from_blob(v->data(), {static_cast<int64_t>(v->size())},
+                                       torch::kFloat64).clone();
+    comm_->AllReduceSum(t);
+    std::memcpy(v->data(), t.data_ptr<double>(), v->size() * sizeof(double));
+  }
+
   // Flattened tensor views of the buffer (no copy; the buffer outlives the update).
   struct Batch {
     torch::Tensor obs, raw_actions, logp, values, advantages, returns;
@@ -83,14 +149,37 @@ class Algorithm {
     return {f(b.obs(), {n, b.obs_dim()}), f(b.raw_actions(), {n}), f(b.logp(), {n}),
             f(b.values(), {n}),          f(b.advantages(), {n}),  f(b.returns(), {n})};
   }
-  static torch::Tensor NormalizeAdvantages(const torch::Tensor& adv, bool enabled) {
-    if (!enabled || adv.numel() < 2) return adv;
-    return (adv - adv.mean()) / (adv.std() + 1e-8);
+  // (A - mean) / (std + 1e-8) over each of a few global minibatches of n_global samples
+  // (unbiased std); advs holds this rank's part of each. Data parallel: the statistics in
+  // double from sums over the ranks (one-pass: cancellation matters only for |mean| / std >
+  // 1e6), all minibatches in one all-reduce.
+  std::vector<torch::Tensor> NormalizeAdvantages(std::vector<torch::Tensor> advs, bool enabled,
+                                                 int64_t n_global) const {
+    if (!enabled || n_global < 2) return advs;
+    if (world() == 1) {
+      for (auto& a : advs) a = (a - a.mean()) / (a.std() + 1e-8);
+      return advs;
+    }
+    std::vector<double> s;
+    for (const auto& a : advs) {
+      const torch::Tensor d = a.to(torch::kFloat64);
+      s.push_back(d.sum().item<double>());
+      s.push_back(d.pow(2).sum().item<double>());
+    }
+    SumOverRanks(&s);
+    const double n = static_cast<double>(n_global);
+    for (size_t k = 0; k < advs.size(); ++k) {
+      const double mean = s[2 * k] / n;
+      const double var = std::max(0.0, (s[2 * k + 1] - n * mean * mean) / (n - 1.0));
+      advs[k] = (advs[k] - mean) / (std::sqrt(var) + 1e-8);
+    }
+    return advs;
   }
 
   ActorCritic policy_;
   TrainOptions options_;
   torch::optim::Adam optimizer_;
+  Communicator* comm_ = nullptr;
 };
 
 }  // namespace vsl::agents

@@ -12,9 +12,13 @@
 //   sample_rng_state       uint8 tensor: state of the trainer's torch generator (actions,
 //                          minibatch permutations)
 //   default_rng_state      uint8 tensor: at::detail::getDefaultCPUGenerator() state
-//   env_state              uint8 tensor: VecEnv::SaveState() bytes
-//   obs                    float32 [num_envs, obs_dim]: the current observations
-//   ep_return, ep_length   float64 / int64 [num_envs]: running episode statistics
+//   world_size             int, the number of ranks that wrote it (absent: 1)
+//   env_state              uint8 tensor: VecEnv::SaveState() bytes (of rank 0)
+//   env_state_rank_<r>     uint8 tensor: the same of rank r = 1 .. world_size - 1
+//   obs                    float32 [world_size * num_envs, obs_dim]: the current
+//                          observations of all envs, rank by rank (agents/trainer.h)
+//   ep_return, ep_length   float64 / int64 [world_size * num_envs]: running episode
+//                          statistics
 //   recent_returns         float64: the last completed episode returns (window)
 //   update, steps, episodes, best_update (int); wall_s, best_eval_return (float)
 //   config                 str: the effective config (TOML)
@@ -22,13 +26,13 @@
 #define VSL_AGENTS_CHECKPOINT_H_
 
 #include <torch/optim/optimizer.h>
-#include <torch/serialize/input-archive.h>
 
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
 
+#include "agents/archive.h"
 #include "agents/options.h"
 #include "agents/policy.h"
 
@@ -46,16 +50,16 @@ struct PolicyArch {
 
 struct TrainingState {
   int64_t update = 0;  // completed updates
-  int64_t steps = 0;   // environment steps (all envs)
+  int64_t steps = 0;   // environment steps (all envs of all ranks)
   int64_t episodes = 0;
   double wall_s = 0.0;
-  std::vector<float> obs;  // num_envs * obs_dim
+  std::vector<float> obs;  // world_size * num_envs * obs_dim
   std::vector<double> ep_return;
   std::vector<int64_t> ep_length;
   std::vector<double> recent_returns;
   double best_eval_return = -std::numeric_limits<double>::infinity();
   int64_t best_update = -1;
-  std::string env_state;
+  std::vector<std::string> env_states;  // VecEnv::SaveState() of each rank
   torch::Tensor sample_rng_state;   // uint8
   torch::Tensor default_rng_state;  // uint8
   std::string config_text;
@@ -74,6 +78,9 @@ class CheckpointReader {
  public:
   // Throws vsl::InputError when the file is missing or is not a vsl checkpoint.
   explicit CheckpointReader(const std::string& path);
+  // The same from a checkpoint file's bytes (rank 0 reads, every rank parses); `path`
+  // names the file in messages.
+  CheckpointReader(const std::string& bytes, const std::string& path);
   const PolicyArch& arch() const { return arch_; }
   const TrainingState& state() const { return state_; }
   // A new network with the checkpoint's architecture and weights.
@@ -84,8 +91,9 @@ class CheckpointReader {
   const std::string& path() const { return path_; }
 
  private:
+  explicit CheckpointReader(ArchiveReader archive);
   std::string path_;
-  torch::serialize::InputArchive archive_;
+  ArchiveReader archive_;
   PolicyArch arch_;
   TrainingState state_;
 };

@@ -2,12 +2,11 @@
 
 #include <torch/script.h>
 
-#include <filesystem>
 #include <sstream>
 
 #include "agents/checkpoint.h"
 #include "agents/policy.h"
-#include "agents/trainer.h"
+#include "agents/run_dir.h"
 #include "src/io/atomic_file.h"
 #include "src/model/input_error.h"
 
@@ -76,15 +75,7 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
 }
 
 std::string ResolveCheckpointPath(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::is_directory(path, ec)) return path;
-  const fs::path best = fs::path(path) / "best.pt";
-  if (fs::exists(best, ec)) return best.string();
-  const std::string latest = Trainer::LatestCheckpoint(path);
-  if (latest.empty())
-    throw InputError("--checkpoint '" + path + "': run directory holds no best.pt or ckpt_*.pt");
-  return latest;
+  return ResolveCheckpoint(path, "--checkpoint");
 }
 
 ExportInput LoadExportInput(const std::string& checkpoint_path, const std::string& created_by) {

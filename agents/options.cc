@@ -96,6 +96,8 @@ void ValidateTrain(const TrainOptions& o, const FailFn& fail) {
     fail("eval_max_steps", "value " + Str(o.eval_max_steps) + " must be >= 1");
   if (o.log_every_updates < 1)
     fail("log_every_updates", "value " + Str(o.log_every_updates) + " must be >= 1");
+  if (!(o.dist_timeout_s >= 0.1 && o.dist_timeout_s <= 86400.0))
+    fail("dist_timeout_s", "value " + Str(o.dist_timeout_s) + " out of range [0.1, 86400]");
 }
 
 void ValidateOutput(const OutputOptions& o, const FailFn& fail) {
@@ -176,6 +178,7 @@ TrainOptions TrainOptions::FromConfig(const io::ConfigTable& root) {
   o.eval_episodes = GetIntIn(*t, "eval_episodes", o.eval_episodes, 1, 65536);
   o.eval_max_steps = t->GetInt("eval_max_steps", o.eval_max_steps);
   o.log_every_updates = GetIntIn(*t, "log_every_updates", o.log_every_updates, 1, kMaxInt);
+  o.dist_timeout_s = t->GetDouble("dist_timeout_s", o.dist_timeout_s);
   ValidateTrain(o, TableFail(*t));
   return o;
 }
@@ -189,7 +192,7 @@ OutputOptions OutputOptions::FromConfig(const io::ConfigTable& root) {
   return o;
 }
 
-double LearningRateAt(const TrainOptions& o, int64_t update) {
+double LearningRateAt(const TrainOptions& o, int64_t update, int world_size) {
   const double base = o.learning_rate;
   if (update < o.warmup_updates)
     return base * static_cast<double>(update + 1) / static_cast<double>(o.warmup_updates);
@@ -198,7 +201,7 @@ double LearningRateAt(const TrainOptions& o, int64_t update) {
   // Progress through the decay phase: 0 at the first post-warm-up update, (D-1)/D at the last
   // of the D decay updates (as CleanRL's annealing: no update is spent at the final rate, which
   // may be 0); the final rate is where the schedule would be one update later.
-  const int64_t decay_updates = o.total_updates() - o.warmup_updates;
+  const int64_t decay_updates = o.total_updates(world_size) - o.warmup_updates;
   if (decay_updates <= 0) return base;
   double p = static_cast<double>(update - o.warmup_updates) / static_cast<double>(decay_updates);
   p = std::min(1.0, std::max(0.0, p));

@@ -14,8 +14,9 @@
 // [train]                       (TrainOptions)
 //   algorithm          = "ppo"  "ppo" (PPO-clip, Schulman et al. 2017) | "a2c" (the paper's
 //                               TD actor-critic, batched; n_steps=1 & gae_lambda=0 is TD(0))
-//   total_steps        = 100000 environment steps over all envs (num_envs per vector step)
-//   num_envs           = 8      parallel environments of the vector env
+//   total_steps        = 100000 environment steps over all envs of all ranks
+//   num_envs           = 8      parallel environments of the vector env (of each rank: a
+//                               run of W ranks steps W * num_envs envs)
 //   n_steps            = 64     vector steps per rollout (batch = num_envs * n_steps)
 //   gamma              = 0.99   discount factor
 //   gae_lambda         = 0.95   GAE lambda (0 = TD(0) targets, 1 = n-step returns)
@@ -42,6 +43,9 @@
 //   eval_episodes      = 4      episodes per evaluation (one per eval env)
 //   eval_max_steps     = 100000 step cap of an evaluation episode if the env has no limit
 //   log_every_updates  = 10     plain progress line period when stdout is not a TTY
+//   dist_timeout_s     = 300    distributed runs (agents/distributed.h): the longest wait for
+//                               the rendezvous and for any collective; past it every rank
+//                               stops with an error naming the rank that failed
 //
 // [output]                      (OutputOptions)
 //   run_dir = "checkpoints/run" run directory (config.toml, metrics.csv, eval.csv, ckpt_*.pt)
@@ -99,10 +103,16 @@ struct TrainOptions {
   int eval_episodes = 4;
   int64_t eval_max_steps = 100000;
   int log_every_updates = 10;
+  double dist_timeout_s = 300.0;
 
-  int64_t batch_size() const { return static_cast<int64_t>(num_envs) * n_steps; }
+  // Environment steps per update over `world_size` ranks.
+  int64_t batch_size(int world_size = 1) const {
+    return static_cast<int64_t>(world_size) * num_envs * n_steps;
+  }
   // ceil(total_steps / batch_size): the last rollout may overshoot total_steps.
-  int64_t total_updates() const { return (total_steps + batch_size() - 1) / batch_size(); }
+  int64_t total_updates(int world_size = 1) const {
+    return (total_steps + batch_size(world_size) - 1) / batch_size(world_size);
+  }
 
   void Validate() const;  // throws vsl::InputError naming the train.* key
   static TrainOptions FromConfig(const io::ConfigTable& root);
@@ -118,8 +128,8 @@ struct OutputOptions {
 // over the first warmup_updates updates, then "constant", "linear" or "cosine" (Loshchilov &
 // Hutter 2017, without restarts) decay towards lr_final_fraction * learning_rate, reached one
 // update after the last (so the last update does not run at a final rate of 0, as in CleanRL's
-// annealing). `update` counts from 0.
-double LearningRateAt(const TrainOptions& o, int64_t update);
+// annealing). `update` counts from 0; the run has o.total_updates(world_size) updates.
+double LearningRateAt(const TrainOptions& o, int64_t update, int world_size = 1);
 
 }  // namespace vsl::agents
 

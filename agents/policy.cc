@@ -141,9 +141,12 @@ torch::Tensor ActorCriticImpl::SquashedLogProb(const torch::Tensor& u, const tor
 }
 
 ActResult ActorCriticImpl::Act(const torch::Tensor& obs_n, at::Generator& gen) {
+  return Act(obs_n, torch::randn({obs_n.size(0)}, gen, torch::kFloat32));
+}
+
+ActResult ActorCriticImpl::Act(const torch::Tensor& obs_n, const torch::Tensor& noise) {
   ActResult r;
   const torch::Tensor mean = ActionMean(obs_n);
-  const torch::Tensor noise = torch::randn(mean.sizes(), gen, mean.options());
   r.raw_action = mean + torch::exp(log_std_) * noise;
   r.action = Squash(r.raw_action);
   r.logp = SquashedLogProb(r.raw_action, mean, log_std_, low_, high_);

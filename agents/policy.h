@@ -80,6 +80,9 @@ class ActorCriticImpl : public torch::nn::Module {
   torch::Tensor Value(const torch::Tensor& obs_n);       // [B]
   // Samples u ~ N(mu, sigma) with `gen` (exact resume needs an explicit generator).
   ActResult Act(const torch::Tensor& obs_n, at::Generator& gen);
+  // The same with given standard normal noise [B]: u = mu + sigma * noise (a distributed
+  // trainer draws the noise of all ranks' envs from one generator and takes its rows).
+  ActResult Act(const torch::Tensor& obs_n, const torch::Tensor& noise);
   EvalResult Evaluate(const torch::Tensor& obs_n, const torch::Tensor& raw_actions);
   torch::Tensor DeterministicAction(const torch::Tensor& obs_n);  // [B] squash(mu)
 

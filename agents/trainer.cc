@@ -11,21 +11,23 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
-#include <filesystem>
 #include <fstream>
 #include <numeric>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 #include "agents/a2c.h"
+#include "agents/archive.h"
 #include "agents/checkpoint.h"
+#include "agents/communicator.h"
 #include "agents/policy.h"
 #include "agents/ppo.h"
 #include "agents/rollout_buffer.h"
-#include "src/io/atomic_file.h"
+#include "agents/run_dir.h"
 #include "src/model/input_error.h"
 
 namespace vsl::agents {
-namespace fs = std::filesystem;
 
 // ---------------------------------------------------------------------------------------
 // Stop flag
@@ -78,13 +80,6 @@ uint64_t SplitMix64(uint64_t x) {
   return x ^ (x >> 31);
 }
 
-std::string Fmt(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.9g", v);
-  return buf;
-}
-
 std::string Hms(double s) {
   if (!std::isfinite(s) || s < 0) return "--:--";
   const int64_t t = static_cast<int64_t>(s + 0.5);
@@ -96,35 +91,6 @@ std::string Hms(double s) {
     std::snprintf(buf, sizeof(buf), "%02lld:%02lld", static_cast<long long>(t / 60),
                   static_cast<long long>(t % 60));
   return buf;
-}
-
-// Keeps the header and the complete rows whose update (first field) <= max_update.
-void TruncateCsv(const std::string& path, const char* header, int64_t max_update) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    io::WriteFileAtomic(path, header);
-    return;
-  }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  std::string out = header;
-  size_t pos = text.find('\n');
-  if (pos == std::string::npos) {
-    io::WriteFileAtomic(path, out);
-    return;
-  }
-  ++pos;
-  while (pos < text.size()) {
-    const size_t nl = text.find('\n', pos);
-    if (nl == std::string::npos) break;  // a partial last row (crash mid-write) is dropped
-    const std::string line = text.substr(pos, nl - pos);
-    char* end = nullptr;
-    const long long u = std::strtoll(line.c_str(), &end, 10);
-    if (end != line.c_str() && u <= max_update) out += line + "\n";
-    pos = nl + 1;
-  }
-  io::WriteFileAtomic(path, out);
 }
 
 bool SameArch(const PolicyArch& a, const PolicyArch& b) {
@@ -141,21 +107,26 @@ void CopyOut(const torch::Tensor& t, std::vector<T>* v) {
   std::memcpy(v->data(), c.data_ptr(), v->size() * sizeof(T));
 }
 
-// Periodic checkpoints ckpt_<update>.pt of a run directory, sorted by update.
-std::vector<std::pair<int64_t, fs::path>> PeriodicCheckpoints(const std::string& run_dir) {
-  std::vector<std::pair<int64_t, fs::path>> ckpts;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(run_dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("ckpt_", 0) != 0 || name.size() < 9 ||
-        name.compare(name.size() - 3, 3, ".pt") != 0)
-      continue;
-    const std::string num = name.substr(5, name.size() - 8);
-    if (num.empty() || num.find_first_not_of("0123456789") != std::string::npos) continue;
-    ckpts.emplace_back(std::stoll(num), entry.path());
-  }
-  std::sort(ckpts.begin(), ckpts.end());
-  return ckpts;
+// FNV-1a (64 bit), continued from h: digests the ranks compare (config text, parameters).
+constexpr uint64_t kFnvOffset = 1469598103934665603ull;
+uint64_t Fnv1a(const void* data, size_t n, uint64_t h = kFnvOffset) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  return h;
+}
+
+// Rank r's evaluation episodes: count and first global index (the first ranks take one more).
+std::pair<int, int> EvalShare(int episodes, int world, int rank) {
+  const int base = episodes / world, extra = episodes % world;
+  return {base + (rank < extra ? 1 : 0), rank * base + std::min(rank, extra)};
+}
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot read checkpoint");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace
@@ -164,29 +135,35 @@ std::vector<std::pair<int64_t, fs::path>> PeriodicCheckpoints(const std::string&
 struct Trainer::Impl {
   TrainSetup setup;
   VecEnvFactory make_env;
+  std::unique_ptr<Communicator> comm;
+  int rank = 0, world = 1;
   std::unique_ptr<envs::VecEnv> env, eval_env;
+  int eval_count = 0, eval_offset = 0;  // this rank's evaluation episodes
   envs::EnvSpec spec;
   PolicyArch arch;
   ActorCritic policy{nullptr};
   std::unique_ptr<Algorithm> algo;
   at::Generator gen;
   std::unique_ptr<RolloutBuffer> buffer;
+  // Global over the G = world * E envs of all ranks (obs, ep_return, ep_length): every rank
+  // holds the same copy, as one process of G envs would.
   TrainingState state;
   std::deque<double> recent;
-  std::vector<float> obs;
+  std::vector<float> obs;  // this rank's E envs
   envs::StepResult step;
   std::function<void(int64_t)> update_callback;
   std::string last_checkpoint;
-  std::ofstream metrics, eval_csv;
+  RunDirectory run{"", "", true};
   bool tty = false;
 
-  int N() const { return setup.train.num_envs; }
+  int E() const { return setup.train.num_envs; }
+  int G() const { return world * E(); }
   int D() const { return spec.obs_dim; }
-  std::string RunPath(const std::string& name) const {
-    return (fs::path(setup.output.run_dir) / name).string();
-  }
+  // Rank r's env i is global env r * E + i, seeded train.seed + r * E + i (vec_env.h).
+  uint64_t EnvSeed() const { return setup.train.seed + static_cast<uint64_t>(rank) * E(); }
 
   void Build();
+  void CheckRanksAgree();
   TrainOutcome Run(bool resume);
   void StartNew();
   void ResumeFromLatest();
@@ -196,10 +173,20 @@ struct Trainer::Impl {
   };
   EvalRow Evaluate();
   std::string Snapshot();
+  uint64_t Digest() const;
   void WriteCheckpointNow();
-  void PruneCheckpoints();
+  bool AgreeToStop();
   void Progress(const UpdateStats& s, double steps_per_s, double run_s, int64_t run_steps,
                 bool last);
+  template <typename T>
+  std::vector<T> Gather(const std::vector<T>& mine, torch::Dtype dtype) {
+    if (world == 1) return mine;
+    const torch::Tensor all = comm->AllGather(
+        torch::from_blob(const_cast<T*>(mine.data()), {static_cast<int64_t>(mine.size())}, dtype));
+    std::vector<T> out;
+    CopyOut(all, &out);
+    return out;
+  }
 };
 
 void Trainer::Impl::Build() {
@@ -207,9 +194,12 @@ void Trainer::Impl::Build() {
   setup.agent.Validate();
   setup.output.Validate();
   const TrainOptions& o = setup.train;
+  comm = Communicator::Connect(setup.dist, o.dist_timeout_s);
+  rank = comm->rank();
+  world = comm->world_size();
   // Intra-op threads: results are reproducible bit for bit for a fixed count.
   torch::set_num_threads(o.threads);
-  env = make_env(o.num_envs, o.seed, o.threads);
+  env = make_env(o.num_envs, EnvSeed(), o.threads);
   if (!env) throw std::runtime_error("vector env factory returned no env");
   if (env->num_envs() != o.num_envs)
     throw std::runtime_error("vector env has " + std::to_string(env->num_envs()) +
@@ -218,96 +208,138 @@ void Trainer::Impl::Build() {
   if (spec.obs_dim < 1) throw InputError("environment has obs_dim < 1");
   if (!(spec.action_high > spec.action_low))
     throw InputError("environment action bounds need action_high > action_low");
+  CheckRanksAgree();
   if (o.eval_every_updates > 0) {
-    eval_env = make_env(o.eval_episodes, o.seed + kEvalSeedOffset, o.threads);
-    if (!eval_env || eval_env->num_envs() != o.eval_episodes ||
-        eval_env->spec().obs_dim != spec.obs_dim)
-      throw std::runtime_error("eval env does not match the training env");
+    std::tie(eval_count, eval_offset) = EvalShare(o.eval_episodes, world, rank);
+    if (eval_count > 0) {
+      eval_env = make_env(eval_count, o.seed + kEvalSeedOffset + eval_offset, o.threads);
+      if (!eval_env || eval_env->num_envs() != eval_count ||
+          eval_env->spec().obs_dim != spec.obs_dim)
+        throw std::runtime_error("eval env does not match the training env");
+    }
   }
   arch.obs_dim = spec.obs_dim;
   arch.action_low = spec.action_low;
   arch.action_high = spec.action_high;
   arch.obs_positions_m = spec.obs_positions_m;
   arch.options = setup.agent;
-  // Weight init draws from the default generator; seed it so a run is reproducible.
+  // Weight init draws from the default generator; seed it so a run is reproducible (and every
+  // rank starts from the same weights).
   torch::manual_seed(o.seed);
   policy = ActorCritic(spec.obs_dim, spec.action_low, spec.action_high, setup.agent);
   if (o.algorithm == "ppo")
     algo = std::make_unique<PPO>(policy, o);
   else
     algo = std::make_unique<A2C>(policy, o);
+  algo->set_communicator(comm.get());
+  // One sampling generator, the same on every rank: it draws the action noise of all G envs
+  // (each rank takes its rows) and the global minibatch permutations.
   gen = at::detail::createCPUGenerator(SplitMix64(o.seed));
   buffer = std::make_unique<RolloutBuffer>(o.n_steps, o.num_envs, spec.obs_dim);
-  tty = setup.progress && ::isatty(STDOUT_FILENO);
+  tty = setup.progress && rank == 0 && ::isatty(STDOUT_FILENO);
+}
+
+// Every rank must run the same training: same config, envs, batch layout and seed.
+void Trainer::Impl::CheckRanksAgree() {
+  if (world == 1) return;
+  const TrainOptions& o = setup.train;
+  const char* names[] = {"the config (its text)", "train.num_envs", "train.n_steps",
+                         "train.minibatches", "train.seed", "the env's obs_dim"};
+  const std::vector<int64_t> mine{static_cast<int64_t>(Fnv1a(setup.config_text.data(), setup.config_text.size())), o.num_envs,
+                                  o.n_steps, o.minibatches, static_cast<int64_t>(o.seed),
+                                  spec.obs_dim};
+  const std::vector<int64_t> all = Gather(mine, torch::kInt64);
+  const size_t k = mine.size();
+  for (int r = 1; r < world; ++r)
+    for (size_t j = 0; j < k; ++j)
+      if (all[r * k + j] != all[j])
+        throw InputError("rank " + std::to_string(r) + " was started with another " +
+                         names[j] + " than rank 0" +
+                         (j > 0 ? " (" + std::to_string(all[r * k + j]) + " vs " +
+                                      std::to_string(all[j]) + ")"
+                                : std::string()) +
+                         ": every rank must run the same config");
 }
 
 void Trainer::Impl::StartNew() {
-  const std::string& dir = setup.output.run_dir;
-  std::error_code ec;
-  if (fs::exists(dir, ec) &&
-      (!LatestCheckpoint(dir).empty() || fs::exists(RunPath("metrics.csv"), ec)))
-    throw InputError("key 'output.run_dir': '" + dir +
-                     "' already holds a training run; continue it with --resume " + dir +
-                     " or choose another output.run_dir");
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    throw InputError("key 'output.run_dir': cannot create '" + dir + "': " + ec.message());
-  io::WriteFileAtomic(RunPath("config.toml"), setup.config_text);
-  io::WriteFileAtomic(RunPath("metrics.csv"), kMetricsHeader);
-  io::WriteFileAtomic(RunPath("eval.csv"), kEvalHeader);
+  comm->RootDecides([&] {
+    run.CreateNew(setup.config_text, kMetricsHeader, kEvalHeader);
+    return std::string();
+  });
   state = TrainingState();
   state.config_text = setup.config_text;
-  state.ep_return.assign(N(), 0.0);
-  state.ep_length.assign(N(), 0);
+  state.ep_return.assign(G(), 0.0);
+  state.ep_length.assign(G(), 0);
   recent.clear();
-  env->Reset(setup.train.seed, &obs);
-  if (obs.size() != static_cast<size_t>(N()) * D())
+  env->Reset(EnvSeed(), &obs);
+  if (obs.size() != static_cast<size_t>(E()) * D())
     throw std::runtime_error("VecEnv::Reset returned " + std::to_string(obs.size()) +
                              " values, expected num_envs * obs_dim");
+  state.obs = Gather(obs, torch::kFloat32);
 }
 
 void Trainer::Impl::ResumeFromLatest() {
-  const std::string& dir = setup.output.run_dir;
-  const std::string latest = LatestCheckpoint(dir);
-  if (latest.empty()) throw InputError("--resume '" + dir + "': no ckpt_<update>.pt to resume");
-  CheckpointReader reader(latest);
+  // Rank 0 reads the newest checkpoint and every rank parses the same bytes (the run
+  // directory need not be visible from the other hosts).
+  const std::string payload = comm->RootDecides([&] {
+    const std::string latest = run.LatestForResume();
+    return latest + '\n' + ReadBytes(latest);
+  });
+  const size_t nl = payload.find('\n');
+  const std::string latest = payload.substr(0, nl);
+  CheckpointReader reader(payload.substr(nl + 1), latest);
   if (!SameArch(reader.arch(), arch))
     throw InputError(latest + ": network or environment spec differs from the config");
   reader.LoadPolicy(*policy);
   reader.LoadOptimizer(algo->optimizer());
   state = reader.state();
-  if (state.obs.size() != static_cast<size_t>(N()) * D() ||
-      state.ep_return.size() != static_cast<size_t>(N()) ||
-      state.ep_length.size() != static_cast<size_t>(N()))
+  const int written = static_cast<int>(state.env_states.size());
+  if (written != world)
+    throw InputError(latest + ": checkpoint was written by a run of " + std::to_string(written) +
+                     (written == 1 ? " rank" : " ranks") + "; resume it with " +
+                     std::to_string(written) + " (vsl train --nproc " + std::to_string(written) +
+                     ", or WORLD_SIZE=" + std::to_string(written) +
+                     "): each rank's env state continues on the rank that saved it, so "
+                     "another world size cannot continue the run exactly");
+  if (state.obs.size() != static_cast<size_t>(G()) * D() ||
+      state.ep_return.size() != static_cast<size_t>(G()) ||
+      state.ep_length.size() != static_cast<size_t>(G()))
     throw InputError(latest + ": checkpoint was written with another train.num_envs");
   if (!state.sample_rng_state.defined() || !state.default_rng_state.defined())
     throw InputError(latest + ": checkpoint lacks the RNG states");
   gen.set_state(state.sample_rng_state);
-  {
-    auto def = at::detail::getDefaultCPUGenerator();
-    std::lock_guard<std::mutex> lock(def.mutex());
-    def.set_state(state.default_rng_state);
-  }
-  env->LoadState(state.env_state);
-  obs = state.obs;
+  SetDefaultRngState(state.default_rng_state);
+  env->LoadState(state.env_states[rank]);
+  obs.assign(state.obs.begin() + static_cast<size_t>(rank) * E() * D(),
+             state.obs.begin() + static_cast<size_t>(rank + 1) * E() * D());
   recent.assign(state.recent_returns.begin(), state.recent_returns.end());
-  TruncateCsv(RunPath("metrics.csv"), kMetricsHeader, state.update);
-  TruncateCsv(RunPath("eval.csv"), kEvalHeader, state.update);
+  comm->RootDecides([&] {
+    run.PrepareResume(kMetricsHeader, kEvalHeader, state.update);
+    return std::string();
+  });
   last_checkpoint = latest;
 }
 
 double Trainer::Impl::CollectRollout() {
-  const int n = N(), d = D();
+  const int n = E(), d = D(), g = G();
   buffer->Clear();
   std::vector<float> actions, u, logp, values, final_values(n), masked_final(
                                                                   static_cast<size_t>(n) * d);
+  // What every rank learns of every env after a step: obs, reward, terminated, truncated,
+  // throughput and whether the env reported it (doubles hold the floats exactly).
+  const int stride = d + 5;
+  std::vector<double> packet(static_cast<size_t>(n) * stride);
   double throughput_sum = 0.0;
   for (int t = 0; t < setup.train.n_steps; ++t) {
-    const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
-    policy->UpdateObsStats(obs_t);
+    // The normalizer sees the observations of all G envs, in global order.
+    policy->UpdateObsStats(torch::from_blob(state.obs.data(), {g, d}, torch::kFloat32));
     torch::NoGradGuard no_grad;
+    const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
     const torch::Tensor obs_n = policy->NormalizeObs(obs_t).contiguous();
-    const ActResult a = policy->Act(obs_n, gen);
+    const torch::Tensor noise =
+        torch::randn({g}, gen, torch::kFloat32).slice(0, static_cast<int64_t>(rank) * n,
+                                                      static_cast<int64_t>(rank + 1) * n);
+    const ActResult a = policy->Act(obs_n, noise);
     CopyOut(a.action, &actions);
     CopyOut(a.raw_action, &u);
     CopyOut(a.logp, &logp);
@@ -340,18 +372,32 @@ double Trainer::Impl::CollectRollout() {
                 step.reward.data(), step.terminated.data(), trunc.data(),
                 any_truncated ? final_values.data() : nullptr);
     for (int i = 0; i < n; ++i) {
-      state.ep_return[i] += step.reward[i];
+      double* p = packet.data() + static_cast<size_t>(i) * stride;
+      for (int k = 0; k < d; ++k) p[k] = step.obs[static_cast<size_t>(i) * d + k];
+      p[d] = step.reward[i];
+      p[d + 1] = step.terminated[i];
+      p[d + 2] = step.truncated[i];
+      const bool has_info = i < static_cast<int>(step.info.size());
+      p[d + 3] = has_info ? step.info[i].throughput_veh_per_h : 0.0;
+      p[d + 4] = has_info ? 1.0 : 0.0;
+    }
+    const std::vector<double> all = Gather(packet, torch::kFloat64);
+    for (int i = 0; i < g; ++i) {
+      const double* p = all.data() + static_cast<size_t>(i) * stride;
+      for (int k = 0; k < d; ++k)
+        state.obs[static_cast<size_t>(i) * d + k] = static_cast<float>(p[k]);
+      state.ep_return[i] += p[d];
       state.ep_length[i] += 1;
-      if (step.terminated[i] || step.truncated[i]) {
+      if (p[d + 1] != 0.0 || p[d + 2] != 0.0) {
         recent.push_back(state.ep_return[i]);
         if (recent.size() > static_cast<size_t>(kRecentEpisodes)) recent.pop_front();
         ++state.episodes;
         state.ep_return[i] = 0.0;
         state.ep_length[i] = 0;
       }
-      if (i < static_cast<int>(step.info.size())) throughput_sum += step.info[i].throughput_veh_per_h;
+      if (p[d + 4] != 0.0) throughput_sum += p[d + 3];
     }
-    state.steps += n;
+    state.steps += g;
     obs = step.obs;
   }
   // Bootstrap after the last step with V(s_T) (normalized with the current statistics).
@@ -361,86 +407,124 @@ double Trainer::Impl::CollectRollout() {
   CopyOut(policy->Value(policy->NormalizeObs(obs_t)), &last_values);
   buffer->ComputeReturnsAndAdvantages(last_values.data(), setup.train.gamma,
                                       setup.train.gae_lambda);
-  return throughput_sum / (static_cast<double>(n) * setup.train.n_steps);
+  return throughput_sum / (static_cast<double>(g) * setup.train.n_steps);
 }
 
+// Each rank plays its share of the evaluation episodes; the returns are gathered in global
+// order, so the row is the one a single process would write.
 Trainer::Impl::EvalRow Trainer::Impl::Evaluate() {
-  const int e = eval_env->num_envs(), d = D();
-  std::vector<float> eobs;
-  eval_env->Reset(setup.train.seed + kEvalSeedOffset, &eobs);
-  std::vector<double> ret(e, 0.0);
-  std::vector<uint8_t> done(e, 0);
-  int remaining = e;
-  double throughput = 0.0;
-  int64_t throughput_n = 0;
-  std::vector<float> actions;
-  envs::StepResult r;
-  torch::NoGradGuard no_grad;
-  for (int64_t t = 0; t < setup.train.eval_max_steps && remaining > 0; ++t) {
-    const torch::Tensor o = torch::from_blob(eobs.data(), {e, d}, torch::kFloat32);
-    CopyOut(policy->DeterministicAction(policy->NormalizeObs(o)), &actions);
-    eval_env->Step(actions, &r);
-    for (int i = 0; i < e; ++i) {
-      if (done[i]) continue;
-      ret[i] += r.reward[i];
-      if (i < static_cast<int>(r.info.size())) {
-        throughput += r.info[i].throughput_veh_per_h;
-        ++throughput_n;
+  const int total = setup.train.eval_episodes;
+  const int cmax = (total + world - 1) / world;
+  std::vector<double> mine(static_cast<size_t>(cmax) + 2, 0.0);  // returns, sum, count
+  if (eval_env) {
+    const int e = eval_count, d = D();
+    std::vector<float> eobs;
+    eval_env->Reset(setup.train.seed + kEvalSeedOffset + eval_offset, &eobs);
+    std::vector<double> ret(e, 0.0);
+    std::vector<uint8_t> done(e, 0);
+    int remaining = e;
+    double throughput = 0.0;
+    int64_t throughput_n = 0;
+    std::vector<float> actions;
+    envs::StepResult r;
+    torch::NoGradGuard no_grad;
+    for (int64_t t = 0; t < setup.train.eval_max_steps && remaining > 0; ++t) {
+      const torch::Tensor o = torch::from_blob(eobs.data(), {e, d}, torch::kFloat32);
+      CopyOut(policy->DeterministicAction(policy->NormalizeObs(o)), &actions);
+      eval_env->Step(actions, &r);
+      for (int i = 0; i < e; ++i) {
+        if (done[i]) continue;
+        ret[i] += r.reward[i];
+        if (i < static_cast<int>(r.info.size())) {
+          throughput += r.info[i].throughput_veh_per_h;
+          ++throughput_n;
+        }
+        if (r.terminated[i] || r.truncated[i]) {
+          done[i] = 1;
+          --remaining;
+        }
       }
-      if (r.terminated[i] || r.truncated[i]) {
-        done[i] = 1;
-        --remaining;
-      }
+      eobs = r.obs;
     }
-    eobs = r.obs;
+    std::copy(ret.begin(), ret.end(), mine.begin());
+    mine[cmax] = throughput;
+    mine[cmax + 1] = static_cast<double>(throughput_n);
+  }
+  const std::vector<double> all = Gather(mine, torch::kFloat64);
+  std::vector<double> ret;
+  double throughput = 0.0, throughput_n = 0.0;
+  for (int q = 0; q < world; ++q) {
+    const double* p = all.data() + static_cast<size_t>(q) * (cmax + 2);
+    ret.insert(ret.end(), p, p + EvalShare(total, world, q).first);
+    throughput += p[cmax];
+    throughput_n += p[cmax + 1];
   }
   EvalRow row;
   row.min = *std::min_element(ret.begin(), ret.end());
   row.max = *std::max_element(ret.begin(), ret.end());
   double s = 0, s2 = 0;
   for (double v : ret) s += v;
-  row.mean = s / e;
+  row.mean = s / total;
   for (double v : ret) s2 += (v - row.mean) * (v - row.mean);
-  row.std = std::sqrt(s2 / e);
+  row.std = std::sqrt(s2 / total);
   row.throughput = throughput_n > 0 ? throughput / throughput_n : 0.0;
   return row;
 }
 
+uint64_t Trainer::Impl::Digest() const {
+  uint64_t h = kFnvOffset;
+  auto add = [&](const torch::Tensor& t) {
+    const torch::Tensor c = t.contiguous();
+    h = Fnv1a(c.data_ptr(), c.nbytes(), h);
+  };
+  for (const auto& p : policy->parameters()) add(p);
+  for (const auto& b : policy->buffers()) add(b);
+  return h;
+}
+
+// Collective: every rank hands in its env state (and its parameter digest, which must be rank
+// 0's: the data-parallel invariant, checked before anything is written); rank 0 alone
+// serializes ("" elsewhere).
 std::string Trainer::Impl::Snapshot() {
-  state.sample_rng_state = gen.get_state();
-  {
-    auto def = at::detail::getDefaultCPUGenerator();
-    std::lock_guard<std::mutex> lock(def.mutex());
-    state.default_rng_state = def.get_state();
+  std::vector<std::string> env_states = comm->AllGatherBytes(env->SaveState());
+  if (world > 1) {
+    const std::vector<int64_t> d = Gather(std::vector<int64_t>{static_cast<int64_t>(Digest())},
+                                          torch::kInt64);
+    for (int r = 1; r < world; ++r)
+      if (d[r] != d[0])
+        throw DistributedError(comm->Prefix() + "the parameters of rank " + std::to_string(r) +
+                               " differ from rank 0's after update " +
+                               std::to_string(state.update) +
+                               " (a rank computed differently; no checkpoint written)");
   }
-  state.env_state = env->SaveState();
-  state.obs = obs;
+  if (!comm->root()) return std::string();
+  state.sample_rng_state = gen.get_state();
+  state.default_rng_state = DefaultRngState();
+  state.env_states = std::move(env_states);
   state.recent_returns.assign(recent.begin(), recent.end());
   state.config_text = setup.config_text;
   return SerializeCheckpoint(arch, *policy, &algo->optimizer(), state);
 }
 
 void Trainer::Impl::WriteCheckpointNow() {
-  const std::string path = RunPath("ckpt_" + std::to_string(state.update) + ".pt");
-  io::WriteFileAtomic(path, Snapshot());
-  last_checkpoint = path;
-  PruneCheckpoints();
+  last_checkpoint = run.WriteCheckpoint(state.update, Snapshot(), setup.train.keep_checkpoints);
 }
 
-void Trainer::Impl::PruneCheckpoints() {
-  const auto ckpts = PeriodicCheckpoints(setup.output.run_dir);
-  const size_t keep = static_cast<size_t>(setup.train.keep_checkpoints);
-  std::error_code ec;
-  for (size_t k = 0; k + keep < ckpts.size(); ++k) fs::remove(ckpts[k].second, ec);
+// A stop signal may reach one rank only (kill -TERM of one pid): the ranks stop together.
+bool Trainer::Impl::AgreeToStop() {
+  if (world == 1) return StopRequested();
+  torch::Tensor t = torch::full({1}, StopRequested() ? 1 : 0, torch::kInt64);
+  comm->AllReduceSum(t);
+  return t.item<int64_t>() > 0;
 }
 
 void Trainer::Impl::Progress(const UpdateStats& s, double steps_per_s, double run_s,
                              int64_t run_steps, bool last) {
-  if (!setup.progress) return;
+  if (!setup.progress || rank != 0) return;
   const TrainOptions& o = setup.train;
-  const int64_t total_updates = o.total_updates();
+  const int64_t total_updates = o.total_updates(world);
   const double rate = run_s > 0 ? run_steps / run_s : 0.0;
-  const int64_t total_steps = total_updates * o.batch_size();
+  const int64_t total_steps = total_updates * o.batch_size(world);
   const double eta = rate > 0 ? (total_steps - state.steps) / rate : NAN;
   const double mean_ret =
       recent.empty() ? NAN
@@ -450,7 +534,7 @@ void Trainer::Impl::Progress(const UpdateStats& s, double steps_per_s, double ru
                 "update %lld/%lld | steps %lld (%.1f%%) | %.0f steps/s | ETA %s | return %s",
                 static_cast<long long>(state.update), static_cast<long long>(total_updates),
                 static_cast<long long>(state.steps), 100.0 * state.steps / total_steps,
-                steps_per_s, Hms(eta).c_str(), Fmt(mean_ret).c_str());
+                steps_per_s, Hms(eta).c_str(), CsvNumber(mean_ret).c_str());
   if (tty) {
     std::printf("\r%-100s", line);
     if (last) std::printf("\n");
@@ -463,19 +547,22 @@ void Trainer::Impl::Progress(const UpdateStats& s, double steps_per_s, double ru
 }
 
 TrainOutcome Trainer::Impl::Run(bool resume) {
+  run = RunDirectory(setup.output.run_dir, "output.run_dir", comm->root());
   if (resume)
     ResumeFromLatest();
   else
     StartNew();
-  metrics.open(RunPath("metrics.csv"), std::ios::app | std::ios::binary);
-  eval_csv.open(RunPath("eval.csv"), std::ios::app | std::ios::binary);
-  if (!metrics || !eval_csv) throw std::runtime_error("cannot append to the run's CSV files");
+  comm->RootDecides([&] {
+    run.OpenCsv();
+    return std::string();
+  });
 
   const TrainOptions& o = setup.train;
-  const int64_t total_updates = o.total_updates();
+  const int64_t total_updates = o.total_updates(world);
   const auto run_start = std::chrono::steady_clock::now();
-  const int64_t run_start_steps = state.steps;
+  const int64_t run_start_steps = state.steps, run_start_update = state.update;
   TrainOutcome out;
+  out.world_size = world;
   auto finish = [&](TrainStatus st, const std::string& msg) {
     out.status = st;
     out.updates = state.update;
@@ -483,32 +570,48 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
     out.episodes = state.episodes;
     out.last_checkpoint = last_checkpoint;
     out.message = msg;
-    metrics.close();
-    eval_csv.close();
+    out.wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+    out.allreduce_s = comm->timing("all-reduce").seconds;
+    out.allgather_s = comm->timing("all-gather").seconds;
+    if (world > 1 && st != TrainStatus::kDiverged && state.update > run_start_update) {
+      char buf[256];
+      const double per = 1000.0 / static_cast<double>(state.update - run_start_update);
+      std::snprintf(buf, sizeof(buf),
+                    "; %d ranks: all-reduce %.2f ms/update, all-gather %.2f ms/update, "
+                    "wall %.2f s",
+                    world, out.allreduce_s * per, out.allgather_s * per, out.wall_s);
+      out.message += buf;
+    }
+    run.CloseCsv();
     return out;
   };
   if (state.update >= total_updates)
     return finish(TrainStatus::kCompleted, "run already complete (" +
                                                std::to_string(state.update) + " updates)");
   while (state.update < total_updates) {
-    if (StopRequested()) {
+    if (AgreeToStop()) {
       WriteCheckpointNow();
+      comm->Barrier();
       if (tty) std::printf("\n");
       return finish(TrainStatus::kInterrupted,
-                    "stopped at update " + std::to_string(state.update) +
-                        "; checkpoint " + last_checkpoint + "; continue with vsl train --resume " +
-                        setup.output.run_dir);
+                    "stopped at update " + std::to_string(state.update) + "; checkpoint " +
+                        last_checkpoint + "; continue with vsl train --resume " +
+                        setup.output.run_dir +
+                        (world > 1 ? " on " + std::to_string(world) + " ranks" : std::string()));
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const double lr = LearningRateAt(o, state.update);
+    const double lr = LearningRateAt(o, state.update, world);
     const double throughput = CollectRollout();
     const UpdateStats stats = algo->Update(*buffer, lr, gen);
     ++state.update;
+    // Both tests read values that are the same on every rank (summed losses and gradients,
+    // identical parameters), so the ranks stop together.
     if (!stats.finite || !AllFinite(*policy)) {
       std::ostringstream msg;
       msg << "training diverged at update " << state.update << ": non-finite "
           << (!stats.finite ? "loss or gradient" : "parameters") << " (policy_loss "
-          << Fmt(stats.policy_loss) << ", value_loss " << Fmt(stats.value_loss)
+          << CsvNumber(stats.policy_loss) << ", value_loss " << CsvNumber(stats.value_loss)
           << "); no checkpoint written after the last good one: "
           << (last_checkpoint.empty() ? std::string("(none)") : last_checkpoint);
       if (tty) std::printf("\n");
@@ -517,30 +620,26 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
     const double dt =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     state.wall_s += dt;
-    const double steps_per_s = dt > 0 ? o.batch_size() / dt : 0.0;
+    const double steps_per_s = dt > 0 ? o.batch_size(world) / dt : 0.0;
     const double mean_ret =
         recent.empty() ? NAN
                        : std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
-    metrics << state.update << ',' << state.steps << ',' << state.episodes << ','
-            << Fmt(mean_ret) << ',' << Fmt(throughput) << ',' << Fmt(stats.policy_loss) << ','
-            << Fmt(stats.value_loss) << ',' << Fmt(stats.entropy) << ','
-            << Fmt(stats.approx_kl) << ',' << Fmt(stats.clip_fraction) << ','
-            << Fmt(stats.grad_norm) << ',' << Fmt(lr) << ',' << Fmt(steps_per_s) << ','
-            << Fmt(state.wall_s) << '\n';
-    metrics.flush();
-    // Appends are crash-safe: a row cut short by a crash is dropped on --resume
-    // (TruncateCsv), and a failed write (disk full) stops the run instead of losing rows.
-    if (!metrics) throw std::runtime_error(RunPath("metrics.csv") + ": write failed (disk full?)");
+    run.AppendMetrics(std::to_string(state.update) + ',' + std::to_string(state.steps) + ',' +
+                      std::to_string(state.episodes) + ',' + CsvNumber(mean_ret) + ',' +
+                      CsvNumber(throughput) + ',' + CsvNumber(stats.policy_loss) + ',' +
+                      CsvNumber(stats.value_loss) + ',' + CsvNumber(stats.entropy) + ',' +
+                      CsvNumber(stats.approx_kl) + ',' + CsvNumber(stats.clip_fraction) + ',' +
+                      CsvNumber(stats.grad_norm) + ',' + CsvNumber(lr) + ',' +
+                      CsvNumber(steps_per_s) + ',' + CsvNumber(state.wall_s));
 
     const bool last = state.update == total_updates;
     bool new_best = false;
-    if (eval_env && (state.update % o.eval_every_updates == 0 || last)) {
+    if (o.eval_every_updates > 0 && (state.update % o.eval_every_updates == 0 || last)) {
       const EvalRow e = Evaluate();
-      eval_csv << state.update << ',' << state.steps << ',' << o.eval_episodes << ','
-               << Fmt(e.mean) << ',' << Fmt(e.std) << ',' << Fmt(e.min) << ',' << Fmt(e.max)
-               << ',' << Fmt(e.throughput) << '\n';
-      eval_csv.flush();
-      if (!eval_csv) throw std::runtime_error(RunPath("eval.csv") + ": write failed (disk full?)");
+      run.AppendEval(std::to_string(state.update) + ',' + std::to_string(state.steps) + ',' +
+                     std::to_string(o.eval_episodes) + ',' + CsvNumber(e.mean) + ',' +
+                     CsvNumber(e.std) + ',' + CsvNumber(e.min) + ',' + CsvNumber(e.max) + ',' +
+                     CsvNumber(e.throughput));
       if (e.mean > state.best_eval_return) {
         state.best_eval_return = e.mean;
         state.best_update = state.update;
@@ -551,42 +650,69 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
         o.checkpoint_every_updates > 0 && state.update % o.checkpoint_every_updates == 0;
     if (periodic || last || new_best) {
       const std::string bytes = Snapshot();
-      if (periodic || last) {
-        const std::string path = RunPath("ckpt_" + std::to_string(state.update) + ".pt");
-        io::WriteFileAtomic(path, bytes);
-        last_checkpoint = path;
-        PruneCheckpoints();
-      }
-      if (new_best) io::WriteFileAtomic(RunPath("best.pt"), bytes);
+      if (periodic || last)
+        last_checkpoint = run.WriteCheckpoint(state.update, bytes, o.keep_checkpoints);
+      if (new_best) run.WriteBest(bytes);
     }
     const double run_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
     Progress(stats, steps_per_s, run_s, state.steps - run_start_steps, last);
     if (update_callback) update_callback(state.update);
   }
+  comm->Barrier();  // the ranks leave together (rank 0 may host the rendezvous store)
   return finish(TrainStatus::kCompleted,
                 "training complete: " + std::to_string(state.update) + " updates, " +
                     std::to_string(state.steps) + " steps; checkpoint " + last_checkpoint);
 }
 
 // ---------------------------------------------------------------------------------------
+namespace {
+// Rethrows the current exception with the rank in front of its message, after publishing it
+// for the other ranks' diagnosis (a DistributedError already names the ranks and is out).
+[[noreturn]] void RethrowForRank(Communicator* comm) {
+  try {
+    throw;
+  } catch (const DistributedError&) {
+    throw;
+  } catch (const InputError& e) {
+    if (comm == nullptr || comm->world_size() == 1) throw;
+    comm->PublishFailure(comm->Prefix() + e.what(), true);
+    throw InputError(comm->Prefix() + e.what());
+  } catch (const std::exception& e) {
+    if (comm == nullptr || comm->world_size() == 1) throw;
+    comm->PublishFailure(comm->Prefix() + e.what(), true);
+    throw std::runtime_error(comm->Prefix() + e.what());
+  }
+}
+}  // namespace
+
 Trainer::Trainer(TrainSetup setup, VecEnvFactory make_env) : impl_(std::make_unique<Impl>()) {
   impl_->setup = std::move(setup);
   impl_->make_env = std::move(make_env);
-  impl_->Build();
+  try {
+    impl_->Build();
+  } catch (...) {
+    RethrowForRank(impl_->comm.get());
+  }
 }
 
 Trainer::~Trainer() = default;
 
-TrainOutcome Trainer::Run(bool resume) { return impl_->Run(resume); }
+TrainOutcome Trainer::Run(bool resume) {
+  try {
+    return impl_->Run(resume);
+  } catch (...) {
+    RethrowForRank(impl_->comm.get());
+  }
+}
+
+uint64_t Trainer::ParameterDigest() const { return impl_->Digest(); }
+
+int Trainer::rank() const { return impl_->rank; }
+int Trainer::world_size() const { return impl_->world; }
 
 void Trainer::set_update_callback(std::function<void(int64_t)> cb) {
   impl_->update_callback = std::move(cb);
-}
-
-std::string Trainer::LatestCheckpoint(const std::string& run_dir) {
-  const auto ckpts = PeriodicCheckpoints(run_dir);
-  return ckpts.empty() ? std::string() : ckpts.back().second.string();
 }
 
 }  // namespace vsl::agents

@@ -26,6 +26,23 @@
 // updates, writes a checkpoint and returns kInterrupted. A second signal kills the process.
 // Divergence: a non-finite loss, gradient or parameter stops the run with kDiverged; no
 // checkpoint is written after the last good one.
+//
+// Distributed (data parallel, DD-PPO style; TrainSetup::dist, agents/distributed.h): W ranks
+// of E = train.num_envs envs each train one policy on the G = W * E envs. Rank r's env i is
+// global env r * E + i, seeded train.seed + r * E + i. After every env step the ranks share
+// every env's observation, reward and episode end (one all-gather), so the observation
+// normalizer, the episode statistics and the metrics are those of all G envs; the action noise
+// of all G envs and the minibatch permutations come from one generator that is the same on
+// every rank; every gradient step sums the gradients of all ranks (one all-reduce,
+// agents/algorithm.h). The parameters are therefore bit-identical on every rank after every
+// update, and a run of W ranks x E envs computes what one process of W * E envs does up to
+// the float summation order of the reductions. total_steps counts the steps of all ranks
+// (an update is W * E * n_steps steps). Evaluation episodes are split over the ranks.
+// Rank 0 alone writes the run directory (agents/run_dir.h); a checkpoint holds the env states
+// of all ranks, so --resume continues exactly with the same world size and refuses another.
+// A stop signal reaching any rank stops all of them at the same update. A rank that fails or
+// dies ends every rank within train.dist_timeout_s with a message naming it
+// (agents/communicator.h).
 #ifndef VSL_AGENTS_TRAINER_H_
 #define VSL_AGENTS_TRAINER_H_
 
@@ -34,6 +51,7 @@
 #include <memory>
 #include <string>
 
+#include "agents/distributed.h"
 #include "agents/options.h"
 #include "envs/vec_env.h"
 
@@ -52,7 +70,8 @@ struct TrainSetup {
   PolicyOptions agent;
   OutputOptions output;
   std::string config_text;  // the effective TOML, stored in config.toml and checkpoints
-  bool progress = true;     // progress lines on stdout
+  bool progress = true;     // progress lines on stdout (rank 0)
+  DistEnv dist;             // this process's rank (default: a single process)
 };
 
 // Reads [train], [agent] and [output] from a config (does not check for unknown keys).
@@ -65,6 +84,10 @@ struct TrainOutcome {
   int64_t updates = 0, steps = 0, episodes = 0;
   std::string last_checkpoint;  // path of the last checkpoint written (or loaded)
   std::string message;
+  int world_size = 1;
+  double wall_s = 0.0;       // of this Run()
+  double allreduce_s = 0.0;  // inside all-reduces (gradients, stop flag), waits included
+  double allgather_s = 0.0;  // inside all-gathers (per-step env outcomes, evaluations)
   int exit_code() const { return status == TrainStatus::kDiverged ? 1 : 0; }
 };
 
@@ -76,9 +99,10 @@ void ClearStopRequest();
 
 class Trainer {
  public:
-  // Builds the training env (and the eval env when train.eval_every_updates > 0), the
-  // network and the optimizer; touches no file. Throws vsl::InputError on bad options or an
-  // env whose spec does not fit.
+  // Joins the distributed run (setup.dist), builds the training env (and the eval env when
+  // train.eval_every_updates > 0), the network and the optimizer; touches no file. Throws
+  // vsl::InputError on bad options or an env whose spec does not fit, DistributedError when
+  // the rendezvous fails. In a distributed run every message starts with "rank r/W: ".
   Trainer(TrainSetup setup, VecEnvFactory make_env);
   ~Trainer();
   Trainer(const Trainer&) = delete;
@@ -91,8 +115,11 @@ class Trainer {
   // Called after every completed update (tests use it to send a signal mid-run).
   void set_update_callback(std::function<void(int64_t update)> cb);
 
-  // Newest ckpt_<update>.pt in run_dir, "" if none.
-  static std::string LatestCheckpoint(const std::string& run_dir);
+  int rank() const;
+  int world_size() const;
+  // FNV-1a of the bytes of every parameter and buffer of the policy: the same on every rank
+  // of a distributed run after every update (the trainer checks it at every checkpoint).
+  uint64_t ParameterDigest() const;
 
  private:
   struct Impl;

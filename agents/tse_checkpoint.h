@@ -6,13 +6,13 @@
 #define VSL_AGENTS_TSE_CHECKPOINT_H_
 
 #include <torch/optim/optimizer.h>
-#include <torch/serialize/input-archive.h>
 
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "agents/archive.h"
 #include "agents/tse_model.h"
 #include "agents/tse_options.h"
 #include "src/tse/speed_filling.h"
@@ -59,8 +59,7 @@ class TseCheckpointReader {
   void LoadOptimizer(torch::optim::Optimizer& optimizer);
 
  private:
-  std::string path_;
-  torch::serialize::InputArchive archive_;
+  ArchiveReader archive_;
   TseModelOptions arch_;
   TseContract contract_;
   TseCheckpointState state_;

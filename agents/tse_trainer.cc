@@ -8,32 +8,22 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 
+#include "agents/archive.h"
+#include "agents/run_dir.h"
 #include "agents/tse_checkpoint.h"
 #include "agents/tse_model.h"
-#include "src/io/atomic_file.h"
 #include "src/model/input_error.h"
 #include "src/tse/evaluation.h"
 #include "src/tse/predictor.h"
 
 namespace vsl::agents {
-namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kMetricsHeader = "epoch,steps,train_loss,lr,samples_per_s,wall_s\n";
 constexpr const char* kEvalHeader =
     "epoch,steps,val_loss,precision,recall,f1,speed_mae_mps,persistence_f1\n";
-
-std::string Fmt(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.9g", v);
-  return buf;
-}
 
 // SplitMix64 (Steele et al. 2014): the shuffling generator's seed, decorrelated from the
 // weight-init seed that shares tse.train.seed.
@@ -42,46 +32,6 @@ uint64_t SplitMix64(uint64_t x) {
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
   x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
   return x ^ (x >> 31);
-}
-
-// Keeps the header and the complete rows whose first field <= max_epoch (agents/trainer.cc).
-void TruncateCsv(const std::string& path, const char* header, int64_t max_epoch) {
-  std::ifstream in(path, std::ios::binary);
-  std::string out = header;
-  if (in) {
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string text = ss.str();
-    size_t pos = text.find('\n');
-    if (pos != std::string::npos) {
-      ++pos;
-      while (pos < text.size()) {
-        const size_t nl = text.find('\n', pos);
-        if (nl == std::string::npos) break;  // a row cut short by a crash
-        const std::string line = text.substr(pos, nl - pos);
-        char* end = nullptr;
-        const long long e = std::strtoll(line.c_str(), &end, 10);
-        if (end != line.c_str() && e <= max_epoch) out += line + "\n";
-        pos = nl + 1;
-      }
-    }
-  }
-  io::WriteFileAtomic(path, out);
-}
-
-std::vector<std::pair<int64_t, fs::path>> Checkpoints(const std::string& dir) {
-  std::vector<std::pair<int64_t, fs::path>> out;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("ckpt_", 0) != 0 || name.size() < 9 || name.compare(name.size() - 3, 3, ".pt"))
-      continue;
-    const std::string num = name.substr(5, name.size() - 8);
-    if (num.empty() || num.find_first_not_of("0123456789") != std::string::npos) continue;
-    out.emplace_back(std::stoll(num), entry.path());
-  }
-  std::sort(out.begin(), out.end());
-  return out;
 }
 
 // A dataset split as tensors: speed [N, H, S], tod [N], labels [N, S].
@@ -116,25 +66,15 @@ struct TseTrainer::Impl {
   std::string last_checkpoint;
   double persistence_f1 = 0.0;
 
-  std::string RunPath(const std::string& n) const { return (fs::path(setup.run_dir) / n).string(); }
+  RunDirectory run{"", "", true};
   int64_t StepsPerEpoch() const {
     return (train.size() + setup.train.batch_size - 1) / setup.train.batch_size;
   }
   std::string Snapshot() {
     state.shuffle_rng_state = gen.get_state();
-    {
-      auto def = at::detail::getDefaultCPUGenerator();
-      std::lock_guard<std::mutex> lock(def.mutex());
-      state.default_rng_state = def.get_state();
-    }
+    state.default_rng_state = DefaultRngState();
     state.config_text = setup.config_text;
     return SerializeTseCheckpoint(setup.model, contract, *model, opt.get(), state);
-  }
-  void Prune() {
-    const auto c = Checkpoints(setup.run_dir);
-    std::error_code ec;
-    for (size_t k = 0; k + static_cast<size_t>(setup.train.keep_checkpoints) < c.size(); ++k)
-      fs::remove(c[k].second, ec);
   }
   struct EvalRow {
     double loss = 0, precision = 0, recall = 0, f1 = 0, mae = 0;
@@ -241,22 +181,11 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
   Impl& m = *impl_;
   const TseTrainOptions& o = m.setup.train;
   const std::string& dir = m.setup.run_dir;
-  std::error_code ec;
+  m.run = RunDirectory(dir, "tse.output.run_dir", true);
   if (!resume) {
-    if (fs::exists(dir, ec) && (!Checkpoints(dir).empty() || fs::exists(m.RunPath("metrics.csv"), ec)))
-      throw InputError("key 'tse.output.run_dir': '" + dir +
-                       "' already holds a training run; continue it with --resume " + dir +
-                       " or choose another run_dir");
-    fs::create_directories(dir, ec);
-    if (ec || !fs::is_directory(dir))
-      throw InputError("key 'tse.output.run_dir': cannot create '" + dir + "': " + ec.message());
-    io::WriteFileAtomic(m.RunPath("config.toml"), m.setup.config_text);
-    io::WriteFileAtomic(m.RunPath("metrics.csv"), kMetricsHeader);
-    io::WriteFileAtomic(m.RunPath("eval.csv"), kEvalHeader);
+    m.run.CreateNew(m.setup.config_text, kMetricsHeader, kEvalHeader);
   } else {
-    const auto c = Checkpoints(dir);
-    if (c.empty()) throw InputError("--resume '" + dir + "': no ckpt_<epoch>.pt to resume");
-    const std::string latest = c.back().second.string();
+    const std::string latest = m.run.LatestForResume();
     TseCheckpointReader r(latest);
     const TseModelOptions& a = r.arch();
     if (a.d_model != m.setup.model.d_model || a.heads != m.setup.model.heads ||
@@ -271,18 +200,11 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
     if (!m.state.shuffle_rng_state.defined() || !m.state.default_rng_state.defined())
       throw InputError(latest + ": checkpoint lacks the RNG states");
     m.gen.set_state(m.state.shuffle_rng_state);
-    {
-      auto def = at::detail::getDefaultCPUGenerator();
-      std::lock_guard<std::mutex> lock(def.mutex());
-      def.set_state(m.state.default_rng_state);
-    }
-    TruncateCsv(m.RunPath("metrics.csv"), kMetricsHeader, m.state.epoch);
-    TruncateCsv(m.RunPath("eval.csv"), kEvalHeader, m.state.epoch);
+    SetDefaultRngState(m.state.default_rng_state);
+    m.run.PrepareResume(kMetricsHeader, kEvalHeader, m.state.epoch);
     m.last_checkpoint = latest;
   }
-  std::ofstream metrics(m.RunPath("metrics.csv"), std::ios::app | std::ios::binary);
-  std::ofstream eval(m.RunPath("eval.csv"), std::ios::app | std::ios::binary);
-  if (!metrics || !eval) throw std::runtime_error(dir + ": cannot append to the run's CSV files");
+  m.run.OpenCsv();
   if (m.setup.progress)
     std::printf("tse train: %lld train / %lld validation windows, %lld steps per epoch, "
                 "persistence F1 on validation %.4f\n",
@@ -298,17 +220,15 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
     out.best_f1 = m.state.best_f1;
     out.last_checkpoint = m.last_checkpoint;
     out.message = msg;
+    m.run.CloseCsv();
     return out;
   };
   m.model->train();
   while (m.state.epoch < o.epochs) {
     if (StopRequested()) {
-      const std::string path = m.RunPath("ckpt_" + std::to_string(m.state.epoch) + ".pt");
-      io::WriteFileAtomic(path, m.Snapshot());
-      m.last_checkpoint = path;
-      m.Prune();
+      m.last_checkpoint = m.run.WriteCheckpoint(m.state.epoch, m.Snapshot(), o.keep_checkpoints);
       return finish(true, "stopped at epoch " + std::to_string(m.state.epoch) + "; checkpoint " +
-                              path + "; continue with vsl tse train --resume " + dir);
+                              m.last_checkpoint + "; continue with vsl tse train --resume " + dir);
     }
     const auto t0 = std::chrono::steady_clock::now();
     const torch::Tensor perm = torch::randperm(m.train.size(), m.gen, torch::kLong);
@@ -343,15 +263,13 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     m.state.wall_s += dt;
     const Impl::EvalRow e = m.Evaluate();
-    metrics << m.state.epoch << ',' << m.state.step << ',' << Fmt(loss_sum / std::max<int64_t>(1, seen))
-            << ',' << Fmt(lr) << ',' << Fmt(dt > 0 ? seen / dt : 0.0) << ',' << Fmt(m.state.wall_s)
-            << '\n';
-    eval << m.state.epoch << ',' << m.state.step << ',' << Fmt(e.loss) << ',' << Fmt(e.precision)
-         << ',' << Fmt(e.recall) << ',' << Fmt(e.f1) << ',' << Fmt(e.mae) << ','
-         << Fmt(m.persistence_f1) << '\n';
-    metrics.flush();
-    eval.flush();
-    if (!metrics || !eval) throw std::runtime_error(dir + ": CSV write failed (disk full?)");
+    m.run.AppendMetrics(std::to_string(m.state.epoch) + ',' + std::to_string(m.state.step) + ',' +
+                        CsvNumber(loss_sum / std::max<int64_t>(1, seen)) + ',' + CsvNumber(lr) +
+                        ',' + CsvNumber(dt > 0 ? seen / dt : 0.0) + ',' + CsvNumber(m.state.wall_s));
+    m.run.AppendEval(std::to_string(m.state.epoch) + ',' + std::to_string(m.state.step) + ',' +
+                     CsvNumber(e.loss) + ',' + CsvNumber(e.precision) + ',' + CsvNumber(e.recall) +
+                     ',' + CsvNumber(e.f1) + ',' + CsvNumber(e.mae) + ',' +
+                     CsvNumber(m.persistence_f1));
     const bool best = e.f1 > m.state.best_f1;
     if (best) {
       m.state.best_f1 = e.f1;
@@ -362,13 +280,9 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
         o.checkpoint_every_epochs > 0 && m.state.epoch % o.checkpoint_every_epochs == 0;
     if (best || last || periodic) {
       const std::string bytes = m.Snapshot();
-      if (periodic || last) {
-        const std::string path = m.RunPath("ckpt_" + std::to_string(m.state.epoch) + ".pt");
-        io::WriteFileAtomic(path, bytes);
-        m.last_checkpoint = path;
-        m.Prune();
-      }
-      if (best) io::WriteFileAtomic(m.RunPath("best.pt"), bytes);
+      if (periodic || last)
+        m.last_checkpoint = m.run.WriteCheckpoint(m.state.epoch, bytes, o.keep_checkpoints);
+      if (best) m.run.WriteBest(bytes);
     }
     if (m.setup.progress) {
       std::printf("epoch %lld/%d | loss %.5f | val loss %.5f P %.3f R %.3f F1 %.4f | speed MAE "
@@ -382,19 +296,12 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
   }
   return finish(false, "training complete: " + std::to_string(m.state.epoch) + " epochs, " +
                            std::to_string(m.state.step) + " steps, best validation F1 " +
-                           Fmt(m.state.best_f1) + " (epoch " + std::to_string(m.state.best_epoch) +
+                           CsvNumber(m.state.best_f1) + " (epoch " + std::to_string(m.state.best_epoch) +
                            "); checkpoint " + m.last_checkpoint);
 }
 
 std::string ResolveTseCheckpoint(const std::string& path) {
-  std::error_code ec;
-  if (!fs::is_directory(path, ec)) return path;
-  const fs::path best = fs::path(path) / "best.pt";
-  if (fs::exists(best, ec)) return best.string();
-  const auto c = Checkpoints(path);
-  if (c.empty())
-    throw InputError("--checkpoint '" + path + "': run directory holds no best.pt or ckpt_*.pt");
-  return c.back().second.string();
+  return ResolveCheckpoint(path, "--checkpoint");
 }
 
 }  // namespace vsl::agents

@@ -20,12 +20,16 @@ done
 BUILD_DIR="${1:-build}"
 shift || true
 TARGETS=("$@")
+# libgloo-dev: Gloo's headers, which LibTorch's c10d headers include (distributed training,
+# agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (README recipes,
+# scripts/dist_recipes.sh).
 PKGS=(build-essential cmake ninja-build pkg-config
       libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       libplplot-dev plplot-driver-cairo python3-torch python3-numpy coinor-libipopt-dev
       zlib1g-dev
-      sumo)
+      sumo
+      libgloo-dev openmpi-bin)
 PKGS+=("${EXTRA_PKGS[@]}")
 missing=()
 for p in "${PKGS[@]}"; do

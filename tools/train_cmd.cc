@@ -1,5 +1,7 @@
-// `vsl train --config F [--set k=v]... | --resume RUN_DIR`: trains an actor-critic policy
-// (agents/trainer.h). With --resume the run directory's config.toml is the config.
+// `vsl train --config F [--set k=v]... | --resume RUN_DIR [--nproc N]`: trains an
+// actor-critic policy (agents/trainer.h). With --resume the run directory's config.toml is the
+// config. Distributed: --nproc N starts N local ranks (agents/distributed.h); under torchrun,
+// srun or mpirun every process is a rank and reads its place from the environment.
 // Exit codes (DESIGN.md section 4): 0 done or stopped cleanly by SIGINT/SIGTERM (checkpoint
 // written), 2 bad input, 1 runtime failure (including a diverged run).
 #include <CLI/CLI.hpp>
@@ -9,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "agents/distributed.h"
 #include "agents/trainer.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
@@ -26,12 +29,17 @@ int RunTrain(int argc, char** argv) {
   std::string config_path, resume_dir;
   std::vector<std::string> sets;
   bool quiet = false;
+  int nproc = 1;
   app.add_option("--config", config_path, "TOML config: environment tables + [train], [agent], [output]");
   app.add_option("--set", sets, "override a config key, dotted.key=value (repeatable)")
       ->allow_extra_args(false);
   app.add_option("--resume", resume_dir,
                  "continue the run in RUN_DIR from its newest checkpoint (uses RUN_DIR/config.toml)");
   app.add_flag("--quiet", quiet, "no progress lines");
+  app.add_option("--nproc", nproc,
+                 "start N local ranks of a data-parallel run (under torchrun, srun or mpirun "
+                 "the ranks come from the environment instead)")
+      ->check(CLI::Range(1, 1024));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -50,6 +58,24 @@ int RunTrain(int argc, char** argv) {
   agents::TrainSetup setup = agents::TrainSetupFromConfig(config.root(), config.ToToml());
   if (resume) setup.output.run_dir = resume_dir;  // the directory may have been moved
   setup.progress = !quiet;
+  setup.dist = agents::DistEnv::FromEnvironment();
+  if (nproc > 1) {
+    if (setup.dist.launcher != "single")
+      throw InputError("--nproc starts the ranks itself; drop it when a launcher (torchrun, srun, "
+                       "mpirun) sets the rank (" + setup.dist.launcher + ")");
+    setup.train.Validate();  // a bad config fails once here, not once per rank
+    std::vector<std::string> child{"vsl", "train"};
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--nproc") {
+        ++i;
+        continue;
+      }
+      if (a.rfind("--nproc=", 0) == 0) continue;
+      child.push_back(a);
+    }
+    return agents::LaunchLocalRanks(nproc, child, setup.train.dist_timeout_s);
+  }
 #ifndef VSL_HAVE_ENV_FACTORY
   std::fprintf(stderr, "vsl train: this build has no traffic environment (envs/env_factory.h)\n");
   return 1;
@@ -63,8 +89,9 @@ int RunTrain(int argc, char** argv) {
   config.CheckAllKeysUsed();  // every table has been read by now: reject unknown keys
   agents::InstallStopSignalHandlers();
   const agents::TrainOutcome out = trainer.Run(resume);
-  std::fprintf(out.status == agents::TrainStatus::kDiverged ? stderr : stdout, "vsl train: %s\n",
-               out.message.c_str());
+  if (trainer.rank() == 0)  // the ranks end alike; rank 0 speaks for them
+    std::fprintf(out.status == agents::TrainStatus::kDiverged ? stderr : stdout,
+                 "vsl train: %s\n", out.message.c_str());
   return out.exit_code();
 #endif
 }

@@ -46,7 +46,7 @@ TEST(Checkpoint, RoundTripRestoresEverything) {
   st.recent_returns = {-1.0, -2.0};
   st.best_eval_return = -0.5;
   st.best_update = 9;
-  st.env_state = std::string("\0\1\2binary\xff", 10);
+  st.env_states = {std::string("\0\1\2binary\xff", 10), std::string("rank 1")};
   st.sample_rng_state = gen.get_state();
   st.default_rng_state = at::detail::getDefaultCPUGenerator().get_state();
   st.config_text = "[train]\nseed = 1\n";
@@ -66,7 +66,7 @@ TEST(Checkpoint, RoundTripRestoresEverything) {
   EXPECT_EQ(r.state().ep_return, st.ep_return);
   EXPECT_EQ(r.state().ep_length, st.ep_length);
   EXPECT_EQ(r.state().recent_returns, st.recent_returns);
-  EXPECT_EQ(r.state().env_state, st.env_state);
+  EXPECT_EQ(r.state().env_states, st.env_states);
   EXPECT_EQ(r.state().best_update, 9);
   EXPECT_EQ(r.state().config_text, st.config_text);
   ActorCritic q = r.MakePolicy();
