@@ -65,6 +65,10 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)  # PNG figures (pngcairo driver)
 if(VSL_TORCH)
   find_package(Torch REQUIRED)
+  # Distributed training (agents/communicator.cc) includes LibTorch's c10d headers, which
+  # include Gloo's (libgloo-dev; libtorch_cpu has Gloo built in and TORCH_LIBRARIES defines
+  # USE_C10D_GLOO).
+  find_path(GLOO_INCLUDE_DIR gloo/algorithm.h REQUIRED)
 endif()
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # CRC-32 / inflate of policy archives (src/planner/policy_archive.h)
@@ -165,6 +169,12 @@ endif()
 if(VSL_BUILD_TESTS AND VSL_TORCH)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
+  # One rank of a distributed toy run: the multi-process tests of tests/agents start it.
+  add_executable(agents_dist_worker ${CMAKE_SOURCE_DIR}/tests/agents/worker/dist_worker.cc)
+  target_link_libraries(agents_dist_worker PRIVATE vsl_agents)
+  add_dependencies(agents_tests agents_dist_worker)
+  target_compile_definitions(agents_tests PRIVATE
+    VSL_DIST_WORKER="$<TARGET_FILE:agents_dist_worker>")
   # End-to-end tests run the built binary (exit codes, no half-written outputs).
   vsl_tests(tools_tests tools vsl_io vsl_envs)
   if(TARGET tools_tests)
