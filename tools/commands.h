@@ -15,6 +15,7 @@ int RunPlan(int argc, char** argv);
 int RunAnalyze(int argc, char** argv);
 int RunMicrosim(int argc, char** argv);
 int RunTse(int argc, char** argv);
+int RunCalibrate(int argc, char** argv);
 
 }  // namespace vsl::tools
 

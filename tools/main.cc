@@ -24,6 +24,7 @@ const Command kCommands[] = {
     {"analyze", vsl::tools::RunAnalyze, "can this corridor be controlled? (gain bound)"},
     {"microsim", vsl::tools::RunMicrosim, "the paper's experiment in SUMO, planner in the loop"},
     {"tse", vsl::tools::RunTse, "TSE prediction: dataset, train, export, eval"},
+    {"calibrate", vsl::tools::RunCalibrate, "fit the PDE's laws to `vsl microsim` Edie cells"},
     {"bench", vsl::tools::RunBench, "throughput figures (simulator, env, planner)"},
 };
 

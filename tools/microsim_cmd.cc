@@ -265,6 +265,15 @@ void PrintTiming(const Controller& c, int64_t seed, const microsim::RunMetrics& 
       wall_s > 0.0 ? static_cast<double>(m.vehicle_steps) / wall_s : 0.0,
       static_cast<long long>(k.departed), static_cast<long long>(k.pending_end),
       static_cast<long long>(k.pending_max));
+  std::printf(
+      "safety controller=%s seed=%lld collisions=%lld emergency_braking_av=%lld "
+      "emergency_braking_human=%lld emergency_braking_severe=%lld emergency_stops=%lld "
+      "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f\n",
+      c.name.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
+      static_cast<long long>(k.emergency_braking_av),
+      static_cast<long long>(k.emergency_braking_human),
+      static_cast<long long>(k.emergency_braking_severe),
+      static_cast<long long>(k.emergency_stops), k.max_decel_av_mps2, k.max_decel_human_mps2);
 }
 
 }  // namespace
@@ -339,6 +348,11 @@ int RunMicrosim(int argc, char** argv) {
         " s exceeds planner.max_snapshot_age_s = " + FormatValue(setup.plan.max_snapshot_age_s) +
         " s: every snapshot would be stale");
   if (no_figures) setup.sim.output.figures = false;
+  if (!setup.sim.av.probe_speeds_mps.empty())
+    for (const auto& c : controllers)
+      if (c.kind != ControllerKind::kNone)
+        throw InputError(config_path + ": key 'av.probe_speeds_mps': probe runs fix every AV's "
+                         "target; use --controller none, not " + c.name);
 
   const bool need_policy = std::any_of(controllers.begin(), controllers.end(), [](const auto& c) {
     return c.kind == ControllerKind::kPlanner;

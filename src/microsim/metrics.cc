@@ -1,5 +1,6 @@
 #include "src/microsim/metrics.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -7,13 +8,30 @@
 namespace vsl::microsim {
 
 std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m) {
-  char buf[512];
+  char buf[768];
   std::snprintf(buf, sizeof buf,
                 "controller=%s throughput_veh_per_h=%.2f mpg=%.2f fuel_gal=%.2f vmt_mi=%.2f "
-                "mean_speed_mph=%.2f speed_std_mph=%.2f",
+                "mean_speed_mph=%.2f speed_std_mph=%.2f throughput_up_veh_per_h=%.2f "
+                "throughput_mid_veh_per_h=%.2f throughput_congested_veh_per_h=%.2f",
                 controller.c_str(), m.throughput_veh_per_h, m.mpg, m.fuel_gal, m.vmt_mi,
-                m.mean_speed_mph, m.speed_std_mph);
+                m.mean_speed_mph, m.speed_std_mph, m.throughput_up_veh_per_h,
+                m.throughput_mid_veh_per_h, m.throughput_congested_veh_per_h);
   return buf;
+}
+
+void MetricsAccumulator::AddCrossing(Probe probe, double t_s) {
+  switch (probe) {
+    case Probe::kUpstream:
+      ++crossings_up_;
+      break;
+    case Probe::kMiddle:
+      ++crossings_mid_;
+      break;
+    case Probe::kDownstream:
+      ++crossings_;
+      if (t_s >= window_start_ && t_s < window_end_) ++crossings_window_;
+      break;
+  }
 }
 
 void MetricsAccumulator::AddSample(double speed_mps, double distance_m, double dt_s,
@@ -34,6 +52,16 @@ RunMetrics MetricsAccumulator::Finish(double duration_s) const {
   m.crossings = crossings_;
   m.vehicle_steps = samples_;
   m.throughput_veh_per_h = static_cast<double>(crossings_) * 3600.0 / duration_s;
+  m.crossings_up = crossings_up_;
+  m.crossings_mid = crossings_mid_;
+  m.crossings_congested = crossings_window_;
+  m.throughput_up_veh_per_h = static_cast<double>(crossings_up_) * 3600.0 / duration_s;
+  m.throughput_mid_veh_per_h = static_cast<double>(crossings_mid_) * 3600.0 / duration_s;
+  m.congested_start_s = window_start_;
+  m.congested_end_s = std::min(window_end_, duration_s);
+  const double w = m.congested_end_s - m.congested_start_s;
+  m.throughput_congested_veh_per_h =
+      w > 0.0 ? static_cast<double>(crossings_window_) * 3600.0 / w : 0.0;
   m.vmt_mi = distance_m_ / kMetersPerMile;
   // mg -> g -> l -> gal.
   m.fuel_gal = fuel_mg_ * 1e-3 / kGasolineGramsPerLiter / kLitersPerUsGallon;

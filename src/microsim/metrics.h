@@ -2,7 +2,11 @@
 // units (veh/h, miles, US gallons, mph), accumulated from per-vehicle, per-step samples:
 //
 //   throughput   vehicles crossing the downstream end of the weaving zone per hour of
-//                simulated time (the "bottleneck throughput");
+//                simulated time (the "bottleneck throughput"), on the mainline (not into
+//                the off-ramp); beside it the same count at the zone's upstream end
+//                (mainline vehicles entering the zone, not the on-ramp's) and its middle
+//                (everyone), and at the downstream end over the congested window only
+//                (output.congested_window_s, the same window for every controller);
 //   VMT          sum of the distance every vehicle drove on the corridor (vehicles still
 //                waiting for insertion drive nothing);
 //   fuel         sum over vehicle-steps of SUMO's fuel rate (libsumo
@@ -28,8 +32,14 @@ inline constexpr double kMpsPerMph = 0.44704;
 inline constexpr double kGasolineGramsPerLiter = 742.0;  // SUMO HelpersHBEFA3
 inline constexpr double kLitersPerUsGallon = 3.785411784;
 
+// Where a vehicle is counted (MetricsAccumulator::AddCrossing).
+enum class Probe { kUpstream = 0, kMiddle = 1, kDownstream = 2 };
+
 struct RunMetrics {
-  double throughput_veh_per_h = 0.0;
+  double throughput_veh_per_h = 0.0;  // downstream end of the zone, whole run
+  double throughput_up_veh_per_h = 0.0;
+  double throughput_mid_veh_per_h = 0.0;
+  double throughput_congested_veh_per_h = 0.0;  // downstream end, congested window
   double mpg = 0.0;
   double fuel_gal = 0.0;
   double vmt_mi = 0.0;
@@ -37,6 +47,8 @@ struct RunMetrics {
   double speed_std_mph = 0.0;
   // Bookkeeping behind the rows.
   int64_t crossings = 0;      // vehicles past the zone end
+  int64_t crossings_up = 0, crossings_mid = 0, crossings_congested = 0;
+  double congested_start_s = 0.0, congested_end_s = 0.0;  // the window (end clipped to the run)
   int64_t vehicle_steps = 0;  // samples
   double vht_h = 0.0;         // vehicle hours
   double duration_s = 0.0;    // simulated time the throughput is taken over
@@ -44,7 +56,9 @@ struct RunMetrics {
 
 // The machine-readable line of one run:
 // "controller=<c> throughput_veh_per_h=<x> mpg=<m> fuel_gal=<f> vmt_mi=<v>
-//  mean_speed_mph=<s> speed_std_mph=<d>" (one line).
+//  mean_speed_mph=<s> speed_std_mph=<d> throughput_up_veh_per_h=<u>
+//  throughput_mid_veh_per_h=<m> throughput_congested_veh_per_h=<c>" (one line; the first
+// seven keys as before, the zone probes appended).
 std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m);
 
 class MetricsAccumulator {
@@ -52,12 +66,20 @@ class MetricsAccumulator {
   // One vehicle over one step: its speed at the end of the step (m/s), the distance it
   // covered (m), the step (s) and SUMO's fuel rate (mg/s).
   void AddSample(double speed_mps, double distance_m, double dt_s, double fuel_mg_per_s);
-  void AddCrossing() { ++crossings_; }
+  // A vehicle passed `probe` at time t_s.
+  void AddCrossing(Probe probe, double t_s);
+  // The congested window [start, end) (s); default: none.
+  void SetCongestedWindow(double start_s, double end_s) {
+    window_start_ = start_s;
+    window_end_ = end_s;
+  }
   // Rows over `duration_s` of simulated time (> 0).
   RunMetrics Finish(double duration_s) const;
 
  private:
-  int64_t samples_ = 0, crossings_ = 0;
+  int64_t samples_ = 0, crossings_ = 0, crossings_up_ = 0, crossings_mid_ = 0,
+          crossings_window_ = 0;
+  double window_start_ = 0.0, window_end_ = 0.0;
   double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0;
   // Welford's running mean and M2 of the sampled speeds (numerically stable std).
   double mean_ = 0.0, m2_ = 0.0;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <limits>
 #include <stdexcept>
 
@@ -55,9 +56,10 @@ void TargetProfile::Validate() const {
 }
 
 Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string& work_dir)
-    : opts_(opts) {
+    : opts_(opts), noise_rng_(static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ULL + 1) {
   if (g_running) throw std::logic_error("libsumo runs one simulation per process");
   opts_.zone.speed_limit_mps = opts_.speed_limit_mps;
+  opts_.zone.lanes = opts_.lanes;
   opts_.Validate();
   dt_ = opts_.step_length_s;
   const OutputOptions& out = opts_.output;
@@ -66,6 +68,9 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
   map_ = EdieGrid(0.0, L, out.map_dx_m, 0.0, T, out.map_dt_s);
   segments_ =
       EdieGrid(0.0, L, opts_.observation.segment_length_m, 0.0, T, opts_.observation.interval_s);
+  frame_nxi_ = static_cast<std::size_t>(
+      std::llround(2.0 * out.av_frame_range_m / out.av_frame_dx_m));
+  metrics_.SetCongestedWindow(out.congested_window_s[0], out.congested_window_s[1]);
   const ScenarioFiles files = WriteScenarioFiles(opts_, work_dir);
   std::vector<std::string> cmd = {
       "sumo", "--net-file", files.net_xml, "--route-files", files.routes_xml, "--begin", "0",
@@ -73,7 +78,8 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
       opts_.ballistic ? "true" : "false", "--seed", std::to_string(seed), "--random", "false",
       // Vehicles are never removed: no teleports, demand waits for insertion (SUMO's
       // insertion queue is the point queue of DESIGN.md section 3).
-      "--time-to-teleport", "-1", "--max-depart-delay", "-1", "--no-step-log", "true",
+      "--time-to-teleport", "-1", "--max-depart-delay", "-1", "--collision.action", "warn",
+      "--no-step-log", "true",
       "--no-warnings", "true", "--duration-log.disable", "true", "--log", work_dir + "/sumo.log"};
   libsumo::Simulation::start(cmd);
   g_running = true;
@@ -87,6 +93,15 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
       if (std::fabs(lens[i] - want[i]) > 0.01)
         throw std::runtime_error("netconvert built an edge of length " + Num(lens[i]) +
                                  " m instead of " + Num(want[i]) + " m");
+    const int zone_lanes = opts_.lanes + (opts_.ramps.enabled ? 1 : 0);
+    if (libsumo::Edge::getLaneNumber(kEdgeZone) != zone_lanes ||
+        libsumo::Edge::getLaneNumber(kEdgeUp) != opts_.lanes)
+      throw std::runtime_error("netconvert built " +
+                               std::to_string(libsumo::Edge::getLaneNumber(kEdgeUp)) +
+                               " lanes instead of " + std::to_string(opts_.lanes));
+    vtype_decel_human_ = libsumo::VehicleType::getDecel(kTypeHuman);
+    vtype_decel_av_ = libsumo::VehicleType::getDecel(kTypeAv);
+    emergency_decel_ = libsumo::VehicleType::getEmergencyDecel(kTypeHuman);
   } catch (...) {
     libsumo::Simulation::close();
     g_running = false;
@@ -104,9 +119,7 @@ Microsim::~Microsim() {
   }
 }
 
-double Microsim::Position(const std::string& id) const {
-  const std::string road = libsumo::Vehicle::getRoadID(id);
-  const double p = libsumo::Vehicle::getLanePosition(id);
+double Microsim::Position(const std::string& road, double p) const {
   if (road == kEdgeUp) return p;
   if (road == kEdgeZone) return opts_.zone.start_m + p;
   if (road == kEdgeDown) return opts_.zone.end_m + p;
@@ -114,6 +127,8 @@ double Microsim::Position(const std::string& id) const {
 }
 
 void Microsim::SetTargets(TargetProfile p) {
+  if (!opts_.av.probe_speeds_mps.empty())
+    throw std::logic_error("av.probe_speeds_mps fixes every AV's target: no plan may be sent");
   p.Validate();
   targets_ = std::move(p);
   has_targets_ = true;
@@ -126,19 +141,12 @@ void Microsim::ClearTargets() {
   control_dirty_ = true;
 }
 
-void Microsim::ControlAvs() {
-  if (!has_targets_ && !control_dirty_) return;
-  const double vtype_speed = libsumo::VehicleType::getMaxSpeed(kTypeAv);
-  for (const std::string& id : av_ids_) {
-    auto it = vehicles_.find(id);
-    if (it == vehicles_.end()) continue;  // left the road
-    Vehicle& v = it->second;
-    double speed = vtype_speed;
-    int gap = 0;
-    if (has_targets_) {
-      speed = std::max(opts_.av.min_target_speed_mps, targets_.SpeedAt(v.x));
-      gap = targets_.GapAt(v.x);
-    }
+void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, double target,
+                          int gap) {
+  const VehicleControllerOptions& c = opts_.av_controller;
+  if (c.mode == AvControlMode::kCap) {
+    const double speed = controlled ? target : libsumo::VehicleType::getMaxSpeed(kTypeAv);
+    if (!controlled) gap = 0;
     if (std::fabs(speed - v.set_speed) > 1e-3) {
       libsumo::Vehicle::setMaxSpeed(id, speed);
       v.set_speed = speed;
@@ -149,6 +157,57 @@ void Microsim::ControlAvs() {
       v.set_gap = gap;
       ++counts_.control_calls;
     }
+    return;
+  }
+  // follower_stopper: a next-speed command every step while controlled.
+  if (!controlled) {
+    if (v.driven) {
+      libsumo::Vehicle::setSpeed(id, -1.0);  // back to the vType's car following
+      v.driven = false;
+      ++counts_.control_calls;
+    }
+    return;
+  }
+  ControllerInput in;
+  in.speed_mps = v.speed;
+  in.target_mps = target;
+  in.time_gap_s = opts_.av.tau_by_gap_s[static_cast<std::size_t>(gap)];
+  in.speed_limit_mps = libsumo::Vehicle::getAllowedSpeed(id);
+  const double look = LeaderLookahead(c, opts_.speed_limit_mps, in.time_gap_s);
+  const std::pair<std::string, double> leader = libsumo::Vehicle::getLeader(id, look);
+  if (!leader.first.empty()) {
+    // getLeader measures from the front bumper + minGap to the leader's back.
+    in.gap_m = leader.second + opts_.human.min_gap_m;
+    in.leader_speed_mps = libsumo::Vehicle::getSpeed(leader.first);
+  }
+  const double next = NextSpeed(c, in, opts_.human.accel_mps2, opts_.human.decel_mps2, dt_);
+  libsumo::Vehicle::setSpeed(id, next);
+  v.driven = true;
+  ++counts_.control_calls;
+}
+
+void Microsim::ControlAvs() {
+  const bool probe = !opts_.av.probe_speeds_mps.empty();
+  const bool every_step = opts_.av_controller.mode == AvControlMode::kFollowerStopper;
+  if (!probe && !has_targets_ && !control_dirty_) return;
+  for (const std::string& id : av_ids_) {
+    auto it = vehicles_.find(id);
+    if (it == vehicles_.end()) continue;  // left the road
+    Vehicle& v = it->second;
+    const bool on_corridor = std::isfinite(v.x);
+    bool controlled = false;
+    double target = 0.0;
+    int gap = 0;
+    if (probe && on_corridor) {
+      const auto& ps = opts_.av.probe_speeds_mps;
+      target = ps[static_cast<std::size_t>(v.av_index) % ps.size()];
+      controlled = true;
+    } else if (has_targets_ && on_corridor) {
+      target = std::max(opts_.av.min_target_speed_mps, targets_.SpeedAt(v.x));
+      gap = targets_.GapAt(v.x);
+      controlled = true;
+    }
+    if (controlled || control_dirty_ || every_step) ControlOne(id, v, controlled, target, gap);
   }
   control_dirty_ = false;
 }
@@ -170,37 +229,75 @@ void Microsim::Step() {
   const double t = time_s_, t_mid = t - 0.5 * dt_;
 
   // 3. Sample every vehicle.
+  counts_.collisions += libsumo::Simulation::getCollidingVehiclesNumber();
+  counts_.emergency_stops += libsumo::Simulation::getEmergencyStoppingVehiclesNumber();
+  counts_.sumo_departed += libsumo::Simulation::getDepartedNumber();
+  counts_.sumo_arrived += libsumo::Simulation::getArrivedNumber();
   const bool ping = opts_.observation.pings && Crosses(t, dt_, opts_.observation.ping_period_s);
   const bool frame = Crosses(t, dt_, opts_.output.av_sample_s);
   if (frame) av_frame_t_.push_back(t);
-  const double z_end = opts_.zone.end_m;
+  const double z_start = opts_.zone.start_m, z_end = opts_.zone.end_m;
+  const double z_mid = 0.5 * (z_start + z_end);
+  step_samples_.clear();
+  const HumanNoiseOptions& hn = opts_.human_noise;
+  const bool accel_noise = hn.model == HumanNoiseModel::kAccel && hn.sigma_error > 0.0;
+  const double noise_decay = std::exp(-dt_ / hn.drive_persistence_s);
+  const double noise_kick = hn.sigma_error * opts_.human.accel_mps2 *
+                            std::sqrt(1.0 - noise_decay * noise_decay);
+  std::normal_distribution<double> normal(0.0, 1.0);
   for (const std::string& id : libsumo::Vehicle::getIDList()) {
     auto [it, inserted] = vehicles_.try_emplace(id);
     Vehicle& v = it->second;
     const double speed = libsumo::Vehicle::getSpeed(id);
-    double x = Position(id);
-    if (!std::isfinite(x)) x = v.x;  // not on an edge (cannot happen without internal links)
+    const std::string road = libsumo::Vehicle::getRoadID(id);
+    const double x = Position(road, libsumo::Vehicle::getLanePosition(id));
+    const double odo = libsumo::Vehicle::getDistance(id);
     double dist;
     if (inserted) {
       ++counts_.departed;
       v.is_av = libsumo::Vehicle::getTypeID(id) == kTypeAv;
+      v.decel_b = v.is_av ? vtype_decel_av_ : vtype_decel_human_;
+      if (road == kEdgeOnRamp) ++counts_.on_ramp_departed;
       if (v.is_av) {
         v.av_index = static_cast<int>(av_ids_.size());
         av_ids_.push_back(id);
         ++counts_.avs;
       }
-      dist = std::min(x, speed * dt_);  // inserted during this step
+      // Inserted during this step: the odometer starts at 0 at the insertion point.
+      dist = std::min(std::max(0.0, odo), speed * dt_);
     } else {
-      dist = std::max(0.0, x - v.x);
-      if (v.x < z_end && x >= z_end) metrics_.AddCrossing();
+      dist = std::max(0.0, odo - v.odometer);
+      // Emergency braking as SUMO defines it (header comment).
+      const double decel = (v.speed - speed) / dt_;
+      if (decel > v.decel_b + 1e-6) {
+        ++(v.is_av ? counts_.emergency_braking_av : counts_.emergency_braking_human);
+        if (decel >= emergency_decel_ - 1e-6) ++counts_.emergency_braking_severe;
+      }
+      double& mx = v.is_av ? counts_.max_decel_av_mps2 : counts_.max_decel_human_mps2;
+      mx = std::max(mx, decel);
+      // Probes on the mainline only (a ramp position is NaN and never crosses).
+      if (v.x < z_start && x >= z_start) metrics_.AddCrossing(Probe::kUpstream, t);
+      if (v.x < z_mid && x >= z_mid) metrics_.AddCrossing(Probe::kMiddle, t);
+      if (v.x < z_end && x >= z_end) metrics_.AddCrossing(Probe::kDownstream, t);
     }
+    if (road == kEdgeOffRamp) v.off_ramp = true;
     v.x = x;
+    v.odometer = odo;
+    v.speed = speed;
     v.seen = step_;
+    if (accel_noise && !v.is_av && speed > 0.0) {
+      v.accel_error = v.accel_error * noise_decay + noise_kick * normal(noise_rng_);
+      v.speed = std::max(0.0, speed + v.accel_error * dt_);
+      libsumo::Vehicle::setPreviousSpeed(id, v.speed);
+    }
     metrics_.AddSample(speed, dist, dt_, libsumo::Vehicle::getFuelConsumption(id));
-    const double x_mid = x - 0.5 * dist;
+    if (!std::isfinite(x)) continue;  // on a ramp: not part of the corridor's cells
+    // Midpoint of the step on the corridor (a vehicle that just left a ramp is binned at x).
+    const double x_mid = std::max(0.0, x - 0.5 * std::min(dist, x));
     edie_.Add(t_mid, x_mid, dist, dt_, v.is_av);
     map_.Add(t_mid, x_mid, dist, dt_, v.is_av);
     segments_.Add(t_mid, x_mid, dist, dt_, v.is_av);
+    step_samples_.push_back({x_mid, dist, v.is_av ? v.av_index : -1});
     if (v.is_av) {
       if (ping) pings_.push_back({id, t, x, speed});
       if (frame)
@@ -208,11 +305,17 @@ void Microsim::Step() {
                                static_cast<uint32_t>(v.av_index), x, speed});
     }
   }
+  AddAvFrameSamples(t_mid);
   // Vehicles that left the network in this step.
   for (const std::string& id : libsumo::Simulation::getArrivedIDList()) {
-    vehicles_.erase(id);
+    auto it = vehicles_.find(id);
+    if (it != vehicles_.end()) {
+      if (it->second.off_ramp) ++counts_.off_ramp_arrived;
+      vehicles_.erase(it);
+    }
     ++counts_.arrived;
   }
+  counts_.running_end = libsumo::Vehicle::getIDCount();
   if (Crosses(t, dt_, opts_.observation.interval_s) || done()) {
     const int64_t pending = static_cast<int64_t>(libsumo::Simulation::getPendingVehicles().size());
     counts_.pending_max = std::max(counts_.pending_max, pending);
@@ -244,6 +347,71 @@ std::vector<AvPing> Microsim::Pings(double t0, double t1) const {
   for (const AvPing& p : pings_)
     if (p.time_s > t0 && p.time_s <= t1) out.push_back(p);
   return out;
+}
+
+void Microsim::AddAvFrameSamples(double t_mid) {
+  if (av_ids_.empty()) return;
+  const OutputOptions& out = opts_.output;
+  const double R = out.av_frame_range_m, dxi = out.av_frame_dx_m;
+  std::sort(step_samples_.begin(), step_samples_.end(),
+            [](const StepSample& a, const StepSample& b) { return a.x_mid < b.x_mid; });
+  const uint64_t tbin = static_cast<uint64_t>(std::max(0.0, t_mid) / out.edie_dt_s);
+  for (const StepSample& a : step_samples_) {
+    if (a.av < 0) continue;
+    if (a.x_mid - R < 0.0 || a.x_mid + R > opts_.length_m) continue;  // frame off the corridor
+    FrameBin& b = frame_[(static_cast<uint64_t>(a.av) << 32) | tbin];
+    if (b.time.empty()) {
+      b.dist.assign(frame_nxi_, 0.0);
+      b.rel.assign(frame_nxi_, 0.0);
+      b.time.assign(frame_nxi_, 0.0);
+    }
+    b.av_dist += a.dist;
+    b.av_time += dt_;
+    b.av_x_time += a.x_mid * dt_;
+    auto lo = std::lower_bound(step_samples_.begin(), step_samples_.end(), a.x_mid - R,
+                               [](const StepSample& s, double x) { return s.x_mid < x; });
+    for (auto it = lo; it != step_samples_.end() && it->x_mid < a.x_mid + R; ++it) {
+      if (&*it == &a) continue;
+      const std::size_t k = std::min(
+          frame_nxi_ - 1, static_cast<std::size_t>((it->x_mid - (a.x_mid - R)) / dxi));
+      b.dist[k] += it->dist;
+      b.rel[k] += it->dist - a.dist;
+      b.time[k] += dt_;
+    }
+  }
+}
+
+std::vector<AvFrameCell> Microsim::av_frame_cells() const {
+  std::vector<AvFrameCell> cells;
+  const OutputOptions& out = opts_.output;
+  std::vector<uint64_t> keys;
+  keys.reserve(frame_.size());
+  for (const auto& kv : frame_) keys.push_back(kv.first);
+  std::sort(keys.begin(), keys.end());
+  const auto& ps = opts_.av.probe_speeds_mps;
+  for (uint64_t key : keys) {
+    const FrameBin& b = frame_.at(key);
+    if (!(b.av_time > 0.0)) continue;
+    const int av = static_cast<int>(key >> 32);
+    const double tb = static_cast<double>(key & 0xffffffffu);
+    const double w = b.av_dist / b.av_time;
+    for (std::size_t k = 0; k < frame_nxi_; ++k) {
+      AvFrameCell c;
+      c.av = av;
+      c.t_s = (tb + 0.5) * out.edie_dt_s;
+      c.xi_m = -out.av_frame_range_m + (k + 0.5) * out.av_frame_dx_m;
+      c.av_x_m = b.av_x_time / b.av_time;
+      c.av_speed_mps = w;
+      c.av_time_s = b.av_time;
+      const double area = out.av_frame_dx_m * b.av_time;
+      c.density_veh_per_m = b.time[k] / area;
+      c.flow_veh_per_s = b.dist[k] / area;
+      c.relative_flow_veh_per_s = b.rel[k] / area;
+      if (!ps.empty()) c.target_mps = ps[static_cast<std::size_t>(av) % ps.size()];
+      cells.push_back(c);
+    }
+  }
+  return cells;
 }
 
 AvTracks Microsim::av_tracks() const {

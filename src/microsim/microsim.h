@@ -3,18 +3,40 @@
 // cells, the planner's simulated measurements), and the AVs are driven towards the
 // target speed at their position.
 //
-// AV control law (paper, "Vehicle Controllers": the AV receives the target speed and
-// keeps its own safe car following). The AV vType is IDM like the humans; with targets
-// set, before every step each AV on the road gets
-//   desired speed  v0 = max(target(x), av.min_target_speed_mps)   (Vehicle::setMaxSpeed;
-//                  SUMO's IDM then uses min(v0, speed limit) as its desired speed), and
-//   time headway   T = av.tau_by_gap_s[max_headway(x)]            (Vehicle::setTau),
+// AV control (paper, "Vehicle Controllers": the AV receives the target speed and the ACC
+// gap setting and keeps its own safe car following; vehicle_controller.h). With targets
+// set, after every step each AV on the corridor gets
+//   target  U = max(target(x), av.min_target_speed_mps), gap setting g = max_headway(x),
 // where target(x) is linear between the plan's grid points (constant beyond) and
-// max_headway(x) is the setting of the grid point at or upstream of x. The IDM's
-// interaction term and SUMO's safe-speed check stay in force, so the AV never closes a gap
-// unsafely; its deceleration is bounded by the vType's decel (b), so a lower target is
-// approached at most at b, and the plan's own deceleration ramp (buffer_design.h, a_d) is
-// gentler than that. Without targets (or with --controller none) the AVs are humans.
+// max_headway(x) is the setting of the grid point at or upstream of x, and then, by
+// av_controller.mode:
+//   "cap"               U as its maximum speed (Vehicle::setMaxSpeed; SUMO's IDM then uses
+//                       min(U, speed limit) as its desired speed) and T = av.tau_by_gap_s[g]
+//                       as its IDM time headway (Vehicle::setTau);
+//   "follower_stopper"  the next speed of the FollowerStopper (vehicle_controller.h) from
+//                       its own speed, its leader (Vehicle::getLeader within
+//                       LeaderLookahead) and U, with time gap av.tau_by_gap_s[g], sent by
+//                       Vehicle::setSpeed. The speed mode stays SUMO's default 31: the IDM's
+//                       safe speed (with the vType's T = tau_by_gap_s[0]) and the vType's
+//                       acceleration and deceleration bounds still apply, so the command is
+//                       an upper bound. Control released: setSpeed(-1).
+// The IDM's interaction term and SUMO's safe-speed check stay in force in both modes; the
+// deceleration is bounded by the vType's decel (b), so a lower target is approached at most
+// at b. Without targets (or with --controller none) the AVs drive as their vType.
+// AVs on a ramp are not controlled. Probe runs (av.probe_speeds_mps) fix each AV's target.
+//
+// Human noise "accel" (scenario.h): after every step each human h with speed v > 0 gets
+//   e_h <- e_h exp(-dt / tau) + sigma sqrt(1 - exp(-2 dt / tau)) N(0, 1)   (exact OU step)
+//   v   <- max(0, v + e_h dt)                         (libsumo Vehicle::setPreviousSpeed)
+// with sigma = sigma_error x accel_mps2, tau = drive_persistence_s; the normal draws come
+// from a generator seeded with the run's seed, in SUMO's vehicle order (deterministic).
+//
+// Safety counts (RunCounts): SUMO's collisions (Simulation::getCollidingVehiclesNumber,
+// --collision.action warn so that nobody is removed, SUMO's default collision.mingap-factor)
+// and emergency braking as SUMO defines it (MSVehicle: a step's deceleration above the
+// vType's decel, severity (decel - decel) / (emergencyDecel - decel)), from the speeds of
+// consecutive steps, split into AVs and humans, and the severe ones (severity >= 1, the
+// level at which SUMO 1.15 prints its "performs emergency braking" warning by default).
 //
 // libsumo runs one simulation per process: constructing a second Microsim while one is
 // alive throws std::logic_error. Runs in sequence are fine (the destructor closes SUMO).
@@ -22,6 +44,7 @@
 #define VSL_SRC_MICROSIM_MICROSIM_H_
 
 #include <cstdint>
+#include <random>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -69,12 +92,44 @@ struct AvTracks {
 
 // Counts of the run besides the metrics.
 struct RunCounts {
-  int64_t departed = 0;       // vehicles inserted
-  int64_t arrived = 0;        // vehicles that left at the downstream end
+  int64_t departed = 0;       // vehicles inserted (ramps included)
+  int64_t arrived = 0;        // vehicles that left (downstream end or off-ramp)
   int64_t pending_end = 0;    // demand still waiting for insertion at the end (SUMO queue)
   int64_t pending_max = 0;    // largest insertion backlog seen (sampled every interval)
   int64_t avs = 0;            // AVs inserted
-  int64_t control_calls = 0;  // libsumo setMaxSpeed / setTau calls for the AVs
+  int64_t control_calls = 0;  // libsumo setMaxSpeed / setTau / setSpeed calls for the AVs
+  int64_t on_ramp_departed = 0;   // inserted on the on-ramp
+  int64_t off_ramp_arrived = 0;   // left through the off-ramp
+  int64_t sumo_departed = 0;      // SUMO's own count (Simulation::getDepartedNumber, summed)
+  int64_t sumo_arrived = 0;       // ... getArrivedNumber
+  int64_t running_end = 0;        // vehicles on the road at the end (Vehicle::getIDCount)
+  int64_t collisions = 0;         // colliding vehicles, summed over steps
+  int64_t emergency_stops = 0;    // Simulation::getEmergencyStoppingVehiclesNumber, summed
+  int64_t emergency_braking_av = 0;     // AV-steps braking harder than the vType's decel
+  int64_t emergency_braking_human = 0;  // ... humans
+  int64_t emergency_braking_severe = 0; // vehicle-steps at severity >= 1 (emergencyDecel)
+  double max_decel_av_mps2 = 0.0;       // hardest step deceleration of an AV
+  double max_decel_human_mps2 = 0.0;    // ... of a human
+};
+
+// One Edie cell in an AV's frame (Edie's definitions on the region
+// {t in the time bin, x - x_AV(t) in [xi0, xi0 + dxi)}, all mainline lanes): area
+// dxi x (the AV's time in the bin), so that
+//   density        = (time spent by the others in the region) / area        (veh/m)
+//   flow           = (distance they drove) / area                          (veh/s)
+//   relative_flow  = (distance they drove relative to the AV) / area = flow - w density,
+// the flow past the AV (Wardrop & Charlesworth's moving observer), w = av_speed_mps the
+// AV's mean speed in the bin. Only steps at which the whole frame [x_AV - range, x_AV +
+// range) lies on the corridor count.
+struct AvFrameCell {
+  int av = 0;             // AV index (insertion order)
+  double t_s = 0.0;       // bin centre
+  double xi_m = 0.0;      // cell centre in the frame (negative: behind the AV)
+  double av_x_m = 0.0;    // the AV's mean position in the bin
+  double av_speed_mps = 0.0;
+  double av_time_s = 0.0;  // the AV's time in the bin (the cell's duration)
+  double density_veh_per_m = 0.0, flow_veh_per_s = 0.0, relative_flow_veh_per_s = 0.0;
+  double target_mps = -1.0;  // the AV's probe target (probe runs), else -1
 };
 
 class Microsim {
@@ -112,19 +167,30 @@ class Microsim {
   const EdieGrid& speed_map() const { return map_; }  // output.map_dx_m x map_dt_s cells
   const ZoneSeries& zone_series() const { return zone_; }
   AvTracks av_tracks() const;
+  // The AV-frame cells with time spent in them (AvFrameCell), ordered by (av, t, xi).
+  std::vector<AvFrameCell> av_frame_cells() const;
   const MicrosimOptions& options() const { return opts_; }
 
  private:
   struct Vehicle {
-    double x = 0.0;  // corridor position after the last step
+    double x = 0.0;  // corridor position after the last step (NaN on a ramp)
+    double odometer = 0.0;  // Vehicle::getDistance after the last step
+    double speed = 0.0;     // speed after the last step
+    double decel_b = 1.5;   // vType decel (emergency braking above it)
     bool is_av = false;
+    bool off_ramp = false;  // seen on the off-ramp
     int av_index = -1;
     double set_speed = -1.0;  // last values sent (AVs), to skip redundant calls
     int set_gap = -1;
+    bool driven = false;      // setSpeed in force (follower_stopper)
+    double accel_error = 0.0;  // human_noise "accel": the driving error's OU state (m/s^2)
     uint64_t seen = 0;
   };
-  double Position(const std::string& id) const;
+  // Corridor position of a vehicle on road `road` at lane position `pos` (NaN on a ramp).
+  double Position(const std::string& road, double pos) const;
   void ControlAvs();
+  void ControlOne(const std::string& id, Vehicle& v, bool controlled, double target, int gap);
+  void AddAvFrameSamples(double t_mid);
 
   MicrosimOptions opts_;
   double dt_ = 0.5;
@@ -148,6 +214,20 @@ class Microsim {
   TargetProfile targets_;
   bool has_targets_ = false;
   bool control_dirty_ = false;  // targets changed or cleared: resend to every AV
+  // Mainline samples of the step (AV frame): midpoint, distance, vehicle, AV index (or -1).
+  struct StepSample {
+    double x_mid, dist;
+    int av;
+  };
+  std::vector<StepSample> step_samples_;
+  struct FrameBin {
+    double av_dist = 0.0, av_time = 0.0, av_x_time = 0.0;
+    std::vector<double> dist, rel, time;  // per xi cell: distance, relative distance, time
+  };
+  std::unordered_map<uint64_t, FrameBin> frame_;  // key av * 2^32 + time bin
+  std::size_t frame_nxi_ = 0;
+  double vtype_decel_human_ = 1.5, vtype_decel_av_ = 1.5, emergency_decel_ = 9.0;
+  std::mt19937_64 noise_rng_;  // human_noise "accel", seeded with the run's seed
 };
 
 }  // namespace vsl::microsim

@@ -13,6 +13,8 @@
 namespace vsl::microsim {
 namespace {
 
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+
 // The paper's table ("Numerical Experiments", "Performance Analysis").
 struct PaperRow {
   const char* key;
@@ -28,6 +30,13 @@ const PaperRow kPaper[] = {
     {"vmt_mi", "VMT (mi)", 7387.13, 7178.61, &RunMetrics::vmt_mi},
     {"mean_speed_mph", "mean speed (mph)", 40.92, 40.2, &RunMetrics::mean_speed_mph},
     {"speed_std_mph", "speed std (mph)", 20.81, 13.66, &RunMetrics::speed_std_mph},
+    // The zone probes (metrics.h); the paper reports the bottleneck throughput only.
+    {"throughput_up_veh_per_h", "throughput zone start (veh/h)", kNan, kNan,
+     &RunMetrics::throughput_up_veh_per_h},
+    {"throughput_mid_veh_per_h", "throughput zone middle (veh/h)", kNan, kNan,
+     &RunMetrics::throughput_mid_veh_per_h},
+    {"throughput_congested_veh_per_h", "throughput, congested window", kNan, kNan,
+     &RunMetrics::throughput_congested_veh_per_h},
 };
 
 const char* kMetricColumns[] = {"throughput_veh_per_h",
@@ -47,7 +56,27 @@ const char* kMetricColumns[] = {"throughput_veh_per_h",
                                 "avs",
                                 "control_calls",
                                 "wall_s",
-                                "seed"};
+                                "seed",
+                                "throughput_up_veh_per_h",
+                                "throughput_mid_veh_per_h",
+                                "throughput_congested_veh_per_h",
+                                "crossings_up",
+                                "crossings_mid",
+                                "crossings_congested",
+                                "congested_start_s",
+                                "congested_end_s",
+                                "collisions",
+                                "emergency_stops",
+                                "emergency_braking_av",
+                                "emergency_braking_human",
+                                "emergency_braking_severe",
+                                "max_decel_av_mps2",
+                                "max_decel_human_mps2",
+                                "on_ramp_departed",
+                                "off_ramp_arrived",
+                                "sumo_departed",
+                                "sumo_arrived",
+                                "running_end"};
 
 std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wall_s,
                               int64_t seed) {
@@ -68,7 +97,27 @@ std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wa
           static_cast<double>(c.avs),
           static_cast<double>(c.control_calls),
           wall_s,
-          static_cast<double>(seed)};
+          static_cast<double>(seed),
+          m.throughput_up_veh_per_h,
+          m.throughput_mid_veh_per_h,
+          m.throughput_congested_veh_per_h,
+          static_cast<double>(m.crossings_up),
+          static_cast<double>(m.crossings_mid),
+          static_cast<double>(m.crossings_congested),
+          m.congested_start_s,
+          m.congested_end_s,
+          static_cast<double>(c.collisions),
+          static_cast<double>(c.emergency_stops),
+          static_cast<double>(c.emergency_braking_av),
+          static_cast<double>(c.emergency_braking_human),
+          static_cast<double>(c.emergency_braking_severe),
+          c.max_decel_av_mps2,
+          c.max_decel_human_mps2,
+          static_cast<double>(c.on_ramp_departed),
+          static_cast<double>(c.off_ramp_arrived),
+          static_cast<double>(c.sumo_departed),
+          static_cast<double>(c.sumo_arrived),
+          static_cast<double>(c.running_end)};
 }
 
 double Mean(const std::vector<double>& v) {
@@ -110,6 +159,8 @@ RunRecord MakeRunRecord(const Microsim& sim, const std::string& controller, int6
   r.speed_map = sim.speed_map();
   r.zone = sim.zone_series();
   r.avs = sim.av_tracks();
+  r.av_frame = sim.av_frame_cells();
+  r.lanes = sim.options().lanes;
   r.targets = std::move(targets);
   return r;
 }
@@ -120,6 +171,7 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
   io::WriteRootAttributes(f, config_toml);
   f.WriteStringAttr("/", "controller", r.controller);
   f.WriteDoubleAttr("/", "seed", static_cast<double>(r.seed));
+  f.WriteDoubleAttr("/", "lanes", static_cast<double>(r.lanes));
   const std::size_t ex = r.edie.cells_x(), et = r.edie.cells_t();
   f.WriteDataset1D("/edie/x_m", r.edie.XCentres(), "m");
   f.WriteDataset1D("/edie/t_s", r.edie.TCentres(), "s");
@@ -150,6 +202,16 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
   for (const char* c : kMetricColumns) t.columns.push_back(c);
   t.rows.push_back(MetricRow(r.metrics, r.counts, r.wall_s, r.seed));
   f.WriteTable("/metrics", t);
+  io::H5Table fr;
+  fr.columns = {"av",        "t_s",          "xi_m",
+                "av_x_m",    "av_speed_mps", "av_time_s",
+                "density_veh_per_m", "flow_veh_per_s", "relative_flow_veh_per_s",
+                "target_mps"};
+  for (const AvFrameCell& c : r.av_frame)
+    fr.rows.push_back({static_cast<double>(c.av), c.t_s, c.xi_m, c.av_x_m, c.av_speed_mps,
+                       c.av_time_s, c.density_veh_per_m, c.flow_veh_per_s,
+                       c.relative_flow_veh_per_s, c.target_mps});
+  f.WriteTable("/av_frame", fr);
   f.Close();
   out.Commit();
 }
@@ -174,6 +236,14 @@ RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* co
   m.vehicle_steps = static_cast<int64_t>(col("vehicle_steps"));
   m.vht_h = col("vht_h");
   m.duration_s = col("duration_s");
+  m.throughput_up_veh_per_h = col("throughput_up_veh_per_h");
+  m.throughput_mid_veh_per_h = col("throughput_mid_veh_per_h");
+  m.throughput_congested_veh_per_h = col("throughput_congested_veh_per_h");
+  m.crossings_up = static_cast<int64_t>(col("crossings_up"));
+  m.crossings_mid = static_cast<int64_t>(col("crossings_mid"));
+  m.crossings_congested = static_cast<int64_t>(col("crossings_congested"));
+  m.congested_start_s = col("congested_start_s");
+  m.congested_end_s = col("congested_end_s");
   if (wall_s) *wall_s = col("wall_s");
   if (counts) {
     counts->departed = static_cast<int64_t>(col("departed"));
@@ -182,6 +252,18 @@ RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* co
     counts->pending_max = static_cast<int64_t>(col("pending_max"));
     counts->avs = static_cast<int64_t>(col("avs"));
     counts->control_calls = static_cast<int64_t>(col("control_calls"));
+    counts->collisions = static_cast<int64_t>(col("collisions"));
+    counts->emergency_stops = static_cast<int64_t>(col("emergency_stops"));
+    counts->emergency_braking_av = static_cast<int64_t>(col("emergency_braking_av"));
+    counts->emergency_braking_human = static_cast<int64_t>(col("emergency_braking_human"));
+    counts->emergency_braking_severe = static_cast<int64_t>(col("emergency_braking_severe"));
+    counts->max_decel_av_mps2 = col("max_decel_av_mps2");
+    counts->max_decel_human_mps2 = col("max_decel_human_mps2");
+    counts->on_ramp_departed = static_cast<int64_t>(col("on_ramp_departed"));
+    counts->off_ramp_arrived = static_cast<int64_t>(col("off_ramp_arrived"));
+    counts->sumo_departed = static_cast<int64_t>(col("sumo_departed"));
+    counts->sumo_arrived = static_cast<int64_t>(col("sumo_arrived"));
+    counts->running_end = static_cast<int64_t>(col("running_end"));
   }
   return m;
 }
@@ -244,10 +326,13 @@ std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows) {
     head += Pad(r.controller + " (" + std::to_string(r.runs.size()) + " seeds)", 29);
   out += head + "\n";
   for (const PaperRow& p : kPaper) {
-    std::string line = Pad(p.label, 31) + Pad(Fmt("%.2f", p.baseline), 11) +
-                       Pad(Fmt("%.2f", p.planner) + " (" +
-                               Fmt("%+.2f%%", 100.0 * (p.planner / p.baseline - 1.0)) + ")",
-                           18);
+    const bool paper = std::isfinite(p.baseline);
+    std::string line =
+        Pad(p.label, 31) + Pad(paper ? Fmt("%.2f", p.baseline) : "-", 11) +
+        Pad(paper ? Fmt("%.2f", p.planner) + " (" +
+                        Fmt("%+.2f%%", 100.0 * (p.planner / p.baseline - 1.0)) + ")"
+                  : "-",
+            18);
     double base_mean = 0.0;
     if (base) {
       std::vector<double> b;

@@ -14,8 +14,11 @@
 //                                          (NaN when no standing bottleneck / no buffer;
 //                                          rho_b as the design used it: one lane, i.e. the
 //                                          policy's output / policy.lane_scale)
-//   /metrics                               one-row table: the paper's rows + bookkeeping
-//   root attributes: vsl_version, config, units, controller, seed
+//   /metrics                               one-row table: the paper's rows, the zone probes,
+//                                          the safety counts and the bookkeeping
+//   /av_frame                              table of the Edie cells in every AV's frame
+//                                          (microsim.h AvFrameCell, one row per cell)
+//   root attributes: vsl_version, config, units, controller, seed, lanes
 // A multi-run summary (--seeds / several --controller) has /runs (one row per run,
 // column controller_index into the root attribute "controllers") and attribute "files".
 #ifndef VSL_SRC_MICROSIM_OUTPUT_H_
@@ -51,6 +54,8 @@ struct RunRecord {
   EdieGrid edie, speed_map;
   ZoneSeries zone;
   AvTracks avs;
+  std::vector<AvFrameCell> av_frame;
+  int lanes = 1;
   TargetLog targets;
 };
 

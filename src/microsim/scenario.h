@@ -6,21 +6,45 @@
 // vTypes and <flow> elements. Nothing is checked in that the config cannot rebuild.
 //
 // Network: nodes at 0, zone.start_m, zone.end_m, length_m on a straight line; edges
-// "up" [0, start], "zone" [start, end], "down" [end, length], one lane each, no internal
-// junction links (so that the corridor position is edge offset + lane position exactly).
+// "up" [0, start], "zone" [start, end], "down" [end, length], corridor.lanes lanes each
+// (edge lengths forced, so that the corridor position is edge offset + lane position
+// exactly), no internal junction links.
+//
+// Ramps ([ramps], enabled = true): a weaving area as on I-24 (an on-ramp followed by an
+// off-ramp, joined by an auxiliary lane; HCM 7th ed., ch. 13, a "one-sided ramp weave").
+// The on-ramp "on" (one lane, ramps.on_length_m) joins the zone edge at zone.start_m, where
+// the zone gets an auxiliary lane 0 (the zone has corridor.lanes + 1 lanes) that ends in
+// the off-ramp "off" (one lane, ramps.off_length_m) at zone.end_m: on-ramp vehicles must
+// change out of lane 0 inside the zone, exiting ones into it (SUMO's LC2013 lane changes).
+// Mainline lanes i of "up" continue as lane i + 1 of the zone and lane i of "down". Ramp
+// vehicles are part of the metrics (VMT, fuel, speeds) but not of the corridor's Edie cells.
 //
 // Demand: the piecewise-linear flow q(t) (knots demand.times_s, demand.flow_veh_per_h;
-// constant beyond the knots) becomes one <flow> per piece of demand.piece_s seconds at the
-// exact mean of q over the piece; arrivals are Poisson (SUMO period="exp(rate)") or
-// uniform (vehsPerHour). Each vehicle is an AV with probability demand.av_share (a
-// vTypeDistribution over the vTypes "human" and "av", drawn with SUMO's --seed).
+// constant beyond the knots; all lanes) becomes one <flow> per piece of demand.piece_s
+// seconds at the exact mean of q over the piece; arrivals are Poisson (SUMO
+// period="exp(rate)") or uniform (vehsPerHour). Each vehicle is an AV with probability
+// demand.av_share (a vTypeDistribution over the vTypes "human" and "av", drawn with SUMO's
+// --seed). With ramps, the mainline flow takes the off-ramp with probability
+// ramps.off_share (a routeDistribution) and ramps.on_flow_veh_per_h (knots demand.times_s)
+// enters at the on-ramp.
 //
 // Drivers: IDM (Treiber, Hennecke & Helbing, Phys. Rev. E 62, 2000; parameter values of
 // Treiber & Kesting, "Traffic Flow Dynamics", 2013, Table 11.2 / sec. 11.3.6 for highways:
 // a = 1.0 m/s^2, b = 1.5 m/s^2, s0 = 2 m, delta = 4, T = 1.0-1.5 s; configs/microsim.toml
 // says which T and why). The AV vType is the same IDM with the time headway of ACC gap
-// setting 0 (so that with --controller none the AVs drive as humans do); under control
-// each AV's desired speed and time headway are set every step (microsim.h).
+// setting 0 (so that with --controller none and human_noise.model = "none" the AVs drive as
+// humans do); under control the vehicle controller drives it (vehicle_controller.h).
+//
+// Human variability ([human_noise]; SUMO 1.15's IDM ignores sigma): "none" (the IDM above),
+// "eidm" (SUMO's Extended IDM, Salles, Kaufmann & Reuss, SUMO User Conference 2020: the IDM
+// with the Human Driver Model's reaction time and Wiener-process estimation and driving
+// errors, Treiber, Kesting & Helbing, Physica A 360, 2006) or "krauss" (SUMO's Krauss model
+// with dawdling sigma, Krauss 1998) or "accel" (the IDM above plus EIDM's driving error: an
+// Ornstein-Uhlenbeck acceleration error of std sigma_error x accel_mps2 and correlation
+// time drive_persistence_s, Salles et al. 2020 after the HDM, added to each human's speed
+// after every step through libsumo, Vehicle::setPreviousSpeed; microsim.h). action_step_s
+// adds SUMO's actionStepLength (a reaction time) to any of them. Only the humans get it:
+// the AVs' stock ACC is a machine and stays the noise-free IDM, under every controller.
 #ifndef VSL_SRC_MICROSIM_SCENARIO_H_
 #define VSL_SRC_MICROSIM_SCENARIO_H_
 
@@ -29,6 +53,7 @@
 #include <vector>
 
 #include "src/io/config.h"
+#include "src/microsim/vehicle_controller.h"
 #include "src/microsim/zone_law.h"
 
 namespace vsl::microsim {
@@ -69,11 +94,47 @@ struct ObservationOptions {
   void Validate(const std::string& prefix = "observation") const;
 };
 
+// Human variability (header comment). EIDM keys are SUMO's EIDM attributes; the others
+// (jerk bounds, drive-off, coolness) keep SUMO's defaults.
+enum class HumanNoiseModel { kNone, kEidm, kKrauss, kAccel };
+struct HumanNoiseOptions {
+  HumanNoiseModel model = HumanNoiseModel::kNone;
+  double reaction_time_s = 0.5;          // EIDM treaction
+  double sigma_gap = 0.1;                // EIDM sigmagap: relative gap estimation error
+  double sigma_leader = 0.02;            // EIDM sigmaleader: leader speed estimation error
+  double sigma_error = 0.1;              // EIDM sigmaerror: driving (acceleration) error
+  double estimate_persistence_s = 10.0;  // EIDM tPersEstimate: correlation time of estimates
+  double drive_persistence_s = 3.0;      // EIDM tPersDrive: correlation time of driving error
+  double coolness = 0.99;                // EIDM ccoolness: weight of the ACC model's CAH
+  double sigma = 0.5;                    // Krauss dawdling
+  // SUMO actionStepLength of the humans (0: every step): they decide only every
+  // action_step_s, a reaction time (SUMO Car-Following-Models; any model, "none" included).
+  double action_step_s = 0.0;
+  void Validate(const std::string& prefix = "human_noise") const;
+};
+
 struct AvControlOptions {
-  // ACC gap setting max_headway 0/1/2 of the plan -> the AV's IDM time headway T (s).
+  // ACC gap setting max_headway 0/1/2 of the plan -> the AV's time headway T (s): its IDM
+  // T under "cap", the FollowerStopper's time gap under "follower_stopper".
   std::array<double, 3> tau_by_gap_s = {1.2, 1.6, 2.0};
   double min_target_speed_mps = 1.0;  // targets are floored here (an AV never stops on purpose)
+  // Non-empty: probe runs (alpha and the one-lane AV law, calibration.h). AV number k (in
+  // insertion order) gets the constant target probe_speeds_mps[k % size] from its insertion
+  // on, through the controller; no planner may run.
+  std::vector<double> probe_speeds_mps;
   void Validate(const std::string& prefix = "av") const;
+};
+
+// The on-ramp / off-ramp weave (header comment).
+struct RampOptions {
+  bool enabled = false;
+  double on_length_m = 400.0;   // on-ramp, ends at zone.start_m
+  double off_length_m = 400.0;  // off-ramp, starts at zone.end_m
+  std::vector<double> on_flow_veh_per_h = {600.0};  // knots demand.times_s (or one value)
+  double off_share = 0.1;  // share of the mainline demand that leaves at the off-ramp
+  void Validate(const std::string& prefix = "ramps") const;
+  // On-ramp demand at t (veh/h): linear between the knots of `times_s`, constant outside.
+  double OnFlowAt(const std::vector<double>& times_s, double t_s) const;
 };
 
 struct OutputOptions {
@@ -83,12 +144,20 @@ struct OutputOptions {
   double map_dt_s = 10.0;
   double av_sample_s = 5.0;  // AV trajectory samples (figure overlay, HDF5)
   bool figures = true;       // PNGs next to --out
+  // The window of the "congested" throughput (metrics.h): the same for every controller;
+  // clipped to the run.
+  std::array<double, 2> congested_window_s = {1200.0, 5400.0};
+  // Edie cells in each AV's frame (microsim.h, AvFrameCell): xi = x - x_AV in
+  // [-av_frame_range_m, av_frame_range_m) by av_frame_dx_m, time by edie_dt_s.
+  double av_frame_dx_m = 100.0;
+  double av_frame_range_m = 500.0;
   void Validate(const std::string& prefix = "output") const;
 };
 
 struct MicrosimOptions {
   double length_m = 11000.0;              // corridor length
   double speed_limit_mps = 30.0;          // corridor speed limit (and zone limit at low density)
+  int lanes = 1;                          // mainline lanes (the zone has one more with ramps)
   double step_length_s = 0.5;             // SUMO step
   bool ballistic = true;                  // SUMO --step-method.ballistic (better with IDM at 0.5 s)
   double duration_s = 5400.0;             // simulated time
@@ -96,16 +165,21 @@ struct MicrosimOptions {
   ZoneLaw zone;
   DemandOptions demand;
   IdmDriver human;
+  HumanNoiseOptions human_noise;
   AvControlOptions av;
+  VehicleControllerOptions av_controller;
+  RampOptions ramps;
   ObservationOptions observation;
   OutputOptions output;
   // Checks every part and the cross-key rules; vsl::InputError naming the key.
   void Validate() const;
 };
 
-// Reads the tables [corridor], [sim], [zone], [demand], [human], [av], [observation],
-// [output] (missing keys keep the defaults above), validates, and returns the options.
-// Keys outside these tables are the caller's (Config::CheckAllKeysUsed).
+// Reads the tables [corridor], [sim], [zone], [demand], [human], [human_noise], [av],
+// [av_controller], [ramps], [observation], [output] (missing keys keep the defaults above),
+// validates, and returns the options. A bad value is a vsl::InputError naming the file,
+// line and key ("<file>:<line>: key '<table.key>': ..."). Keys outside these tables are the
+// caller's (Config::CheckAllKeysUsed).
 MicrosimOptions ParseMicrosimOptions(const io::Config& config);
 
 // The generated SUMO inputs.
@@ -113,9 +187,10 @@ struct ScenarioFiles {
   std::string net_xml;     // netconvert output
   std::string routes_xml;  // vTypes + flows
 };
-// The .nod.xml / .edg.xml / .rou.xml texts (tests read them).
+// The .nod.xml / .edg.xml / .con.xml / .rou.xml texts (tests read them).
 std::string NodesXml(const MicrosimOptions& o);
 std::string EdgesXml(const MicrosimOptions& o);
+std::string ConnectionsXml(const MicrosimOptions& o);
 std::string RoutesXml(const MicrosimOptions& o);
 // Writes the XML into dir (existing, writable) and runs netconvert; std::runtime_error with
 // netconvert's log when it fails.
@@ -125,6 +200,8 @@ ScenarioFiles WriteScenarioFiles(const MicrosimOptions& o, const std::string& di
 inline constexpr const char* kEdgeUp = "up";
 inline constexpr const char* kEdgeZone = "zone";
 inline constexpr const char* kEdgeDown = "down";
+inline constexpr const char* kEdgeOnRamp = "on";
+inline constexpr const char* kEdgeOffRamp = "off";
 inline constexpr const char* kTypeHuman = "human";
 inline constexpr const char* kTypeAv = "av";
 

@@ -6,7 +6,7 @@
 //
 // Law (the piecewise-linear law of src/model/dynamic_zone.h, model::DynamicZoneSpeed, on
 // one lane):
-//   rho = n / (end_m - start_m)                                          (veh/m, one lane)
+//   rho = n / ((end_m - start_m) lanes)                       (veh/m per mainline lane)
 //   V_BN(rho) = speed_limit                                  for rho <= onset,
 //             = linear down to congested_speed_limit         at rho = full,
 //             = congested_speed_limit                        for rho >= full.
@@ -28,12 +28,13 @@ struct ZoneLaw {
   double onset_density_veh_per_m = 0.0075;  // the limit starts to fall above this
   double full_density_veh_per_m = 0.04;     // ... reaching the congested limit here
   double congested_speed_limit_mps = 8.0;   // limit at and above full density (> 0)
+  int lanes = 1;  // mainline lanes (corridor.lanes; an auxiliary lane's vehicles count too)
 
   // Throws vsl::InputError naming `prefix`.<key> and the value.
   void Validate(const std::string& prefix = "zone") const;
   double length_m() const { return end_m - start_m; }
-  // rho = n / L_zone (veh/m).
-  double Density(int vehicles) const { return vehicles / length_m(); }
+  // rho = n / (L_zone lanes) (veh/m per lane).
+  double Density(int vehicles) const { return vehicles / (length_m() * lanes); }
   // V_BN(n / L_zone), see the header comment.
   double SpeedLimit(int vehicles) const;
 };

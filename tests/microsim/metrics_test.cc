@@ -13,7 +13,7 @@ TEST(MetricsTest, ConstantSpeedRunByHand) {
   MetricsAccumulator acc;
   for (int s = 0; s < 1200; ++s)
     for (int v = 0; v < 10; ++v) acc.AddSample(20.0, 10.0, 0.5, 1500.0);
-  for (int i = 0; i < 30; ++i) acc.AddCrossing();
+  for (int i = 0; i < 30; ++i) acc.AddCrossing(Probe::kDownstream, 10.0 * i);
   const RunMetrics m = acc.Finish(600.0);
   const double meters = 10 * 600.0 * 20.0;
   EXPECT_NEAR(m.vmt_mi, meters / 1609.344, 1e-9);
@@ -51,7 +51,32 @@ TEST(MetricsTest, MachineReadableLine) {
   m.speed_std_mph = 20.81;
   EXPECT_EQ(FormatMetricsLine("none", m),
             "controller=none throughput_veh_per_h=1492.40 mpg=45.16 fuel_gal=163.57 "
-            "vmt_mi=7387.13 mean_speed_mph=40.92 speed_std_mph=20.81");
+            "vmt_mi=7387.13 mean_speed_mph=40.92 speed_std_mph=20.81 "
+            "throughput_up_veh_per_h=0.00 throughput_mid_veh_per_h=0.00 "
+            "throughput_congested_veh_per_h=0.00");
+}
+
+TEST(MetricsTest, ZoneProbesAndCongestedWindow) {
+  // 600 s run; window [120, 480): 360 s. Crossings every 10 s at each probe.
+  MetricsAccumulator acc;
+  acc.SetCongestedWindow(120.0, 480.0);
+  for (int i = 0; i < 60; ++i) {
+    acc.AddCrossing(Probe::kUpstream, 10.0 * i);
+    if (i % 2 == 0) acc.AddCrossing(Probe::kMiddle, 10.0 * i);
+    if (i % 3 == 0) acc.AddCrossing(Probe::kDownstream, 10.0 * i);
+  }
+  const RunMetrics m = acc.Finish(600.0);
+  EXPECT_NEAR(m.throughput_up_veh_per_h, 60 * 6.0, 1e-9);
+  EXPECT_NEAR(m.throughput_mid_veh_per_h, 30 * 6.0, 1e-9);
+  EXPECT_NEAR(m.throughput_veh_per_h, 20 * 6.0, 1e-9);
+  // Downstream crossings at t = 0, 30, ..., 570: those in [120, 480) are 120..450 (12).
+  EXPECT_EQ(m.crossings_congested, 12);
+  EXPECT_NEAR(m.throughput_congested_veh_per_h, 12 * 3600.0 / 360.0, 1e-9);
+  // A run that stops inside the window divides by the part that elapsed.
+  MetricsAccumulator b;
+  b.SetCongestedWindow(120.0, 480.0);
+  b.AddCrossing(Probe::kDownstream, 150.0);
+  EXPECT_NEAR(b.Finish(300.0).throughput_congested_veh_per_h, 3600.0 / 180.0, 1e-9);
 }
 
 }  // namespace

@@ -77,8 +77,36 @@ TEST_F(MicrosimTest, ParseNamesTheKey) {
     ParseMicrosimOptions(c);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("zone.end_m"));
-    EXPECT_THAT(e.what(), HasSubstr("m.toml"));
+    EXPECT_THAT(e.what(), HasSubstr("m.toml:3: key 'zone.end_m'"));  // file, line, key
+  }
+  // The new tables follow the same rule: file, line and key of the bad value.
+  const std::pair<const char*, const char*> bad[] = {
+      {"[human_noise]\nmodel = \"wiener\"\n", "m.toml:2: key 'human_noise.model'"},
+      {"[human_noise]\nmodel = \"eidm\"\nsigma_gap = 2.0\n", "m.toml:3: key 'human_noise.sigma_gap'"},
+      {"[av_controller]\nmode = \"pid\"\n", "m.toml:2: key 'av_controller.mode'"},
+      {"[av_controller]\nstandstill_gaps_m = [6.0, 5.0, 4.0]\n",
+       "m.toml:2: key 'av_controller.standstill_gaps_m'"},
+      {"[av_controller]\nband_decels_mps2 = [1.0, 1.0]\n",
+       "m.toml:2: key 'av_controller.band_decels_mps2'"},
+      {"[corridor]\nlanes = 0\n", "m.toml:2: key 'corridor.lanes'"},
+      {"[ramps]\nenabled = true\non_length_m = -5.0\n", "m.toml:3: key 'ramps.on_length_m'"},
+      {"[ramps]\nenabled = true\non_length_m = 9500.0\n", "m.toml:3: key 'ramps.on_length_m'"},
+      {"[ramps]\nenabled = true\noff_share = 1.0\n", "m.toml:3: key 'ramps.off_share'"},
+      {"[ramps]\nenabled = true\non_flow_veh_per_h = [1.0, 2.0]\n",
+       "key 'ramps.on_flow_veh_per_h'"},
+      {"[av]\nprobe_speeds_mps = [5.0, -1.0]\n", "m.toml:2: key 'av.probe_speeds_mps'"},
+      {"[output]\ncongested_window_s = [600.0, 100.0]\n",
+       "m.toml:2: key 'output.congested_window_s'"},
+      {"[output]\nav_frame_range_m = 250.0\n", "m.toml:2: key 'output.av_frame_range_m'"},
+  };
+  for (const auto& [toml, want] : bad) {
+    io::Config k = io::Config::FromString(toml, "m.toml");
+    try {
+      ParseMicrosimOptions(k);
+      ADD_FAILURE() << "no error for " << toml;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(want)) << toml;
+    }
   }
   io::Config d = io::Config::FromString("[demand]\narrivals = \"bursty\"\n", "m.toml");
   EXPECT_THROW(ParseMicrosimOptions(d), InputError);
@@ -154,6 +182,109 @@ TEST_F(MicrosimTest, AvsFollowTheTargetAndHumansDoNot) {
   EXPECT_GT(sim.counts().control_calls, 0);
   // The whole stream is slowed behind them: far below the free 30 m/s.
   EXPECT_LT(sim.Metrics().mean_speed_mph, 25.0 / kMpsPerMph);
+}
+
+TEST_F(MicrosimTest, FollowerStopperDrivesTheAvsSafely) {
+  // The same run as above under the FollowerStopper: the AVs hold the 12 m/s target (plus at
+  // most the catch-up speed), brake no harder than their vType's decel, nobody collides.
+  MicrosimOptions o = Short();
+  o.demand.av_share = 0.2;
+  o.av_controller.mode = AvControlMode::kFollowerStopper;
+  Microsim sim(o, 3, dir_);
+  TargetProfile p;
+  p.x_m = {0.0, 3000.0};
+  p.speed_mps = {12.0, 12.0};
+  p.max_headway = {2, 2};
+  sim.SetTargets(p);
+  while (!sim.done()) sim.Step();
+  const AvTracks t = sim.av_tracks();
+  int checked = 0;
+  for (std::size_t f = 4; f < t.t_s.size(); ++f)
+    for (std::size_t a = 0; a < t.avs; ++a) {
+      const double v = t.speed_mps[f * t.avs + a];
+      if (std::isnan(v) || std::isnan(t.speed_mps[(f - 4) * t.avs + a])) continue;
+      EXPECT_LE(v, 12.0 + o.av_controller.catch_up_speed_mps + 1e-6);
+      ++checked;
+    }
+  EXPECT_GT(checked, 10);
+  const RunCounts& k = sim.counts();
+  EXPECT_GT(k.control_calls, 1000);  // one setSpeed per AV and step
+  EXPECT_EQ(k.collisions, 0);
+  EXPECT_EQ(k.emergency_braking_av, 0);
+  EXPECT_LE(k.max_decel_av_mps2, o.human.decel_mps2 + 1e-6);
+  EXPECT_EQ(k.emergency_braking_severe, 0);
+  EXPECT_LT(sim.Metrics().mean_speed_mph, 25.0 / kMpsPerMph);
+}
+
+TEST_F(MicrosimTest, FourLaneWeaveBuildsFromItsConfigAndConservesVehicles) {
+  // configs/microsim_4lane.toml, shortened: 3 km, the weave at [2000, 2600] m, 8 minutes.
+  const std::string path = std::string(VSL_SOURCE_DIR) + "/configs/microsim_4lane.toml";
+  io::Config c = io::Config::LoadFile(
+      path, {"corridor.length_m=3000", "zone.start_m=2000", "zone.end_m=2600",
+             "sim.duration_s=480", "output.congested_window_s=[120,480]", "ramps.off_share=0.2",
+             "ramps.on_flow_veh_per_h=[900]", "demand.av_share=0.1"});
+  const MicrosimOptions o = ParseMicrosimOptions(c);
+  ASSERT_EQ(o.lanes, 4);
+  ASSERT_TRUE(o.ramps.enabled);
+  EXPECT_THAT(EdgesXml(o), HasSubstr("id=\"zone\" from=\"n1\" to=\"n2\" numLanes=\"5\""));
+  EXPECT_THAT(EdgesXml(o), HasSubstr("id=\"on\" from=\"r0\" to=\"n1\" numLanes=\"1\""));
+  EXPECT_THAT(ConnectionsXml(o), HasSubstr("from=\"zone\" to=\"off\" fromLane=\"0\" toLane=\"0\""));
+  EXPECT_THAT(RoutesXml(o), HasSubstr("<routeDistribution id=\"corridor\">"));
+  Microsim sim(o, 2, dir_);
+  while (!sim.done()) sim.Step();
+  const RunCounts& k = sim.counts();
+  // Inserted = arrived + on the road, in SUMO's own counts and in ours, ramps included.
+  EXPECT_EQ(k.sumo_departed, k.sumo_arrived + k.running_end);
+  EXPECT_EQ(k.departed, k.sumo_departed);
+  EXPECT_EQ(k.arrived, k.sumo_arrived);
+  EXPECT_GT(k.on_ramp_departed, 60);   // ~900 veh/h x 8 min
+  EXPECT_GT(k.off_ramp_arrived, 50);  // ~20% of the mainline that reached the zone
+  EXPECT_EQ(k.collisions, 0);
+  const RunMetrics m = sim.Metrics();
+  // Mainline into the zone + on-ramp = out of it (down + off) + stored, at every probe the
+  // counts are of this size: the exits leave between the middle and the end.
+  EXPECT_GT(m.crossings_mid, m.crossings);
+  EXPECT_GT(m.crossings_up, 0);
+  EXPECT_NEAR(static_cast<double>(m.crossings_mid - m.crossings),
+              static_cast<double>(k.off_ramp_arrived), 40.0);
+  // The corridor's cells hold all four lanes: density up to well above one lane's.
+  double kmax = 0.0;
+  for (double d : sim.edie().Density()) kmax = std::max(kmax, d);
+  EXPECT_GT(kmax, 0.03);
+}
+
+TEST_F(MicrosimTest, AvFrameCellsSeeTheIdmPlatoonBehindAProbeAv) {
+  // One lane, every AV a probe at 8 m/s: nobody passes it, so where the platoon right behind
+  // it drives at its speed, its spacing is the IDM equilibrium at that speed,
+  //   h = l + (s0 + w T) / sqrt(1 - (w / v0)^delta)   (Treiber & Kesting 2013, eq. 11.21).
+  MicrosimOptions o = Short();
+  o.length_m = 4000.0;
+  o.zone.start_m = 3300.0;
+  o.zone.end_m = 3900.0;
+  o.duration_s = 600.0;
+  o.demand.av_share = 0.05;
+  o.av.probe_speeds_mps = {8.0};
+  Microsim sim(o, 4, dir_);
+  EXPECT_THROW(sim.SetTargets(TargetProfile{}), std::logic_error);  // probes fix the targets
+  while (!sim.done()) sim.Step();
+  const IdmDriver& d = o.human;
+  int behind = 0;
+  for (const AvFrameCell& c : sim.av_frame_cells()) {
+    EXPECT_DOUBLE_EQ(c.target_mps, 8.0);
+    EXPECT_LE(c.av_speed_mps, 8.0 + 1e-6);
+    // Relative distance summed per sample = distance - the AV's step: flow - w k up to the
+    // AV's speed changes within the bin.
+    EXPECT_NEAR(c.relative_flow_veh_per_s, c.flow_veh_per_s - c.av_speed_mps * c.density_veh_per_m,
+                0.05);
+    if (!(c.xi_m < 0.0 && c.xi_m > -100.0 && c.density_veh_per_m > 0.0 && c.av_time_s >= 55.0))
+      continue;
+    const double w = c.av_speed_mps, v = c.flow_veh_per_s / c.density_veh_per_m;
+    if (std::fabs(v - w) > 0.2 || w < 7.0) continue;  // not (yet) a steady platoon
+    const double se = (d.min_gap_m + w * d.tau_s) / std::sqrt(1.0 - std::pow(w / 30.0, d.delta));
+    EXPECT_NEAR(1.0 / c.density_veh_per_m, d.length_m + se, 0.1 * (d.length_m + se));
+    ++behind;
+  }
+  EXPECT_GT(behind, 3);
 }
 
 TEST_F(MicrosimTest, SegmentSpeedsAndPingsForThePlanner) {

@@ -7,10 +7,13 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <fstream>
+#include <utility>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "src/io/config.h"
 #include "src/io/hdf5_io.h"
 #include "tests/tools/cli_test_util.h"
 
@@ -128,6 +131,143 @@ TEST_F(MicrosimCliTest, SeedsRunInParallelProcessesAndPlannerRuns) {
   const vsl::io::H5File f = vsl::io::H5File::Open(P("s.h5"));
   EXPECT_EQ(f.ReadTable("/runs").rows.size(), 2u);
   EXPECT_EQ(f.ReadStringAttr("/", "controllers"), "planner");
+}
+
+TEST_F(MicrosimCliTest, NewKeysFollowTheBadInputRule) {
+  // Vehicle controller, noise model, four-lane geometry, probes: exit 2 naming file/--set,
+  // line and key, nothing written.
+  const std::pair<std::vector<std::string>, const char*> bad[] = {
+      {{"--set", "av_controller.mode=pid"}, "key 'av_controller.mode'"},
+      {{"--set", "av_controller.catch_up_speed_mps=-1"}, "key 'av_controller.catch_up_speed_mps'"},
+      {{"--set", "human_noise.model=brownian"}, "key 'human_noise.model'"},
+      {{"--set", "human_noise.reaction_time_s=9"}, "key 'human_noise.reaction_time_s'"},
+      {{"--set", "corridor.lanes=9"}, "key 'corridor.lanes'"},
+      {{"--set", "ramps.enabled=true", "--set", "ramps.off_share=2"}, "key 'ramps.off_share'"},
+  };
+  for (const auto& [set, want] : bad) {
+    std::vector<std::string> a = {"--controller", "none", "--out", P("m.h5")};
+    a.insert(a.end(), set.begin(), set.end());
+    const Result r = Run(a);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_THAT(r.output, HasSubstr(want));
+    EXPECT_THAT(r.output, HasSubstr("--set"));  // where the value came from
+    EXPECT_TRUE(Empty());
+  }
+  // In the file: its name and line.
+  const std::string cfg = P("bad.toml");
+  {
+    std::ofstream f(cfg);
+    f << vsl::testing::Slurp(kConfig) << "\n[ramps]\nenabled = true\non_length_m = -3.0\n";
+  }
+  const Result r = RunVsl({"microsim", "--config", cfg, "--controller", "none", "--out", P("m.h5")});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("bad.toml:"));
+  EXPECT_THAT(r.output, HasSubstr("key 'ramps.on_length_m'"));
+  EXPECT_FALSE(fs::exists(P("m.h5")));
+  // Probes fix the targets: no planner with them.
+  const Result p = Run({"--controller", "constant:0.2", "--set", "av.probe_speeds_mps=[5]", "--out",
+                        P("m.h5")});
+  EXPECT_EQ(p.code, 2) << p.output;
+  EXPECT_THAT(p.output, HasSubstr("av.probe_speeds_mps"));
+  EXPECT_FALSE(fs::exists(P("m.h5")));
+}
+
+TEST_F(MicrosimCliTest, FullDefaultRunHasNoCollisionAndNoEmergencyBraking) {
+  // The whole default scenario (11 km, 90 minutes) with the planner's path in the loop
+  // (constant:0.15) and the FollowerStopper driving the AVs: SUMO reports no collision, no
+  // AV brakes harder than its decel, and nobody brakes at the emergency level.
+  const Result r = Run({"--controller", "constant:0.15", "--set", "av_controller.mode=follower_stopper",
+                        "--no-figures", "--quiet", "--out", P("full.h5")},
+                       /*shorten=*/false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(" collisions=0 "));
+  EXPECT_THAT(r.output, HasSubstr(" emergency_braking_av=0 "));
+  EXPECT_THAT(r.output, HasSubstr(" emergency_braking_severe=0 "));
+  EXPECT_THAT(r.output, HasSubstr(" emergency_stops=0 "));
+  const vsl::io::H5Table t = vsl::io::H5File::Open(P("full.h5")).ReadTable("/metrics");
+  auto col = [&](const std::string& n) {
+    for (std::size_t i = 0; i < t.columns.size(); ++i)
+      if (t.columns[i] == n) return t.rows[0][i];
+    ADD_FAILURE() << "no column " << n;
+    return -1.0;
+  };
+  EXPECT_EQ(col("duration_s"), 5400.0);
+  EXPECT_EQ(col("collisions"), 0.0);
+  EXPECT_EQ(col("emergency_braking_av"), 0.0);
+  EXPECT_LE(col("max_decel_av_mps2"), 1.5 + 1e-6);
+  EXPECT_GT(col("control_calls"), 1e5);  // a command per AV and step
+  EXPECT_GT(col("throughput_congested_veh_per_h"), 0.0);
+  EXPECT_GT(col("throughput_up_veh_per_h"), 0.0);
+}
+
+TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
+  // A short congested run: 3 km, zone [2000, 2600], 8 free minutes at 900 veh/h, then a
+  // surge of 2400 veh/h that breaks the zone down.
+  const Result m = Run({"--controller", "none", "--set", "sim.duration_s=1500", "--set",
+                        "demand.times_s=[0,480,540]", "--set",
+                        "demand.flow_veh_per_h=[900,900,2400]", "--set", "demand.av_share=0.04",
+                        "--no-figures", "--quiet", "--out", P("run.h5")});
+  ASSERT_EQ(m.code, 0) << m.output;
+  const Result c = RunVsl({"calibrate", "--microsim", P("run.h5"), "--out", P("fit.toml")});
+  ASSERT_EQ(c.code, 0) << c.output;
+  const std::string fit = vsl::testing::Slurp(P("fit.toml"));
+  for (const char* k : {"[fd]", "gamma_mps = ", "rho_max_veh_per_m = ", "[[road.zone]]",
+                        "onset_density_veh_per_m = ", "congested_speed_limit_mps = ",
+                        "metered_capacity_veh_per_s = ", "stop-and-go cycles"})
+    EXPECT_THAT(fit, HasSubstr(k));
+  // The fit is TOML with the config's key names: the config parser reads it back.
+  const vsl::io::Config t = vsl::io::Config::LoadFile(P("fit.toml"));
+  const double gamma = t.root().GetTable("fd")->GetDouble("gamma_mps");
+  EXPECT_GT(gamma, 20.0);
+  EXPECT_LT(gamma, 45.0);
+  // Bad input: exit 2, the file and field named, no output.
+  const std::string out = P("no.toml");
+  const Result a = RunVsl({"calibrate", "--microsim", P("missing.h5"), "--out", out});
+  EXPECT_EQ(a.code, 2) << a.output;
+  EXPECT_THAT(a.output, HasSubstr("missing.h5"));
+  {
+    vsl::io::H5File f = vsl::io::H5File::Create(P("other.h5"));
+    f.WriteStringAttr("/", "config", "[corridor]\nlength_m = 3000.0\n[zone]\nstart_m = 2000.0\nend_m = 2600.0\n");
+    f.WriteStringAttr("/", "controller", "none");
+    f.WriteDataset1D("/edie/x_m", {50.0, 150.0}, "m");
+    f.Close();
+  }
+  const Result b = RunVsl({"calibrate", "--microsim", P("other.h5"), "--out", out});
+  EXPECT_EQ(b.code, 2) << b.output;
+  EXPECT_THAT(b.output, HasSubstr("other.h5: /edie/t_s: missing"));
+  {
+    vsl::io::H5File f = vsl::io::H5File::Create(P("badcfg.h5"));
+    f.WriteStringAttr("/", "config", "[zone]\nstart_m = 9000.0\nend_m = 100.0\n");
+    f.WriteStringAttr("/", "controller", "none");
+    f.Close();
+  }
+  const Result d = RunVsl({"calibrate", "--microsim", P("badcfg.h5"), "--out", out});
+  EXPECT_EQ(d.code, 2) << d.output;
+  EXPECT_THAT(d.output, HasSubstr("badcfg.h5: / attribute config"));
+  EXPECT_THAT(d.output, HasSubstr("zone.end_m"));
+  // Runs from different corridors do not mix.
+  const Result e = Run({"--controller", "none", "--set", "sim.duration_s=120", "--set",
+                        "corridor.length_m=3500", "--no-figures", "--quiet", "--out", P("long.h5")});
+  ASSERT_EQ(e.code, 0) << e.output;
+  const Result g = RunVsl({"calibrate", "--microsim", P("run.h5"), "--microsim", P("long.h5"),
+                           "--out", out});
+  EXPECT_EQ(g.code, 2) << g.output;
+  EXPECT_THAT(g.output, HasSubstr("long.h5: config corridor.length_m"));
+  // Free flow only: no jam density to fit.
+  const Result h = RunVsl({"calibrate", "--microsim", P("long.h5"), "--out", out});
+  EXPECT_EQ(h.code, 2) << h.output;
+  EXPECT_THAT(h.output, HasSubstr("long.h5: /edie/density_veh_per_m"));
+  // A probe run alone gives no FD.
+  const Result pr = Run({"--controller", "none", "--set", "sim.duration_s=120", "--set",
+                         "av.probe_speeds_mps=[5]", "--no-figures", "--quiet", "--out", P("probe.h5")});
+  ASSERT_EQ(pr.code, 0) << pr.output;
+  const Result q = RunVsl({"calibrate", "--microsim", P("probe.h5"), "--out", out});
+  EXPECT_EQ(q.code, 2) << q.output;
+  EXPECT_THAT(q.output, HasSubstr("probe.h5: /edie: every input is a probe run"));
+  EXPECT_FALSE(fs::exists(out));
+  const Result n = RunVsl({"calibrate", "--out", out});
+  EXPECT_EQ(n.code, 2) << n.output;
+  EXPECT_THAT(n.output, HasSubstr("--microsim is required"));
 }
 
 }  // namespace

@@ -1,0 +1,100 @@
+// The hierarchy's lower level (paper, "Vehicle Controllers": the AV receives the target
+// speed and the ACC gap setting [V_ACC, X_gap] and keeps its own car following; "tracking is
+// not enforced"). Torch- and SUMO-free: Microsim (microsim.h) feeds it the AV's state and its
+// leader every SUMO step and sends the result through libsumo.
+//
+// Two modes ([av_controller] mode):
+//   "cap"               the target is the AV's maximum speed (libsumo Vehicle::setMaxSpeed)
+//                       and the gap setting its IDM time headway (setTau): SUMO's IDM drives.
+//   "follower_stopper"  the FollowerStopper of Stern et al., "Dissipation of stop-and-go
+//                       waves via control of autonomous vehicles: Field experiments",
+//                       Transp. Res. C 89 (2018) 205-221, eqs. (2)-(4), as analysed by
+//                       Bhadani et al., "Dissipation of emergent traffic waves in stop-and-go
+//                       traffic using a supervisory controller", IEEE CDC 2018. It commands
+//                       the next speed (Vehicle::setSpeed) every step.
+//
+// FollowerStopper, for own speed v, leader speed v_l, bumper-to-bumper gap dx and desired
+// speed U (Stern et al. eq. (2)-(4)):
+//   dv_- = min(v_l - v, 0)
+//   dx_k = dx0_k + T_k v_l + dv_-^2 / (2 d_k),   k = 1, 2, 3                         (2)
+//   v'   = min(max(v_l, 0), U)                                                      (3)
+//   v_cmd = 0                                          dx <= dx_1
+//         = v' (dx - dx_1) / (dx_2 - dx_1)             dx_1 < dx <= dx_2
+//         = v' + (U - v') (dx - dx_2) / (dx_3 - dx_2)  dx_2 < dx <= dx_3
+//         = U                                          dx > dx_3                       (4)
+// with Stern et al.'s dx0 = (4.5, 5.25, 6.0) m and d = (1.5, 1.0, 0.5) m/s^2.
+// Two departures, both ours:
+//  - T_k v_l (T_k = band_time_gap_factors[k] x the gap setting's time headway): Stern et
+//    al. ran at 0-10 m/s on a ring, where fixed bands suffice; at 30 m/s a 6 m band is no
+//    gap. The FollowerStopper settles at dx_2 behind a leader slower than U (v_cmd = v_l
+//    there), so factor 1 on band 2 makes the ACC gap setting the steady time headway; band
+//    1 (stop) is the minimum gap, band 3 where the AV drives at U again. The term takes the
+//    leader's speed, not the AV's: with the AV's own speed in the band edges, the command
+//    at dt = 0.5 s feeds back on itself with gain k T (k = (U - v') / (dx_3 - dx_2), about
+//    1.5 1/s at 15 m/s) and chatters +-0.4 m/s around the leader's speed for good
+//    (measured on the synthetic constant leader of vehicle_controller_test.cc); at the
+//    equilibrium v = v_l the two agree.
+//  - U = target + v_catch sat((dx - dx_3) / band): the gap-closing term of Stern et al.'s
+//    second controller, "PI with saturation" (eq. (7): v_target = U + v_catch
+//    min(max((dx - g_l) / (g_u - g_l), 0), 1), v_catch = 1 m/s, g_u - g_l = 30 - 7 m), with
+//    g_l at band 3: behind a leader faster than the target the AV does not let an open gap
+//    grow without bound. U is capped at the lane's speed limit.
+// The command is then limited to what the vehicle can do in one step dt,
+//   v_next = clamp(v_cmd, max(0, v - b dt), v + a dt)   (a, b: the AV vType's IDM values),
+// and SUMO's own checks stay on (speed mode 31: safe speed of the car-following model,
+// maximum acceleration and deceleration), so v_next is an upper bound SUMO may lower.
+#ifndef VSL_SRC_MICROSIM_VEHICLE_CONTROLLER_H_
+#define VSL_SRC_MICROSIM_VEHICLE_CONTROLLER_H_
+
+#include <array>
+#include <limits>
+#include <string>
+
+namespace vsl::microsim {
+
+enum class AvControlMode { kCap, kFollowerStopper };
+
+struct VehicleControllerOptions {
+  AvControlMode mode = AvControlMode::kCap;
+  std::array<double, 3> standstill_gaps_m = {4.5, 5.25, 6.0};  // dx0_k (Stern et al. 2018)
+  std::array<double, 3> band_decels_mps2 = {1.5, 1.0, 0.5};    // d_k (Stern et al. 2018)
+  std::array<double, 3> band_time_gap_factors = {0.5, 1.0, 1.5};  // T_k / T_gap (ours)
+  double catch_up_speed_mps = 1.0;  // v_catch (Stern et al. 2018, PI with saturation)
+  double catch_up_band_m = 23.0;    // g_u - g_l (Stern et al. 2018: 30 m - 7 m)
+  // Throws vsl::InputError naming `prefix`.<key> and the value: bands strictly
+  // increasing in dx0, positive decels, factors >= 0 and increasing, catch-up >= 0.
+  void Validate(const std::string& prefix = "av_controller") const;
+};
+
+// "cap" | "follower_stopper" -> mode; false when the name is unknown.
+bool ParseAvControlMode(const std::string& name, AvControlMode* mode);
+const char* AvControlModeName(AvControlMode mode);
+
+// One AV's view at the start of a step.
+struct ControllerInput {
+  double speed_mps = 0.0;
+  double leader_speed_mps = 0.0;
+  double gap_m = std::numeric_limits<double>::infinity();  // bumper to bumper; inf: no leader
+  double target_mps = 30.0;                                 // the plan's target at the AV
+  double time_gap_s = 1.2;                                  // the gap setting's time headway
+  double speed_limit_mps = 30.0;                            // of the AV's lane
+};
+
+// The three band edges dx_1 < dx_2 < dx_3 of eq. (2) for this input.
+std::array<double, 3> FollowerStopperBands(const VehicleControllerOptions& o,
+                                           const ControllerInput& in);
+// Desired speed U: target plus the gap-closing term, capped at the speed limit.
+double FollowerStopperDesiredSpeed(const VehicleControllerOptions& o, const ControllerInput& in);
+// v_cmd of eq. (4) (not yet rate-limited).
+double FollowerStopperCommand(const VehicleControllerOptions& o, const ControllerInput& in);
+// v_next = clamp(v_cmd, max(0, v - decel dt), v + accel dt).
+double NextSpeed(const VehicleControllerOptions& o, const ControllerInput& in, double accel_mps2,
+                 double decel_mps2, double dt_s);
+// The gap beyond which the controller has no use for its leader: dx_3 behind a stopped
+// leader at the speed limit, plus the catch-up band (Microsim's leader search distance).
+double LeaderLookahead(const VehicleControllerOptions& o, double speed_limit_mps,
+                       double time_gap_s);
+
+}  // namespace vsl::microsim
+
+#endif  // VSL_SRC_MICROSIM_VEHICLE_CONTROLLER_H_

@@ -1,0 +1,190 @@
+// The AV vehicle controller (src/microsim/vehicle_controller.h) on synthetic leader
+// profiles, without SUMO: one follower behind a scripted leader, integrated with the
+// ballistic update SUMO uses (x += (v + v_next) / 2 dt), a = 1, b = 1.5 m/s^2, dt = 0.5 s.
+#include "src/microsim/vehicle_controller.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+
+#include "src/model/input_error.h"
+
+namespace vsl::microsim {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kDt = 0.5, kA = 1.0, kB = 1.5, kLength = 5.0;
+
+VehicleControllerOptions Fs(double catch_up = 1.0) {
+  VehicleControllerOptions o;
+  o.mode = AvControlMode::kFollowerStopper;
+  o.catch_up_speed_mps = catch_up;
+  return o;
+}
+
+struct Trace {
+  double min_gap = std::numeric_limits<double>::infinity();
+  double max_speed = 0.0;
+  double final_gap = 0.0, final_speed = 0.0, final_leader_speed = 0.0;
+  double max_decel = 0.0, max_accel = 0.0;
+};
+
+// leader(t) -> leader speed (m/s); the leader's front starts gap0 + length ahead.
+Trace Follow(const VehicleControllerOptions& o, double v0, double gap0, double target,
+          double time_gap, double seconds, const std::function<double(double)>& leader) {
+  double x = 0.0, v = v0, xl = gap0 + kLength, vl = leader(0.0);
+  Trace tr;
+  for (double t = 0.0; t < seconds; t += kDt) {
+    ControllerInput in;
+    in.speed_mps = v;
+    in.leader_speed_mps = vl;
+    in.gap_m = xl - kLength - x;
+    in.target_mps = target;
+    in.time_gap_s = time_gap;
+    in.speed_limit_mps = 30.0;
+    const double vn = NextSpeed(o, in, kA, kB, kDt);
+    const double vln = leader(t + kDt);
+    x += 0.5 * (v + vn) * kDt;
+    xl += 0.5 * (vl + vln) * kDt;
+    tr.max_decel = std::max(tr.max_decel, (v - vn) / kDt);
+    tr.max_accel = std::max(tr.max_accel, (vn - v) / kDt);
+    v = vn;
+    vl = vln;
+    tr.min_gap = std::min(tr.min_gap, xl - kLength - x);
+    tr.max_speed = std::max(tr.max_speed, v);
+  }
+  tr.final_gap = xl - kLength - x;
+  tr.final_speed = v;
+  tr.final_leader_speed = vl;
+  return tr;
+}
+
+TEST(VehicleControllerTest, ReachesTheTargetOnAFreeRoad) {
+  const VehicleControllerOptions o = Fs();
+  double v = 0.0;
+  for (int k = 0; k < 120; ++k) {  // 60 s
+    ControllerInput in;
+    in.speed_mps = v;
+    in.target_mps = 22.0;
+    in.speed_limit_mps = 30.0;
+    const double vn = NextSpeed(o, in, kA, kB, kDt);
+    EXPECT_LE(vn - v, kA * kDt + 1e-12);  // never faster than the vType's acceleration
+    EXPECT_LE(vn, 22.0 + 1e-12);          // no leader: no catch-up, the target is the speed
+    v = vn;
+  }
+  EXPECT_DOUBLE_EQ(v, 22.0);
+  // A target above the lane's limit is capped there.
+  ControllerInput in;
+  in.speed_mps = 30.0;
+  in.target_mps = 40.0;
+  in.speed_limit_mps = 30.0;
+  EXPECT_DOUBLE_EQ(FollowerStopperCommand(o, in), 30.0);
+  // And slowing down to a lower target happens at b.
+  const Trace tr = Follow(o, 30.0, std::numeric_limits<double>::infinity(), 10.0, 1.2, 60.0,
+                          [](double) { return 30.0; });
+  EXPECT_NEAR(tr.final_speed, 10.0, 1e-9);
+  EXPECT_NEAR(tr.max_decel, kB, 1e-9);
+}
+
+TEST(VehicleControllerTest, NeverClosesBelowTheMinimumGap) {
+  const VehicleControllerOptions o = Fs();
+  // Leader profiles, all within the follower's deceleration b: a stop from 25 m/s at b, a
+  // stop-and-go wave 5 <-> 20 m/s, a slow leader appearing 80 m ahead of a fast AV.
+  const std::function<double(double)> leaders[] = {
+      [](double t) { return std::max(0.0, 25.0 - kB * std::max(0.0, t - 20.0)); },
+      [](double t) { return 12.5 + 7.5 * std::sin(2.0 * M_PI * t / 60.0); },
+      [](double) { return 8.0; },
+  };
+  const double starts[][2] = {{25.0, 40.0}, {12.5, 30.0}, {30.0, 250.0}};
+  for (int k = 0; k < 3; ++k)
+    for (double tg : {1.2, 1.6, 2.0}) {
+      const Trace tr = Follow(o, starts[k][0], starts[k][1], 30.0, tg, 300.0, leaders[k]);
+      SCOPED_TRACE("profile " + std::to_string(k) + ", time gap " + std::to_string(tg));
+      // The stop band's standstill gap dx0_1 is the floor, less what one step of reaction at
+      // the deceleration bound can lose (b dt^2): the AV never gets closer.
+      EXPECT_GE(tr.min_gap, o.standstill_gaps_m[0] - kB * kDt * kDt);
+      EXPECT_LE(tr.max_decel, kB + 1e-9);
+    }
+  // At a constant leader speed the AV settles at band 2, the time headway of its gap
+  // setting: dx_2 = dx0_2 + T v_l (closing from above, never below it).
+  for (double tg : {1.2, 1.6, 2.0}) {
+    const Trace tr = Follow(o, 30.0, 300.0, 30.0, tg, 600.0, [](double) { return 15.0; });
+    EXPECT_NEAR(tr.final_speed, 15.0, 1e-6);
+    EXPECT_NEAR(tr.final_gap, o.standstill_gaps_m[1] + tg * 15.0, 1e-3);
+    EXPECT_GE(tr.min_gap, o.standstill_gaps_m[1] + tg * 15.0 - 0.05);
+  }
+}
+
+TEST(VehicleControllerTest, ClosesAnOpenGapBehindAFasterLeader) {
+  const VehicleControllerOptions o = Fs();
+  // AV at 10 m/s, 200 m behind a leader at 20 m/s, target 25: it speeds up and closes to the
+  // equilibrium gap of band 2 at the leader's speed.
+  const Trace tr = Follow(o, 10.0, 200.0, 25.0, 1.2, 300.0, [](double) { return 20.0; });
+  EXPECT_NEAR(tr.final_speed, 20.0, 1e-6);
+  EXPECT_NEAR(tr.final_gap, o.standstill_gaps_m[1] + 1.2 * 20.0, 1e-3);
+  EXPECT_GT(tr.max_speed, 20.0);  // it had to drive faster than the leader to close in
+  // A leader faster than the target: the gap-closing term lets the AV exceed the target by up
+  // to v_catch while the gap is open (Stern et al.'s PI with saturation), and no more.
+  const Trace a = Follow(o, 20.0, 100.0, 20.0, 1.2, 200.0, [](double) { return 28.0; });
+  EXPECT_NEAR(a.final_speed, 20.0 + o.catch_up_speed_mps, 1e-9);
+  EXPECT_LE(a.max_speed, 20.0 + o.catch_up_speed_mps + 1e-9);
+  const Trace b = Follow(Fs(0.0), 20.0, 100.0, 20.0, 1.2, 200.0, [](double) { return 28.0; });
+  EXPECT_NEAR(b.final_speed, 20.0, 1e-9);  // without it, the target is a cap
+}
+
+TEST(VehicleControllerTest, BandsFollowEquationTwo) {
+  const VehicleControllerOptions o = Fs();
+  ControllerInput in;
+  in.speed_mps = 20.0;
+  in.leader_speed_mps = 14.0;  // dv_- = -6
+  in.time_gap_s = 1.6;
+  const auto dx = FollowerStopperBands(o, in);
+  EXPECT_DOUBLE_EQ(dx[0], 4.5 + 0.5 * 1.6 * 14.0 + 36.0 / 3.0);
+  EXPECT_DOUBLE_EQ(dx[1], 5.25 + 1.0 * 1.6 * 14.0 + 36.0 / 2.0);
+  EXPECT_DOUBLE_EQ(dx[2], 6.0 + 1.5 * 1.6 * 14.0 + 36.0 / 1.0);
+  // Eq. (4) inside the bands: v' = min(v_l, U) = 14.
+  in.target_mps = 25.0;
+  in.speed_limit_mps = 30.0;
+  in.gap_m = 0.5 * (dx[0] + dx[1]);
+  EXPECT_NEAR(FollowerStopperCommand(o, in), 7.0, 1e-12);
+  in.gap_m = 0.5 * (dx[1] + dx[2]);
+  EXPECT_NEAR(FollowerStopperCommand(o, in), 14.0 + 0.5 * (25.0 - 14.0), 1e-12);
+  in.gap_m = dx[0] - 0.1;
+  EXPECT_DOUBLE_EQ(FollowerStopperCommand(o, in), 0.0);
+  // A leader faster than the AV: no kinematic term.
+  in.leader_speed_mps = 25.0;
+  const auto dy = FollowerStopperBands(o, in);
+  EXPECT_DOUBLE_EQ(dy[1], 5.25 + 1.6 * 25.0);
+  // Lookahead: dx_3 behind a stopped leader at the limit (6 + 30^2 / (2 x 0.5)) + the band.
+  EXPECT_DOUBLE_EQ(LeaderLookahead(o, 30.0, 2.0), 6.0 + 900.0 + 23.0);
+}
+
+TEST(VehicleControllerTest, ValidateNamesTheKey) {
+  VehicleControllerOptions o = Fs();
+  EXPECT_NO_THROW(o.Validate());
+  o.standstill_gaps_m = {4.5, 4.0, 6.0};
+  try {
+    o.Validate();
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("av_controller.standstill_gaps_m = 4"));
+  }
+  o = Fs();
+  o.band_decels_mps2 = {0.5, 1.0, 1.5};
+  EXPECT_THROW(o.Validate(), InputError);
+  o = Fs();
+  o.catch_up_speed_mps = -1.0;
+  EXPECT_THROW(o.Validate(), InputError);
+  AvControlMode m;
+  EXPECT_TRUE(ParseAvControlMode("follower_stopper", &m));
+  EXPECT_EQ(m, AvControlMode::kFollowerStopper);
+  EXPECT_FALSE(ParseAvControlMode("pid", &m));
+}
+
+}  // namespace
+}  // namespace vsl::microsim
