@@ -493,6 +493,7 @@ int RunMicrosim(int argc, char** argv) {
   microsim::WriteSummaryH5(out_path, rows, files, setup.config_toml);
   std::printf("all_runs wall_s=%.2f runs=%zu parallel=%d\n", wall, all.size(), par);
   if (!quiet) std::printf("\n%s", microsim::FormatComparisonTable(rows).c_str());
+  std::fflush(stdout);  // the lines above first, when stdout and stderr share a file
   std::fprintf(stderr, "vsl microsim: wrote %s (summary) and %zu run files %s.*.h5\n",
                out_path.c_str(), files.size(), stem.c_str());
   return 0;

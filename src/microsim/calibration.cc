@@ -275,8 +275,9 @@ namespace {
 
 // The (av, t) bins of probe cells, keyed, with the cells right behind and right ahead.
 struct ProbeBin {
-  const AvFrameCell* behind = nullptr;
-  const AvFrameCell* ahead = nullptr;
+  const AvFrameCell* behind = nullptr;   // xi in [-dxi, 0)
+  const AvFrameCell* behind2 = nullptr;  // xi in [-2 dxi, -dxi)
+  const AvFrameCell* ahead = nullptr;    // xi in [0, dxi)
 };
 
 std::map<std::pair<int, double>, ProbeBin> ProbeBins(const std::vector<AvFrameCell>& cells,
@@ -290,6 +291,7 @@ std::map<std::pair<int, double>, ProbeBin> ProbeBins(const std::vector<AvFrameCe
     if (!(c.av_x_m + R < sim.zone.start_m || c.av_x_m - R > sim.zone.end_m)) continue;
     ProbeBin& b = bins[{c.av, c.t_s}];
     if (std::fabs(c.xi_m + 0.5 * dxi) < 1e-6) b.behind = &c;
+    if (std::fabs(c.xi_m + 1.5 * dxi) < 1e-6) b.behind2 = &c;
     if (std::fabs(c.xi_m - 0.5 * dxi) < 1e-6) b.ahead = &c;
   }
   return bins;
@@ -309,6 +311,12 @@ void SelectAvLawCells(const std::vector<AvFrameCell>& cells, const MicrosimOptio
     if (!(w > 0.0 && w <= o.max_probe_speed_fraction * sim.speed_limit_mps)) continue;
     const double v = b->flow_veh_per_s / b->density_veh_per_m;
     if (std::fabs(v - w) > o.follow_speed_tolerance_mps) continue;  // not car-following
+    // The platoon must fill the cell: the next cell upstream is as dense and as slow (else a
+    // short platoon leaves part of the cell empty and the spacing reads long).
+    const AvFrameCell* b2 = kv.second.behind2;
+    if (b2 == nullptr || !(b2->density_veh_per_m >= 0.9 * b->density_veh_per_m)) continue;
+    if (std::fabs(b2->flow_veh_per_s / b2->density_veh_per_m - w) > o.follow_speed_tolerance_mps)
+      continue;
     av_speed->push_back(w);
     spacing->push_back(1.0 / b->density_veh_per_m);
   }

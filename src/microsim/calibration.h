@@ -24,7 +24,8 @@
 //     car-following equilibrium q = w / (s0 + l + w T): the spacing h = 1 / rho of the cell
 //     right behind the AV is h = (s0 + l) + T w. Least squares of h on w over the probe cells
 //     (av.probe_speeds_mps) whose vehicles drive at the AV's speed (|v - w| <=
-//     follow_speed_tolerance, so the platoon is car-following, not catching up).
+//     follow_speed_tolerance, so the platoon is car-following, not catching up) and whose
+//     next cell upstream is as slow and at least 0.9x as dense (the platoon fills the cell).
 //  4. Several lanes: alpha. The PDE bounds the flow past an AV at w by
 //     F_alpha(w) = alpha rho_max (gamma - w)^2 / (4 gamma) (src/model/flux.h); the measured
 //     alpha is the flow past the AV in the cell ahead of it (AvFrameCell relative flow),

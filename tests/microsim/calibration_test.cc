@@ -28,6 +28,19 @@ MicrosimOptions Corridor() {
   return o;
 }
 
+// An AV-frame cell of probe AV `av` at bin centre t, cell centre xi, AV at x and speed w.
+AvFrameCell ProbeCell(int av, double t, double xi, double x, double w) {
+  AvFrameCell c;
+  c.av = av;
+  c.t_s = t;
+  c.xi_m = xi;
+  c.av_x_m = x;
+  c.av_speed_mps = w;
+  c.av_time_s = 60.0;
+  c.target_mps = w;
+  return c;
+}
+
 CellGrid FromEdie(const EdieGrid& g) {
   CellGrid c;
   c.x_m = g.XCentres();
@@ -136,15 +149,8 @@ TEST(CalibrationTest, OneLaneAvLawFromTheCellsBehindProbeAvs) {
   int av = 0;
   for (double w : {2.0, 4.0, 6.0, 8.0}) {
     for (int bin = 0; bin < 3; ++bin) {
-      for (double xi : {-50.0, 50.0}) {
-        AvFrameCell c;
-        c.av = av;
-        c.t_s = 30.0 + 60.0 * bin;
-        c.xi_m = xi;
-        c.av_x_m = 3000.0;
-        c.av_speed_mps = w;
-        c.av_time_s = 60.0;
-        c.target_mps = w;
+      for (double xi : {-150.0, -50.0, 50.0}) {
+        AvFrameCell c = ProbeCell(av, 30.0 + 60.0 * bin, xi, 3000.0, w);
         c.density_veh_per_m = xi < 0 ? 1.0 / (7.0 + 1.5 * w) : 0.002;
         c.flow_veh_per_s = xi < 0 ? w * c.density_veh_per_m : 25.0 * 0.002;
         c.relative_flow_veh_per_s = c.flow_veh_per_s - w * c.density_veh_per_m;
@@ -153,21 +159,28 @@ TEST(CalibrationTest, OneLaneAvLawFromTheCellsBehindProbeAvs) {
     }
     ++av;
   }
-  // Left out: a platoon still catching up (faster than the AV), a frame in the zone, a
-  // non-probe AV.
-  AvFrameCell fast = cells[0];
-  fast.t_s = 1000.0;
-  fast.flow_veh_per_s = (2.0 + 3.0) * fast.density_veh_per_m;
-  fast.density_veh_per_m *= 0.5;
-  AvFrameCell zone = cells[0];
-  zone.t_s = 1100.0;
+  // Left out: a platoon still catching up (faster than the AV), a platoon shorter than the
+  // cell (the cell upstream empty), a frame in the zone, a non-probe AV.
+  auto pair = [&](double t, double density, double speed, double density2) {
+    AvFrameCell a = cells[1];  // xi = -50
+    a.t_s = t;
+    a.density_veh_per_m = density;
+    a.flow_veh_per_s = speed * density;
+    AvFrameCell b = a;
+    b.xi_m = -150.0;
+    b.density_veh_per_m = density2;
+    b.flow_veh_per_s = speed * density2;
+    cells.insert(cells.end(), {a, b});
+  };
+  pair(1000.0, 0.05, 5.0, 0.05);  // catching up at 5 m/s behind an AV at 2
+  pair(1100.0, 0.03, 2.0, 0.0);   // short platoon
+  AvFrameCell zone = cells[1];
+  zone.t_s = 1200.0;
   zone.av_x_m = 9300.0;
-  zone.density_veh_per_m = 1.0;
-  AvFrameCell human = cells[0];
-  human.t_s = 1200.0;
+  AvFrameCell human = cells[1];
+  human.t_s = 1300.0;
   human.target_mps = -1.0;
-  human.density_veh_per_m = 1.0;
-  cells.insert(cells.end(), {fast, zone, human});
+  cells.insert(cells.end(), {zone, human});
   std::vector<double> w, h;
   SelectAvLawCells(cells, o, CalibrationOptions{}, &w, &h);
   EXPECT_EQ(w.size(), 12u);
@@ -192,14 +205,7 @@ TEST(CalibrationTest, AlphaIsTheFlowPastTheAvOverF1) {
     const double f1 = 0.32 * (30.0 - w) * (30.0 - w) / 120.0;
     for (int bin = 0; bin < 4; ++bin) {
       for (double xi : {-50.0, 50.0}) {
-        AvFrameCell c;
-        c.av = av;
-        c.t_s = 30.0 + 60.0 * bin;
-        c.xi_m = xi;
-        c.av_x_m = 4000.0;
-        c.av_speed_mps = w;
-        c.av_time_s = 60.0;
-        c.target_mps = w;
+        AvFrameCell c = ProbeCell(av, 30.0 + 60.0 * bin, xi, 4000.0, w);
         const bool queue = bin < 3;
         c.density_veh_per_m = xi < 0 ? (queue ? 0.2 : 0.04) : 0.05;
         c.relative_flow_veh_per_s = xi < 0 ? 0.0 : (queue ? 0.6 * f1 : 0.1);

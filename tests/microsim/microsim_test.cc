@@ -41,6 +41,27 @@ class MicrosimTest : public ::testing::Test {
     o.demand.av_share = 0.1;
     return o;
   }
+  // Runs with every AV given a constant 12 m/s target at gap setting 2 to the end; checks
+  // that after a few seconds on the road every AV drives at or below 12 + slack m/s.
+  static void RunAtTwelve(Microsim& sim, double slack) {
+    TargetProfile p;
+    p.x_m = {0.0, 3000.0};
+    p.speed_mps = {12.0, 12.0};
+    p.max_headway = {2, 2};
+    sim.SetTargets(p);
+    while (!sim.done()) sim.Step();
+    const AvTracks t = sim.av_tracks();
+    ASSERT_GT(t.avs, 0u);
+    int checked = 0;
+    for (std::size_t f = 4; f < t.t_s.size(); ++f)
+      for (std::size_t a = 0; a < t.avs; ++a) {
+        const double v = t.speed_mps[f * t.avs + a];
+        if (std::isnan(v) || std::isnan(t.speed_mps[(f - 4) * t.avs + a])) continue;
+        EXPECT_LE(v, 12.0 + slack);
+        ++checked;
+      }
+    EXPECT_GT(checked, 10);
+  }
   // Runs to the end and returns the metrics.
   RunMetrics Run(const MicrosimOptions& o, int64_t seed) {
     Microsim sim(o, seed, dir_);
@@ -161,24 +182,7 @@ TEST_F(MicrosimTest, AvsFollowTheTargetAndHumansDoNot) {
   MicrosimOptions o = Short();
   o.demand.av_share = 0.2;
   Microsim sim(o, 3, dir_);
-  TargetProfile p;
-  p.x_m = {0.0, 3000.0};
-  p.speed_mps = {12.0, 12.0};
-  p.max_headway = {2, 2};
-  sim.SetTargets(p);
-  while (!sim.done()) sim.Step();
-  const AvTracks t = sim.av_tracks();
-  ASSERT_GT(t.avs, 0u);
-  // After a few seconds on the road every AV drives at or below the 12 m/s target.
-  int checked = 0;
-  for (std::size_t f = 4; f < t.t_s.size(); ++f)
-    for (std::size_t a = 0; a < t.avs; ++a) {
-      const double v = t.speed_mps[f * t.avs + a];
-      if (std::isnan(v) || std::isnan(t.speed_mps[(f - 4) * t.avs + a])) continue;
-      EXPECT_LE(v, 12.0 + 0.2);
-      ++checked;
-    }
-  EXPECT_GT(checked, 10);
+  RunAtTwelve(sim, 0.2);
   EXPECT_GT(sim.counts().control_calls, 0);
   // The whole stream is slowed behind them: far below the free 30 m/s.
   EXPECT_LT(sim.Metrics().mean_speed_mph, 25.0 / kMpsPerMph);
@@ -191,22 +195,7 @@ TEST_F(MicrosimTest, FollowerStopperDrivesTheAvsSafely) {
   o.demand.av_share = 0.2;
   o.av_controller.mode = AvControlMode::kFollowerStopper;
   Microsim sim(o, 3, dir_);
-  TargetProfile p;
-  p.x_m = {0.0, 3000.0};
-  p.speed_mps = {12.0, 12.0};
-  p.max_headway = {2, 2};
-  sim.SetTargets(p);
-  while (!sim.done()) sim.Step();
-  const AvTracks t = sim.av_tracks();
-  int checked = 0;
-  for (std::size_t f = 4; f < t.t_s.size(); ++f)
-    for (std::size_t a = 0; a < t.avs; ++a) {
-      const double v = t.speed_mps[f * t.avs + a];
-      if (std::isnan(v) || std::isnan(t.speed_mps[(f - 4) * t.avs + a])) continue;
-      EXPECT_LE(v, 12.0 + o.av_controller.catch_up_speed_mps + 1e-6);
-      ++checked;
-    }
-  EXPECT_GT(checked, 10);
+  RunAtTwelve(sim, o.av_controller.catch_up_speed_mps + 1e-6);
   const RunCounts& k = sim.counts();
   EXPECT_GT(k.control_calls, 1000);  // one setSpeed per AV and step
   EXPECT_EQ(k.collisions, 0);
