@@ -268,12 +268,15 @@ void PrintTiming(const Controller& c, int64_t seed, const microsim::RunMetrics& 
   std::printf(
       "safety controller=%s seed=%lld collisions=%lld emergency_braking_av=%lld "
       "emergency_braking_human=%lld emergency_braking_severe=%lld emergency_stops=%lld "
-      "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f\n",
+      "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f collisions_av_collider=%lld "
+      "collisions_av_victim=%lld failsafe_steps=%lld\n",
       c.name.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
       static_cast<long long>(k.emergency_braking_av),
       static_cast<long long>(k.emergency_braking_human),
       static_cast<long long>(k.emergency_braking_severe),
-      static_cast<long long>(k.emergency_stops), k.max_decel_av_mps2, k.max_decel_human_mps2);
+      static_cast<long long>(k.emergency_stops), k.max_decel_av_mps2, k.max_decel_human_mps2,
+      static_cast<long long>(k.collisions_av_collider),
+      static_cast<long long>(k.collisions_av_victim), static_cast<long long>(k.failsafe_steps));
 }
 
 }  // namespace

@@ -179,6 +179,17 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
     // getLeader measures from the front bumper + minGap to the leader's back.
     in.gap_m = leader.second + opts_.human.min_gap_m;
     in.leader_speed_mps = libsumo::Vehicle::getSpeed(leader.first);
+    // Failsafe (header comment): SUMO's car following brakes harder than b here.
+    const double v_safe = libsumo::Vehicle::getFollowSpeed(
+        id, v.speed, leader.second, in.leader_speed_mps, libsumo::Vehicle::getDecel(leader.first),
+        leader.first);
+    if (v_safe < v.speed - opts_.human.decel_mps2 * dt_ - 1e-9) {
+      if (v.driven) libsumo::Vehicle::setSpeed(id, -1.0);
+      v.driven = false;
+      ++counts_.failsafe_steps;
+      ++counts_.control_calls;
+      return;
+    }
   }
   const double next = NextSpeed(c, in, opts_.human.accel_mps2, opts_.human.decel_mps2, dt_);
   libsumo::Vehicle::setSpeed(id, next);
@@ -229,7 +240,14 @@ void Microsim::Step() {
   const double t = time_s_, t_mid = t - 0.5 * dt_;
 
   // 3. Sample every vehicle.
-  counts_.collisions += libsumo::Simulation::getCollidingVehiclesNumber();
+  const int colliding = libsumo::Simulation::getCollidingVehiclesNumber();
+  counts_.collisions += colliding;
+  if (colliding > 0)
+    for (const libsumo::TraCICollision& c : libsumo::Simulation::getCollisions()) {
+      // vType ids of the two (a vehicle-specific copy is "<type>@<id>").
+      if (c.colliderType.rfind(kTypeAv, 0) == 0) ++counts_.collisions_av_collider;
+      if (c.victimType.rfind(kTypeAv, 0) == 0) ++counts_.collisions_av_victim;
+    }
   counts_.emergency_stops += libsumo::Simulation::getEmergencyStoppingVehiclesNumber();
   counts_.sumo_departed += libsumo::Simulation::getDepartedNumber();
   counts_.sumo_arrived += libsumo::Simulation::getArrivedNumber();

@@ -20,6 +20,14 @@
 //                       safe speed (with the vType's T = tau_by_gap_s[0]) and the vType's
 //                       acceleration and deceleration bounds still apply, so the command is
 //                       an upper bound. Control released: setSpeed(-1).
+//                       Failsafe: speed mode 31 also bounds a commanded speed's deceleration
+//                       by the vType's decel b, so a commanded AV cannot brake harder than b
+//                       even where SUMO's own car following would. When the IDM's safe speed
+//                       behind the leader (Vehicle::getFollowSpeed) is below v - b dt, the AV
+//                       is handed back to SUMO's car following for that step (setSpeed(-1):
+//                       its IDM with SUMO's emergency braking), counted in failsafe_steps.
+//                       (Without it, seeds 1-5 of the default scenario gave 2-8 colliding
+//                       vehicles in 3 of 10 FollowerStopper runs.)
 // The IDM's interaction term and SUMO's safe-speed check stay in force in both modes; the
 // deceleration is bounded by the vType's decel (b), so a lower target is approached at most
 // at b. Without targets (or with --controller none) the AVs drive as their vType.
@@ -104,6 +112,9 @@ struct RunCounts {
   int64_t sumo_arrived = 0;       // ... getArrivedNumber
   int64_t running_end = 0;        // vehicles on the road at the end (Vehicle::getIDCount)
   int64_t collisions = 0;         // colliding vehicles, summed over steps
+  int64_t collisions_av_collider = 0;  // collisions (Simulation::getCollisions) an AV drove into
+  int64_t collisions_av_victim = 0;    // ... an AV was hit from behind
+  int64_t failsafe_steps = 0;     // follower_stopper: AV-steps handed to SUMO's car following
   int64_t emergency_stops = 0;    // Simulation::getEmergencyStoppingVehiclesNumber, summed
   int64_t emergency_braking_av = 0;     // AV-steps braking harder than the vType's decel
   int64_t emergency_braking_human = 0;  // ... humans

@@ -76,7 +76,10 @@ const char* kMetricColumns[] = {"throughput_veh_per_h",
                                 "off_ramp_arrived",
                                 "sumo_departed",
                                 "sumo_arrived",
-                                "running_end"};
+                                "running_end",
+                                "collisions_av_collider",
+                                "collisions_av_victim",
+                                "failsafe_steps"};
 
 std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wall_s,
                               int64_t seed) {
@@ -117,7 +120,10 @@ std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wa
           static_cast<double>(c.off_ramp_arrived),
           static_cast<double>(c.sumo_departed),
           static_cast<double>(c.sumo_arrived),
-          static_cast<double>(c.running_end)};
+          static_cast<double>(c.running_end),
+          static_cast<double>(c.collisions_av_collider),
+          static_cast<double>(c.collisions_av_victim),
+          static_cast<double>(c.failsafe_steps)};
 }
 
 double Mean(const std::vector<double>& v) {
@@ -264,6 +270,9 @@ RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* co
     counts->sumo_departed = static_cast<int64_t>(col("sumo_departed"));
     counts->sumo_arrived = static_cast<int64_t>(col("sumo_arrived"));
     counts->running_end = static_cast<int64_t>(col("running_end"));
+    counts->collisions_av_collider = static_cast<int64_t>(col("collisions_av_collider"));
+    counts->collisions_av_victim = static_cast<int64_t>(col("collisions_av_victim"));
+    counts->failsafe_steps = static_cast<int64_t>(col("failsafe_steps"));
   }
   return m;
 }

@@ -42,7 +42,11 @@
 // The command is then limited to what the vehicle can do in one step dt,
 //   v_next = clamp(v_cmd, max(0, v - b dt), v + a dt)   (a, b: the AV vType's IDM values),
 // and SUMO's own checks stay on (speed mode 31: safe speed of the car-following model,
-// maximum acceleration and deceleration), so v_next is an upper bound SUMO may lower.
+// maximum acceleration and deceleration), so v_next is an upper bound SUMO may lower; where
+// SUMO's car following would brake harder than b, Microsim hands the AV back to it for the
+// step (the failsafe, microsim.h).
+// Minimum gap: behind a leader that brakes at most b, the gap never falls below
+// dx0_1 - b dt^2 (one step of reaction at the bound; vehicle_controller_test.cc).
 #ifndef VSL_SRC_MICROSIM_VEHICLE_CONTROLLER_H_
 #define VSL_SRC_MICROSIM_VEHICLE_CONTROLLER_H_
 

@@ -190,7 +190,8 @@ TEST_F(MicrosimTest, AvsFollowTheTargetAndHumansDoNot) {
 
 TEST_F(MicrosimTest, FollowerStopperDrivesTheAvsSafely) {
   // The same run as above under the FollowerStopper: the AVs hold the 12 m/s target (plus at
-  // most the catch-up speed), brake no harder than their vType's decel, nobody collides.
+  // most the catch-up speed), brake no harder than their vType's decel outside the failsafe,
+  // nobody collides.
   MicrosimOptions o = Short();
   o.demand.av_share = 0.2;
   o.av_controller.mode = AvControlMode::kFollowerStopper;
@@ -199,8 +200,9 @@ TEST_F(MicrosimTest, FollowerStopperDrivesTheAvsSafely) {
   const RunCounts& k = sim.counts();
   EXPECT_GT(k.control_calls, 1000);  // one setSpeed per AV and step
   EXPECT_EQ(k.collisions, 0);
-  EXPECT_EQ(k.emergency_braking_av, 0);
-  EXPECT_LE(k.max_decel_av_mps2, o.human.decel_mps2 + 1e-6);
+  // Harder than b only where the failsafe handed the AV to SUMO's car following.
+  EXPECT_LE(k.emergency_braking_av, k.failsafe_steps);
+  if (k.failsafe_steps == 0) EXPECT_LE(k.max_decel_av_mps2, o.human.decel_mps2 + 1e-6);
   EXPECT_EQ(k.emergency_braking_severe, 0);
   EXPECT_LT(sim.Metrics().mean_speed_mph, 25.0 / kMpsPerMph);
 }
