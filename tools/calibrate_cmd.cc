@@ -327,8 +327,9 @@ int RunCalibrate(int argc, char** argv) {
   }
   if (have_av_law) {
     t << "\n# One-lane AV law: flow behind an AV at w is w / (s0 + l + w T); least squares of the\n"
-      << "# spacing behind probe AVs, " << law.cells << " cells, RMSE " << F(law.rmse_m, "%.2f")
-      << " m. At 2, 5, 10 m/s: " << F(law.FlowBehind(2.0) * vph, "%.0f") << ", "
+      << "# spacing behind probe AVs, " << law.cells << " cells at AV speeds "
+      << F(law.min_speed_mps, "%.1f") << "-" << F(law.max_speed_mps, "%.1f") << " m/s, RMSE "
+      << F(law.rmse_m, "%.2f") << " m. At 2, 5, 10 m/s: " << F(law.FlowBehind(2.0) * vph, "%.0f") << ", "
       << F(law.FlowBehind(5.0) * vph, "%.0f") << ", " << F(law.FlowBehind(10.0) * vph, "%.0f")
       << " veh/h.\n"
       << "[road.av_law]\n"

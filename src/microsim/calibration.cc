@@ -186,6 +186,8 @@ AvLawFit FitAvLaw(const std::vector<double>& av_speed, const std::vector<double>
   f.time_headway_s = (swh - sw * sh / dn) / var;
   f.jam_spacing_m = (sh - f.time_headway_s * sw) / dn;
   f.cells = n;
+  f.min_speed_mps = wmin;
+  f.max_speed_mps = wmax;
   double sse = 0.0;
   for (std::size_t i = 0; i < av_speed.size(); ++i) {
     if (!(std::isfinite(av_speed[i]) && std::isfinite(spacing[i]))) continue;

@@ -97,6 +97,7 @@ struct AvLawFit {
   double time_headway_s = 0.0;  // T
   std::size_t cells = 0;
   double rmse_m = 0.0;          // of the spacing
+  double min_speed_mps = 0.0, max_speed_mps = 0.0;  // range of the AV speeds fitted
   // Passing flow behind an AV at w: w / (s0 + l + w T).
   double FlowBehind(double w) const { return w / (jam_spacing_m + w * time_headway_s); }
 };

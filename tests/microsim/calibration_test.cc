@@ -187,6 +187,8 @@ TEST(CalibrationTest, OneLaneAvLawFromTheCellsBehindProbeAvs) {
   const AvLawFit f = FitAvLaw(w, h);
   EXPECT_NEAR(f.jam_spacing_m, 7.0, 1e-9);
   EXPECT_NEAR(f.time_headway_s, 1.5, 1e-9);
+  EXPECT_DOUBLE_EQ(f.min_speed_mps, 2.0);
+  EXPECT_DOUBLE_EQ(f.max_speed_mps, 8.0);
   EXPECT_NEAR(f.FlowBehind(2.0) * 3600.0, 2.0 / 10.0 * 3600.0, 1e-6);
   EXPECT_THROW(FitAvLaw({4.0, 4.0, 4.0}, {13.0, 13.1, 12.9}), std::invalid_argument);
 }
