@@ -202,7 +202,9 @@ TEST_F(MicrosimTest, FollowerStopperDrivesTheAvsSafely) {
   EXPECT_EQ(k.collisions, 0);
   // Harder than b only where the failsafe handed the AV to SUMO's car following.
   EXPECT_LE(k.emergency_braking_av, k.failsafe_steps);
-  if (k.failsafe_steps == 0) EXPECT_LE(k.max_decel_av_mps2, o.human.decel_mps2 + 1e-6);
+  if (k.failsafe_steps == 0) {
+    EXPECT_LE(k.max_decel_av_mps2, o.human.decel_mps2 + 1e-6);
+  }
   EXPECT_EQ(k.emergency_braking_severe, 0);
   EXPECT_LT(sim.Metrics().mean_speed_mph, 25.0 / kMpsPerMph);
 }
