@@ -67,6 +67,18 @@ void PrintTiming(const std::string& c, int64_t seed, const microsim::RunMetrics&
       wall_s > 0.0 ? static_cast<double>(m.vehicle_steps) / wall_s : 0.0,
       static_cast<long long>(k.departed), static_cast<long long>(k.pending_end),
       static_cast<long long>(k.pending_max));
+  std::printf(
+      "safety controller=%s seed=%lld collisions=%lld emergency_braking_av=%lld "
+      "emergency_braking_human=%lld emergency_braking_severe=%lld emergency_stops=%lld "
+      "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f collisions_av_collider=%lld "
+      "collisions_av_victim=%lld failsafe_steps=%lld\n",
+      c.name.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
+      static_cast<long long>(k.emergency_braking_av),
+      static_cast<long long>(k.emergency_braking_human),
+      static_cast<long long>(k.emergency_braking_severe),
+      static_cast<long long>(k.emergency_stops), k.max_decel_av_mps2, k.max_decel_human_mps2,
+      static_cast<long long>(k.collisions_av_collider),
+      static_cast<long long>(k.collisions_av_victim), static_cast<long long>(k.failsafe_steps));
 }
 
 }  // namespace
@@ -129,6 +141,11 @@ int RunMicrosim(int argc, char** argv) {
   const std::string config_toml = cfg.ToToml();
   setup.Validate(config_path);
   if (no_figures) setup.sim.output.figures = false;
+  if (!setup.sim.av.probe_speeds_mps.empty())
+    for (const auto& c : controllers)
+      if (c.kind != ControllerKind::kNone)
+        throw InputError(config_path + ": key 'av.probe_speeds_mps': probe runs fix every AV's "
+                         "target; use --controller none, not " + c.name);
 
   std::vector<control::ControllerSpec> controllers;
   for (const control::ControllerSpec& c :
@@ -253,6 +270,7 @@ int RunMicrosim(int argc, char** argv) {
   microsim::WriteSummaryH5(out_path, rows, files, config_toml);
   std::printf("all_runs wall_s=%.2f runs=%zu parallel=%d\n", wall, all.size(), par);
   if (!quiet) std::printf("\n%s", microsim::FormatComparisonTable(rows).c_str());
+  std::fflush(stdout);  // the lines above first, when stdout and stderr share a file
   std::fprintf(stderr, "vsl microsim: wrote %s (summary) and %zu run files %s.*.h5\n",
                out_path.c_str(), files.size(), stem.c_str());
   return 0;
