@@ -72,7 +72,7 @@ void PrintTiming(const std::string& c, int64_t seed, const microsim::RunMetrics&
       "emergency_braking_human=%lld emergency_braking_severe=%lld emergency_stops=%lld "
       "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f collisions_av_collider=%lld "
       "collisions_av_victim=%lld failsafe_steps=%lld\n",
-      c.name.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
+      c.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
       static_cast<long long>(k.emergency_braking_av),
       static_cast<long long>(k.emergency_braking_human),
       static_cast<long long>(k.emergency_braking_severe),
@@ -141,11 +141,6 @@ int RunMicrosim(int argc, char** argv) {
   const std::string config_toml = cfg.ToToml();
   setup.Validate(config_path);
   if (no_figures) setup.sim.output.figures = false;
-  if (!setup.sim.av.probe_speeds_mps.empty())
-    for (const auto& c : controllers)
-      if (c.kind != ControllerKind::kNone)
-        throw InputError(config_path + ": key 'av.probe_speeds_mps': probe runs fix every AV's "
-                         "target; use --controller none, not " + c.name);
 
   std::vector<control::ControllerSpec> controllers;
   for (const control::ControllerSpec& c :
@@ -164,6 +159,11 @@ int RunMicrosim(int argc, char** argv) {
       controllers.push_back(e);
     }
   }
+  if (!setup.sim.av.probe_speeds_mps.empty())
+    for (const auto& c : controllers)
+      if (c.kind != control::ControllerKind::kNone)
+        throw InputError(config_path + ": key 'av.probe_speeds_mps': probe runs fix every AV's "
+                         "target; use --controller none, not " + c.name);
   const bool need_policy = std::any_of(controllers.begin(), controllers.end(),
                                        [](const auto& c) { return c.needs_policy(); });
   if (need_policy && policy_path.empty())
