@@ -6,6 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "src/model/random.h"
+
 namespace vsl::agents {
 
 ToyTrackingVecEnv::ToyTrackingVecEnv(const ToyEnvOptions& options) : options_(options) {
@@ -23,12 +25,10 @@ ToyTrackingVecEnv::ToyTrackingVecEnv(const ToyEnvOptions& options) : options_(op
 }
 
 double ToyTrackingVecEnv::Uniform(int i) {
-  // SplitMix64 (Steele, Lea & Flood 2014): one 64-bit word of state per env.
-  uint64_t z = (rng_[i] += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0);
+  // A SplitMix64 generator (src/model/random.h): one 64-bit word of state per env.
+  const uint64_t z = SplitMix64(rng_[i]);
+  rng_[i] += 0x9E3779B97F4A7C15ull;
+  return Unit(z);
 }
 
 void ToyTrackingVecEnv::Draw(int i) {
@@ -64,8 +64,8 @@ void ToyTrackingVecEnv::Step(const std::vector<float>& actions, envs::StepResult
   const double range = options_.action_high - options_.action_low;
   for (int i = 0; i < n; ++i) {
     const float* x = &obs_[static_cast<size_t>(i) * d];
-    const double a = std::clamp(static_cast<double>(actions[i]), options_.action_low,
-                                options_.action_high);
+    const double a =
+        std::clamp(static_cast<double>(actions[i]), options_.action_low, options_.action_high);
     const double err = (a - Target(x)) / range;
     double r = -err * err;
     if (options_.nan_reward_after_steps >= 0 && total_steps_ >= options_.nan_reward_after_steps)
@@ -107,9 +107,8 @@ std::string ToyTrackingVecEnv::SaveState() const {
 }
 
 void ToyTrackingVecEnv::LoadState(const std::string& bytes) {
-  const size_t expect = 2 * sizeof(int32_t) + sizeof(int64_t) +
-                        rng_.size() * sizeof(uint64_t) + episode_step_.size() * sizeof(int32_t) +
-                        obs_.size() * sizeof(float);
+  const size_t expect = 2 * sizeof(int32_t) + sizeof(int64_t) + rng_.size() * sizeof(uint64_t) +
+                        episode_step_.size() * sizeof(int32_t) + obs_.size() * sizeof(float);
   if (bytes.size() != expect) throw std::invalid_argument("ToyTrackingVecEnv: bad state size");
   const char* p = bytes.data();
   auto get = [&p](void* dst, size_t n) {

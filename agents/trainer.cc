@@ -26,6 +26,7 @@
 #include "agents/rollout_buffer.h"
 #include "agents/run_dir.h"
 #include "src/model/input_error.h"
+#include "src/model/random.h"
 
 namespace vsl::agents {
 
@@ -71,15 +72,6 @@ constexpr const char* kEvalHeader =
     "update,steps,episodes,mean_return,std_return,min_return,max_return,"
     "mean_throughput_veh_per_h\n";
 
-// SplitMix64 (Steele et al. 2014): decorrelates the sampling generator's seed from the
-// weight-init and env seeds that share train.seed.
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
 std::string Hms(double s) {
   if (!std::isfinite(s) || s < 0) return "--:--";
   const int64_t t = static_cast<int64_t>(s + 0.5);
@@ -94,8 +86,8 @@ std::string Hms(double s) {
 }
 
 bool SameArch(const PolicyArch& a, const PolicyArch& b) {
-  return a.obs_dim == b.obs_dim && a.action_low == b.action_low &&
-         a.action_high == b.action_high && a.options.hidden_sizes == b.options.hidden_sizes &&
+  return a.obs_dim == b.obs_dim && a.action_low == b.action_low && a.action_high == b.action_high &&
+         a.options.hidden_sizes == b.options.hidden_sizes &&
          a.options.activation == b.options.activation &&
          a.options.shared_trunk == b.options.shared_trunk;
 }
@@ -244,21 +236,24 @@ void Trainer::Impl::CheckRanksAgree() {
   if (world == 1) return;
   const TrainOptions& o = setup.train;
   const char* names[] = {"the config (its text)", "train.num_envs", "train.n_steps",
-                         "train.minibatches", "train.seed", "the env's obs_dim"};
-  const std::vector<int64_t> mine{static_cast<int64_t>(Fnv1a(setup.config_text.data(), setup.config_text.size())), o.num_envs,
-                                  o.n_steps, o.minibatches, static_cast<int64_t>(o.seed),
-                                  spec.obs_dim};
+                         "train.minibatches",     "train.seed",     "the env's obs_dim"};
+  const std::vector<int64_t> mine{
+      static_cast<int64_t>(Fnv1a(setup.config_text.data(), setup.config_text.size())),
+      o.num_envs,
+      o.n_steps,
+      o.minibatches,
+      static_cast<int64_t>(o.seed),
+      spec.obs_dim};
   const std::vector<int64_t> all = Gather(mine, torch::kInt64);
   const size_t k = mine.size();
   for (int r = 1; r < world; ++r)
     for (size_t j = 0; j < k; ++j)
       if (all[r * k + j] != all[j])
-        throw InputError("rank " + std::to_string(r) + " was started with another " +
-                         names[j] + " than rank 0" +
-                         (j > 0 ? " (" + std::to_string(all[r * k + j]) + " vs " +
-                                      std::to_string(all[j]) + ")"
-                                : std::string()) +
-                         ": every rank must run the same config");
+        throw InputError(
+            "rank " + std::to_string(r) + " was started with another " + names[j] + " than rank 0" +
+            (j > 0 ? " (" + std::to_string(all[r * k + j]) + " vs " + std::to_string(all[j]) + ")"
+                   : std::string()) +
+            ": every rank must run the same config");
 }
 
 void Trainer::Impl::StartNew() {
@@ -323,8 +318,8 @@ void Trainer::Impl::ResumeFromLatest() {
 double Trainer::Impl::CollectRollout() {
   const int n = E(), d = D(), g = G();
   buffer->Clear();
-  std::vector<float> actions, u, logp, values, final_values(n), masked_final(
-                                                                  static_cast<size_t>(n) * d);
+  std::vector<float> actions, u, logp, values, final_values(n),
+      masked_final(static_cast<size_t>(n) * d);
   // What every rank learns of every env after a step: obs, reward, terminated, truncated,
   // throughput and whether the env reported it (doubles hold the floats exactly).
   const int stride = d + 5;
@@ -337,8 +332,8 @@ double Trainer::Impl::CollectRollout() {
     const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
     const torch::Tensor obs_n = policy->NormalizeObs(obs_t).contiguous();
     const torch::Tensor noise =
-        torch::randn({g}, gen, torch::kFloat32).slice(0, static_cast<int64_t>(rank) * n,
-                                                      static_cast<int64_t>(rank + 1) * n);
+        torch::randn({g}, gen, torch::kFloat32)
+            .slice(0, static_cast<int64_t>(rank) * n, static_cast<int64_t>(rank + 1) * n);
     const ActResult a = policy->Act(obs_n, noise);
     CopyOut(a.action, &actions);
     CopyOut(a.raw_action, &u);
@@ -368,8 +363,8 @@ double Trainer::Impl::CollectRollout() {
     std::vector<uint8_t> trunc(step.truncated);
     for (int i = 0; i < n; ++i)
       if (step.terminated[i]) trunc[i] = 0;
-    buffer->Add(obs_n.data_ptr<float>(), u.data(), logp.data(), values.data(),
-                step.reward.data(), step.terminated.data(), trunc.data(),
+    buffer->Add(obs_n.data_ptr<float>(), u.data(), logp.data(), values.data(), step.reward.data(),
+                step.terminated.data(), trunc.data(),
                 any_truncated ? final_values.data() : nullptr);
     for (int i = 0; i < n; ++i) {
       double* p = packet.data() + static_cast<size_t>(i) * stride;
@@ -488,8 +483,8 @@ uint64_t Trainer::Impl::Digest() const {
 std::string Trainer::Impl::Snapshot() {
   std::vector<std::string> env_states = comm->AllGatherBytes(env->SaveState());
   if (world > 1) {
-    const std::vector<int64_t> d = Gather(std::vector<int64_t>{static_cast<int64_t>(Digest())},
-                                          torch::kInt64);
+    const std::vector<int64_t> d =
+        Gather(std::vector<int64_t>{static_cast<int64_t>(Digest())}, torch::kInt64);
     for (int r = 1; r < world; ++r)
       if (d[r] != d[0])
         throw DistributedError(comm->Prefix() + "the parameters of rank " + std::to_string(r) +
@@ -527,14 +522,13 @@ void Trainer::Impl::Progress(const UpdateStats& s, double steps_per_s, double ru
   const int64_t total_steps = total_updates * o.batch_size(world);
   const double eta = rate > 0 ? (total_steps - state.steps) / rate : NAN;
   const double mean_ret =
-      recent.empty() ? NAN
-                     : std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
+      recent.empty() ? NAN : std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
   char line[256];
   std::snprintf(line, sizeof(line),
                 "update %lld/%lld | steps %lld (%.1f%%) | %.0f steps/s | ETA %s | return %s",
                 static_cast<long long>(state.update), static_cast<long long>(total_updates),
-                static_cast<long long>(state.steps), 100.0 * state.steps / total_steps,
-                steps_per_s, Hms(eta).c_str(), CsvNumber(mean_ret).c_str());
+                static_cast<long long>(state.steps), 100.0 * state.steps / total_steps, steps_per_s,
+                Hms(eta).c_str(), CsvNumber(mean_ret).c_str());
   if (tty) {
     std::printf("\r%-100s", line);
     if (last) std::printf("\n");
@@ -587,8 +581,8 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
     return out;
   };
   if (state.update >= total_updates)
-    return finish(TrainStatus::kCompleted, "run already complete (" +
-                                               std::to_string(state.update) + " updates)");
+    return finish(TrainStatus::kCompleted,
+                  "run already complete (" + std::to_string(state.update) + " updates)");
   while (state.update < total_updates) {
     if (AgreeToStop()) {
       WriteCheckpointNow();
@@ -617,13 +611,11 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
       if (tty) std::printf("\n");
       return finish(TrainStatus::kDiverged, msg.str());
     }
-    const double dt =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     state.wall_s += dt;
     const double steps_per_s = dt > 0 ? o.batch_size(world) / dt : 0.0;
     const double mean_ret =
-        recent.empty() ? NAN
-                       : std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
+        recent.empty() ? NAN : std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
     run.AppendMetrics(std::to_string(state.update) + ',' + std::to_string(state.steps) + ',' +
                       std::to_string(state.episodes) + ',' + CsvNumber(mean_ret) + ',' +
                       CsvNumber(throughput) + ',' + CsvNumber(stats.policy_loss) + ',' +
@@ -660,9 +652,9 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
     if (update_callback) update_callback(state.update);
   }
   comm->Barrier();  // the ranks leave together (rank 0 may host the rendezvous store)
-  return finish(TrainStatus::kCompleted,
-                "training complete: " + std::to_string(state.update) + " updates, " +
-                    std::to_string(state.steps) + " steps; checkpoint " + last_checkpoint);
+  return finish(TrainStatus::kCompleted, "training complete: " + std::to_string(state.update) +
+                                             " updates, " + std::to_string(state.steps) +
+                                             " steps; checkpoint " + last_checkpoint);
 }
 
 // ---------------------------------------------------------------------------------------

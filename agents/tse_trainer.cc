@@ -15,6 +15,7 @@
 #include "agents/tse_checkpoint.h"
 #include "agents/tse_model.h"
 #include "src/model/input_error.h"
+#include "src/model/random.h"
 #include "src/tse/evaluation.h"
 #include "src/tse/predictor.h"
 
@@ -24,15 +25,6 @@ namespace {
 constexpr const char* kMetricsHeader = "epoch,steps,train_loss,lr,samples_per_s,wall_s\n";
 constexpr const char* kEvalHeader =
     "epoch,steps,val_loss,precision,recall,f1,speed_mae_mps,persistence_f1\n";
-
-// SplitMix64 (Steele et al. 2014): the shuffling generator's seed, decorrelated from the
-// weight-init seed that shares tse.train.seed.
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // A dataset split as tensors: speed [N, H, S], tod [N], labels [N, S].
 struct Split {
@@ -96,10 +88,11 @@ TseTrainer::Impl::EvalRow TseTrainer::Impl::Evaluate() {
   const torch::Tensor pw = torch::full({1}, setup.train.pos_weight);
   for (int64_t b0 = 0; b0 < n; b0 += 512) {
     const int64_t b1 = std::min(n, b0 + 512);
-    const torch::Tensor logits = model->forward(val.speed.slice(0, b0, b1), val.tod.slice(0, b0, b1));
+    const torch::Tensor logits =
+        model->forward(val.speed.slice(0, b0, b1), val.tod.slice(0, b0, b1));
     const torch::Tensor lab = val.labels.slice(0, b0, b1);
-    loss_sum += torch::binary_cross_entropy_with_logits(logits, lab, {}, pw,
-                                                        at::Reduction::Sum).item<double>();
+    loss_sum += torch::binary_cross_entropy_with_logits(logits, lab, {}, pw, at::Reduction::Sum)
+                    .item<double>();
     const torch::Tensor prob = torch::sigmoid(logits).contiguous();
     const float* p = prob.data_ptr<float>();
     for (int64_t i = b0; i < b1; ++i) {
@@ -175,7 +168,9 @@ TseTrainer::TseTrainer(const TseTrainSetup& setup, const tse::TseDataset& data)
 
 TseTrainer::~TseTrainer() = default;
 
-void TseTrainer::set_epoch_callback(std::function<void(int64_t)> cb) { impl_->callback = std::move(cb); }
+void TseTrainer::set_epoch_callback(std::function<void(int64_t)> cb) {
+  impl_->callback = std::move(cb);
+}
 
 TseTrainOutcome TseTrainer::Run(bool resume) {
   Impl& m = *impl_;
@@ -193,7 +188,8 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
         a.neighbor_segments != m.setup.model.neighbor_segments ||
         r.contract().segment_position_m != m.contract.segment_position_m ||
         r.contract().history_steps != m.contract.history_steps)
-      throw InputError(latest + ": the network or the dataset layout differs from the config / --data");
+      throw InputError(latest +
+                       ": the network or the dataset layout differs from the config / --data");
     r.LoadModel(*m.model);
     r.LoadOptimizer(*m.opt);
     m.state = r.state();
@@ -206,10 +202,11 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
   }
   m.run.OpenCsv();
   if (m.setup.progress)
-    std::printf("tse train: %lld train / %lld validation windows, %lld steps per epoch, "
-                "persistence F1 on validation %.4f\n",
-                static_cast<long long>(m.train.size()), static_cast<long long>(m.val.size()),
-                static_cast<long long>(m.StepsPerEpoch()), m.persistence_f1);
+    std::printf(
+        "tse train: %lld train / %lld validation windows, %lld steps per epoch, "
+        "persistence F1 on validation %.4f\n",
+        static_cast<long long>(m.train.size()), static_cast<long long>(m.val.size()),
+        static_cast<long long>(m.StepsPerEpoch()), m.persistence_f1);
   const int64_t total_steps = m.StepsPerEpoch() * o.epochs;
   const torch::Tensor pw = torch::full({1}, o.pos_weight);
   TseTrainOutcome out;
@@ -247,7 +244,8 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
       const torch::Tensor loss = torch::binary_cross_entropy_with_logits(
           logits, m.train.labels.index_select(0, idx), {}, pw, at::Reduction::Mean);
       loss.backward();
-      if (o.max_grad_norm > 0.0) torch::nn::utils::clip_grad_norm_(m.model->parameters(), o.max_grad_norm);
+      if (o.max_grad_norm > 0.0)
+        torch::nn::utils::clip_grad_norm_(m.model->parameters(), o.max_grad_norm);
       m.opt->step();
       const double l = loss.item<double>();
       if (!std::isfinite(l)) {
@@ -265,7 +263,8 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
     const Impl::EvalRow e = m.Evaluate();
     m.run.AppendMetrics(std::to_string(m.state.epoch) + ',' + std::to_string(m.state.step) + ',' +
                         CsvNumber(loss_sum / std::max<int64_t>(1, seen)) + ',' + CsvNumber(lr) +
-                        ',' + CsvNumber(dt > 0 ? seen / dt : 0.0) + ',' + CsvNumber(m.state.wall_s));
+                        ',' + CsvNumber(dt > 0 ? seen / dt : 0.0) + ',' +
+                        CsvNumber(m.state.wall_s));
     m.run.AppendEval(std::to_string(m.state.epoch) + ',' + std::to_string(m.state.step) + ',' +
                      CsvNumber(e.loss) + ',' + CsvNumber(e.precision) + ',' + CsvNumber(e.recall) +
                      ',' + CsvNumber(e.f1) + ',' + CsvNumber(e.mae) + ',' +
@@ -285,19 +284,20 @@ TseTrainOutcome TseTrainer::Run(bool resume) {
       if (best) m.run.WriteBest(bytes);
     }
     if (m.setup.progress) {
-      std::printf("epoch %lld/%d | loss %.5f | val loss %.5f P %.3f R %.3f F1 %.4f | speed MAE "
-                  "%.3f m/s | lr %.2e | %.1f s\n",
-                  static_cast<long long>(m.state.epoch), o.epochs,
-                  loss_sum / std::max<int64_t>(1, seen), e.loss, e.precision, e.recall, e.f1,
-                  e.mae, lr, dt);
+      std::printf(
+          "epoch %lld/%d | loss %.5f | val loss %.5f P %.3f R %.3f F1 %.4f | speed MAE "
+          "%.3f m/s | lr %.2e | %.1f s\n",
+          static_cast<long long>(m.state.epoch), o.epochs, loss_sum / std::max<int64_t>(1, seen),
+          e.loss, e.precision, e.recall, e.f1, e.mae, lr, dt);
       std::fflush(stdout);
     }
     if (m.callback) m.callback(m.state.epoch);
   }
   return finish(false, "training complete: " + std::to_string(m.state.epoch) + " epochs, " +
                            std::to_string(m.state.step) + " steps, best validation F1 " +
-                           CsvNumber(m.state.best_f1) + " (epoch " + std::to_string(m.state.best_epoch) +
-                           "); checkpoint " + m.last_checkpoint);
+                           CsvNumber(m.state.best_f1) + " (epoch " +
+                           std::to_string(m.state.best_epoch) + "); checkpoint " +
+                           m.last_checkpoint);
 }
 
 std::string ResolveTseCheckpoint(const std::string& path) {
