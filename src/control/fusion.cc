@@ -43,9 +43,14 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
   };
 
-  // Usable pings, as (lane index, ping index, id hash), grouped by (lane, vehicle).
-  std::vector<FusionScratch::Use>& use = sc.use;
-  use.clear();
+  // Usable pings, grouped by (lane, vehicle) through a hash table; a group sums its speeds
+  // in ping order, which is the order the (lane, hash, id, ping) sort gave.
+  std::vector<FusionScratch::Group>& groups = sc.groups;
+  std::vector<std::size_t>& slots = sc.slots;
+  groups.clear();
+  std::size_t cap = 16;
+  while (cap < 2 * pings.size()) cap *= 2;
+  slots.assign(cap, 0);
   for (std::size_t i = 0; i < pings.size(); ++i) {
     const Ping& p = pings[i];
     if (!(p.time_s >= now - opts.fusion_window_s && p.time_s <= now)) {
@@ -61,15 +66,36 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
       ++st.pings_unknown_lane;
       continue;
     }
-    use.push_back({static_cast<std::size_t>(it - opts.lane_nums.begin()), i, Fnv1a(p.vehicle_id)});
+    ++st.pings_used;
+    const std::size_t li = static_cast<std::size_t>(it - opts.lane_nums.begin());
+    const uint64_t h = Fnv1a(p.vehicle_id);
+    std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
+    while (slots[slot] != 0) {
+      const FusionScratch::Group& q = groups[slots[slot] - 1];
+      if (q.lane == li && q.id_hash == h && pings[q.first_ping].vehicle_id == p.vehicle_id) break;
+      slot = (slot + 1) & (cap - 1);
+    }
+    if (slots[slot] == 0) {
+      groups.push_back({li, i, 0, h, 0.0, p.position_m, p.position_m});
+      slots[slot] = groups.size();
+    }
+    FusionScratch::Group& q = groups[slots[slot] - 1];
+    q.s += p.speed_mps;
+    q.lo = std::min(q.lo, p.position_m);
+    q.hi = std::max(q.hi, p.position_m);
+    ++q.n;
   }
-  st.pings_used = use.size();
-  // The string compare only breaks a hash tie (the same vehicle, or a collision).
-  std::sort(use.begin(), use.end(), [&](const FusionScratch::Use& a, const FusionScratch::Use& b) {
+  // Groups in (lane, hash, id) order: the cell sums below add in this order. The string
+  // compare only breaks a hash tie (a collision).
+  std::vector<std::size_t>& order = sc.order;
+  order.resize(groups.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t ia, std::size_t ib) {
+    const FusionScratch::Group& a = groups[ia];
+    const FusionScratch::Group& b = groups[ib];
     if (a.lane != b.lane) return a.lane < b.lane;
     if (a.id_hash != b.id_hash) return a.id_hash < b.id_hash;
-    const int cmp = pings[a.ping].vehicle_id.compare(pings[b.ping].vehicle_id);
-    return cmp != 0 ? cmp < 0 : a.ping < b.ping;
+    return pings[a.first_ping].vehicle_id < pings[b.first_ping].vehicle_id;
   });
 
   std::vector<double>& sum = sc.sum;
@@ -83,25 +109,14 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     lane.cells_overridden = 0;
     std::fill(sum.begin(), sum.end(), 0.0);
     std::fill(count.begin(), count.end(), 0.0);
-    while (g < use.size() && use[g].lane == li) {
-      // One (lane, vehicle) group: [g, e).
-      std::size_t e = g;
-      double s = 0.0, lo = pings[use[g].ping].position_m, hi = lo;
-      while (e < use.size() && use[e].lane == li && use[e].id_hash == use[g].id_hash &&
-             pings[use[e].ping].vehicle_id == pings[use[g].ping].vehicle_id) {
-        const Ping& p = pings[use[e].ping];
-        s += p.speed_mps;
-        lo = std::min(lo, p.position_m);
-        hi = std::max(hi, p.position_m);
-        ++e;
-      }
-      const double u = s / static_cast<double>(e - g);
-      for (std::size_t k = cell_of(lo); k <= cell_of(hi); ++k) {
+    for (; g < order.size() && groups[order[g]].lane == li; ++g) {
+      const FusionScratch::Group& q = groups[order[g]];
+      const double u = q.s / static_cast<double>(q.n);
+      for (std::size_t k = cell_of(q.lo); k <= cell_of(q.hi); ++k) {
         sum[k] += u;
         count[k] += 1.0;
       }
       ++lane.vehicles;
-      g = e;
     }
     st.vehicles += lane.vehicles;
 

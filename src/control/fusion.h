@@ -49,11 +49,15 @@ struct FusedLane {
 // Working storage of FuseLanes, kept between calls by a caller that fuses often (the
 // pipeline) so that an update allocates nothing.
 struct FusionScratch {
-  struct Use {
-    std::size_t lane, ping;
+  // One (lane, vehicle) group: its pings' speed sum (in ping order), count and extent.
+  struct Group {
+    std::size_t lane, first_ping, n;
     uint64_t id_hash;
+    double s, lo, hi;
   };
-  std::vector<Use> use;
+  std::vector<Group> groups;
+  std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
+  std::vector<std::size_t> order;  // groups sorted by (lane, hash, id)
   std::vector<double> sum, count;
 };
 
