@@ -112,7 +112,7 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     for (; g < order.size() && groups[order[g]].lane == li; ++g) {
       const FusionScratch::Group& q = groups[order[g]];
       const double u = q.s / static_cast<double>(q.n);
-      for (std::size_t k = cell_of(q.lo); k <= cell_of(q.hi); ++k) {
+      for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
         sum[k] += u;
         count[k] += 1.0;
       }
