@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "src/model/input_error.h"
@@ -82,7 +83,29 @@ double SpeedProfile::operator()(double x) const {
 }
 
 void SpeedProfile::Evaluate(const double* xq, std::size_t nq, double* out) const {
-  for (std::size_t i = 0; i < nq; ++i) out[i] = (*this)(xq[i]);
+  const std::size_t n = x_.size();
+  if (n < 2) {
+    for (std::size_t i = 0; i < nq; ++i) out[i] = (*this)(xq[i]);
+    return;
+  }
+  // operator()'s arithmetic; on ascending queries the piece index walks forward instead
+  // of a search (the same k as Piece(x)), searching again when xq descends.
+  std::size_t k = 0;
+  double prev = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < nq; ++i) {
+    const double x = xq[i];
+    if (x <= x_.front()) {
+      out[i] = v_.front();
+    } else if (x >= x_.back()) {
+      out[i] = v_.back();
+    } else {
+      if (!(x >= prev)) k = Piece(x);
+      prev = x;
+      while (k < n - 2 && x_[k + 1] <= x) ++k;
+      const double t = (x - x_[k]) / (x_[k + 1] - x_[k]);
+      out[i] = v_[k] + t * (v_[k + 1] - v_[k]);
+    }
+  }
 }
 
 double SpeedProfile::PrimitiveInPiece(double x, std::size_t k) const {
