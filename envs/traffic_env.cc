@@ -3,6 +3,7 @@
 #include "envs/traffic_env.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -274,15 +275,16 @@ void TrafficVecEnv::Measure(Env& e) {
 void TrafficVecEnv::RecordPings(Env& e) {
   const model::RoadData& d = e.data;
   const int lane = pipe_opts_.lane_nums.front();
+  char id[24];
   for (const model::AvState& a : d.avs) {
     if (!a.on_road) continue;
-    control::Ping p;
-    p.vehicle_id = std::to_string(a.id);
+    // In place, id written with to_chars (std::to_string's digits, no temporary string).
+    control::Ping& p = e.pings.emplace_back();
+    p.vehicle_id.assign(id, std::to_chars(id, id + sizeof(id), a.id).ptr);
     p.time_s = d.t;
     p.position_m = a.position_m;
     p.lane = lane;
     p.speed_mps = std::min(a.speed_mps, pipe_opts_.max_speed_mps);
-    e.pings.push_back(std::move(p));
   }
 }
 
