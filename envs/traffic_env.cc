@@ -304,7 +304,7 @@ void TrafficVecEnv::Observe(Env& e, float* obs) {
       e.grid_rho[k] = grid_bins_.Average(k, e.data.rho.data());
     density = &e.grid_rho;
   }
-  e.before = e.pipeline.state();
+  e.pipeline.SaveState(&e.before);
   e.pipeline.Observe(e.snap, e.pings, now, &e.plan, density);
   if (obs == nullptr) return;
   const control::LanePlan& L = e.plan.lanes.front();

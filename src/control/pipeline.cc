@@ -50,13 +50,19 @@ void ControlPipeline::Reset() {
 
 ControlPipeline::State ControlPipeline::state() const {
   State s;
-  for (const auto& t : trackers_) {
-    s.history.push_back(t.history());
-    s.tracker_updates.push_back(t.updates());
-  }
-  s.last_time_s = last_time_;
-  s.updates = updates_;
+  SaveState(&s);
   return s;
+}
+
+void ControlPipeline::SaveState(State* s) const {
+  s->history.resize(trackers_.size());
+  s->tracker_updates.resize(trackers_.size());
+  for (std::size_t i = 0; i < trackers_.size(); ++i) {
+    s->history[i] = trackers_[i].history();
+    s->tracker_updates[i] = trackers_[i].updates();
+  }
+  s->last_time_s = last_time_;
+  s->updates = updates_;
 }
 
 void ControlPipeline::Restore(const State& s) {
@@ -70,32 +76,33 @@ void ControlPipeline::Restore(const State& s) {
 }
 
 void ControlPipeline::LoadSnapshot(const TseSnapshot& s) {
-  const std::string& src = s.source.empty() ? std::string("tse snapshot") : s.source;
-  if (!std::isfinite(s.time_s)) throw InputError(src + ": time_s is not finite");
+  // Named only in messages: building the name here would copy the source every update.
+  auto src = [&s] { return s.source.empty() ? std::string("tse snapshot") : s.source; };
+  if (!std::isfinite(s.time_s)) throw InputError(src() + ": time_s is not finite");
   if (last_time_ && !(s.time_s > *last_time_))
-    throw InputError(src + ": snapshot time_s = " + FormatValue(s.time_s) +
+    throw InputError(src() + ": snapshot time_s = " + FormatValue(s.time_s) +
                      " is not after the previous update (time_s = " + FormatValue(*last_time_) +
                      ")");
   if (s.position_m.size() != s.speed_mps.size())
-    throw InputError(src + ": " + std::to_string(s.position_m.size()) + " positions but " +
+    throw InputError(src() + ": " + std::to_string(s.position_m.size()) + " positions but " +
                      std::to_string(s.speed_mps.size()) + " speeds");
   seg_x_.clear();
   seg_v_.clear();
   for (std::size_t j = 0; j < s.position_m.size(); ++j) {
     const double x = s.position_m[j], v = s.speed_mps[j];
     if (!std::isfinite(x) || !std::isfinite(v) || v < 0.0 || v > opts_.max_speed_mps)
-      throw InputError(src + ": segment " + std::to_string(j) + " (position " + FormatValue(x) +
+      throw InputError(src() + ": segment " + std::to_string(j) + " (position " + FormatValue(x) +
                        ", speed " + FormatValue(v) + "): need finite values and speed in [0, " +
                        "planner.max_speed_mps = " + FormatValue(opts_.max_speed_mps) + "]");
     if (j > 0 && !(x > s.position_m[j - 1]))
-      throw InputError(src + ": segment positions must increase strictly, got " +
+      throw InputError(src() + ": segment positions must increase strictly, got " +
                        FormatValue(s.position_m[j - 1]) + " then " + FormatValue(x));
     if (x < opts_.start_m || x > opts_.end_m) continue;
     seg_x_.push_back(x);
     seg_v_.push_back(v);
   }
   if (seg_x_.empty())
-    throw InputError(src + ": no segment inside the corridor [" + FormatValue(opts_.start_m) +
+    throw InputError(src() + ": no segment inside the corridor [" + FormatValue(opts_.start_m) +
                      ", " + FormatValue(opts_.end_m) + "]");
   segment_.Assign(seg_x_.data(), seg_v_.data(), seg_x_.size());
 }
@@ -183,7 +190,7 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
   out->fusion = FuseLanes(opts_, segment_, pings, now, &fused_, &fusion_scratch_);
   lane_profiles_.resize(nl);
 
-  std::vector<design::BottleneckTracker> backup = trackers_;
+  backup_ = trackers_;  // copy-assigned: reuses the storage of the last update's backup
   try {
     for (std::size_t li = 0; li < nl; ++li) {
       LanePlan& L = out->lanes[li];
@@ -235,7 +242,7 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
       }
     }
   } catch (...) {
-    trackers_ = std::move(backup);
+    trackers_.swap(backup_);
     throw;
   }
   last_time_ = latest.time_s;

@@ -153,6 +153,8 @@ class ControlPipeline {
     std::size_t updates = 0;
   };
   State state() const;
+  // The same into *s, reusing its storage (the env saves it every step).
+  void SaveState(State* s) const;
   void Restore(const State& s);
   void Reset();
 
@@ -175,6 +177,7 @@ class ControlPipeline {
   std::unique_ptr<MpcPlanner> mpc_;  // kMpc only
   std::vector<double> grid_;
   std::vector<design::BottleneckTracker> trackers_;  // one per lane
+  std::vector<design::BottleneckTracker> backup_;    // trackers_ before Observe (scratch)
   std::optional<double> last_time_;
   std::size_t updates_ = 0;
   // Scratch reused between updates.
