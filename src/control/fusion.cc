@@ -87,16 +87,17 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   }
   // Groups in (lane, hash, id) order: the cell sums below add in this order. The string
   // compare only breaks a hash tie (a collision).
-  std::vector<std::size_t>& order = sc.order;
+  std::vector<FusionScratch::Key>& order = sc.order;
   order.resize(groups.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::sort(order.begin(), order.end(), [&](std::size_t ia, std::size_t ib) {
-    const FusionScratch::Group& a = groups[ia];
-    const FusionScratch::Group& b = groups[ib];
-    if (a.lane != b.lane) return a.lane < b.lane;
-    if (a.id_hash != b.id_hash) return a.id_hash < b.id_hash;
-    return pings[a.first_ping].vehicle_id < pings[b.first_ping].vehicle_id;
-  });
+  for (std::size_t k = 0; k < order.size(); ++k)
+    order[k] = {groups[k].lane, groups[k].id_hash, k};
+  std::sort(order.begin(), order.end(),
+            [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
+              if (a.lane != b.lane) return a.lane < b.lane;
+              if (a.id_hash != b.id_hash) return a.id_hash < b.id_hash;
+              return pings[groups[a.group].first_ping].vehicle_id <
+                     pings[groups[b.group].first_ping].vehicle_id;
+            });
 
   std::vector<double>& sum = sc.sum;
   std::vector<double>& count = sc.count;
@@ -109,8 +110,8 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     lane.cells_overridden = 0;
     std::fill(sum.begin(), sum.end(), 0.0);
     std::fill(count.begin(), count.end(), 0.0);
-    for (; g < order.size() && groups[order[g]].lane == li; ++g) {
-      const FusionScratch::Group& q = groups[order[g]];
+    for (; g < order.size() && order[g].lane == li; ++g) {
+      const FusionScratch::Group& q = groups[order[g].group];
       const double u = q.s / static_cast<double>(q.n);
       for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
         sum[k] += u;

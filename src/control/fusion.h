@@ -55,9 +55,15 @@ struct FusionScratch {
     uint64_t id_hash;
     double s, lo, hi;
   };
+  // Sort key of a group, held inline so that the sort does not chase indices.
+  struct Key {
+    std::size_t lane;
+    uint64_t id_hash;
+    std::size_t group;
+  };
   std::vector<Group> groups;
   std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
-  std::vector<std::size_t> order;  // groups sorted by (lane, hash, id)
+  std::vector<Key> order;          // groups sorted by (lane, hash, id)
   std::vector<double> sum, count;
 };
 
