@@ -162,5 +162,39 @@ TEST(FusionTest, VehicleChangingLanesContributesToEachLane) {
   EXPECT_EQ(lanes[2].vehicles, 1u);
 }
 
+
+// The cell means add the vehicles' speeds in a fixed group order (lane, id hash, id), not in
+// the order vehicles first appear: reversing the vehicles and interleaving their pings
+// gives the same bits. Many overlapping vehicles, so that a cell sums dozens of speeds
+// whose rounding depends on the order, and the grouping table probes and grows.
+TEST(FusionTest, ResultDoesNotDependOnTheOrderOfVehicles) {
+  const design::SpeedProfile seg = Segments();
+  std::vector<std::vector<Ping>> drives;
+  for (int i = 0; i < 60; ++i)
+    drives.push_back(Drive("veh" + std::to_string(i), 1 + i % 2, 1000.0 + 37.0 * i,
+                           4000.0 + 23.0 * i, 10.1 + 0.37 * i, kNow));
+  std::vector<Ping> blocked, interleaved;
+  for (const auto& d : drives) blocked.insert(blocked.end(), d.begin(), d.end());
+  for (std::size_t k = 0; k < drives[0].size(); ++k)
+    for (std::size_t i = drives.size(); i-- > 0;) interleaved.push_back(drives[i][k]);
+  std::vector<FusedLane> a, b;
+  FusionScratch scratch;
+  const FusionStats sa = FuseLanes(Corridor(), seg, blocked, kNow, &a);
+  const FusionStats sb = FuseLanes(Corridor(), seg, interleaved, kNow, &b, &scratch);
+  EXPECT_EQ(sa.vehicles, 60u);
+  EXPECT_EQ(sb.vehicles, 60u);
+  EXPECT_EQ(sa.pings_used, sb.pings_used);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    EXPECT_EQ(a[l].vehicles, b[l].vehicles);
+    EXPECT_EQ(a[l].x, b[l].x);
+    EXPECT_EQ(a[l].v, b[l].v);  // exact: same summation order
+  }
+  // The scratch reused by a second call changes nothing either.
+  std::vector<FusedLane> c;
+  FuseLanes(Corridor(), seg, blocked, kNow, &c, &scratch);
+  for (std::size_t l = 0; l < a.size(); ++l) EXPECT_EQ(a[l].v, c[l].v);
+}
+
 }  // namespace
 }  // namespace vsl::control
