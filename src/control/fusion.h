@@ -49,11 +49,21 @@ struct FusedLane {
 // Working storage of FuseLanes, kept between calls by a caller that fuses often (the
 // pipeline) so that an update allocates nothing.
 struct FusionScratch {
-  struct Use {
-    std::size_t lane, ping;
+  // One (lane, vehicle) group: its pings' speed sum (in ping order), count and extent.
+  struct Group {
+    std::size_t lane, first_ping, n;
     uint64_t id_hash;
+    double s, lo, hi;
   };
-  std::vector<Use> use;
+  // Sort key of a group, held inline so that the sort does not chase indices.
+  struct Key {
+    std::size_t lane;
+    uint64_t id_hash;
+    std::size_t group;
+  };
+  std::vector<Group> groups;
+  std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
+  std::vector<Key> order;          // groups sorted by (lane, hash, id)
   std::vector<double> sum, count;
 };
 
