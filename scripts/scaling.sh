@@ -90,11 +90,11 @@ awk -v alpha_us="$ALPHA_US" -v bw_gbs="$BW_GBS" '
       printf "# measured 2x16: %.1f ms per update = %.1f compute + %.1f in collectives (%.0f%%); 1x16: %.1f ms per update of half the steps\n", U["2x16"], tc, comm2, 100 * comm2 / U["2x16"], U["1x16"]
       printf "# PROJECTION (weak scaling, %d envs per rank, alpha %g us, %g GB/s; not measured):\n", E, alpha_us, bw_gbs
       print "# ranks comm_ms_per_update update_ms env_steps_per_s efficiency"
-      a = alpha_us / 1000.0; B = bw_gbs * 1e6  # ms, bytes per ms
+      lat = alpha_us / 1000.0; B = bw_gbs * 1e6  # ms, bytes per ms
       split("2 8 16 32 64", Ws, " ")
       for (i = 1; i <= 5; i++) {
         W = Ws[i]
-        cm = kar * (2 * (W - 1) * a + 2 * (W - 1) / W * nar / B) + kag * ((W - 1) * a + (W - 1) * mag / B)
+        cm = kar * (2 * (W - 1) * lat + 2 * (W - 1) / W * nar / B) + kag * ((W - 1) * lat + (W - 1) * mag / B)
         printf "%d %.1f %.1f %.0f %.0f%%\n", W, cm, tc + cm, W * E * nsteps / ((tc + cm) / 1000), 100 * tc / (tc + cm)
       }
     }
