@@ -8,22 +8,12 @@
 
 #include "src/io/config.h"
 #include "src/model/input_error.h"
+#include "tests/control/test_planner.h"
 
 namespace vsl::control {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::string Error(const std::string& toml) {
-  try {
-    io::Config c = io::Config::FromString(toml, "p.toml");
-    ParseControlOptions(c);
-    c.CheckAllKeysUsed();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
 
 TEST(PlannerOptionsTest, ShippedConfigIsValidAndFullyUsed) {
   io::Config c = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner.toml");
@@ -44,17 +34,21 @@ TEST(PlannerOptionsTest, GridEndsAtTheCorridorEnd) {
 }
 
 TEST(PlannerOptionsTest, ErrorsNameKeyAndLine) {
-  EXPECT_THAT(Error("[planner]\nlanes = 2\nlane_nums = [1, 2, 3]\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\nlanes = 2\nlane_nums = [1, 2, 3]\n"),
               HasSubstr("p.toml:3: key 'planner.lane_nums': has 3 labels but lanes = 2"));
-  EXPECT_THAT(Error("[planner]\nlane_nums = [1, 1]\n"), HasSubstr("duplicate label 1"));
-  EXPECT_THAT(Error("[planner]\nstart_m = 10.0\nend_m = 5.0\n"), HasSubstr("key 'planner.end_m'"));
-  EXPECT_THAT(Error("[planner]\ngrid_step = 100.0\n"), HasSubstr("planner.grid_step"));
-  EXPECT_THAT(Error("[planner]\n[buffer]\ndecel_mps2 = -1.0\n"), HasSubstr("buffer.decel_mps2"));
-  EXPECT_THAT(Error("[planner]\n[buffer]\ngap_in_buffer = 3\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\nlane_nums = [1, 1]\n"),
+              HasSubstr("duplicate label 1"));
+  EXPECT_THAT(ControlConfigError("[planner]\nstart_m = 10.0\nend_m = 5.0\n"),
+              HasSubstr("key 'planner.end_m'"));
+  EXPECT_THAT(ControlConfigError("[planner]\ngrid_step = 100.0\n"), HasSubstr("planner.grid_step"));
+  EXPECT_THAT(ControlConfigError("[planner]\n[buffer]\ndecel_mps2 = -1.0\n"),
+              HasSubstr("buffer.decel_mps2"));
+  EXPECT_THAT(ControlConfigError("[planner]\n[buffer]\ngap_in_buffer = 3\n"),
               HasSubstr("key 'buffer.gap_in_buffer'"));
-  EXPECT_THAT(Error("[planner]\n[smoothing]\nkernel = \"box\"\n"), HasSubstr("p.toml:3"));
-  EXPECT_THAT(Error("[smoothing]\nwindow_m = 100.0\n"), HasSubstr("[planner]"));
-  EXPECT_EQ(Error("[planner]\nlanes = 2\n"), "no error");
+  EXPECT_THAT(ControlConfigError("[planner]\n[smoothing]\nkernel = \"box\"\n"),
+              HasSubstr("p.toml:3"));
+  EXPECT_THAT(ControlConfigError("[smoothing]\nwindow_m = 100.0\n"), HasSubstr("[planner]"));
+  EXPECT_EQ(ControlConfigError("[planner]\nlanes = 2\n"), "no error");
 }
 
 TEST(PlannerOptionsTest, FdCalibrationFromCsv) {
@@ -71,7 +65,7 @@ TEST(PlannerOptionsTest, FdCalibrationFromCsv) {
   c.CheckAllKeysUsed();
   EXPECT_NEAR(o.design.fd.gamma_mps, 25.0, 1e-9);
   EXPECT_NEAR(o.design.fd.rho_max_veh_per_m, 0.5, 1e-9);
-  EXPECT_THAT(Error("[planner]\n[fd]\ncalibration_csv = \"x.csv\"\ngamma_mps = 3.0\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\n[fd]\ncalibration_csv = \"x.csv\"\ngamma_mps = 3.0\n"),
               HasSubstr("not allowed together with calibration_csv"));
 }
 

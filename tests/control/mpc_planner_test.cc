@@ -318,29 +318,18 @@ TEST(MpcOptionsTest, ValidateNamesTheKeyAndValue) {
   }
 }
 
-std::string ConfigError(const std::string& toml) {
-  try {
-    io::Config c = io::Config::FromString(toml, "p.toml");
-    ParseControlOptions(c);
-    c.CheckAllKeysUsed();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
-
 TEST(MpcOptionsTest, ConfigTableIsStrictAndNamesFileLineAndKey) {
-  EXPECT_THAT(ConfigError("[planner]\n[mpc]\nd_max_m = -5.0\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\n[mpc]\nd_max_m = -5.0\n"),
               HasSubstr("p.toml:3: key 'mpc.d_max_m': must be finite and > 0, got -5"));
-  EXPECT_THAT(ConfigError("[planner]\n[mpc]\nv_min_mps = 3.0\nv_max_mps = 2.0\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\n[mpc]\nv_min_mps = 3.0\nv_max_mps = 2.0\n"),
               HasSubstr("p.toml:4: key 'mpc.v_max_mps': must be finite and > v_min_mps = 3"));
-  EXPECT_THAT(ConfigError("[planner]\n[mpc]\nmax_iterations = 2.5\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\n[mpc]\nmax_iterations = 2.5\n"),
               HasSubstr("p.toml:3: key 'mpc.max_iterations': expected an integer"));
-  EXPECT_THAT(ConfigError("[planner]\n[mpc]\nmax_iterations = 0\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\n[mpc]\nmax_iterations = 0\n"),
               HasSubstr("key 'mpc.max_iterations': must be an integer in [1, 100000], got 0"));
-  EXPECT_THAT(ConfigError("[planner]\n[mpc]\ndmax_m = 5.0\n"),
+  EXPECT_THAT(ControlConfigError("[planner]\n[mpc]\ndmax_m = 5.0\n"),
               HasSubstr("p.toml:3: key 'mpc.dmax_m': unknown key"));
-  EXPECT_EQ(ConfigError("[planner]\n[mpc]\nd_max_m = 150.0\ntime_step_s = 3\n"), "no error");
+  EXPECT_EQ(ControlConfigError("[planner]\n[mpc]\nd_max_m = 150.0\ntime_step_s = 3\n"), "no error");
   // The shipped config documents the defaults.
   io::Config c = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/planner.toml");
   const MpcOptions m = ParseControlOptions(c).mpc, d;

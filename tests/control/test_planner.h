@@ -4,10 +4,14 @@
 #define VSL_TESTS_CONTROL_TEST_PLANNER_H_
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "src/control/buffer_policy.h"
+#include "src/control/control_options.h"
 #include "src/control/pipeline.h"
+#include "src/io/config.h"
+#include "src/model/input_error.h"
 
 namespace vsl::control {
 
@@ -38,6 +42,19 @@ class TestPlanner {
   std::shared_ptr<BufferPolicy> policy_;
   ControlPipeline pipe_;
 };
+
+// The message ParseControlOptions + CheckAllKeysUsed give for a config text named p.toml,
+// or "no error".
+inline std::string ControlConfigError(const std::string& toml) {
+  try {
+    io::Config c = io::Config::FromString(toml, "p.toml");
+    ParseControlOptions(c);
+    c.CheckAllKeysUsed();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
 
 }  // namespace vsl::control
 
