@@ -145,6 +145,10 @@ void AvOptions::Validate() const {
     Bad("av", "penetration", penetration, "must be in [0, 1]");
   if (!(Finite(alpha) && alpha > 0.0 && alpha < 1.0))
     Bad("av", "alpha", alpha, "must be in (0, 1)");
+  if (law == model::AvLaw::kCarFollowing) {
+    Positive("av", "jam_spacing_m", jam_spacing_m);
+    Positive("av", "time_headway_s", time_headway_s);
+  }
 }
 
 int EnvConfig::BottleneckZone() const {
@@ -176,6 +180,9 @@ control::ControlOptions EnvConfig::PipelineOptions() const {
   o.lane_nums = {1};
   if (fd_from_road) o.design.fd = RoadFd();
   o.design.alpha = av.alpha;
+  o.design.car_following = av.law == model::AvLaw::kCarFollowing;
+  o.design.jam_spacing_m = av.jam_spacing_m;
+  o.design.time_headway_s = av.time_headway_s;
   const int z = BottleneckZone();
   if (o.design.metered_capacity_veh_per_s == 0.0 && z >= 0) {
     o.design.metered_capacity_veh_per_s =

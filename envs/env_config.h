@@ -126,6 +126,11 @@ struct RewardOptions {
 struct AvOptions {
   double penetration = 0.04;  // AV share of the admitted inflow, [0, 1]
   double alpha = 0.6;         // flux-constraint parameter alpha in (0, 1)
+  // law "car_following" (one lane, src/model/road.h AvLaw): the AV's platoon flows at
+  // w / (jam_spacing_m + w time_headway_s); alpha is then unused.
+  model::AvLaw law = model::AvLaw::kAlpha;
+  double jam_spacing_m = 7.0;   // s0 + vehicle length, > 0
+  double time_headway_s = 1.2;  // T, > 0
   void Validate() const;
 };
 

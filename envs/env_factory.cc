@@ -88,10 +88,13 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
   // env's defaults first: the fusion window is one control interval (the pings of the
   // interval that just ended).
   c.pipeline.fusion_window_s = c.control.interval_s;
-  if (auto b = root.GetTable("buffer"); b && b->Has("alpha"))
-    b->Fail("alpha",
-            "not a key of an environment config: the design takes av.alpha, the "
-            "alpha of the AVs the env simulates");
+  if (auto b = root.GetTable("buffer")) {
+    for (const char* k : {"alpha", "av_law", "jam_spacing_m", "time_headway_s"})
+      if (b->Has(k))
+        b->Fail(k, std::string("not a key of an environment config: the design takes the AV "
+                               "law of [av] (av.") +
+                       (std::string(k) == "av_law" ? "law" : k) + "), that of the AVs the env simulates");
+  }
   c.fd_from_road = !root.GetTable("fd").has_value();
   control::ParseControlOptions(root.config(), control::CorridorKeys::kForbidden, &c.pipeline,
                                /*validate=*/false);
@@ -99,6 +102,17 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
   if (auto t = table("av")) {
     c.av.penetration = t->GetDouble("penetration", c.av.penetration);
     c.av.alpha = t->GetDouble("alpha", c.av.alpha);
+    const std::string law = t->GetString("law", "alpha");
+    if (law == "alpha") {
+      c.av.law = model::AvLaw::kAlpha;
+    } else if (law == "car_following") {
+      c.av.law = model::AvLaw::kCarFollowing;
+    } else {
+      t->Fail("law",
+              "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
+    }
+    c.av.jam_spacing_m = t->GetDouble("jam_spacing_m", c.av.jam_spacing_m);
+    c.av.time_headway_s = t->GetDouble("time_headway_s", c.av.time_headway_s);
   }
 
   // One set of checks (EnvConfig::Validate); here they only gain the file and line.

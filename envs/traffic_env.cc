@@ -333,6 +333,9 @@ void TrafficVecEnv::InsertAvs(Env& e, double admitted, double substep_s, double 
     av.position_m = std::min(v_enter * elapsed, 0.5 * e.model.length_m);
     av.max_speed_mps = kInf;
     av.alpha = cfg_.av.alpha;
+    av.law = cfg_.av.law;
+    av.jam_spacing_m = cfg_.av.jam_spacing_m;
+    av.time_headway_s = cfg_.av.time_headway_s;
     av.on_road = true;
     av.speed_mps = v_enter;
     av.id = e.next_av_id++;
@@ -370,6 +373,9 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
     av.position_m = (static_cast<double>(k) + 0.5) * e.model.length_m / static_cast<double>(n_av);
     av.max_speed_mps = kInf;
     av.alpha = cfg_.av.alpha;
+    av.law = cfg_.av.law;
+    av.jam_spacing_m = cfg_.av.jam_spacing_m;
+    av.time_headway_s = cfg_.av.time_headway_s;
     av.on_road = true;
     const int cell = std::clamp(static_cast<int>(av.position_m / e.model.dx), 0, e.model.cells - 1);
     av.speed_mps = model::Speed(e.data.gamma[cell], e.model.rho_max, e.data.rho[cell]);

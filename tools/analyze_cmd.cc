@@ -50,6 +50,7 @@ int RunAnalyze(int argc, char** argv) {
   design::ControllabilityInput in;
   in.road = env.RoadFd();
   in.alpha = env.av.alpha;
+  in.law = design.meter_law();
   in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
   in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
   in.min_speed_mps = design.min_target_speed_mps;
@@ -63,8 +64,16 @@ int RunAnalyze(int argc, char** argv) {
 
   std::printf("config=%s\n", config_path.c_str());
   std::printf("road_capacity_veh_per_s=%.6g\n", r.road_capacity_veh_per_s);
-  std::printf("alpha=%.6g\n", in.alpha);
+  if (in.law.car_following) {
+    std::printf("av_law=car_following\n");
+    std::printf("jam_spacing_m=%.6g\n", in.law.jam_spacing_m);
+    std::printf("time_headway_s=%.6g\n", in.law.time_headway_s);
+  } else {
+    std::printf("av_law=alpha\n");
+    std::printf("alpha=%.6g\n", in.alpha);
+  }
   std::printf("meter_ceiling_veh_per_s=%.6g\n", r.meter_ceiling_veh_per_s);
+  std::printf("meter_ceiling_speed_mps=%.6g\n", r.meter_ceiling_speed_mps);
   std::printf("metered_capacity_veh_per_s=%.6g\n", r.metered_capacity_veh_per_s);
   std::printf("metered_density_veh_per_m=%.6g\n", nominal.metered_density_veh_per_m);
   std::printf("dropped_discharge_veh_per_s=%.6g\n", r.dropped_discharge_veh_per_s);

@@ -332,7 +332,9 @@ int RunCalibrate(int argc, char** argv) {
       << F(law.rmse_m, "%.2f") << " m. At 2, 5, 10 m/s: " << F(law.FlowBehind(2.0) * vph, "%.0f") << ", "
       << F(law.FlowBehind(5.0) * vph, "%.0f") << ", " << F(law.FlowBehind(10.0) * vph, "%.0f")
       << " veh/h.\n"
-      << "[road.av_law]\n"
+      << "[av]  # the PDE env's AVs (configs/onelane.toml); the planner's [buffer] takes the\n"
+      << "      # same two keys with av_law = \"car_following\" (configs/microsim.toml)\n"
+      << "law = \"car_following\"\n"
       << "jam_spacing_m = " << F(law.jam_spacing_m) << "  # s0 + l\n"
       << "time_headway_s = " << F(law.time_headway_s) << "  # T\n";
   }

@@ -178,6 +178,19 @@ void ParseDesignKeys(const io::ConfigTable& t, design::DesignOptions* d) {
   d->metered_capacity_veh_per_s =
       t.GetDouble("metered_capacity_veh_per_s", d->metered_capacity_veh_per_s);
   d->alpha = t.GetDouble("alpha", d->alpha);
+  const std::string law = t.GetString("av_law", d->car_following ? "car_following" : "alpha");
+  if (law == "alpha") {
+    d->car_following = false;
+  } else if (law == "car_following") {
+    d->car_following = true;
+  } else {
+    t.Fail("av_law",
+           "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
+  }
+  d->release_before_m = t.GetDouble("release_before_m", d->release_before_m);
+  d->switch_on_s = t.GetDouble("switch_on_s", d->switch_on_s);
+  d->jam_spacing_m = t.GetDouble("jam_spacing_m", d->jam_spacing_m);
+  d->time_headway_s = t.GetDouble("time_headway_s", d->time_headway_s);
   d->release_margin = t.GetDouble("release_margin", d->release_margin);
   d->min_excess_veh = t.GetDouble("min_excess_veh", d->min_excess_veh);
   d->hold_time_s = t.GetDouble("hold_time_s", d->hold_time_s);

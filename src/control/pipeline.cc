@@ -46,6 +46,7 @@ void ControlPipeline::Reset() {
   for (std::size_t i = 0; i < opts_.lane_nums.size(); ++i) trackers_.emplace_back(opts_.bottleneck);
   last_time_.reset();
   updates_ = 0;
+  on_since_.assign(opts_.lane_nums.size(), std::nullopt);
 }
 
 ControlPipeline::State ControlPipeline::state() const {
@@ -63,6 +64,7 @@ void ControlPipeline::SaveState(State* s) const {
   }
   s->last_time_s = last_time_;
   s->updates = updates_;
+  s->buffer_on_since_s = on_since_;
 }
 
 void ControlPipeline::Restore(const State& s) {
@@ -73,6 +75,7 @@ void ControlPipeline::Restore(const State& s) {
     trackers_[i].Restore(s.history[i], s.tracker_updates[i]);
   last_time_ = s.last_time_s;
   updates_ = s.updates;
+  if (s.buffer_on_since_s.size() == trackers_.size()) on_since_ = s.buffer_on_since_s;
 }
 
 void ControlPipeline::LoadSnapshot(const TseSnapshot& s) {
@@ -272,22 +275,39 @@ void ControlPipeline::Design(const double* rho_b, std::size_t n_rho, Plan* out) 
   site_target_.resize(n);
   site_headway_.resize(n);
   std::size_t r = 0;
-  for (LanePlan& L : out->lanes) {
+  const double now = out->published_at;
+  const design::DesignOptions& base = opts_.design;
+  for (std::size_t li = 0; li < out->lanes.size(); ++li) {
+    LanePlan& L = out->lanes[li];
     if (L.sites.empty()) {
       // No site: vbar and the gap of the open road (DesignTargetSpeed's no-bottleneck case).
-      L.design = design::DesignTargetSpeed(opts_.design, grid_.data(), L.smoothed_mps.data(),
+      L.design = design::DesignTargetSpeed(base, grid_.data(), L.smoothed_mps.data(),
                                            L.density_veh_per_m.data(), n, std::nullopt,
-                                           opts_.design.queue_density_veh_per_m,
-                                           L.target_mps.data(), L.max_headway.data());
+                                           base.queue_density_veh_per_m, L.target_mps.data(),
+                                           L.max_headway.data());
+      on_since_[li].reset();
       continue;
     }
+    const design::DesignOptions* o = &base;
+    if (base.switch_on_s > 0.0) {
+      // Header, "Gradual switch-on": the floor falls from gamma (a buffer's first update).
+      const double g = base.fd.gamma_mps;
+      const double f =
+          on_since_[li] ? std::clamp((now - *on_since_[li]) / base.switch_on_s, 0.0, 1.0) : 0.0;
+      gradual_ = base;
+      gradual_.min_target_speed_mps =
+          std::max(base.min_target_speed_mps, g - f * (g - base.min_target_speed_mps));
+      o = &gradual_;
+    }
+    bool any_buffer = false;
     for (std::size_t k = 0; k < L.sites.size(); ++k, ++r) {
       Site& s = L.sites[k];
       s.rho_b_veh_per_m = rho_b[r];
       int* hw = k == 0 ? L.max_headway.data() : site_headway_.data();
       double* tg = k == 0 ? L.target_mps.data() : site_target_.data();
-      s.design = design::DesignTargetSpeed(opts_.design, grid_.data(), L.smoothed_mps.data(),
+      s.design = design::DesignTargetSpeed(*o, grid_.data(), L.smoothed_mps.data(),
                                            L.density_veh_per_m.data(), n, s.x_m, rho_b[r], tg, hw);
+      any_buffer = any_buffer || s.design.has_buffer();
       if (k > 0) {
         for (std::size_t i = 0; i < n; ++i) {
           L.target_mps[i] = std::min(L.target_mps[i], site_target_[i]);
@@ -295,6 +315,10 @@ void ControlPipeline::Design(const double* rho_b, std::size_t n_rho, Plan* out) 
         }
       }
     }
+    if (!any_buffer)
+      on_since_[li].reset();
+    else if (!on_since_[li])
+      on_since_[li] = now;
     L.design = L.sites.back().design;
     L.policy_queried = true;
     L.rho_b_veh_per_m = L.sites.back().rho_b_veh_per_m;

@@ -27,6 +27,10 @@
 //      target is the optimal planner's (mpc_planner.h) on the same smoothed profile, for a
 //      virtual vehicle entering at start_m at plan time; max_headway = gap_elsewhere; a
 //      lane whose smoothed profile equals an earlier lane's reuses its plan.
+//      Gradual switch-on (buffer.switch_on_s > 0): while a lane's buffer has been on for
+//      t < switch_on_s (since the first update that designed one), its sites are designed
+//      with the floor of u_b raised to gamma - (t / switch_on_s) (gamma - min_target), so
+//      the AVs' target falls from vbar to u_b over switch_on_s instead of at once.
 //   6. the Plan (target and max_headway per lane and grid point, every stage for the
 //      --out-profile), which src/planner/plan_output.h writes as speed_planner.json.
 //   Update = Observe, one batched BufferPolicy query over all (lane, site) rows, Design.
@@ -151,6 +155,7 @@ class ControlPipeline {
     std::vector<std::size_t> tracker_updates;
     std::optional<double> last_time_s;
     std::size_t updates = 0;
+    std::vector<std::optional<double>> buffer_on_since_s;  // per lane (buffer.switch_on_s)
   };
   State state() const;
   // The same into *s, reusing its storage (the env saves it every step).
@@ -180,6 +185,10 @@ class ControlPipeline {
   std::vector<design::BottleneckTracker> backup_;    // trackers_ before Observe (scratch)
   std::optional<double> last_time_;
   std::size_t updates_ = 0;
+  // Per lane: the `now` of the first update of the lane's current buffer (any site with a
+  // buffer), nullopt while it has none (gradual switch-on, buffer.switch_on_s).
+  std::vector<std::optional<double>> on_since_;
+  design::DesignOptions gradual_;  // opts_.design with the switch-on floor (scratch)
   // Scratch reused between updates.
   std::vector<double> seg_x_, seg_v_;
   std::vector<double> id_x_, id_v_;  // identification samples (empty: the fused knots)

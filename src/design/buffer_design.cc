@@ -63,12 +63,20 @@ void DesignOptions::Validate(const std::string& prefix) const {
     Bad(prefix, "min_target_speed_mps", min_target_speed_mps, "finite, >= 0 and < fd.gamma_mps");
   if (!pos(solver_tolerance_m))
     Bad(prefix, "solver_tolerance_m", solver_tolerance_m, "finite and > 0");
+  if (!(std::isfinite(release_before_m) && release_before_m >= 0.0))
+    Bad(prefix, "release_before_m", release_before_m, "finite and >= 0");
+  if (!(std::isfinite(switch_on_s) && switch_on_s >= 0.0))
+    Bad(prefix, "switch_on_s", switch_on_s, "finite and >= 0");
   if (mode == BufferMode::kPreventive) {
     if (!pos(metered_capacity_veh_per_s))
       Bad(prefix, "metered_capacity_veh_per_s", metered_capacity_veh_per_s,
           "finite and > 0 in preventive mode");
-    if (!(std::isfinite(alpha) && alpha > 0.0 && alpha < 1.0))
+    if (!car_following && !(std::isfinite(alpha) && alpha > 0.0 && alpha < 1.0))
       Bad(prefix, "alpha", alpha, "in (0, 1)");
+    if (car_following && !pos(jam_spacing_m))
+      Bad(prefix, "jam_spacing_m", jam_spacing_m, "finite and > 0");
+    if (car_following && !pos(time_headway_s))
+      Bad(prefix, "time_headway_s", time_headway_s, "finite and > 0");
     if (!(std::isfinite(release_margin) && release_margin >= 0.0 && release_margin < 1.0))
       Bad(prefix, "release_margin", release_margin, "in [0, 1)");
     if (!(std::isfinite(min_excess_veh) && min_excess_veh >= 0.0))
@@ -295,6 +303,8 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
     return s;
   }
   const double xb = *x_bn;
+  // Downstream end of the stretch (release_before_m; xe == xb by default).
+  const double xe = std::max(grid_x[0], xb - opts.release_before_m);
   if (opts.mode == BufferMode::kPaper) {
     s.queue_start_m = QueueStart(grid_x, density, n, xb, opts.queue_density_veh_per_m);
     if (!(s.queue_start_m < xb)) {
@@ -312,7 +322,7 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
     // P1-P5 of the header.
     const double q_t = (1.0 - opts.release_margin) * opts.metered_capacity_veh_per_s;
     const double rho_m = FreeDensityAtFlow(opts.fd, q_t);
-    const double l_max = std::min(opts.max_buffer_length_m, xb - grid_x[0]);
+    const double l_max = std::min(opts.max_buffer_length_m, xe - grid_x[0]);
     s.meter_target_veh_per_s = q_t;
     s.excess_veh =
         ExcessMass(grid_x, density, n, xb, std::min(opts.lookahead_m, xb - grid_x[0]), rho_m);
@@ -320,16 +330,25 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
       s.status = DesignStatus::kNoExcess;
       return s;
     }
-    const double w_release = MeterSpeed(opts.fd, opts.alpha, q_t).value_or(0.0);
-    s.buffer_speed_mps = std::max({opts.fd.Speed(rho_b), w_release, opts.min_target_speed_mps});
-    s.meter_flow_veh_per_s = MeterFlow(opts.fd, opts.alpha, s.buffer_speed_mps);
+    if (!opts.car_following) {
+      const double w_release = MeterSpeed(opts.fd, opts.alpha, q_t).value_or(0.0);
+      s.buffer_speed_mps = std::max({opts.fd.Speed(rho_b), w_release, opts.min_target_speed_mps});
+      s.meter_flow_veh_per_s = MeterFlow(opts.fd, opts.alpha, s.buffer_speed_mps);
+    } else {
+      const MeterLaw law = opts.meter_law();
+      const double w_release =
+          MeterSpeed(opts.fd, law, q_t).value_or(MeterCeiling(opts.fd, law, 0.0).speed_mps);
+      s.buffer_speed_mps =
+          std::max(std::min(opts.fd.Speed(rho_b), w_release), opts.min_target_speed_mps);
+      s.meter_flow_veh_per_s = MeterFlow(opts.fd, law, s.buffer_speed_mps);
+    }
     const double rho_s = opts.fd.Density(s.buffer_speed_mps);
     const double storage = rho_s > rho_m ? s.excess_veh / (rho_s - rho_m) : l_max;
     const double want = std::max(storage, s.buffer_speed_mps * opts.hold_time_s);
     s.buffer_length_m = std::min(want, l_max);
     s.status = want < l_max ? DesignStatus::kConverged : DesignStatus::kClampedToMax;
   }
-  s.buffer_start_m = xb - s.buffer_length_m;
+  s.buffer_start_m = xe - s.buffer_length_m;
   const DecelLength ld =
       SolveDecelerationLength(grid_x, smoothed_speed, n, s.buffer_start_m, s.buffer_speed_mps,
                               opts.decel_mps2, opts.solver_tolerance_m);
@@ -340,7 +359,7 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
   // Designed profile (u_b on the buffer, the ramp upstream of it), min with vbar.
   const std::ptrdiff_t lo =
       static_cast<std::ptrdiff_t>(std::lower_bound(grid_x, grid_x + n, s.decel_start_m) - grid_x);
-  for (std::size_t i = static_cast<std::size_t>(lo); i < n && grid_x[i] <= xb; ++i) {
+  for (std::size_t i = static_cast<std::size_t>(lo); i < n && grid_x[i] <= xe; ++i) {
     const double xi = grid_x[i];
     if (xi >= s.buffer_start_m) {
       target_speed[i] = std::min(s.buffer_speed_mps, smoothed_speed[i]);
@@ -355,8 +374,9 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
   // into the queue, which can be steeper than a_d. A backward sweep from x_bn caps every
   // point by what a vehicle decelerating at a_d from the next point downstream reaches:
   // u_i <= sqrt(u_{i+1}^2 + 2 a_d (x_{i+1} - x_i)), so the kinematic deceleration of the
-  // whole target upstream of x_bn is bounded by a_d (it only lowers the target).
-  std::size_t hi = static_cast<std::size_t>(std::upper_bound(grid_x, grid_x + n, xb) - grid_x);
+  // whole target upstream of x_bn is bounded by a_d (it only lowers the target). With
+  // release_before_m the stretch and the sweep end at x_e = x_bn - release_before_m.
+  std::size_t hi = static_cast<std::size_t>(std::upper_bound(grid_x, grid_x + n, xe) - grid_x);
   for (std::size_t i = hi > 0 ? hi - 1 : 0; i-- > 0;) {
     const double cap = std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
                                  2.0 * opts.decel_mps2 * (grid_x[i + 1] - grid_x[i]));

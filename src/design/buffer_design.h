@@ -79,6 +79,10 @@
 //      alpha Q_max < q_t). q_meter is decreasing in w, so the release through the stretch
 //      is q_meter(u_b) <= q_t: paced below the zone's margin whatever rho_b the policy
 //      asks for; a lower rho_b (faster u_b) meters less. Summary: meter_flow_veh_per_s.
+//      One-lane car-following law (car_following): q_meter increases with w up to its
+//      peak, so the bound turns round: u_b = max(min(V(rho_b), w_release),
+//      min_target_speed_mps), w_release the speed whose platoon flows at q_t (the peak's
+//      speed when q_t is above the peak); a higher rho_b (slower u_b) meters less.
 //  P5. Stretch length. AVs carry what they store: a vehicle queued behind an AV of the
 //      stretch travels with it (the pocket between two AVs moves at u_b, the states of
 //      the non-classical shock on both sides move at the same speed), and it is released
@@ -94,6 +98,9 @@
 //      the meter has no gaps.
 //  P6. Steps 4-6 above unchanged: deceleration ramp to u_b, min with vbar, backward sweep,
 //      ACC gaps.
+// release_before_m (both modes) moves the stretch's downstream end to x_e = x_bn -
+// release_before_m: [x_e - l_b, x_e] instead of [x_bn - l_b, x_bn] (l_max and the sweep
+// measured from x_e); the excess and the queue are still measured at x_bn.
 // The design is stateless (same inputs, same target), so the env and the planner share it.
 #ifndef VSL_SRC_DESIGN_BUFFER_DESIGN_H_
 #define VSL_SRC_DESIGN_BUFFER_DESIGN_H_
@@ -103,6 +110,7 @@
 #include <string>
 #include <vector>
 
+#include "src/design/controllability.h"
 #include "src/design/fundamental_diagram.h"
 
 namespace vsl::design {
@@ -124,6 +132,20 @@ struct DesignOptions {
   // Preventive mode only (P1-P5):
   double metered_capacity_veh_per_s = 0.0;  // q_cap of the bottleneck, > 0 (all lanes)
   double alpha = 0.6;                       // AV flux-constraint parameter, (0, 1)
+  // The one-lane car-following law instead of alpha (controllability.h, MeterLaw):
+  bool car_following = false;
+  double jam_spacing_m = 7.0;               // s0 + vehicle length, > 0
+  double time_headway_s = 1.2;              // T, > 0
+  MeterLaw meter_law() const { return {alpha, car_following, jam_spacing_m, time_headway_s}; }
+  // Both modes (issue 16, both 0 by default: the design as before):
+  // The buffer stretch ends release_before_m upstream of x_bn, so that AVs are back at vbar
+  // when they reach the bottleneck (>= 0; with a linear target between grid points, one
+  // grid step keeps the whole zone free of the buffer).
+  double release_before_m = 0.0;
+  // Gradual switch-on, applied by the control pipeline (src/control/pipeline.h), which
+  // remembers since when a lane's buffer is on: the floor of u_b falls linearly from
+  // fd.gamma to min_target_speed_mps over switch_on_s (>= 0; 0: at once).
+  double switch_on_s = 0.0;
   double release_margin = 0.05;             // meter target (1 - margin) q_cap, [0, 1)
   double min_excess_veh = 5.0;              // E below this: no buffer, >= 0
   double hold_time_s = 1200.0;              // P5 holding time, >= 0

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "src/model/flux.h"
 #include "src/model/input_error.h"
 
 namespace vsl::design {
@@ -43,6 +44,51 @@ std::optional<double> MeterSpeed(const GreenshieldsFd& fd, double alpha, double 
   return std::min(w, g);
 }
 
+double MeterLaw::AlphaAt(const GreenshieldsFd& fd, double w) const {
+  if (!car_following) return alpha;
+  return model::CarFollowingAlpha(fd.gamma_mps, fd.rho_max_veh_per_m, jam_spacing_m,
+                                  time_headway_s, std::clamp(w, 0.0, fd.gamma_mps));
+}
+
+double MeterFlow(const GreenshieldsFd& fd, const MeterLaw& law, double w) {
+  return MeterFlow(fd, law.AlphaAt(fd, w), w);
+}
+
+namespace {
+// The tangent state's flux rho_max (gamma^2 - w^2) / (4 gamma) (alpha = 1 in step 1).
+double TangentFlow(const GreenshieldsFd& fd, double w) {
+  const double g = fd.gamma_mps;
+  return fd.rho_max_veh_per_m * (g - w) * (g + w) / (4.0 * g);
+}
+// w* of the car-following law: q_cf(w) = TangentFlow(w) (q_cf - tangent increases from < 0
+// at w = 0 to > 0 at gamma), by bisection to round-off.
+double CarFollowingPeakSpeed(const GreenshieldsFd& fd, const MeterLaw& law) {
+  double lo = 0.0, hi = fd.gamma_mps;
+  for (int it = 0; it < 200 && hi - lo > 1e-12 * fd.gamma_mps; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    const double q = model::CarFollowingFlow(law.jam_spacing_m, law.time_headway_s, mid);
+    (q < TangentFlow(fd, mid) ? lo : hi) = mid;
+  }
+  return lo;
+}
+}  // namespace
+
+MeterPeak MeterCeiling(const GreenshieldsFd& fd, const MeterLaw& law, double w_min) {
+  MeterPeak p;
+  p.speed_mps = law.car_following ? std::max(w_min, CarFollowingPeakSpeed(fd, law)) : w_min;
+  p.flow_veh_per_s = MeterFlow(fd, law, p.speed_mps);
+  return p;
+}
+
+std::optional<double> MeterSpeed(const GreenshieldsFd& fd, const MeterLaw& law, double q) {
+  if (!law.car_following) return MeterSpeed(fd, law.alpha, q);
+  if (q <= 0.0) return 0.0;
+  if (!(q * law.time_headway_s < 1.0)) return std::nullopt;
+  const double w = q * law.jam_spacing_m / (1.0 - q * law.time_headway_s);
+  if (!(w <= CarFollowingPeakSpeed(fd, law))) return std::nullopt;
+  return w;
+}
+
 double FreeDensityAtFlow(const GreenshieldsFd& fd, double q) {
   const double rm = fd.rho_max_veh_per_m;
   if (q <= 0.0) return 0.0;
@@ -55,7 +101,12 @@ double FreeDensityAtFlow(const GreenshieldsFd& fd, double q) {
 
 ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   in.road.Validate("road");
-  if (!(in.alpha > 0.0 && in.alpha < 1.0)) Bad("alpha", in.alpha, "in (0, 1)");
+  const bool cf = in.law.car_following;
+  if (!cf && !(in.alpha > 0.0 && in.alpha < 1.0)) Bad("alpha", in.alpha, "in (0, 1)");
+  if (cf && !(std::isfinite(in.law.jam_spacing_m) && in.law.jam_spacing_m > 0.0))
+    Bad("jam_spacing_m", in.law.jam_spacing_m, "finite and > 0");
+  if (cf && !(std::isfinite(in.law.time_headway_s) && in.law.time_headway_s > 0.0))
+    Bad("time_headway_s", in.law.time_headway_s, "finite and > 0");
   const double qc = in.metered_capacity_veh_per_s, qd = in.dropped_discharge_veh_per_s;
   if (!(std::isfinite(qc) && qc > 0.0)) Bad("metered_capacity_veh_per_s", qc, "finite and > 0");
   if (!(std::isfinite(qd) && qd > 0.0 && qd <= qc))
@@ -69,26 +120,45 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   if (!(std::isfinite(in.dt_s) && in.dt_s > 0.0)) Bad("dt_s", in.dt_s, "finite and > 0");
   if (!in.demand) throw InputError("controllability: no demand profile");
 
+  MeterLaw law = in.law;
+  if (!cf) law.alpha = in.alpha;
   ControllabilityReport r;
   r.road_capacity_veh_per_s = 0.25 * in.road.gamma_mps * in.road.rho_max_veh_per_m;
-  r.meter_ceiling_veh_per_s = MeterFlow(in.road, in.alpha, 0.0);
+  const MeterPeak ceiling = MeterCeiling(in.road, law, 0.0);
+  r.meter_ceiling_veh_per_s = ceiling.flow_veh_per_s;
+  r.meter_ceiling_speed_mps = ceiling.speed_mps;
   r.metered_capacity_veh_per_s = qc;
   r.dropped_discharge_veh_per_s = qd;
   r.capacity_drop_fraction = 1.0 - qd / qc;
   r.meter_target_veh_per_s = (1.0 - in.margin) * qc;
-  const double at_min = MeterFlow(in.road, in.alpha, in.min_speed_mps);
+  const MeterPeak peak_above_min = MeterCeiling(in.road, law, in.min_speed_mps);
+  const double at_min = peak_above_min.flow_veh_per_s;
   r.best_meter_flow_veh_per_s = std::min(r.meter_target_veh_per_s, at_min);
-  r.best_meter_speed_mps = *MeterSpeed(in.road, in.alpha, r.best_meter_flow_veh_per_s);
-  // q_meter is decreasing: (q_drop, target] <-> [w(target), w(q_drop)), floored at w_min.
-  const std::optional<double> w_target = MeterSpeed(in.road, in.alpha, r.meter_target_veh_per_s);
-  const std::optional<double> w_drop = MeterSpeed(in.road, in.alpha, qd);
-  r.useful_speed_lo_mps = std::max(in.min_speed_mps, w_target.value_or(0.0));
-  r.useful_speed_hi_mps = w_drop.value_or(-1.0);
+  if (!cf) {
+    r.best_meter_speed_mps = *MeterSpeed(in.road, law, r.best_meter_flow_veh_per_s);
+  } else {
+    // At the peak itself the inverse may round past w*; below w_min the peak is w_min's.
+    r.best_meter_speed_mps =
+        std::max(in.min_speed_mps, MeterSpeed(in.road, law, r.best_meter_flow_veh_per_s)
+                                       .value_or(peak_above_min.speed_mps));
+  }
+  const std::optional<double> w_target = MeterSpeed(in.road, law, r.meter_target_veh_per_s);
+  const std::optional<double> w_drop = MeterSpeed(in.road, law, qd);
+  if (!cf) {
+    // q_meter is decreasing: (q_drop, target] <-> [w(target), w(q_drop)), floored at w_min.
+    r.useful_speed_lo_mps = std::max(in.min_speed_mps, w_target.value_or(0.0));
+    r.useful_speed_hi_mps = w_drop.value_or(-1.0);
+  } else {
+    // Increasing up to w*: (q_drop, target] <-> (w(q_drop), w(target)], floored at w_min.
+    r.useful_speed_lo_mps = std::max(in.min_speed_mps, w_drop.value_or(ceiling.speed_mps));
+    r.useful_speed_hi_mps = w_target.value_or(ceiling.speed_mps);
+    if (!w_drop) r.useful_speed_hi_mps = -1.0;  // the peak does not reach q_drop
+  }
   r.rate_gain_bound_veh_per_s = std::max(0.0, r.best_meter_flow_veh_per_s - qd);
   r.rate_gain_bound_pct = 100.0 * r.rate_gain_bound_veh_per_s / qd;
   for (double w : in.table_speeds_mps) {
     r.table_speeds_mps.push_back(w);
-    r.table_meter_flow_veh_per_s.push_back(MeterFlow(in.road, in.alpha, w));
+    r.table_meter_flow_veh_per_s.push_back(MeterFlow(in.road, law, w));
   }
 
   // Step 3: point-queue model of the zone, without control and with the ideal meter.
@@ -124,12 +194,17 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
 
   std::ostringstream why;
   if (r.meter_ceiling_veh_per_s <= qd) {
-    why << "the meter ceiling alpha*Q_max = " << r.meter_ceiling_veh_per_s
+    why << "the meter ceiling " << (cf ? "max_w q_meter(w)" : "alpha*Q_max") << " = "
+        << r.meter_ceiling_veh_per_s
         << " veh/s does not exceed the dropped discharge " << qd
         << " veh/s: no AV speed lets through more than the broken-down zone serves";
   } else if (at_min <= qd) {
-    why << "an AV at the slowest allowed speed " << in.min_speed_mps << " m/s meters "
-        << at_min << " veh/s <= the dropped discharge " << qd << " veh/s";
+    if (cf)
+      why << "an AV at any allowed speed (" << in.min_speed_mps << " m/s or more) meters at most "
+          << at_min;
+    else
+      why << "an AV at the slowest allowed speed " << in.min_speed_mps << " m/s meters " << at_min;
+    why << " veh/s <= the dropped discharge " << qd << " veh/s";
   } else if (r.meter_target_veh_per_s <= qd) {
     why << "the meter target (1 - margin) q_cap = " << r.meter_target_veh_per_s
         << " veh/s does not exceed the dropped discharge " << qd << " veh/s";

@@ -16,10 +16,12 @@
 //    meter is opened by slowing down, never by speeding up.
 // 2. Capacity-drop zone (src/model/dynamic_zone.h): metered capacity q_cap (the best flow
 //    it takes while free) and dropped discharge q_drop (what it serves once broken down).
+//    The one-lane car-following law (MeterLaw below) has the opposite slope.
 // 3. Gain bound. Only a meter whose flow lies in (q_drop, q_cap] can beat no control: above
 //    q_cap the zone breaks down anyway, below q_drop the meter itself is the tighter
 //    bottleneck. The best meter flow any AV at w >= w_min (the slowest target speed the
-//    design allows) can hold is q_best = min((1 - margin) q_cap, q_meter(w_min)), so the
+//    design allows) can hold is q_best = min((1 - margin) q_cap, max_{w >= w_min} q_meter(w))
+//    (= q_meter(w_min) for the decreasing alpha law), so the
 //    discharge rate can rise by at most q_best - q_drop while the uncontrolled zone is
 //    broken down. Over an episode, a point-queue (vertical queue) model of the zone under
 //    the nominal demand d(t) turns that into vehicles: without control the zone serves
@@ -40,8 +42,39 @@
 
 namespace vsl::design {
 
-// q_meter(w) of step 1 (veh/s); w is clamped to [0, gamma]. alpha in (0, 1).
+// The AVs' flux-constraint law (src/model/road.h, AvLaw): the paper's alpha, or the one-lane
+// car-following law, where nobody passes and the AV's platoon flows at
+//   q_cf(w) = w / (s + w T)   (s = jam_spacing_m = s0 + length, T = time_headway_s).
+// The simulator realises it as the alpha shock with alpha = alpha_cf(w)
+// (src/model/flux.h, CarFollowingAlpha), so its meter is step 1 with that alpha:
+//   q_meter(w) = min(q_cf(w), rho_max (gamma^2 - w^2) / (4 gamma)),
+// the second term being the tangent state's flux (alpha = 1: above it the AV constrains
+// nothing). Unlike the alpha law it is increasing up to where the two meet (w*): in one
+// lane a FASTER AV passes more, and a stopped one blocks the lane (q_meter(0) = 0).
+struct MeterLaw {
+  double alpha = 0.6;          // kAlpha: (0, 1)
+  bool car_following = false;  // the one-lane law instead of alpha
+  double jam_spacing_m = 7.0;  // s, > 0
+  double time_headway_s = 1.2;  // T, > 0
+  // alpha at AV speed w: alpha, or alpha_cf(w).
+  double AlphaAt(const GreenshieldsFd& fd, double w) const;
+};
+
+// q_meter(w) of step 1 (veh/s); w is clamped to [0, gamma]. alpha in (0, 1].
 double MeterFlow(const GreenshieldsFd& fd, double alpha, double w);
+double MeterFlow(const GreenshieldsFd& fd, const MeterLaw& law, double w);
+// The meter's largest flow over AV speeds in [w_min, gamma] and the speed that gives it:
+// alpha law w_min (q_meter decreasing); car-following law max(w_min, w*), w* found by
+// bisection of q_cf(w) = tangent flux (q_cf increasing, the tangent flux decreasing).
+struct MeterPeak {
+  double flow_veh_per_s = 0.0;
+  double speed_mps = 0.0;
+};
+MeterPeak MeterCeiling(const GreenshieldsFd& fd, const MeterLaw& law, double w_min);
+// The speed at which an AV meters q: alpha law MeterSpeed below; car-following law the w on
+// the increasing branch, w = q s / (1 - q T) (nullopt when that w is past w*, i.e. q is
+// above the meter's peak); 0 when q <= 0.
+std::optional<double> MeterSpeed(const GreenshieldsFd& fd, const MeterLaw& law, double q);
 // The inverse of MeterFlow: the unique w in [0, gamma] with q_meter(w) = q (closed form of
 // the quadratic in step 1). nullopt when q > alpha Q_max (no AV speed meters that much);
 // gamma when q <= 0.
@@ -53,6 +86,7 @@ double FreeDensityAtFlow(const GreenshieldsFd& fd, double q);
 struct ControllabilityInput {
   GreenshieldsFd road;                   // the corridor's FD (Q_max = gamma rho_max / 4)
   double alpha = 0.6;                    // AV flux-constraint parameter, (0, 1)
+  MeterLaw law;                          // used when law.car_following (else alpha)
   double metered_capacity_veh_per_s = 0;  // q_cap of the bottleneck zone
   double dropped_discharge_veh_per_s = 0;  // q_drop
   double min_speed_mps = 2.0;            // w_min: slowest buffer speed the design allows
@@ -65,7 +99,8 @@ struct ControllabilityInput {
 
 struct ControllabilityReport {
   double road_capacity_veh_per_s = 0;     // Q_max
-  double meter_ceiling_veh_per_s = 0;     // alpha Q_max = q_meter(0)
+  double meter_ceiling_veh_per_s = 0;     // max_w q_meter(w) (alpha law: alpha Q_max at w = 0)
+  double meter_ceiling_speed_mps = 0;     // the w of that maximum
   double metered_capacity_veh_per_s = 0;  // q_cap
   double dropped_discharge_veh_per_s = 0;  // q_drop
   double capacity_drop_fraction = 0;      // 1 - q_drop / q_cap

@@ -153,7 +153,18 @@ std::vector<model::AvState> ParseAvs(const ConfigTable& root, const model::RoadS
                                FormatValue(spec.length_m) + ")");
     av.position_m = y;
     av.max_speed_mps = GetPositive(a, "max_speed_mps");
-    av.alpha = a.CheckRangeOpen("alpha", a.GetDouble("alpha"), 0.0, 1.0);
+    const std::string law = a.GetString("law", "alpha");
+    if (law == "alpha") {
+      av.alpha = a.CheckRangeOpen("alpha", a.GetDouble("alpha"), 0.0, 1.0);
+    } else if (law == "car_following") {
+      // One lane (src/model/road.h AvLaw): the AV's platoon flows at w / (s + w T).
+      av.law = model::AvLaw::kCarFollowing;
+      av.jam_spacing_m = GetPositive(a, "jam_spacing_m");
+      av.time_headway_s = GetPositive(a, "time_headway_s");
+    } else {
+      a.Fail("law",
+             "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
+    }
     av.on_road = true;
     av.speed_mps = 0.0;
     av.id = static_cast<int64_t>(i);

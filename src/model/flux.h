@@ -58,6 +58,34 @@ inline double RhoCheck(double gamma, double rho_max, double alpha, double v) {
   return rho_max * (gamma - v) / (2.0 * gamma) * (1.0 - std::sqrt(1.0 - alpha));
 }
 
+// One-lane AV law (issue 16; nobody passes an AV in one lane). The platoon behind an AV
+// at w is the car-following equilibrium at speed w, spacing s + w T (s = s0 + vehicle
+// length, T the time headway; Treiber & Kesting, "Traffic Flow Dynamics" 2013, sec. 4.2):
+//   q_cf(w) = w / (s + w T).
+inline double CarFollowingFlow(double jam_spacing_m, double time_headway_s, double w) {
+  return w / (jam_spacing_m + w * time_headway_s);
+}
+// The alpha for which the non-classical shock of the paper's constraint (F_alpha above)
+// lets through exactly the one-lane flow: f(rho_chk) = q_cf(w). With rho_chk the
+// free-branch root of f(rho) = q_cf(w), F_alpha = q_cf - w rho_chk and
+//   alpha_cf(w) = 4 gamma (q_cf(w) - w rho_chk) / (rho_max (gamma - w)^2).
+// f(rho_chk) grows with alpha up to the tangent state rho_max (gamma - w) / (2 gamma)
+// (alpha = 1, which constrains nothing), so when q_cf(w) is at or above the flux there
+// the AV is no bottleneck on this FD and the result is 1. alpha_cf(0) = 0: a stopped AV
+// blocks the lane. Result in [0, 1]; gamma > 0, rho_max > 0, 0 <= w.
+inline double CarFollowingAlpha(double gamma, double rho_max, double jam_spacing_m,
+                                double time_headway_s, double w) {
+  if (!(w < gamma)) return 1.0;
+  const double q = CarFollowingFlow(jam_spacing_m, time_headway_s, w);
+  const double rho_t = rho_max * (gamma - w) / (2.0 * gamma);
+  if (!(q < Flux(gamma, rho_max, rho_t))) return 1.0;
+  // Free root of gamma rho (1 - rho / rho_max) = q, cancellation-free (q < Q_max here).
+  const double rho_chk = 2.0 * q / (gamma * (1.0 + std::sqrt(1.0 - q / Capacity(gamma, rho_max))));
+  const double d = gamma - w;
+  const double a = 4.0 * gamma * (q - w * rho_chk) / (rho_max * d * d);
+  return std::clamp(a, 0.0, 1.0);
+}
+
 }  // namespace vsl::model
 
 #endif  // VSL_SRC_MODEL_FLUX_H_

@@ -74,10 +74,19 @@ struct RoadModel {
 RoadModel BuildRoadModel(const RoadSpec& spec);
 
 // One AV (moving bottleneck). Target speed V(y) = min(max_speed_mps, target profile at y).
+// Flux-constraint law of an AV (DESIGN.md section 3, issue 16): kAlpha, the paper's
+// F_alpha with `alpha` (several lanes, traffic passes the AV); kCarFollowing, one lane
+// (nobody passes): the AV's platoon flows at w / (jam_spacing_m + w time_headway_s)
+// (flux.h, CarFollowingAlpha).
+enum class AvLaw { kAlpha, kCarFollowing };
+
 struct AvState {
   double position_m = 0.0;
   double max_speed_mps = std::numeric_limits<double>::infinity();
   double alpha = 0.6;
+  AvLaw law = AvLaw::kAlpha;
+  double jam_spacing_m = 7.0;   // s0 + vehicle length (kCarFollowing)
+  double time_headway_s = 1.2;  // T (kCarFollowing)
   bool on_road = true;   // false once it left at the downstream end
   double speed_mps = 0.0;  // last speed used, dy/dt
   int64_t id = 0;

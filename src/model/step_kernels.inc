@@ -147,8 +147,13 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
     const double gamma = gamma_of[cell];
     const double v = AvMaxSpeed(d, av, cell);
     AvShock& shock = shocks[i];
-    if (!shock.Matches(gamma, rho_max, av.alpha, v))
-      shock = MakeAvShock(gamma, rho_max, av.alpha, v);
+    if (av.law == AvLaw::kAlpha) {
+      if (!shock.Matches(gamma, rho_max, av.alpha, v))
+        shock = MakeAvShock(gamma, rho_max, av.alpha, v);
+    } else if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s,
+                                          v)) {
+      shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
+    }
     const double rho_m = rho[cell];
     const double speed_m = Speed(gamma, rho_max, rho_m);
     const CellReconstruction rec = ReconstructAvCell(

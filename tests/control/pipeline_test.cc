@@ -453,5 +453,49 @@ TEST(KnownBottleneck, StateRestoreReplaysAnObserveExactly) {
   EXPECT_EQ(first.lanes[0].smoothed_mps, again.lanes[0].smoothed_mps);
 }
 
+// Gradual switch-on (buffer.switch_on_s, issue 16): the floor of u_b falls from gamma to
+// min_target_speed_mps over switch_on_s after the lane's first buffer; off again resets it.
+TEST(KnownBottleneck, BufferSwitchesOnGraduallyAndResetsWhenOff) {
+  ControlOptions o = PreventiveCorridor();
+  o.locate.known_m = {8600.0};
+  o.design.switch_on_s = 240.0;
+  auto policy = std::make_shared<FakePolicy>(0.26);  // V(0.26) = 5.6 m/s
+  TestPlanner sp(o, policy);
+  ControlOptions at_once = PreventiveCorridor();
+  at_once.locate.known_m = {8600.0};
+  TestPlanner ref(at_once, policy);
+  const double g = 30.0, w_min = o.design.min_target_speed_mps;
+  std::vector<double> u_b;
+  for (int k = 0; k < 6; ++k) {
+    const double t = kT0 + 60.0 * k;
+    const Plan p = sp.Update(FreeFlow(t, 0.09), {}, t + 60.0);
+    const Plan r = ref.Update(FreeFlow(t, 0.09), {}, t + 60.0);
+    ASSERT_TRUE(p.lanes[0].design.has_buffer()) << k;
+    const double floor = std::max(w_min, g - std::min(1.0, 60.0 * k / 240.0) * (g - w_min));
+    EXPECT_NEAR(p.lanes[0].design.buffer_speed_mps,
+                std::max(floor, r.lanes[0].design.buffer_speed_mps), 1e-12)
+        << k;
+    u_b.push_back(p.lanes[0].design.buffer_speed_mps);
+    for (std::size_t i = 0; i < p.grid_x.size(); ++i)
+      EXPECT_GE(p.lanes[0].target_mps[i], r.lanes[0].target_mps[i]) << k;
+    if (k == 0) EXPECT_EQ(p.lanes[0].target_mps, p.lanes[0].smoothed_mps);  // not yet slowed
+    if (k >= 4) EXPECT_EQ(p.lanes[0].target_mps, r.lanes[0].target_mps);   // fully on
+  }
+  for (std::size_t k = 1; k < u_b.size(); ++k) EXPECT_LE(u_b[k], u_b[k - 1]);
+  EXPECT_LT(u_b[4], u_b[1]);
+  // The saved state carries the clock: a restored pipeline designs the same.
+  const ControlPipeline::State mid = sp.pipeline().state();
+  const Plan a = sp.Update(FreeFlow(kT0 + 360, 0.09), {}, kT0 + 420);
+  sp.pipeline().Restore(mid);
+  const Plan b = sp.Update(FreeFlow(kT0 + 360, 0.09), {}, kT0 + 420);
+  EXPECT_EQ(a.lanes[0].target_mps, b.lanes[0].target_mps);
+  // Light traffic turns the buffer off; the next buffer starts from gamma again.
+  const Plan off = sp.Update(FreeFlow(kT0 + 420, 0.04), {}, kT0 + 480);
+  EXPECT_FALSE(off.lanes[0].design.has_buffer());
+  const Plan again = sp.Update(FreeFlow(kT0 + 480, 0.09), {}, kT0 + 540);
+  ASSERT_TRUE(again.lanes[0].design.has_buffer());
+  EXPECT_EQ(again.lanes[0].target_mps, again.lanes[0].smoothed_mps);
+}
+
 }  // namespace
 }  // namespace vsl::control

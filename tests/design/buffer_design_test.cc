@@ -561,5 +561,74 @@ TEST(PreventiveDesign, ValidateNamesThePreventiveKeys) {
   EXPECT_NO_THROW(o.Validate());
 }
 
+// ---------------------------------------------------------------------------------------
+// Issue 16: the one-lane car-following law in P4, and release_before_m.
+
+TEST(PreventiveDesign, CarFollowingLawCapsTheBufferSpeedAtTheReleaseSpeed) {
+  DesignOptions o = Preventive();
+  o.car_following = true;
+  o.jam_spacing_m = 7.0 / 4.0;  // four lanes of platoons at s = 7 m, T = 1.2 s, side by side
+  o.time_headway_s = 1.2 / 4.0;
+  o.Validate();
+  const double q_t = 0.95 * 1.633;
+  // The speed whose platoons flow at q_t: w = q_t s / (1 - q_t T).
+  const double w_rel = q_t * o.jam_spacing_m / (1.0 - q_t * o.time_headway_s);
+  ASSERT_GT(w_rel, 2.0);
+  PreventiveCase c = Surge(3000.0, 4000.0, 0.12);
+  // A low rho_b (V(rho_b) fast) is capped at the release speed: the meter passes q_t.
+  const DesignSummary fast = c.Run(o, 0.05);
+  ASSERT_TRUE(fast.has_buffer());
+  EXPECT_NEAR(fast.buffer_speed_mps, w_rel, 1e-9);
+  EXPECT_NEAR(fast.meter_flow_veh_per_s, std::min(q_t, MeterFlow(o.fd, o.meter_law(), w_rel)),
+              1e-12);
+  EXPECT_LE(fast.meter_flow_veh_per_s, q_t + 1e-12);
+  // A high rho_b (slower than the release) is kept: it meters less.
+  const double rho_slow = o.fd.Density(0.5 * w_rel);
+  const DesignSummary slow = c.Run(o, rho_slow);
+  EXPECT_NEAR(slow.buffer_speed_mps, 0.5 * w_rel, 1e-9);
+  EXPECT_LT(slow.meter_flow_veh_per_s, fast.meter_flow_veh_per_s);
+  // The alpha law on the same input goes the other way (u_b >= its release speed).
+  const DesignSummary alpha = c.Run(Preventive(), rho_slow);
+  EXPECT_GE(alpha.buffer_speed_mps, 0.5 * w_rel);
+  // Bad law parameters are named.
+  o.jam_spacing_m = -1.0;
+  try {
+    o.Validate("buffer");
+    ADD_FAILURE() << "no throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("buffer.jam_spacing_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PreventiveDesign, ReleaseBeforeEndsTheStretchUpstreamOfTheHead) {
+  DesignOptions o = Preventive();
+  PreventiveCase c = Surge(3000.0, 4000.0, 0.12);
+  const DesignSummary at = c.Run(o, 0.2);
+  const std::vector<double> t_at = c.target;
+  o.release_before_m = 100.0;
+  o.Validate();
+  const DesignSummary before = c.Run(o, 0.2);
+  ASSERT_TRUE(before.has_buffer());
+  EXPECT_EQ(before.buffer_speed_mps, at.buffer_speed_mps);
+  EXPECT_EQ(before.excess_veh, at.excess_veh);  // measured at x_bn all the same
+  EXPECT_NEAR(before.buffer_start_m + before.buffer_length_m, 8600.0 - 100.0, 1e-9);
+  for (std::size_t i = 0; i < c.x.size(); ++i) {
+    if (c.x[i] > 8500.0) EXPECT_EQ(c.target[i], c.vbar[i]) << c.x[i];  // the last 100 m: vbar
+    if (c.x[i] >= before.buffer_start_m && c.x[i] <= 8500.0)
+      EXPECT_EQ(c.target[i], std::min(before.buffer_speed_mps, c.vbar[i])) << c.x[i];
+  }
+  EXPECT_LT(t_at[8600], c.vbar[8600]);  // without it the head itself is in the buffer
+  o.release_before_m = -1.0;
+  EXPECT_THROW(o.Validate(), InputError);
+  o.release_before_m = 0.0;
+  o.switch_on_s = std::nan("");
+  try {
+    o.Validate("buffer");
+    ADD_FAILURE() << "no throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("buffer.switch_on_s"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace vsl::design

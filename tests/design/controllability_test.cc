@@ -140,5 +140,86 @@ TEST(AnalyzeControllability, BadInputThrows) {
   EXPECT_THROW(AnalyzeControllability(in), InputError);
 }
 
+// ---------------------------------------------------------------------------------------
+// The one-lane car-following law (MeterLaw, issue 16) on configs/onelane.toml's fit.
+
+MeterLaw OneLaneLaw() {
+  MeterLaw law;
+  law.car_following = true;
+  law.jam_spacing_m = 7.78199;
+  law.time_headway_s = 1.1108;
+  return law;
+}
+
+TEST(CarFollowingMeter, IsTheCarFollowingFlowUpToThePeak) {
+  const GreenshieldsFd fd = Fd(31.7512, 0.0874373);
+  const MeterLaw law = OneLaneLaw();
+  const MeterPeak peak = MeterCeiling(fd, law, 0.0);
+  // The peak: q_cf(w*) = the tangent state's flux rho_max (gamma^2 - w*^2) / (4 gamma).
+  const double w = peak.speed_mps;
+  EXPECT_NEAR(w / (law.jam_spacing_m + w * law.time_headway_s),
+              0.0874373 * (31.7512 * 31.7512 - w * w) / (4.0 * 31.7512), 1e-9);
+  EXPECT_NEAR(peak.flow_veh_per_s, w / (law.jam_spacing_m + w * law.time_headway_s), 1e-9);
+  EXPECT_EQ(MeterFlow(fd, law, 0.0), 0.0);  // a stopped AV blocks the lane
+  double prev = 0.0;
+  for (double v = 0.5; v < w - 0.01; v += 0.5) {
+    const double q = MeterFlow(fd, law, v);
+    EXPECT_NEAR(q, v / (law.jam_spacing_m + v * law.time_headway_s), 1e-12 * q + 1e-15) << v;
+    EXPECT_GT(q, prev) << v;  // a faster AV passes more (the alpha law: less)
+    prev = q;
+    // The inverse on the increasing branch: w = q s / (1 - q T).
+    const std::optional<double> back = MeterSpeed(fd, law, q);
+    ASSERT_TRUE(back.has_value()) << v;
+    EXPECT_NEAR(*back, v, 1e-9) << v;
+  }
+  EXPECT_FALSE(MeterSpeed(fd, law, peak.flow_veh_per_s * 1.01).has_value());
+  EXPECT_EQ(*MeterSpeed(fd, law, 0.0), 0.0);
+  // Past the peak the AV constrains nothing (alpha 1): the tangent flux, decreasing.
+  EXPECT_NEAR(MeterFlow(fd, law, 20.0), 0.0874373 * (31.7512 * 31.7512 - 400.0) / (4.0 * 31.7512),
+              1e-12);
+  // With w_min above w*, the best the meter holds is its flow at w_min.
+  EXPECT_EQ(MeterCeiling(fd, law, 20.0).speed_mps, 20.0);
+}
+
+TEST(AnalyzeControllability, OneLaneCarFollowingBound) {
+  ControllabilityInput in;
+  in.road = Fd(31.7512, 0.0874373);
+  in.law = OneLaneLaw();
+  in.metered_capacity_veh_per_s = 0.394935;
+  in.dropped_discharge_veh_per_s = 0.3666;
+  in.min_speed_mps = 2.0;
+  in.margin = 0.05;
+  in.demand = [](double t) { return t < 900.0 ? 0.31 : t < 1800.0 ? 0.445 : 0.38; };
+  in.duration_s = 5400.0;
+  const ControllabilityReport r = AnalyzeControllability(in);
+  const double q_t = 0.95 * 0.394935;
+  EXPECT_NEAR(r.meter_target_veh_per_s, q_t, 1e-15);
+  EXPECT_NEAR(r.best_meter_flow_veh_per_s, q_t, 1e-15);
+  // The release speed: the platoon behind an AV at w flows at q_t.
+  const double w_t = q_t * 7.78199 / (1.0 - q_t * 1.1108);
+  EXPECT_NEAR(r.best_meter_speed_mps, w_t, 1e-9);
+  EXPECT_NEAR(r.useful_speed_hi_mps, w_t, 1e-9);
+  EXPECT_NEAR(r.useful_speed_lo_mps, 0.3666 * 7.78199 / (1.0 - 0.3666 * 1.1108), 1e-9);
+  EXPECT_NEAR(r.rate_gain_bound_veh_per_s, q_t - 0.3666, 1e-12);
+  EXPECT_GT(r.meter_ceiling_veh_per_s, q_t);
+  EXPECT_GT(r.meter_ceiling_speed_mps, w_t);
+  EXPECT_TRUE(r.controllable) << r.reason;
+  // An AV law whose peak stays below the drop cannot help (and says so).
+  ControllabilityInput slow = in;
+  slow.law.time_headway_s = 3.0;  // q_cf < 1/T = 0.333 < q_drop
+  const ControllabilityReport n = AnalyzeControllability(slow);
+  EXPECT_FALSE(n.controllable);
+  EXPECT_NE(n.reason.find("meter ceiling max_w q_meter(w)"), std::string::npos) << n.reason;
+  // Bad law parameters are named.
+  ControllabilityInput bad = in;
+  bad.law.jam_spacing_m = 0.0;
+  try {
+    AnalyzeControllability(bad);
+    ADD_FAILURE() << "no throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("jam_spacing_m"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace vsl::design

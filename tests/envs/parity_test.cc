@@ -28,21 +28,21 @@ control::ControlOptions PlannerDefault() {
   return o;
 }
 
-TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
-  const EnvConfig cfg = testing::LoadEnvConfig({"episode.duration_s=4200"});
-  ASSERT_GT(cfg.observation.latency_s, 0.0);
-  ASSERT_TRUE(cfg.observation.pings);
+// The env's control step against the planner with options po, for `steps` steps with the
+// actions action(k); returns the number of steps that designed a buffer.
+template <typename Action>
+int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int steps,
+                 uint64_t seed, Action action_of) {
   TrafficVecEnv env(cfg, 1, 1);
   env.SetAutoreset(false);
-  const control::ControlOptions po = PlannerDefault();
   control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
   std::vector<float> obs;
-  env.Reset(7, &obs);
+  env.Reset(seed, &obs);
   StepResult step;
   int buffered = 0, with_pings = 0;
-  for (int k = 0; k < 70; ++k) {
+  for (int k = 0; k < steps; ++k) {
     // A float action, as the env receives it (VecEnv actions are float32).
-    const double action = static_cast<float>(0.15 + 0.01 * (k % 15));
+    const double action = static_cast<float>(action_of(k));
     // The deployed planner on the env's last snapshot and pings, at the env's time.
     control::ConstantPolicy policy(action, cfg.observation.offsets_m);
     const control::Plan plan =
@@ -51,24 +51,59 @@ TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
     // The observation the agent saw is the planner's policy input.
     const std::vector<double>& pobs = L.sites.empty() ? std::vector<double>{} : L.obs_mps;
     if (!L.sites.empty()) {
-      ASSERT_EQ(pobs.size(), obs.size());
+      EXPECT_EQ(pobs.size(), obs.size());
+      if (pobs.size() != obs.size()) return -1;
       for (size_t j = 0; j < obs.size(); ++j)
-        ASSERT_EQ(obs[j], static_cast<float>(pobs[j])) << "step " << k << " obs " << j;
+        if (obs[j] != static_cast<float>(pobs[j])) {
+          ADD_FAILURE() << "step " << k << " obs " << j;
+          return -1;
+        }
     }
     with_pings += env.last_pings(0).empty() ? 0 : 1;
     env.Step({static_cast<float>(action)}, &step);
     obs = step.obs;
-    ASSERT_EQ(env.applied_target(0), L.target_mps) << "step " << k;
-    ASSERT_EQ(env.applied_headway(0), L.max_headway) << "step " << k;
-    ASSERT_EQ(env.last_design(0).status, L.design.status) << "step " << k;
-    ASSERT_EQ(env.last_design(0).buffer_length_m, L.design.buffer_length_m) << "step " << k;
-    for (const control::Site& s : L.sites) ASSERT_EQ(s.rho_b_veh_per_m, action);
-    ASSERT_EQ(step.info[0].rho_b, action);
+    EXPECT_EQ(env.applied_target(0), L.target_mps) << "step " << k;
+    EXPECT_EQ(env.applied_headway(0), L.max_headway) << "step " << k;
+    EXPECT_EQ(env.last_design(0).status, L.design.status) << "step " << k;
+    EXPECT_EQ(env.last_design(0).buffer_length_m, L.design.buffer_length_m) << "step " << k;
+    EXPECT_EQ(env.last_design(0).buffer_speed_mps, L.design.buffer_speed_mps) << "step " << k;
+    if (env.applied_target(0) != L.target_mps) return -1;
+    for (const control::Site& s : L.sites) EXPECT_EQ(s.rho_b_veh_per_m, action);
+    EXPECT_EQ(step.info[0].rho_b, action);
     buffered += L.design.has_buffer() ? 1 : 0;
   }
-  // Not vacuous: buffers were designed, and pings were fused, under latency.
+  // Not vacuous: pings were fused, under latency.
+  EXPECT_GT(with_pings, steps - 10);
+  return buffered;
+}
+
+TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
+  const EnvConfig cfg = testing::LoadEnvConfig({"episode.duration_s=4200"});
+  ASSERT_GT(cfg.observation.latency_s, 0.0);
+  ASSERT_TRUE(cfg.observation.pings);
+  const int buffered =
+      ExpectParity(cfg, PlannerDefault(), 70, 7, [](int k) { return 0.15 + 0.01 * (k % 15); });
+  EXPECT_GT(buffered, 5);  // not vacuous: buffers were designed
+}
+
+// The one-lane scenario: configs/onelane.toml (what checkpoints/onelane trained on, the
+// car-following AV law, gradual switch-on, release before the zone) against the control
+// tables of configs/microsim.toml, where that policy is deployed.
+TEST(Parity, OneLaneTrainingEnvEqualsTheMicrosimPlannerBitForBit) {
+  io::Config ec = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/onelane.toml",
+                                       {"episode.duration_s=4200"});
+  const EnvConfig cfg = ParseEnvConfig(ec.root());
+  ASSERT_EQ(cfg.av.law, model::AvLaw::kCarFollowing);
+  io::Config mc = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/microsim.toml");
+  const control::ControlOptions po = control::ParseControlOptions(mc);
+  ASSERT_TRUE(po.design.car_following);
+  ASSERT_GT(po.design.switch_on_s, 0.0);
+  ASSERT_GT(po.design.release_before_m, 0.0);
+  const int buffered = ExpectParity(cfg, po, 70, 7, [&](int k) {
+    return cfg.action.rho_b_min_veh_per_m +
+           (cfg.action.rho_b_max_veh_per_m - cfg.action.rho_b_min_veh_per_m) * (k % 5 + 0.5) / 5.0;
+  });
   EXPECT_GT(buffered, 5);
-  EXPECT_GT(with_pings, 60);
 }
 
 TEST(Parity, KnownBottleneckLaysABufferBeforeBreakdown) {

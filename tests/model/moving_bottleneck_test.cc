@@ -154,5 +154,89 @@ TEST(MovingBottleneckTest, AvSlowedByTrafficConverges) {
   EXPECT_NEAR(c.fine.av_position, r.x0 + 0.2 * r.t_end, 2.0 / 800);
 }
 
+// One-lane car-following law (flux.h, CarFollowingAlpha), on the FD `vsl calibrate` fitted to
+// the one-lane microsimulation (configs/onelane.toml): the non-classical shock's downstream
+// state carries exactly the car-following flow w / (s + w T), at the same relative flux as
+// its upstream state.
+constexpr double kGamma1 = 31.7512, kRhoMax1 = 0.0874373, kJam1 = 7.78199, kHeadway1 = 1.1108;
+
+TEST(MovingBottleneckTest, CarFollowingLawPassesTheCarFollowingFlow) {
+  for (double w : {0.5, 1.0, 2.0, 5.0, 8.0, 10.0}) {
+    const double a = CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, w);
+    ASSERT_GT(a, 0.0) << w;
+    ASSERT_LT(a, 1.0) << w;
+    const double q = w / (kJam1 + w * kHeadway1);
+    const double chk = RhoCheck(kGamma1, kRhoMax1, a, w), hat = RhoHat(kGamma1, kRhoMax1, a, w);
+    EXPECT_NEAR(Flux(kGamma1, kRhoMax1, chk), q, 1e-12 * q) << w;
+    EXPECT_NEAR(Flux(kGamma1, kRhoMax1, hat) - w * hat, Flux(kGamma1, kRhoMax1, chk) - w * chk,
+                1e-12)
+        << w;
+    EXPECT_LT(chk, hat);
+  }
+  // In the table calibrate prints: 720, 1350 and 1906 veh/h at 2, 5 and 10 m/s.
+  EXPECT_NEAR(3600.0 * CarFollowingFlow(kJam1, kHeadway1, 2.0), 720.0, 1.0);
+  EXPECT_NEAR(3600.0 * CarFollowingFlow(kJam1, kHeadway1, 5.0), 1350.0, 1.0);
+  EXPECT_NEAR(3600.0 * CarFollowingFlow(kJam1, kHeadway1, 10.0), 1906.0, 1.0);
+}
+
+TEST(MovingBottleneckTest, CarFollowingLawLimits) {
+  // A stopped AV blocks the lane: alpha 0, F = 0, upstream jam.
+  EXPECT_EQ(CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(RhoHat(kGamma1, kRhoMax1, 0.0, 0.0), kRhoMax1);
+  // Fast AVs: q_cf at or above the tangent state's flux constrains nothing (alpha 1), and at
+  // or above the limit as well.
+  EXPECT_EQ(CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, 20.0), 1.0);
+  EXPECT_EQ(CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, kGamma1), 1.0);
+  EXPECT_EQ(CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, 40.0), 1.0);
+  // Opposite to the alpha law: the flow let through grows with w while the law binds.
+  double prev = 0.0;
+  for (double w = 0.25; w < 12.0; w += 0.25) {
+    const double a = CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, w);
+    const double q = Flux(kGamma1, kRhoMax1, RhoCheck(kGamma1, kRhoMax1, a, w));
+    EXPECT_GT(q, prev) << w;
+    prev = q;
+  }
+}
+
+TEST(MovingBottleneckTest, CarFollowingAvIsTheAlphaShockAtAlphaCf) {
+  // The scheme with the one-lane law is the scheme with alpha = alpha_cf(V) (same bits),
+  // and it converges to that constrained Riemann solution, whose state just ahead of the
+  // AV carries q_cf(V).
+  RiemannRun r;
+  r.length_m = 4000.0;
+  r.x0 = 1500.0;
+  r.rho_max = kRhoMax1;
+  r.gamma_l = r.gamma_r = kGamma1;
+  r.rho_l = r.rho_r = 0.03;  // 0.71 veh/s at 23 m/s: more than the AV at 5 m/s lets through
+  r.av_speed = 5.0;
+  r.t_end = 120.0;
+  r.cells = 800;
+  r.law = AvLaw::kCarFollowing;
+  r.jam_spacing_m = kJam1;
+  r.time_headway_s = kHeadway1;
+  r.with_av = true;
+  const double a = CarFollowingAlpha(kGamma1, kRhoMax1, kJam1, kHeadway1, r.av_speed);
+  const ConstrainedRiemannSolution exact =
+      SolveConstrainedRiemann(r.rho_l, r.rho_r, r.gamma_l, r.gamma_r, r.rho_max, r.av_speed, a);
+  ASSERT_EQ(exact.case_id, 1);
+  EXPECT_NEAR(Flux(kGamma1, kRhoMax1, exact.rho_chk), CarFollowingFlow(kJam1, kHeadway1, 5.0),
+              1e-12);
+  auto sample = [&](double xi) { return exact.Sample(xi); };
+  const RiemannResult cf = RunRiemann(r, sample);
+  RiemannRun ra = r;
+  ra.law = AvLaw::kAlpha;
+  ra.alpha = a;
+  const RiemannResult al = RunRiemann(ra, sample);
+  ASSERT_EQ(cf.data.rho.size(), al.data.rho.size());
+  for (size_t j = 0; j < cf.data.rho.size(); ++j) ASSERT_EQ(cf.data.rho[j], al.data.rho[j]) << j;
+  EXPECT_EQ(cf.av_position, al.av_position);
+  EXPECT_LT(cf.rel_l1, 0.02);
+  EXPECT_NEAR(cf.av_position, r.x0 + 5.0 * r.t_end, 2.0 * r.length_m / r.cells);
+  // Sharp: the cells just ahead of the AV hold rho_chk (to round-off).
+  const int j_av = static_cast<int>(cf.av_position / (r.length_m / r.cells));
+  EXPECT_NEAR(cf.data.rho[j_av + 2], exact.rho_chk, 1e-9);
+  EXPECT_NEAR(cf.data.rho[j_av - 2], exact.rho_hat, 1e-9);
+}
+
 }  // namespace
 }  // namespace vsl::model

@@ -24,6 +24,9 @@ struct RiemannRun {
   bool with_av = false;
   double av_speed = 0.3;
   double alpha = 0.6;
+  AvLaw law = AvLaw::kAlpha;  // kCarFollowing: jam_spacing_m and time_headway_s below
+  double jam_spacing_m = 7.0;
+  double time_headway_s = 1.2;
 };
 
 struct RiemannResult {
@@ -57,6 +60,9 @@ inline RiemannResult RunRiemann(const RiemannRun& r, const std::function<double(
     av.position_m = r.x0;
     av.max_speed_mps = r.av_speed;
     av.alpha = r.alpha;
+    av.law = r.law;
+    av.jam_spacing_m = r.jam_spacing_m;
+    av.time_headway_s = r.time_headway_s;
     d.avs.push_back(av);
   }
   Workspace ws;

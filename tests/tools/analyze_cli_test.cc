@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <string>
 
 #include "tests/tools/cli_test_util.h"
@@ -58,6 +59,57 @@ TEST(AnalyzeCli, BadInputExitsTwoNamingTheKey) {
   const auto missing = RunVsl({"analyze", "--config", "/nonexistent/x.toml"});
   EXPECT_EQ(missing.code, 2) << missing.output;
   EXPECT_THAT(missing.output, HasSubstr("/nonexistent/x.toml"));
+}
+
+// The one-lane config (issue 16): the car-following AV law, whose meter rises with the AV's
+// speed, and the small bound the 7% drop of the fitted zone leaves.
+TEST(AnalyzeCli, OneLaneConfigUsesTheCarFollowingLaw) {
+  const std::string cfg = std::string(VSL_SOURCE_DIR) + "/configs/onelane.toml";
+  const auto r = RunVsl({"analyze", "--config", cfg});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Value(r.output, "av_law"), "car_following");
+  EXPECT_EQ(Value(r.output, "alpha"), "");
+  EXPECT_EQ(Value(r.output, "controllable"), "1");
+  EXPECT_THAT(r.output, HasSubstr("meter_speed_mps=0 meter_flow_veh_per_s=0\n"));
+  // q_cf(5) = 5 / (7.78199 + 5 * 1.1108) on the meter table.
+  EXPECT_NEAR(std::stod(r.output.substr(r.output.find("meter_speed_mps=5 meter_flow_veh_per_s=") +
+                                        39)),
+              5.0 / (7.78199 + 5.0 * 1.1108), 1e-5);
+  // The release speed: the platoon behind an AV at w flows at 0.95 q_cap.
+  const double q_t = std::stod(Value(r.output, "meter_target_veh_per_s"));
+  EXPECT_NEAR(std::stod(Value(r.output, "best_meter_speed_mps")),
+              q_t * 7.78199 / (1.0 - q_t * 1.1108), 1e-4);
+  const double bound = std::stod(Value(r.output, "throughput_gain_bound_pct"));
+  EXPECT_GT(bound, 0.0);
+  EXPECT_LT(bound, 5.0);  // below the paper's +5%: the README says why
+  EXPECT_GT(std::stod(Value(r.output, "meter_ceiling_speed_mps")), 5.0);
+}
+
+TEST(AnalyzeCli, OneLaneBadLawKeysExitTwoNamingFileKeyAndLine) {
+  const std::string cfg = std::string(VSL_SOURCE_DIR) + "/configs/onelane.toml";
+  struct Case { std::string set, key; };
+  for (const Case& c : {Case{"av.law=\"sideways\"", "av.law"},
+                        Case{"av.jam_spacing_m=0", "av.jam_spacing_m"},
+                        Case{"av.time_headway_s=-1", "av.time_headway_s"},
+                        Case{"buffer.switch_on_s=-1", "buffer.switch_on_s"},
+                        Case{"buffer.release_before_m=-1", "buffer.release_before_m"},
+                        Case{"buffer.av_law=\"car_following\"", "buffer.av_law"}}) {
+    const auto r = RunVsl({"analyze", "--config", cfg, "--set", c.set});
+    EXPECT_EQ(r.code, 2) << c.set << ": " << r.output;
+    EXPECT_THAT(r.output, HasSubstr("key '" + c.key + "'")) << c.set;
+  }
+  // In the file: its name and the line.
+  const std::string bad = ::testing::TempDir() + "/onelane_bad_law.toml";
+  {
+    std::string text = vsl::testing::Slurp(cfg);
+    const std::string from = "law = \"car_following\"";
+    text.replace(text.find(from), from.size(), "law = \"sideways\"");
+    std::ofstream(bad) << text;
+  }
+  const auto r = RunVsl({"analyze", "--config", bad});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("onelane_bad_law.toml:"));
+  EXPECT_THAT(r.output, HasSubstr("key 'av.law'"));
 }
 
 }  // namespace

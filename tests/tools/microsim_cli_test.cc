@@ -70,7 +70,7 @@ TEST_F(MicrosimCliTest, UnknownControllerExits2) {
   // A constant outside [action] is refused, naming the bounds; so is a repeat.
   const Result b = Run({"--controller", "constant:0.5", "--out", P("m.h5")});
   EXPECT_EQ(b.code, 2) << b.output;
-  EXPECT_THAT(b.output, HasSubstr("outside the action bounds [0.15, 0.3]"));
+  EXPECT_THAT(b.output, HasSubstr("outside the action bounds [0.0654, 0.0819]"));
   const Result d = Run({"--controller", "none", "--controller", "none", "--out", P("m.h5")});
   EXPECT_EQ(d.code, 2) << d.output;
   EXPECT_THAT(d.output, HasSubstr("given twice"));
@@ -110,16 +110,16 @@ TEST_F(MicrosimCliTest, BadConfigExits2NamingTheKey) {
 }
 
 TEST_F(MicrosimCliTest, ShortConstantRunWritesRecordFiguresAndLine) {
-  const Result r = Run({"--controller", "constant:0.26", "--seed", "3", "--out", P("m.h5")});
+  const Result r = Run({"--controller", "constant:0.072", "--seed", "3", "--out", P("m.h5")});
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_THAT(r.output, HasSubstr("controller=constant:0.26 throughput_veh_per_h="));
+  EXPECT_THAT(r.output, HasSubstr("controller=constant:0.072 throughput_veh_per_h="));
   EXPECT_THAT(r.output, HasSubstr(" speed_std_mph="));
   EXPECT_THAT(r.output, HasSubstr("vehicle_steps_per_s="));
   EXPECT_THAT(r.output, HasSubstr("paper IDM"));
   EXPECT_TRUE(fs::exists(P("m.speed.png")));
   EXPECT_TRUE(fs::exists(P("m.edie.png")));
   const vsl::io::H5File f = vsl::io::H5File::Open(P("m.h5"));
-  EXPECT_EQ(f.ReadStringAttr("/", "controller"), "constant:0.26");
+  EXPECT_EQ(f.ReadStringAttr("/", "controller"), "constant:0.072");
   const auto limit = f.ReadDataset("/zone/speed_limit_mps");
   EXPECT_EQ(limit.dims[0], 1200u);  // every 0.5 s step of 600 s
   const auto tgt = f.ReadDataset("/targets/target_mps");
@@ -185,7 +185,7 @@ TEST_F(MicrosimCliTest, NewKeysFollowTheBadInputRule) {
   EXPECT_THAT(r.output, HasSubstr("key 'ramps.on_length_m'"));
   EXPECT_FALSE(fs::exists(P("m.h5")));
   // Probes fix the targets: no planner with them.
-  const Result p = Run({"--controller", "constant:0.2", "--set", "av.probe_speeds_mps=[5]", "--out",
+  const Result p = Run({"--controller", "constant:0.07", "--set", "av.probe_speeds_mps=[5]", "--out",
                         P("m.h5")});
   EXPECT_EQ(p.code, 2) << p.output;
   EXPECT_THAT(p.output, HasSubstr("av.probe_speeds_mps"));
@@ -194,10 +194,10 @@ TEST_F(MicrosimCliTest, NewKeysFollowTheBadInputRule) {
 
 TEST_F(MicrosimCliTest, FullDefaultRunHasNoCollisionAndNoEmergencyBraking) {
   // The whole default scenario (11 km, 90 minutes) with the planner's path in the loop
-  // (constant:0.15) and the FollowerStopper driving the AVs: SUMO reports no collision, an
+  // (constant:0.0654, u_b at the one-lane release speed) and the FollowerStopper driving the AVs: SUMO reports no collision, an
   // AV brakes harder than its decel only when its failsafe handed it to SUMO's car following,
   // and nobody brakes at the emergency level (SUMO's warning level).
-  const Result r = Run({"--controller", "constant:0.15", "--set", "av_controller.mode=follower_stopper",
+  const Result r = Run({"--controller", "constant:0.0654", "--set", "av_controller.mode=follower_stopper",
                         "--no-figures", "--quiet", "--out", P("full.h5")},
                        /*shorten=*/false);
   ASSERT_EQ(r.code, 0) << r.output;

@@ -172,7 +172,15 @@ INSTANTIATE_TEST_SUITE_P(
         OutOfRange{"corridor.toml", "congested_speed_limit_mps = 12.0",
                    "congested_speed_limit_mps = 40.0", "road.zone[0].congested_speed_limit_mps"},
         OutOfRange{"corridor.toml", "inflow_veh_per_s = 2.5", "inflow_veh_per_s = -1.0",
-                   "boundary.inflow_veh_per_s"}),
+                   "boundary.inflow_veh_per_s"},
+        // The one-lane AV law (issue 16): an unknown law, and its parameters.
+        OutOfRange{"riemann_moving_bottleneck.toml", "alpha = 0.6", "law = \"sideways\"",
+                   "av[0].law"},
+        OutOfRange{"riemann_moving_bottleneck.toml", "alpha = 0.6",
+                   "law = \"car_following\"\njam_spacing_m = 0\ntime_headway_s = 1.2",
+                   "av[0].jam_spacing_m"},
+        OutOfRange{"riemann_moving_bottleneck.toml", "alpha = 0.6",
+                   "law = \"car_following\"\njam_spacing_m = 7.0", "av[0].time_headway_s"}),
     // Readable test names: the key the case breaks, e.g. "3_av_0__alpha".
     [](const ::testing::TestParamInfo<OutOfRange>& info) {
       std::string name = std::to_string(info.index) + "_" + info.param.key;
@@ -258,6 +266,25 @@ TEST_F(SimulateCliTest, MovingBottleneckRunWritesTheLayout) {
   // The AV drives at V = 9 m/s behind its non-classical shock: it ends near 1540 m.
   EXPECT_NEAR(rec.av_position.back(), 1000.0 + 9.0 * 60.0, 1.0);
   EXPECT_DOUBLE_EQ(rec.av_speed.back(), 9.0);
+  ExpectMassBalance(rec, 7.5);
+}
+
+TEST_F(SimulateCliTest, CarFollowingAvLetsThroughItsPlatoonFlow) {
+  // The one-lane law on the moving-bottleneck scenario: the AV at 9 m/s passes
+  // q_cf(9) = 9 / (7 + 9 * 1.2) veh/s into the cell just ahead of it.
+  const std::string cfg = EditedConfig("riemann_moving_bottleneck.toml", "alpha = 0.6",
+                                       "law = \"car_following\"\njam_spacing_m = 1.75\n"
+                                       "time_headway_s = 0.3");
+  const Result r = RunVsl(Args(cfg));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const vsl::io::FieldRecord rec = vsl::io::ReadFieldRecord(vsl::io::H5File::Open(out_), "/");
+  EXPECT_DOUBLE_EQ(rec.av_speed.back(), 9.0);
+  const std::size_t nx = rec.x.size(), last = rec.t.size() - 1;
+  const double dx = rec.x[1] - rec.x[0];
+  const std::size_t j = static_cast<std::size_t>(rec.av_position.back() / dx) + 2;
+  const double rho = rec.density[last * nx + j];
+  const double q = 30.0 * rho * (1.0 - rho / 0.4);  // the scenario's Greenshields FD
+  EXPECT_NEAR(q, 9.0 / (1.75 + 9.0 * 0.3), 1e-4 * q);  // the scheme's smearing near the shock
   ExpectMassBalance(rec, 7.5);
 }
 
