@@ -93,7 +93,8 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
       if (b->Has(k))
         b->Fail(k, std::string("not a key of an environment config: the design takes the AV "
                                "law of [av] (av.") +
-                       (std::string(k) == "av_law" ? "law" : k) + "), that of the AVs the env simulates");
+                       (std::string(k) == "av_law" ? "law" : k) +
+                       "), that of the AVs the env simulates");
   }
   c.fd_from_road = !root.GetTable("fd").has_value();
   control::ParseControlOptions(root.config(), control::CorridorKeys::kForbidden, &c.pipeline,

@@ -281,10 +281,9 @@ void ControlPipeline::Design(const double* rho_b, std::size_t n_rho, Plan* out) 
     LanePlan& L = out->lanes[li];
     if (L.sites.empty()) {
       // No site: vbar and the gap of the open road (DesignTargetSpeed's no-bottleneck case).
-      L.design = design::DesignTargetSpeed(base, grid_.data(), L.smoothed_mps.data(),
-                                           L.density_veh_per_m.data(), n, std::nullopt,
-                                           base.queue_density_veh_per_m, L.target_mps.data(),
-                                           L.max_headway.data());
+      L.design = design::DesignTargetSpeed(
+          base, grid_.data(), L.smoothed_mps.data(), L.density_veh_per_m.data(), n, std::nullopt,
+          base.queue_density_veh_per_m, L.target_mps.data(), L.max_headway.data());
       on_since_[li].reset();
       continue;
     }

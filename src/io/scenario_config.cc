@@ -162,8 +162,7 @@ std::vector<model::AvState> ParseAvs(const ConfigTable& root, const model::RoadS
       av.jam_spacing_m = GetPositive(a, "jam_spacing_m");
       av.time_headway_s = GetPositive(a, "time_headway_s");
     } else {
-      a.Fail("law",
-             "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
+      a.Fail("law", "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
     }
     av.on_road = true;
     av.speed_mps = 0.0;

@@ -21,8 +21,8 @@ namespace vsl::model {
 struct AvShock {
   double gamma = std::numeric_limits<double>::quiet_NaN();  // key (NaN: never equal)
   double rho_max = 0.0, alpha = 0.0, v = 0.0;               // key
-  double jam_spacing_m = 0.0, time_headway_s = 0.0;          // key (car-following law)
-  bool car_following = false;                                // key
+  double jam_spacing_m = 0.0, time_headway_s = 0.0;         // key (car-following law)
+  bool car_following = false;                               // key
   double f_alpha = 0.0;                 // ConstraintFlux(gamma, rho_max, alpha, v)
   double rho_hat = 0.0, rho_chk = 0.0;  // RhoHat / RhoCheck at max(v, 0)
   double flux_hat = 0.0;                // f(rho_hat)

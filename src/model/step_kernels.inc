@@ -150,8 +150,7 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
     if (av.law == AvLaw::kAlpha) {
       if (!shock.Matches(gamma, rho_max, av.alpha, v))
         shock = MakeAvShock(gamma, rho_max, av.alpha, v);
-    } else if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s,
-                                          v)) {
+    } else if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v)) {
       shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
     }
     const double rho_m = rho[cell];

@@ -31,8 +31,8 @@ control::ControlOptions PlannerDefault() {
 // The env's control step against the planner with options po, for `steps` steps with the
 // actions action(k); returns the number of steps that designed a buffer.
 template <typename Action>
-int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int steps,
-                 uint64_t seed, Action action_of) {
+int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int steps, uint64_t seed,
+                 Action action_of) {
   TrafficVecEnv env(cfg, 1, 1);
   env.SetAutoreset(false);
   control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);

@@ -283,7 +283,7 @@ TEST_F(SimulateCliTest, CarFollowingAvLetsThroughItsPlatoonFlow) {
   const double dx = rec.x[1] - rec.x[0];
   const std::size_t j = static_cast<std::size_t>(rec.av_position.back() / dx) + 2;
   const double rho = rec.density[last * nx + j];
-  const double q = 30.0 * rho * (1.0 - rho / 0.4);  // the scenario's Greenshields FD
+  const double q = 30.0 * rho * (1.0 - rho / 0.4);     // the scenario's Greenshields FD
   EXPECT_NEAR(q, 9.0 / (1.75 + 9.0 * 0.3), 1e-4 * q);  // the scheme's smearing near the shock
   ExpectMassBalance(rec, 7.5);
 }
