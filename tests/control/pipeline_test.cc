@@ -478,8 +478,12 @@ TEST(KnownBottleneck, BufferSwitchesOnGraduallyAndResetsWhenOff) {
     u_b.push_back(p.lanes[0].design.buffer_speed_mps);
     for (std::size_t i = 0; i < p.grid_x.size(); ++i)
       EXPECT_GE(p.lanes[0].target_mps[i], r.lanes[0].target_mps[i]) << k;
-    if (k == 0) EXPECT_EQ(p.lanes[0].target_mps, p.lanes[0].smoothed_mps);  // not yet slowed
-    if (k >= 4) EXPECT_EQ(p.lanes[0].target_mps, r.lanes[0].target_mps);    // fully on
+    if (k == 0) {
+      EXPECT_EQ(p.lanes[0].target_mps, p.lanes[0].smoothed_mps);  // not yet slowed
+    }
+    if (k >= 4) {
+      EXPECT_EQ(p.lanes[0].target_mps, r.lanes[0].target_mps);  // fully on
+    }
   }
   for (std::size_t k = 1; k < u_b.size(); ++k) EXPECT_LE(u_b[k], u_b[k - 1]);
   EXPECT_LT(u_b[4], u_b[1]);

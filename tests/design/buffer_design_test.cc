@@ -613,9 +613,11 @@ TEST(PreventiveDesign, ReleaseBeforeEndsTheStretchUpstreamOfTheHead) {
   EXPECT_EQ(before.excess_veh, at.excess_veh);  // measured at x_bn all the same
   EXPECT_NEAR(before.buffer_start_m + before.buffer_length_m, 8600.0 - 100.0, 1e-9);
   for (std::size_t i = 0; i < c.x.size(); ++i) {
-    if (c.x[i] > 8500.0) EXPECT_EQ(c.target[i], c.vbar[i]) << c.x[i];  // the last 100 m: vbar
-    if (c.x[i] >= before.buffer_start_m && c.x[i] <= 8500.0)
+    if (c.x[i] > 8500.0) {
+      EXPECT_EQ(c.target[i], c.vbar[i]) << c.x[i];  // the last 100 m: vbar
+    } else if (c.x[i] >= before.buffer_start_m) {
       EXPECT_EQ(c.target[i], std::min(before.buffer_speed_mps, c.vbar[i])) << c.x[i];
+    }
   }
   EXPECT_LT(t_at[8600], c.vbar[8600]);  // without it the head itself is in the buffer
   o.release_before_m = -1.0;
