@@ -103,15 +103,7 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
   if (auto t = table("av")) {
     c.av.penetration = t->GetDouble("penetration", c.av.penetration);
     c.av.alpha = t->GetDouble("alpha", c.av.alpha);
-    const std::string law = t->GetString("law", "alpha");
-    if (law == "alpha") {
-      c.av.law = model::AvLaw::kAlpha;
-    } else if (law == "car_following") {
-      c.av.law = model::AvLaw::kCarFollowing;
-    } else {
-      t->Fail("law",
-              "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
-    }
+    c.av.law = io::ParseAvLaw(*t, "law", c.av.law);
     c.av.jam_spacing_m = t->GetDouble("jam_spacing_m", c.av.jam_spacing_m);
     c.av.time_headway_s = t->GetDouble("time_headway_s", c.av.time_headway_s);
   }

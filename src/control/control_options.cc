@@ -5,6 +5,7 @@
 #include <set>
 
 #include "src/io/csv.h"
+#include "src/io/scenario_config.h"
 #include "src/model/input_error.h"
 
 namespace vsl::control {
@@ -178,15 +179,10 @@ void ParseDesignKeys(const io::ConfigTable& t, design::DesignOptions* d) {
   d->metered_capacity_veh_per_s =
       t.GetDouble("metered_capacity_veh_per_s", d->metered_capacity_veh_per_s);
   d->alpha = t.GetDouble("alpha", d->alpha);
-  const std::string law = t.GetString("av_law", d->car_following ? "car_following" : "alpha");
-  if (law == "alpha") {
-    d->car_following = false;
-  } else if (law == "car_following") {
-    d->car_following = true;
-  } else {
-    t.Fail("av_law",
-           "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
-  }
+  d->car_following =
+      io::ParseAvLaw(t, "av_law",
+                     d->car_following ? model::AvLaw::kCarFollowing : model::AvLaw::kAlpha) ==
+      model::AvLaw::kCarFollowing;
   d->release_before_m = t.GetDouble("release_before_m", d->release_before_m);
   d->switch_on_s = t.GetDouble("switch_on_s", d->switch_on_s);
   d->jam_spacing_m = t.GetDouble("jam_spacing_m", d->jam_spacing_m);

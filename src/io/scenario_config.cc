@@ -104,6 +104,13 @@ model::DownstreamBoundary ParseDownstream(const ConfigTable& t, const std::strin
   t.Fail(key, "unknown value \"" + v + "\" (expected \"free\" or \"open\")");
 }
 
+model::AvLaw ParseAvLaw(const ConfigTable& t, const std::string& key, model::AvLaw def) {
+  const std::string v = t.GetString(key, def == model::AvLaw::kAlpha ? "alpha" : "car_following");
+  if (v == "alpha") return model::AvLaw::kAlpha;
+  if (v == "car_following") return model::AvLaw::kCarFollowing;
+  t.Fail(key, "unknown value \"" + v + "\" (expected one of \"alpha\", \"car_following\")");
+}
+
 void ParseBoundary(const ConfigTable* boundary, model::RoadSpec& spec) {
   spec.upstream = model::UpstreamBoundary::kFree;
   spec.downstream = model::DownstreamBoundary::kFree;
@@ -153,16 +160,13 @@ std::vector<model::AvState> ParseAvs(const ConfigTable& root, const model::RoadS
                                FormatValue(spec.length_m) + ")");
     av.position_m = y;
     av.max_speed_mps = GetPositive(a, "max_speed_mps");
-    const std::string law = a.GetString("law", "alpha");
-    if (law == "alpha") {
+    av.law = ParseAvLaw(a, "law", model::AvLaw::kAlpha);
+    if (av.law == model::AvLaw::kAlpha) {
       av.alpha = a.CheckRangeOpen("alpha", a.GetDouble("alpha"), 0.0, 1.0);
-    } else if (law == "car_following") {
+    } else {
       // One lane (src/model/road.h AvLaw): the AV's platoon flows at w / (s + w T).
-      av.law = model::AvLaw::kCarFollowing;
       av.jam_spacing_m = GetPositive(a, "jam_spacing_m");
       av.time_headway_s = GetPositive(a, "time_headway_s");
-    } else {
-      a.Fail("law", "unknown value \"" + law + "\" (expected one of \"alpha\", \"car_following\")");
     }
     av.on_road = true;
     av.speed_mps = 0.0;

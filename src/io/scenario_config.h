@@ -71,6 +71,9 @@ std::vector<double> OutputTimes(const SimOptions& sim);
 // Parses the enum words of [boundary] (exposed for tests / other tables).
 model::UpstreamBoundary ParseUpstream(const ConfigTable& t, const std::string& key);
 model::DownstreamBoundary ParseDownstream(const ConfigTable& t, const std::string& key);
+// The AV law word ("alpha" | "car_following", src/model/road.h AvLaw) at key, def when absent;
+// the env's [av], the planner's [buffer] and [[av]] of `vsl simulate` all read it here.
+model::AvLaw ParseAvLaw(const ConfigTable& t, const std::string& key, model::AvLaw def);
 
 }  // namespace vsl::io
 
