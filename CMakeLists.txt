@@ -82,6 +82,10 @@ function(vsl_library name dir)
 endfunction()
 
 vsl_library(vsl_model src/model)
+# The kernels' square roots (shock states) vectorize only without errno: sqrt of a
+# negative number would set it. The results are the same IEEE square roots either way.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/model/step_kernels.cc PROPERTIES
+  COMPILE_OPTIONS -fno-math-errno)
 target_link_libraries(vsl_model PUBLIC TBB::tbb)
 
 vsl_library(vsl_design src/design)

@@ -17,20 +17,41 @@
 
 namespace {
 
-// Sum with independent partial sums so the compiler vectorizes it without -ffast-math;
-// the summation order is fixed, so results depend neither on threads nor on the path.
-// 32 lanes = four AVX-512 (eight AVX2, sixteen SSE2) accumulators, hiding the add latency.
-VSL_KERNEL_FN double BlockedSum(const double* __restrict x, int n) {
+// The conservative update rho_j += lam (F_j - F_{j+1}) in one pass with the two sums the
+// counters need: mass, the densities before the update, and faces, flux[1 .. n-1]. Each
+// sum has independent partial sums so that the compiler vectorizes it without
+// -ffast-math (32 lanes = four AVX-512, eight AVX2, sixteen SSE2 accumulators, hiding
+// the add latency), in a fixed order, so results depend neither on threads nor on the
+// path; the data are read once.
+VSL_KERNEL_FN void FusedUpdateAndSums(double* __restrict rho, const double* __restrict flux, int n,
+                                      double lam, double* mass, double* faces) {
   constexpr int kLanes = 32;
-  double acc[kLanes] = {};
+  double am[kLanes] = {}, af[kLanes] = {};
   int j = 0;
-  for (; j + kLanes <= n; j += kLanes) {
-    for (int k = 0; k < kLanes; ++k) acc[k] += x[j + k];
+  for (; j + kLanes <= n - 1; j += kLanes) {  // full blocks of both sums
+    for (int k = 0; k < kLanes; ++k) {
+      am[k] += rho[j + k];
+      af[k] += flux[1 + j + k];
+      rho[j + k] += lam * (flux[j + k] - flux[j + k + 1]);
+    }
+  }
+  // The rest of the face sum: the tail in order, then the partial sums.
+  double f = 0.0;
+  for (int t = j; t < n - 1; ++t) f += flux[1 + t];
+  for (int k = 0; k < kLanes; ++k) f += af[k];
+  // The rest of the mass sum (one more full block when n is a multiple of kLanes), read
+  // before those cells are updated.
+  int jm = j;
+  if (jm + kLanes <= n) {
+    for (int k = 0; k < kLanes; ++k) am[k] += rho[jm + k];
+    jm += kLanes;
   }
   double s = 0.0;
-  for (; j < n; ++j) s += x[j];
-  for (int k = 0; k < kLanes; ++k) s += acc[k];
-  return s;
+  for (int t = jm; t < n; ++t) s += rho[t];
+  for (int k = 0; k < kLanes; ++k) s += am[k];
+  for (int t = j; t < n; ++t) rho[t] += lam * (flux[t] - flux[t + 1]);
+  *mass = s;
+  *faces = f;
 }
 
 VSL_KERNEL_FN double MaxSpeedBound(const RoadModel& m, const RoadData& d) {
@@ -50,6 +71,54 @@ VSL_KERNEL_FN inline double CellDemand(double gamma, double rho, double rc, doub
 VSL_KERNEL_FN inline double CellSupply(double gamma, double rho, double rc, double inv_rho_max) {
   const double b = std::max(rho, rc);
   return gamma * b * (1.0 - b * inv_rho_max);
+}
+
+// Pass 2 of MovingBottlenecksKernel over the gathered columns of sc. A function of its own
+// with restrict parameters, because inside the kernel GCC does not vectorize it.
+VSL_KERNEL_FN __attribute__((noinline)) void ReconstructColumns(
+    int count, double rho_max, double dx, double dt, const double* __restrict g_in,
+    const double* __restrict v_in, const double* __restrict a_in, const double* __restrict rl_in,
+    const double* __restrict rm_in, const double* __restrict rr_in, const double* __restrict dl_in,
+    const double* __restrict sr_in, double* __restrict f_out, double* __restrict rec_out,
+    double* __restrict l_out, double* __restrict r_out, double* __restrict s_out,
+    double* __restrict free_out) {
+  const double rc_max = CriticalDensity(rho_max);
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int q = 0; q < count; ++q) {
+    const double gamma = g_in[q], v = v_in[q], alpha = a_in[q];
+    const double rho_l = rl_in[q], rho_m = rm_in[q], rho_r = rr_in[q];
+    // MakeAvShock (av_shock.h).
+    const double f_alpha = ConstraintFlux(gamma, rho_max, alpha, v);
+    const double w = std::max(v, 0.0);
+    const double rho_hat = RhoHat(gamma, rho_max, alpha, w);
+    const double rho_chk = RhoCheck(gamma, rho_max, alpha, w);
+    const double flux_hat = Flux(gamma, rho_max, rho_hat);
+    const double supply_hat = Flux(gamma, rho_max, std::max(rho_hat, rc_max));  // Supply
+    const double demand_chk = Flux(gamma, rho_max, std::min(rho_chk, rc_max));  // Demand
+    // ReconstructAvCell (moving_bottleneck.h), step 1: ConstraintActive.
+    const double r = SampleClassicalRiemann(gamma, rho_max, rho_l, rho_r, v);
+    const bool violated = Flux(gamma, rho_max, r) - v * r > f_alpha;
+    const bool active = (v < gamma) & violated;
+    // Steps 2-4.
+    const double dd = (rho_m - rho_chk) / (rho_hat - rho_chk);
+    const bool reconstructed = active & (dd >= 0.0) & (dd <= 1.0);
+    const double supply_right = sr_in[q];
+    const double g_chk = std::min(demand_chk, supply_right);
+    const double f_hat = std::min(flux_hat, supply_right);
+    const double reach = (1.0 - dd) * dx / w;
+    const double dt_r = w > 0.0 ? reach : inf;
+    const double mixed = (dt_r * g_chk + (dt - dt_r) * f_hat) / dt;
+    const double right = dt_r >= dt ? g_chk : mixed;
+    const double left = std::min(dl_in[q], supply_hat);
+    const double speed_m = Speed(gamma, rho_max, rho_m);
+    const double free_speed = std::min(v, speed_m);
+    f_out[q] = flux_hat;
+    rec_out[q] = reconstructed ? 1.0 : 0.0;
+    l_out[q] = reconstructed ? left : 0.0;
+    r_out[q] = reconstructed ? right : 0.0;
+    s_out[q] = reconstructed ? w : free_speed;
+    free_out[q] = free_speed;
+  }
 }
 
 }  // namespace
@@ -87,6 +156,13 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   ws.av_order.resize(n_av);  // within the capacity reserved by the caller: no allocation
   int* __restrict cell_of = ws.av_cell.data();
   int* __restrict order = ws.av_order.data();
+  const int n = m.cells;
+  const double rho_max = m.rho_max;
+  const double* __restrict gamma_of = d.gamma.data();
+  const double* __restrict rho = d.rho.data();
+  const double rc = CriticalDensity(rho_max);
+  const double inv_rho_max = 1.0 / rho_max;
+
   // AVs usually come in cell order already (the environment inserts new AVs upstream, at
   // the front), so the sort by (cell, index) runs only when they do not.
   int count = 0;
@@ -108,20 +184,69 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
     });
   }
 
-  // One pass over the AVs in cell order: steps 1-4 of moving_bottleneck.h per AV (branch-
-  // free, so that consecutive AVs overlap), and per cell the most restrictive reconstruction
-  // (lowest f(rho_hat); ties: downstream-most, then lower index), written when the next
-  // cell starts. Cells come in increasing order, so a face shared with the previous
+  // Pass 1 (gather, in cell order): each AV's cell state, its V and its alpha into the
+  // columns of ws.mb. The one-lane law's alpha_cf(V) is kept per AV while (gamma, s, T, V)
+  // hold (two square roots saved; a kept value is the number a recomputation gives).
+  using Col = MovingBottleneckScratch;
+  MovingBottleneckScratch& sc = ws.mb;
+  sc.Resize(count);
+  double* __restrict g_in = sc.col(Col::kGamma);
+  double* __restrict v_in = sc.col(Col::kV);
+  double* __restrict a_in = sc.col(Col::kAlpha);
+  double* __restrict pos_in = sc.col(Col::kPosition);
+  double* __restrict rl_in = sc.col(Col::kRhoL);
+  double* __restrict rm_in = sc.col(Col::kRhoM);
+  double* __restrict rr_in = sc.col(Col::kRhoR);
+  double* __restrict dl_in = sc.col(Col::kDemandL);
+  double* __restrict sr_in = sc.col(Col::kSupplyR);
+  AvShock* __restrict shocks = ws.av_shock.data();
+  for (int q = 0; q < count; ++q) {
+    const int i = order[q];
+    const AvState& av = d.avs[i];
+    const int cell = cell_of[i];
+    const double gamma = gamma_of[cell];
+    const double v = AvMaxSpeed(d, av, cell);
+    double alpha = av.alpha;
+    if (av.law != AvLaw::kAlpha) {
+      AvShock& shock = shocks[i];
+      if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v))
+        shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
+      alpha = shock.alpha;
+    }
+    g_in[q] = gamma;
+    v_in[q] = v;
+    a_in[q] = alpha;
+    pos_in[q] = av.position_m;
+    rl_in[q] = rho[std::max(cell - 1, 0)];
+    rm_in[q] = rho[cell];
+    rr_in[q] = rho[std::min(cell + 1, n - 1)];
+    dl_in[q] =
+        cell > 0 ? CellDemand(gamma_of[cell - 1], rho[cell - 1], rc, inv_rho_max) : upstream_demand;
+    sr_in[q] = cell + 1 < n ? CellSupply(gamma_of[cell + 1], rho[cell + 1], rc, inv_rho_max)
+                            : downstream_supply;
+  }
+
+  // Pass 2 (independent per AV, so it vectorizes across AVs): the shock states
+  // (MakeAvShock, av_shock.h) and steps 1-4 (ReconstructAvCell, moving_bottleneck.h),
+  // spelled out because the vectorizer does not see through their structs. Each lane does
+  // the scalar operations of those two in the same order, so the numbers are theirs on
+  // every path (tests/model/step_kernels_test.cc holds the pass to them).
+  ReconstructColumns(count, rho_max, m.dx, dt, g_in, v_in, a_in, rl_in, rm_in, rr_in, dl_in, sr_in,
+                     sc.col(Col::kFluxHat), sc.col(Col::kReconstructed), sc.col(Col::kLeft),
+                     sc.col(Col::kRight), sc.col(Col::kRecSpeed), sc.col(Col::kFreeSpeed));
+
+  // Pass 3 (in cell order): per cell the most restrictive reconstruction (lowest
+  // f(rho_hat); ties: downstream-most, then lower index), written when the next cell
+  // starts. Cells come in increasing order, so a face shared with the previous
   // reconstructed cell was written last and takes the smaller flux (one flux per face).
-  const int n = m.cells;
-  const double rho_max = m.rho_max;
-  const double* __restrict gamma_of = d.gamma.data();
-  const double* __restrict rho = d.rho.data();
-  const double rc = CriticalDensity(rho_max);
-  const double inv_rho_max = 1.0 / rho_max;
+  const double* __restrict f_out = sc.col(Col::kFluxHat);
+  const double* __restrict rec_out = sc.col(Col::kReconstructed);
+  const double* __restrict l_out = sc.col(Col::kLeft);
+  const double* __restrict r_out = sc.col(Col::kRight);
+  const double* __restrict s_out = sc.col(Col::kRecSpeed);
+  const double* __restrict free_out = sc.col(Col::kFreeSpeed);
   double* __restrict face_flux = ws.face_flux.data();
   double* __restrict av_speed = ws.av_speed.data();
-  AvShock* __restrict shocks = ws.av_shock.data();
   int last_face = -1;
   int group_cell = -1;
   int best = -1;  // AV index of the cell's reconstruction, -1: none yet
@@ -137,40 +262,23 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   };
   for (int q = 0; q < count; ++q) {
     const int i = order[q];
-    const AvState& av = d.avs[i];
     const int cell = cell_of[i];
     if (cell != group_cell) {
       flush();
       group_cell = cell;
       best = -1;
     }
-    const double gamma = gamma_of[cell];
-    const double v = AvMaxSpeed(d, av, cell);
-    AvShock& shock = shocks[i];
-    if (av.law == AvLaw::kAlpha) {
-      if (!shock.Matches(gamma, rho_max, av.alpha, v))
-        shock = MakeAvShock(gamma, rho_max, av.alpha, v);
-    } else if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v)) {
-      shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
-    }
-    const double rho_m = rho[cell];
-    const double speed_m = Speed(gamma, rho_max, rho_m);
-    const CellReconstruction rec = ReconstructAvCell(
-        shock, rho_max, speed_m, rho[std::max(cell - 1, 0)], rho_m, rho[std::min(cell + 1, n - 1)],
-        cell > 0 ? CellDemand(gamma_of[cell - 1], rho[cell - 1], rc, inv_rho_max) : upstream_demand,
-        cell + 1 < n ? CellSupply(gamma_of[cell + 1], rho[cell + 1], rc, inv_rho_max)
-                     : downstream_supply,
-        m.dx, dt);
-    av_speed[i] = std::min(v, speed_m);
-    const double f = shock.flux_hat;
-    const bool take = rec.reconstructed &
-                      ((best < 0) | (f < best_f) | ((f == best_f) & (av.position_m > best_pos)));
+    av_speed[i] = free_out[q];
+    const double f = f_out[q];
+    const double pos = pos_in[q];
+    const bool take =
+        (rec_out[q] != 0.0) & ((best < 0) | (f < best_f) | ((f == best_f) & (pos > best_pos)));
     best = take ? i : best;
     best_f = take ? f : best_f;
-    best_pos = take ? av.position_m : best_pos;
-    best_left = take ? rec.left_flux : best_left;
-    best_right = take ? rec.right_flux : best_right;
-    best_speed = take ? rec.av_speed : best_speed;
+    best_pos = take ? pos : best_pos;
+    best_left = take ? l_out[q] : best_left;
+    best_right = take ? r_out[q] : best_right;
+    best_speed = take ? s_out[q] : best_speed;
   }
   flush();
 }
@@ -201,13 +309,13 @@ VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Worksp
   if (!d.avs.empty()) MovingBottlenecksKernel(m, d, dt, up_demand, down_supply, ws);
 
   // Counters use the state at the start of the step (left Riemann sums in time); the
-  // face fluxes are summed by the trapezoid rule (boundary faces count half).
-  const double mass_dx = BlockedSum(rho, n) * m.dx;
-  const double face_sum = BlockedSum(flux + 1, n - 1) + 0.5 * (flux[0] + flux[n]);
-
-  // Conservative update rho_j -= dt/dx (F_{j+1/2} - F_{j-1/2}).
+  // face fluxes are summed by the trapezoid rule (boundary faces count half). Conservative
+  // update rho_j -= dt/dx (F_{j+1/2} - F_{j-1/2}).
   const double lam = dt / m.dx;
-  for (int j = 0; j < n; ++j) rho[j] += lam * (flux[j] - flux[j + 1]);
+  double mass = 0.0, faces = 0.0;
+  FusedUpdateAndSums(rho, flux, n, lam, &mass, &faces);
+  const double mass_dx = mass * m.dx;
+  const double face_sum = faces + 0.5 * (flux[0] + flux[n]);
 
   // AV ODE (forward Euler with the speeds of the correction pass).
   for (size_t i = 0; i < d.avs.size(); ++i) {

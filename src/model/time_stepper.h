@@ -11,16 +11,49 @@
 
 namespace vsl::model {
 
+// The moving-bottleneck pass's per-AV columns, in cell order (step_kernels.inc): its
+// gathered inputs and the reconstruction of each AV, so that the reconstruction runs as
+// one loop over contiguous arrays that vectorizes across AVs. One buffer, so that sizing
+// it for a step is one resize.
+struct MovingBottleneckScratch {
+  enum Column {
+    kGamma,
+    kV,
+    kAlpha,
+    kPosition,
+    kRhoL,
+    kRhoM,
+    kRhoR,
+    kDemandL,
+    kSupplyR,  // inputs
+    kFluxHat,
+    kReconstructed,
+    kLeft,
+    kRight,
+    kRecSpeed,
+    kFreeSpeed,  // outputs
+    kColumns
+  };
+  std::vector<double> data;
+  std::size_t rows = 0;
+  void Resize(int n) {
+    rows = static_cast<std::size_t>(n);
+    data.resize(kColumns * rows);
+  }
+  double* col(Column c) { return data.data() + c * rows; }
+};
+
 // Scratch buffers reused across steps (no allocation in the hot loop).
 struct Workspace {
   std::vector<double> face_flux;  // cells + 1
   // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc); sized to
   // the AV count.
-  std::vector<double> av_speed;    // per AV: dy/dt used this step
-  std::vector<int> av_cell;        // per AV: cell index, -1 if off road
-  std::vector<int> av_order;       // AV indices sorted by cell
-  std::vector<AvShock> av_shock;   // per AV: shock states, kept while (gamma, alpha, V) hold
-  int reconstructed_cells = 0;     // cells the last step reconstructed (a diagnostic)
+  std::vector<double> av_speed;   // per AV: dy/dt used this step
+  std::vector<int> av_cell;       // per AV: cell index, -1 if off road
+  std::vector<int> av_order;      // AV indices sorted by cell
+  std::vector<AvShock> av_shock;  // per AV: one-lane law shock, kept while (gamma, s, T, V) hold
+  MovingBottleneckScratch mb;     // per AV in cell order: the pass's columns
+  int reconstructed_cells = 0;    // cells the last step reconstructed (a diagnostic)
 };
 
 // Largest stable step: cfl * dx / max|f'| and, with AVs, V dt <= dx.

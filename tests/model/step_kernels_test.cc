@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -16,6 +17,11 @@
 #include <tuple>
 #include <utility>
 #include <vector>
+
+#include "src/model/av_shock.h"
+#include "src/model/flux.h"
+#include "src/model/moving_bottleneck.h"
+#include "src/model/time_stepper.h"
 
 namespace vsl::model {
 namespace {
@@ -188,6 +194,83 @@ TEST_P(StepKernelsScenarioTest, KeptShockStatesChangeNothing) {
   }
 }
 
+// The AV pass (gather, vectorized reconstruction, per-cell selection) gives, on every
+// path, the numbers of the scalar ReconstructAvCell per AV with the documented selection:
+// per cell the lowest f(rho_hat), ties to the downstream-most AV; a face shared by two
+// reconstructed cells takes the smaller flux; untouched faces keep their value.
+TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
+  Scenario s = MakeScenario(GetParam());
+  // More AVs, some in the same cell, some out of index order (the sort runs).
+  for (int k = 0; k < 12; ++k) {
+    AvState av;
+    av.position_m = 1000.0 + 37.0 * ((k * 7) % 12);
+    av.max_speed_mps = 3.0 + 1.5 * (k % 5);
+    av.alpha = 0.4 + 0.03 * k;
+    av.id = 10 + k;
+    s.data.avs.push_back(av);
+  }
+  const RoadModel& m = s.model;
+  const RoadData& d = s.data;
+  const int n = m.cells;
+  const double dt = 0.5 * m.dx / 30.0;
+  const double up = 1.3, down = 2.9;
+  const double inv = 1.0 / m.rho_max, rc = 0.5 * m.rho_max;
+  auto demand = [&](int j) {  // the kernel's demand and supply (step_kernels.inc)
+    const double a = std::min(d.rho[j], rc);
+    return d.gamma[j] * a * (1.0 - a * inv);
+  };
+  auto supply = [&](int j) {
+    const double b = std::max(d.rho[j], rc);
+    return d.gamma[j] * b * (1.0 - b * inv);
+  };
+  // Reference.
+  std::vector<double> face(n + 1);
+  for (int j = 0; j <= n; ++j) face[j] = 100.0 + j;  // sentinels
+  std::vector<double> speed(d.avs.size(), 0.0);
+  struct Best {
+    int av = -1;
+    double f = 0.0, pos = 0.0, left = 0.0, right = 0.0, speed = 0.0;
+  };
+  std::vector<Best> best(n);
+  int reconstructed = 0;
+  for (size_t i = 0; i < d.avs.size(); ++i) {
+    const AvState& av = d.avs[i];
+    const int c = AvCell(m, av.position_m);
+    const double v = AvMaxSpeed(d, av, c);
+    const AvShock shock = MakeAvShock(d.gamma[c], m.rho_max, av.alpha, v);
+    const CellReconstruction rec =
+        ReconstructAvCell(shock, m.rho_max, Speed(d.gamma[c], m.rho_max, d.rho[c]),
+                          d.rho[std::max(c - 1, 0)], d.rho[c], d.rho[std::min(c + 1, n - 1)],
+                          c > 0 ? demand(c - 1) : up, c + 1 < n ? supply(c + 1) : down, m.dx, dt);
+    speed[i] = std::min(v, Speed(d.gamma[c], m.rho_max, d.rho[c]));
+    Best& b = best[c];
+    if (rec.reconstructed &&
+        (b.av < 0 || shock.flux_hat < b.f || (shock.flux_hat == b.f && av.position_m > b.pos)))
+      b = {static_cast<int>(i), shock.flux_hat, av.position_m,
+           rec.left_flux,       rec.right_flux, rec.av_speed};
+  }
+  int last_face = -1;
+  for (int c = 0; c < n; ++c) {
+    if (best[c].av < 0) continue;
+    speed[best[c].av] = best[c].speed;
+    face[c] = last_face == c ? std::min(face[c], best[c].left) : best[c].left;
+    face[c + 1] = best[c].right;
+    last_face = c + 1;
+    ++reconstructed;
+  }
+  ASSERT_GT(reconstructed, 2);
+  for (Isa isa : AvailableIsas()) {
+    Workspace ws;
+    ws.face_flux.resize(n + 1);
+    for (int j = 0; j <= n; ++j) ws.face_flux[j] = 100.0 + j;
+    ws.av_order.reserve(d.avs.size());
+    KernelsFor(isa).apply_moving_bottlenecks(m, d, dt, up, down, ws);
+    ExpectSameBits(ws.face_flux, face, std::string(IsaName(isa)) + " face flux");
+    ExpectSameBits(ws.av_speed, speed, std::string(IsaName(isa)) + " AV speed");
+    EXPECT_EQ(ws.reconstructed_cells, reconstructed) << IsaName(isa);
+  }
+}
+
 // 400: the default road; 397 and 61: remainders of every vector width.
 INSTANTIATE_TEST_SUITE_P(Cells, StepKernelsScenarioTest, ::testing::Values(400, 397, 61));
 
@@ -213,6 +296,49 @@ TEST(StepKernelsTest, BareLoopGivesTheSameBits) {
     for (double r : ref) {  // the state stays physical
       EXPECT_GE(r, 0.0);
       EXPECT_LE(r, 0.4);
+    }
+  }
+}
+
+// The update and the counters run in one pass (step_kernels.inc, FusedUpdateAndSums); it
+// gives the bits of the three-pass form: the blocked sums of 32 partial sums over the
+// densities before the update and over the interior faces, then rho_j += lam (F_j -
+// F_{j+1}). Sizes around multiples of the block, where the two sums' tails differ.
+TEST(StepKernelsTest, FusedUpdateGivesTheThreePassBits) {
+  auto blocked_sum = [](const double* x, int n) {
+    double acc[32] = {};
+    int j = 0;
+    for (; j + 32 <= n; j += 32)
+      for (int k = 0; k < 32; ++k) acc[k] += x[j + k];
+    double s = 0.0;
+    for (; j < n; ++j) s += x[j];
+    for (double a : acc) s += a;
+    return s;
+  };
+  for (int n : {2, 3, 31, 32, 33, 64, 65, 100, 512}) {
+    RoadSpec spec;
+    spec.length_m = 10.0 * n;
+    spec.cells = n;
+    spec.upstream = UpstreamBoundary::kInflow;
+    spec.inflow_veh_per_s = 1.7;
+    const RoadModel m = BuildRoadModel(spec);
+    std::vector<double> rho(n);
+    for (int j = 0; j < n; ++j) rho[j] = 0.4 * std::pow(std::sin(0.05 * j * j + 0.3), 2);
+    for (Isa isa : AvailableIsas()) {
+      RoadData d = InitRoadData(m, rho);
+      d.inflow_veh_per_s = spec.inflow_veh_per_s;
+      Workspace ws;
+      const double dt = 0.9 * m.dx / 30.0;
+      KernelsFor(isa).step(m, d, dt, ws);
+      const std::vector<double>& f = ws.face_flux;
+      std::vector<double> expect = rho;
+      for (int j = 0; j < n; ++j) expect[j] += dt / m.dx * (f[j] - f[j + 1]);
+      const std::string what = std::string(IsaName(isa)) + " n=" + std::to_string(n);
+      ExpectSameBits(d.rho, expect, what + " rho");
+      EXPECT_EQ(Bits(d.total_travel_time_veh_s), Bits(blocked_sum(rho.data(), n) * m.dx * dt))
+          << what;
+      const double faces = blocked_sum(f.data() + 1, n - 1) + 0.5 * (f[0] + f[n]);
+      EXPECT_EQ(Bits(d.total_distance_veh_m), Bits(faces * m.dx * dt)) << what;
     }
   }
 }
