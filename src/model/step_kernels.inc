@@ -73,6 +73,52 @@ VSL_KERNEL_FN inline double CellSupply(double gamma, double rho, double rc, doub
   return gamma * b * (1.0 - b * inv_rho_max);
 }
 
+// Pass 1 of MovingBottlenecksKernel: what it reads and the input columns it writes.
+struct AvGather {
+  const RoadModel* m = nullptr;
+  const RoadData* d = nullptr;
+  const double* target = nullptr;  // d->target_speed, nullptr when it is empty
+  const double* gamma = nullptr;
+  const double* rho = nullptr;
+  double rc = 0.0, inv_rho_max = 0.0, upstream_demand = 0.0, downstream_supply = 0.0;
+  AvShock* shocks = nullptr;
+  double* col[MovingBottleneckScratch::kFluxHat] = {};  // the input columns
+};
+// Row q of the input columns for AV i in cell `cell`.
+VSL_KERNEL_FN inline __attribute__((always_inline)) void GatherAv(const AvGather& g, int q, int i,
+                                                                  int cell) {
+  using Col = MovingBottleneckScratch;
+  const AvState& av = g.d->avs[i];
+  const int n = g.m->cells;
+  const double rho_max = g.m->rho_max;
+  const double gamma = g.gamma[cell];
+  // AvMaxSpeed (moving_bottleneck.h).
+  double v = av.max_speed_mps;
+  if (g.target != nullptr) v = std::min(v, g.target[cell]);
+  v = std::max(v, 0.0);
+  double alpha = av.alpha;
+  if (av.law != AvLaw::kAlpha) {
+    AvShock& shock = g.shocks[i];
+    if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v))
+      shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
+    alpha = shock.alpha;
+  }
+  const double* rho = g.rho;
+  g.col[Col::kGamma][q] = gamma;
+  g.col[Col::kV][q] = v;
+  g.col[Col::kAlpha][q] = alpha;
+  g.col[Col::kPosition][q] = av.position_m;
+  g.col[Col::kRhoL][q] = rho[std::max(cell - 1, 0)];
+  g.col[Col::kRhoM][q] = rho[cell];
+  g.col[Col::kRhoR][q] = rho[std::min(cell + 1, n - 1)];
+  g.col[Col::kDemandL][q] = cell > 0
+                                ? CellDemand(g.gamma[cell - 1], rho[cell - 1], g.rc, g.inv_rho_max)
+                                : g.upstream_demand;
+  g.col[Col::kSupplyR][q] = cell + 1 < n
+                                ? CellSupply(g.gamma[cell + 1], rho[cell + 1], g.rc, g.inv_rho_max)
+                                : g.downstream_supply;
+}
+
 // Pass 2 of MovingBottlenecksKernel over the gathered columns of sc. A function of its own
 // with restrict parameters, because inside the kernel GCC does not vectorize it.
 VSL_KERNEL_FN __attribute__((noinline)) void ReconstructColumns(
@@ -156,15 +202,33 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   ws.av_order.resize(n_av);  // within the capacity reserved by the caller: no allocation
   int* __restrict cell_of = ws.av_cell.data();
   int* __restrict order = ws.av_order.data();
-  const int n = m.cells;
   const double rho_max = m.rho_max;
   const double* __restrict gamma_of = d.gamma.data();
   const double* __restrict rho = d.rho.data();
   const double rc = CriticalDensity(rho_max);
   const double inv_rho_max = 1.0 / rho_max;
 
+  // Pass 1 (gather, in cell order): each AV's cell state, its V and its alpha into the
+  // columns of ws.mb. The one-lane law's alpha_cf(V) is kept per AV while (gamma, s, T, V)
+  // hold (two square roots saved; a kept value is the number a recomputation gives).
+  using Col = MovingBottleneckScratch;
+  MovingBottleneckScratch& sc = ws.mb;
+  sc.Resize(n_av);
+  AvGather g;
+  g.m = &m;
+  g.d = &d;
+  g.target = d.target_speed.empty() ? nullptr : d.target_speed.data();
+  g.gamma = gamma_of;
+  g.rho = rho;
+  g.rc = rc;
+  g.inv_rho_max = inv_rho_max;
+  g.upstream_demand = upstream_demand;
+  g.downstream_supply = downstream_supply;
+  g.shocks = ws.av_shock.data();
+  for (int c = 0; c < Col::kFluxHat; ++c) g.col[c] = sc.col(static_cast<Col::Column>(c));
   // AVs usually come in cell order already (the environment inserts new AVs upstream, at
-  // the front), so the sort by (cell, index) runs only when they do not.
+  // the front), so one loop finds the cells and gathers; only AVs out of order are sorted
+  // by (cell, index) and gathered again.
   int count = 0;
   bool in_order = true;
   for (int i = 0, prev = 0; i < n_av; ++i) {
@@ -175,6 +239,7 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
     cell_of[i] = cell;
     in_order &= cell >= prev;
     prev = cell;
+    GatherAv(g, count, i, cell);
     order[count++] = i;
   }
   ws.av_order.resize(count);
@@ -182,49 +247,17 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
     std::sort(order, order + count, [cell_of](int a, int b) {
       return cell_of[a] != cell_of[b] ? cell_of[a] < cell_of[b] : a < b;
     });
+    for (int q = 0; q < count; ++q) GatherAv(g, q, order[q], cell_of[order[q]]);
   }
-
-  // Pass 1 (gather, in cell order): each AV's cell state, its V and its alpha into the
-  // columns of ws.mb. The one-lane law's alpha_cf(V) is kept per AV while (gamma, s, T, V)
-  // hold (two square roots saved; a kept value is the number a recomputation gives).
-  using Col = MovingBottleneckScratch;
-  MovingBottleneckScratch& sc = ws.mb;
-  sc.Resize(count);
-  double* __restrict g_in = sc.col(Col::kGamma);
-  double* __restrict v_in = sc.col(Col::kV);
-  double* __restrict a_in = sc.col(Col::kAlpha);
-  double* __restrict pos_in = sc.col(Col::kPosition);
-  double* __restrict rl_in = sc.col(Col::kRhoL);
-  double* __restrict rm_in = sc.col(Col::kRhoM);
-  double* __restrict rr_in = sc.col(Col::kRhoR);
-  double* __restrict dl_in = sc.col(Col::kDemandL);
-  double* __restrict sr_in = sc.col(Col::kSupplyR);
-  AvShock* __restrict shocks = ws.av_shock.data();
-  for (int q = 0; q < count; ++q) {
-    const int i = order[q];
-    const AvState& av = d.avs[i];
-    const int cell = cell_of[i];
-    const double gamma = gamma_of[cell];
-    const double v = AvMaxSpeed(d, av, cell);
-    double alpha = av.alpha;
-    if (av.law != AvLaw::kAlpha) {
-      AvShock& shock = shocks[i];
-      if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v))
-        shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
-      alpha = shock.alpha;
-    }
-    g_in[q] = gamma;
-    v_in[q] = v;
-    a_in[q] = alpha;
-    pos_in[q] = av.position_m;
-    rl_in[q] = rho[std::max(cell - 1, 0)];
-    rm_in[q] = rho[cell];
-    rr_in[q] = rho[std::min(cell + 1, n - 1)];
-    dl_in[q] =
-        cell > 0 ? CellDemand(gamma_of[cell - 1], rho[cell - 1], rc, inv_rho_max) : upstream_demand;
-    sr_in[q] = cell + 1 < n ? CellSupply(gamma_of[cell + 1], rho[cell + 1], rc, inv_rho_max)
-                            : downstream_supply;
-  }
+  double* __restrict g_in = g.col[Col::kGamma];
+  double* __restrict v_in = g.col[Col::kV];
+  double* __restrict a_in = g.col[Col::kAlpha];
+  double* __restrict pos_in = g.col[Col::kPosition];
+  double* __restrict rl_in = g.col[Col::kRhoL];
+  double* __restrict rm_in = g.col[Col::kRhoM];
+  double* __restrict rr_in = g.col[Col::kRhoR];
+  double* __restrict dl_in = g.col[Col::kDemandL];
+  double* __restrict sr_in = g.col[Col::kSupplyR];
 
   // Pass 2 (independent per AV, so it vectorizes across AVs): the shock states
   // (MakeAvShock, av_shock.h) and steps 1-4 (ReconstructAvCell, moving_bottleneck.h),
