@@ -71,14 +71,14 @@ void PrintTiming(const std::string& c, int64_t seed, const microsim::RunMetrics&
       "safety controller=%s seed=%lld collisions=%lld emergency_braking_av=%lld "
       "emergency_braking_human=%lld emergency_braking_severe=%lld emergency_stops=%lld "
       "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f collisions_av_collider=%lld "
-      "collisions_av_victim=%lld failsafe_steps=%lld\n",
+      "collisions_av_victim=%lld failsafe_steps=%lld lane_change_steps=%lld halted_end=%lld\n",
       c.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
       static_cast<long long>(k.emergency_braking_av),
       static_cast<long long>(k.emergency_braking_human),
-      static_cast<long long>(k.emergency_braking_severe),
-      static_cast<long long>(k.emergency_stops), k.max_decel_av_mps2, k.max_decel_human_mps2,
-      static_cast<long long>(k.collisions_av_collider),
-      static_cast<long long>(k.collisions_av_victim), static_cast<long long>(k.failsafe_steps));
+      static_cast<long long>(k.emergency_braking_severe), static_cast<long long>(k.emergency_stops),
+      k.max_decel_av_mps2, k.max_decel_human_mps2, static_cast<long long>(k.collisions_av_collider),
+      static_cast<long long>(k.collisions_av_victim), static_cast<long long>(k.failsafe_steps),
+      static_cast<long long>(k.lane_change_steps), static_cast<long long>(k.halted_end));
 }
 
 }  // namespace

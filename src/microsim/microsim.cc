@@ -4,9 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <utility>
+#include <functional>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 namespace vsl::microsim {
 namespace {
@@ -22,6 +23,18 @@ std::string Num(double v) {
 // True when a multiple of `period` lies in (t - dt, t] (the step that ends at t samples).
 bool Crosses(double t, double dt, double period) {
   return std::floor(t / period + 1e-9) > std::floor((t - dt) / period + 1e-9);
+}
+
+// True when SUMO's lane-change model (LC2013) wants a route-following lane change for the
+// vehicle (its lane does not continue its route; header comment, "Mandatory lane
+// changes"): LCA_STRATEGIC with the direction's LCA_RIGHT / LCA_LEFT in the model's own
+// state of the last step (Vehicle::getLaneChangeState, the state without TraCI), whether
+// blocked or not. The LCA_* values are SUMO's (SUMOXMLDefinitions.h), not in libsumo's headers.
+bool WantsStrategicChange(const std::string& id) {
+  constexpr int kLeft = 1 << 1, kRight = 1 << 2, kStrategic = 1 << 3;
+  const int right = libsumo::Vehicle::getLaneChangeState(id, -1).first;
+  const int left = libsumo::Vehicle::getLaneChangeState(id, 1).first;
+  return ((right & kStrategic) && (right & kRight)) || ((left & kStrategic) && (left & kLeft));
 }
 
 }  // namespace
@@ -99,6 +112,18 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
       throw std::runtime_error("netconvert built " +
                                std::to_string(libsumo::Edge::getLaneNumber(kEdgeUp)) +
                                " lanes instead of " + std::to_string(opts_.lanes));
+    std::vector<std::string> edges = {kEdgeUp, kEdgeZone, kEdgeDown};
+    if (opts_.ramps.enabled) edges.insert(edges.end(), {kEdgeOnRamp, kEdgeOffRamp});
+    for (const std::string& e : edges) {
+      const int n = libsumo::Edge::getLaneNumber(e);
+      for (int i = 0; i < n; ++i) lanes_.lane_ids.push_back(e + "_" + std::to_string(i));
+    }
+    const std::size_t bins = static_cast<std::size_t>(std::ceil(T / out.edie_dt_s - 1e-9));
+    for (std::size_t b = 0; b < bins; ++b)
+      lanes_.t_s.push_back(std::min(T, (b + 0.5) * out.edie_dt_s));
+    lanes_.vehicles.assign(bins * lanes_.lane_ids.size(), 0.0);
+    lanes_.halting.assign(bins * lanes_.lane_ids.size(), 0.0);
+    lane_steps_.assign(bins, 0.0);
     vtype_decel_human_ = libsumo::VehicleType::getDecel(kTypeHuman);
     vtype_decel_av_ = libsumo::VehicleType::getDecel(kTypeAv);
     emergency_decel_ = libsumo::VehicleType::getEmergencyDecel(kTypeHuman);
@@ -218,7 +243,14 @@ void Microsim::ControlAvs() {
       gap = targets_.GapAt(v.x);
       controlled = true;
     }
-    if (controlled || control_dirty_ || every_step) ControlOne(id, v, controlled, target, gap);
+    // Mandatory lane changes go before the target (header comment).
+    const bool release = controlled && WantsStrategicChange(id);
+    if (release) {
+      controlled = false;
+      ++counts_.lane_change_steps;
+    }
+    if (controlled || release || control_dirty_ || every_step)
+      ControlOne(id, v, controlled, target, gap);
   }
   control_dirty_ = false;
 }
@@ -257,6 +289,7 @@ void Microsim::Step() {
   const double z_start = opts_.zone.start_m, z_end = opts_.zone.end_m;
   const double z_mid = 0.5 * (z_start + z_end);
   step_samples_.clear();
+  int64_t halted = 0;
   const HumanNoiseOptions& hn = opts_.human_noise;
   const bool accel_noise = hn.model == HumanNoiseModel::kAccel && hn.sigma_error > 0.0;
   const double noise_decay = std::exp(-dt_ / hn.drive_persistence_s);
@@ -303,6 +336,7 @@ void Microsim::Step() {
     v.odometer = odo;
     v.speed = speed;
     v.seen = step_;
+    if (speed < 0.1) ++halted;  // SUMO's halting speed (Lane::getLastStepHaltingNumber)
     if (accel_noise && !v.is_av && speed > 0.0) {
       v.accel_error = v.accel_error * noise_decay + noise_kick * normal(noise_rng_);
       v.speed = std::max(0.0, speed + v.accel_error * dt_);
@@ -324,6 +358,7 @@ void Microsim::Step() {
     }
   }
   AddAvFrameSamples(t_mid);
+  SampleLanes(t_mid);
   // Vehicles that left the network in this step.
   for (const std::string& id : libsumo::Simulation::getArrivedIDList()) {
     auto it = vehicles_.find(id);
@@ -334,6 +369,7 @@ void Microsim::Step() {
     ++counts_.arrived;
   }
   counts_.running_end = libsumo::Vehicle::getIDCount();
+  counts_.halted_end = halted;
   if (Crosses(t, dt_, opts_.observation.interval_s) || done()) {
     const int64_t pending = static_cast<int64_t>(libsumo::Simulation::getPendingVehicles().size());
     counts_.pending_max = std::max(counts_.pending_max, pending);
@@ -341,6 +377,62 @@ void Microsim::Step() {
   }
   // 4. AV control for the next step.
   ControlAvs();
+}
+
+void Microsim::SampleLanes(double t_mid) {
+  if (lane_steps_.empty()) return;
+  const std::size_t nl = lanes_.lane_ids.size();
+  const std::size_t b =
+      std::min(lane_steps_.size() - 1,
+               static_cast<std::size_t>(std::max(0.0, t_mid) / opts_.output.edie_dt_s));
+  // Running means: the record is complete at every step (a run cut short keeps its bins).
+  const double k = ++lane_steps_[b];
+  for (std::size_t l = 0; l < nl; ++l) {
+    const std::string& id = lanes_.lane_ids[l];
+    double& veh = lanes_.vehicles[b * nl + l];
+    double& halt = lanes_.halting[b * nl + l];
+    veh += (libsumo::Lane::getLastStepVehicleNumber(id) - veh) / k;
+    halt += (libsumo::Lane::getLastStepHaltingNumber(id) - halt) / k;
+  }
+}
+
+std::vector<StandstillVehicle> Microsim::Standstill(int per_lane) const {
+  std::vector<StandstillVehicle> out;
+  for (std::size_t l = 0; l < lanes_.lane_ids.size(); ++l) {
+    const std::string& lane = lanes_.lane_ids[l];
+    const double length = libsumo::Lane::getLength(lane);
+    std::vector<std::pair<double, std::string>> halted;
+    for (const std::string& id : libsumo::Lane::getLastStepVehicleIDs(lane))
+      if (libsumo::Vehicle::getSpeed(id) < 0.1)
+        halted.push_back({libsumo::Vehicle::getLanePosition(id), id});
+    std::sort(halted.begin(), halted.end(), std::greater<>());
+    for (int r = 0; r < per_lane && r < static_cast<int>(halted.size()); ++r) {
+      const std::string& id = halted[static_cast<std::size_t>(r)].second;
+      StandstillVehicle s;
+      s.t_s = time_s_;
+      s.lane = static_cast<int>(l);
+      s.rank = r;
+      s.id = id;
+      s.lane_position_m = halted[static_cast<std::size_t>(r)].first;
+      s.to_lane_end_m = length - s.lane_position_m;
+      const std::vector<std::string> route = libsumo::Vehicle::getRoute(id);
+      s.route = route.front() == kEdgeOnRamp   ? RouteKind::kMerge
+                : route.back() == kEdgeOffRamp ? RouteKind::kExit
+                                               : RouteKind::kThrough;
+      auto it = vehicles_.find(id);
+      s.is_av = it != vehicles_.end() && it->second.is_av;
+      s.driven = it != vehicles_.end() && it->second.driven;
+      s.waiting_s = libsumo::Vehicle::getWaitingTime(id);
+      for (const libsumo::TraCIBestLanesData& d : libsumo::Vehicle::getBestLanes(id))
+        if (d.laneID == lane) s.best_lane_offset = d.bestLaneOffset;
+      s.lc_right = libsumo::Vehicle::getLaneChangeState(id, -1).second;
+      s.lc_left = libsumo::Vehicle::getLaneChangeState(id, 1).second;
+      const std::pair<std::string, double> lead = libsumo::Vehicle::getLeader(id, 100.0);
+      if (!lead.first.empty()) s.leader_gap_m = lead.second;
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
 }
 
 void Microsim::SegmentSpeeds(double t_end, std::vector<double>* centres,

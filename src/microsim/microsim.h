@@ -33,6 +33,24 @@
 // at b. Without targets (or with --controller none) the AVs drive as their vType.
 // AVs on a ramp are not controlled. Probe runs (av.probe_speeds_mps) fix each AV's target.
 //
+// Mandatory lane changes (issue 16): an AV whose lane does not continue its route (an exit
+// in a through lane, an on-ramp vehicle in the auxiliary lane) is not controlled while
+// SUMO's lane-change model wants that change (LC2013's strategic state, right or left; see
+// WantsStrategicChange in microsim.cc): it is released as above (setSpeed(-1), or its vType's
+// maximum speed and T under "cap") and drives by its vType until it is in a lane of its
+// route, then takes the target again (counted in RunCounts::lane_change_steps). Why: a
+// commanded speed (Vehicle::setSpeed) replaces the speed SUMO's vehicle would have chosen,
+// LC2013's own adaptation included (it slows down or speeds up to fit into a gap, MSCFModel::
+// finalizeSpeed -> MSAbstractLaneChangeModel::patchSpeed, which TraCI's
+// MSVehicle::processTraCISpeedControl then overrides), so a commanded exiter drove to the end
+// of its lane at the target speed. On configs/microsim_4lane.toml, constant:0.26, seed 1, an
+// exiting AV stopped at the very end of the zone's lane 1 beside an on-ramp vehicle stopped
+// at the end of the auxiliary lane, each wanting the other's lane: a standoff SUMO cannot
+// resolve without teleports, and the weave stood still from minute 9 to the end. A real
+// ACC is longitudinal: the driver (or the lane-change function) makes a mandatory change
+// (paper: "tracking is not enforced"). One lane, or lanes that all continue the route, never
+// see this state, so runs without ramps are unchanged.
+//
 // Human noise "accel" (scenario.h): after every step each human h with speed v > 0 gets
 //   e_h <- e_h exp(-dt / tau) + sigma sqrt(1 - exp(-2 dt / tau)) N(0, 1)   (exact OU step)
 //   v   <- max(0, v + e_h dt)                         (libsumo Vehicle::setPreviousSpeed)
@@ -98,6 +116,41 @@ struct AvTracks {
   std::vector<double> position_m, speed_mps;
 };
 
+// Lane by lane (issue 16: the four-lane weave, whose record otherwise has no lanes): every
+// lane of every edge, in the order up_0.., zone_0.. (zone_0 is the auxiliary lane when
+// ramps are enabled), down_0.., on_0, off_0 (SUMO lane ids), the mean over the steps of each
+// output.edie_dt_s bin of the number of vehicles on the lane and of those halting (SUMO's
+// Lane::getLastStepHaltingNumber: speed below 0.1 m/s).
+struct LaneSeries {
+  std::vector<std::string> lane_ids;
+  std::vector<double> t_s;       // bin centres
+  std::vector<double> vehicles;  // (bins, lanes) row-major
+  std::vector<double> halting;   // (bins, lanes) row-major
+};
+
+// One halting vehicle at the head of a standing queue (Microsim::Standstill): what blocks
+// a lane. Lane-change states are SUMO's LCA_* bit sets (MSAbstractLaneChangeModel.h /
+// SUMOXMLDefinitions.h) as Vehicle::getLaneChangeState returns them (the state after TraCI
+// influence) for a change to the right (-1) and to the left (+1): e.g. LCA_STRATEGIC (8)
+// | LCA_RIGHT (4) = "must change right for its route"; LCA_BLOCKED_BY_RIGHT_LEADER (2048) /
+// _FOLLOWER (4096) say who is in the way.
+enum class RouteKind { kThrough = 0, kExit = 1, kMerge = 2 };
+struct StandstillVehicle {
+  double t_s = 0.0;
+  int lane = 0;  // index into LaneSeries::lane_ids
+  int rank = 0;  // 0 = the halting vehicle furthest downstream on its lane
+  std::string id;
+  double lane_position_m = 0.0;
+  double to_lane_end_m = 0.0;  // lane length - position of the front bumper
+  RouteKind route = RouteKind::kThrough;
+  bool is_av = false;
+  bool driven = false;            // its speed is commanded (follower_stopper) this step
+  double waiting_s = 0.0;         // Vehicle::getWaitingTime: time halted since it last moved
+  int best_lane_offset = 0;       // lanes to change (negative: right) to continue the route
+  int lc_right = 0, lc_left = 0;  // LCA_* states (above)
+  double leader_gap_m = -1.0;     // gap to its leader on the lane (-1: none within 100 m)
+};
+
 // Counts of the run besides the metrics.
 struct RunCounts {
   int64_t departed = 0;       // vehicles inserted (ramps included)
@@ -115,6 +168,8 @@ struct RunCounts {
   int64_t collisions_av_collider = 0;  // collisions (Simulation::getCollisions) an AV drove into
   int64_t collisions_av_victim = 0;    // ... an AV was hit from behind
   int64_t failsafe_steps = 0;     // follower_stopper: AV-steps handed to SUMO's car following
+  int64_t lane_change_steps = 0;  // AV-steps released for a mandatory lane change (header)
+  int64_t halted_end = 0;         // vehicles standing (speed < 0.1 m/s) at the end of the run
   int64_t emergency_stops = 0;    // Simulation::getEmergencyStoppingVehiclesNumber, summed
   int64_t emergency_braking_av = 0;     // AV-steps braking harder than the vType's decel
   int64_t emergency_braking_human = 0;  // ... humans
@@ -181,6 +236,10 @@ class Microsim {
   // The AV-frame cells with time spent in them (AvFrameCell), ordered by (av, t, xi).
   std::vector<AvFrameCell> av_frame_cells() const;
   const MicrosimOptions& options() const { return opts_; }
+  const LaneSeries& lane_series() const { return lanes_; }
+  // The `per_lane` halting vehicles furthest downstream on every lane now (live libsumo
+  // queries, LaneSeries' lane order), for the record's end-of-run snapshot.
+  std::vector<StandstillVehicle> Standstill(int per_lane) const;
 
  private:
   struct Vehicle {
@@ -202,6 +261,7 @@ class Microsim {
   void ControlAvs();
   void ControlOne(const std::string& id, Vehicle& v, bool controlled, double target, int gap);
   void AddAvFrameSamples(double t_mid);
+  void SampleLanes(double t_mid);
 
   MicrosimOptions opts_;
   double dt_ = 0.5;
@@ -213,6 +273,8 @@ class Microsim {
   RunCounts counts_;
   EdieGrid edie_, map_, segments_;
   ZoneSeries zone_;
+  LaneSeries lanes_;
+  std::vector<double> lane_steps_;  // steps summed in each LaneSeries bin
   std::vector<AvPing> pings_;
   // AV samples: (frame, av_index, x, v).
   struct AvSample {

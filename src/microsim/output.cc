@@ -79,7 +79,9 @@ const char* kMetricColumns[] = {"throughput_veh_per_h",
                                 "running_end",
                                 "collisions_av_collider",
                                 "collisions_av_victim",
-                                "failsafe_steps"};
+                                "failsafe_steps",
+                                "lane_change_steps",
+                                "halted_end"};
 
 std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wall_s,
                               int64_t seed) {
@@ -123,7 +125,9 @@ std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wa
           static_cast<double>(c.running_end),
           static_cast<double>(c.collisions_av_collider),
           static_cast<double>(c.collisions_av_victim),
-          static_cast<double>(c.failsafe_steps)};
+          static_cast<double>(c.failsafe_steps),
+          static_cast<double>(c.lane_change_steps),
+          static_cast<double>(c.halted_end)};
 }
 
 double Mean(const std::vector<double>& v) {
@@ -166,6 +170,8 @@ RunRecord MakeRunRecord(const Microsim& sim, const std::string& controller, int6
   r.zone = sim.zone_series();
   r.avs = sim.av_tracks();
   r.av_frame = sim.av_frame_cells();
+  r.lane_series = sim.lane_series();
+  r.standstill = sim.Standstill(3);
   r.lanes = sim.options().lanes;
   r.targets = std::move(targets);
   return r;
@@ -218,6 +224,24 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
                        c.av_time_s, c.density_veh_per_m, c.flow_veh_per_s,
                        c.relative_flow_veh_per_s, c.target_mps});
   f.WriteTable("/av_frame", fr);
+  const LaneSeries& ls = r.lane_series;
+  f.WriteDataset1D("/lanes/t_s", ls.t_s, "s");
+  f.WriteDataset2D("/lanes/vehicles", ls.vehicles, ls.t_s.size(), ls.lane_ids.size(), "veh");
+  f.WriteDataset2D("/lanes/halting", ls.halting, ls.t_s.size(), ls.lane_ids.size(), "veh");
+  std::string ids;
+  for (const std::string& id : ls.lane_ids) ids += (ids.empty() ? "" : " ") + id;
+  f.WriteStringAttr("/lanes", "lane_ids", ids);
+  io::H5Table st;
+  st.columns = {"t_s",      "lane",    "rank",        "lane_position_m", "to_lane_end_m",
+                "route",    "is_av",   "driven",      "waiting_s",       "best_lane_offset",
+                "lc_right", "lc_left", "leader_gap_m"};
+  for (const StandstillVehicle& v : r.standstill)
+    st.rows.push_back({v.t_s, static_cast<double>(v.lane), static_cast<double>(v.rank),
+                       v.lane_position_m, v.to_lane_end_m, static_cast<double>(v.route),
+                       v.is_av ? 1.0 : 0.0, v.driven ? 1.0 : 0.0, v.waiting_s,
+                       static_cast<double>(v.best_lane_offset), static_cast<double>(v.lc_right),
+                       static_cast<double>(v.lc_left), v.leader_gap_m});
+  f.WriteTable("/standstill", st);
   f.Close();
   out.Commit();
 }
@@ -273,6 +297,8 @@ RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* co
     counts->collisions_av_collider = static_cast<int64_t>(col("collisions_av_collider"));
     counts->collisions_av_victim = static_cast<int64_t>(col("collisions_av_victim"));
     counts->failsafe_steps = static_cast<int64_t>(col("failsafe_steps"));
+    counts->lane_change_steps = static_cast<int64_t>(col("lane_change_steps"));
+    counts->halted_end = static_cast<int64_t>(col("halted_end"));
   }
   return m;
 }

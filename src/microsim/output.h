@@ -18,6 +18,15 @@
 //                                          the safety counts and the bookkeeping
 //   /av_frame                              table of the Edie cells in every AV's frame
 //                                          (microsim.h AvFrameCell, one row per cell)
+//   /lanes/{t_s, vehicles, halting}        per lane, mean per output.edie_dt_s bin (bins,
+//                                          lanes) (microsim.h LaneSeries); attribute
+//                                          "lane_ids" on /lanes: the SUMO lane ids in
+//                                          column order, space-separated
+//   /standstill                            table: the 3 halting vehicles furthest
+//                                          downstream on every lane at the end of the run
+//                                          (microsim.h StandstillVehicle; lane indexes
+//                                          /lanes' lane_ids; route 0 through, 1 exit, 2
+//                                          on-ramp; the vehicle id is left out)
 //   root attributes: vsl_version, config, units, controller, seed, lanes
 // A multi-run summary (--seeds / several --controller) has /runs (one row per run,
 // column controller_index into the root attribute "controllers") and attribute "files".
@@ -55,6 +64,8 @@ struct RunRecord {
   ZoneSeries zone;
   AvTracks avs;
   std::vector<AvFrameCell> av_frame;
+  LaneSeries lane_series;
+  std::vector<StandstillVehicle> standstill;
   int lanes = 1;
   TargetLog targets;
 };

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "src/io/config.h"
+#include "src/io/hdf5_io.h"
 #include "src/microsim/output.h"
 #include "src/model/input_error.h"
 
@@ -246,6 +247,58 @@ TEST_F(MicrosimTest, FourLaneWeaveBuildsFromItsConfigAndConservesVehicles) {
   EXPECT_GT(kmax, 0.03);
 }
 
+TEST_F(MicrosimTest, SlowAvsDoNotLockTheWeave) {
+  // Issue 16: a dense four-lane weave (30% exits, 1500 veh/h merging, 20% AVs) with the AVs
+  // commanded to 8 m/s from 1.6 km on (the weave and its approach; 30 m/s before), 10
+  // minutes. An exiting or merging AV is released while SUMO's LC2013 wants its mandatory
+  // lane change (microsim.h, "Mandatory lane changes"). Without that, a commanded merging
+  // AV drove to the very end of the auxiliary lane and stood there beside an exiter stopped
+  // at the end of lane 1, each wanting the other's lane, for good (teleports are off): on
+  // this seed 13 vehicles left by the off-ramp, the heads of the zone's queues had waited
+  // 168-380 s and 475 vehicles stood at the end; with it 89, under a minute, 92.
+  const std::string path = std::string(VSL_SOURCE_DIR) + "/configs/microsim_4lane.toml";
+  io::Config c = io::Config::LoadFile(
+      path, {"corridor.length_m=3000", "zone.start_m=2000", "zone.end_m=2600", "sim.duration_s=600",
+             "output.congested_window_s=[120,600]", "ramps.off_share=0.3",
+             "ramps.on_flow_veh_per_h=[1500]", "demand.av_share=0.2",
+             "demand.flow_veh_per_h=[6000.0, 6000.0, 6000.0, 6000.0, 6000.0, 6000.0]"});
+  const MicrosimOptions o = ParseMicrosimOptions(c);
+  ASSERT_EQ(o.av_controller.mode, AvControlMode::kFollowerStopper);
+  Microsim sim(o, 1, dir_);
+  TargetProfile p;
+  p.x_m = {0.0, 1500.0, 1600.0, 3000.0};
+  p.speed_mps = {30.0, 30.0, 8.0, 8.0};
+  p.max_headway = {0, 0, 0, 0};
+  sim.SetTargets(p);
+  while (!sim.done()) sim.Step();
+  const RunCounts& k = sim.counts();
+  EXPECT_GT(k.lane_change_steps, 0);
+  EXPECT_EQ(k.collisions, 0);
+  EXPECT_GT(k.off_ramp_arrived, 50);
+  EXPECT_LT(k.halted_end, 200);
+  // Nobody stands at the head of a queue in the weave or on the on-ramp for minutes.
+  const LaneSeries& ls = sim.lane_series();
+  for (const StandstillVehicle& v : sim.Standstill(1)) {
+    const std::string& lane = ls.lane_ids[static_cast<std::size_t>(v.lane)];
+    if (lane.rfind("zone_", 0) == 0 || lane == "on_0") {
+      EXPECT_LT(v.waiting_s, 120.0) << lane << " " << v.id << " " << v.to_lane_end_m;
+    }
+  }
+  // The lane series: one column per lane (4 + 5 + 4 + 1 + 1), one row per minute; a lane's
+  // vehicles bound its halting ones.
+  ASSERT_EQ(ls.lane_ids.size(), 15u);
+  EXPECT_EQ(ls.lane_ids[4], "zone_0");
+  ASSERT_EQ(ls.t_s.size(), 10u);
+  ASSERT_EQ(ls.vehicles.size(), 150u);
+  double zone_halting = 0.0;
+  for (std::size_t i = 0; i < ls.vehicles.size(); ++i) {
+    EXPECT_LE(ls.halting[i], ls.vehicles[i] + 1e-9);
+    EXPECT_GE(ls.halting[i], 0.0);
+    if (i % 15 >= 4 && i % 15 <= 8) zone_halting += ls.halting[i];
+  }
+  EXPECT_GT(zone_halting, 0.0);  // the weave does queue: the series sees it
+}
+
 TEST_F(MicrosimTest, AvFrameCellsSeeTheIdmPlatoonBehindAProbeAv) {
   // One lane, every AV a probe at 8 m/s: nobody passes it, so where the platoon right behind
   // it drives at its speed, its spacing is the IDM equilibrium at that speed,
@@ -316,7 +369,18 @@ TEST_F(MicrosimTest, RunRecordRoundTripsThroughHdf5) {
   EXPECT_DOUBLE_EQ(m.vmt_mi, r.metrics.vmt_mi);
   EXPECT_EQ(m.crossings, r.metrics.crossings);
   EXPECT_EQ(k.departed, r.counts.departed);
+  EXPECT_EQ(k.halted_end, r.counts.halted_end);
   EXPECT_DOUBLE_EQ(wall, 0.5);
+  // The lane record: one column per lane of the one-lane corridor's three edges, one row per
+  // Edie minute, the ids in an attribute.
+  const io::H5File f = io::H5File::Open(path);
+  const io::H5Dataset h = f.ReadDataset("/lanes/halting");
+  ASSERT_EQ(h.dims.size(), 2u);
+  EXPECT_EQ(h.dims[0], r.lane_series.t_s.size());
+  EXPECT_EQ(h.dims[1], 3u);
+  EXPECT_EQ(f.ReadStringAttr("/lanes", "lane_ids"), "up_0 zone_0 down_0");
+  EXPECT_EQ(f.ReadDataset("/lanes/vehicles").data, r.lane_series.vehicles);
+  EXPECT_EQ(f.ReadTable("/standstill").rows.size(), r.standstill.size());
 }
 
 }  // namespace
