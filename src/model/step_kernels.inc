@@ -77,7 +77,6 @@ VSL_KERNEL_FN inline double CellSupply(double gamma, double rho, double rc, doub
 struct AvGather {
   const RoadModel* m = nullptr;
   const RoadData* d = nullptr;
-  const double* target = nullptr;  // d->target_speed, nullptr when it is empty
   const double* gamma = nullptr;
   const double* rho = nullptr;
   double rc = 0.0, inv_rho_max = 0.0, upstream_demand = 0.0, downstream_supply = 0.0;
@@ -92,10 +91,7 @@ VSL_KERNEL_FN inline __attribute__((always_inline)) void GatherAv(const AvGather
   const int n = g.m->cells;
   const double rho_max = g.m->rho_max;
   const double gamma = g.gamma[cell];
-  // AvMaxSpeed (moving_bottleneck.h).
-  double v = av.max_speed_mps;
-  if (g.target != nullptr) v = std::min(v, g.target[cell]);
-  v = std::max(v, 0.0);
+  const double v = AvMaxSpeed(*g.d, av, cell);
   double alpha = av.alpha;
   if (av.law != AvLaw::kAlpha) {
     AvShock& shock = g.shocks[i];
@@ -119,8 +115,10 @@ VSL_KERNEL_FN inline __attribute__((always_inline)) void GatherAv(const AvGather
                                 : g.downstream_supply;
 }
 
-// Pass 2 of MovingBottlenecksKernel over the gathered columns of sc. A function of its own
-// with restrict parameters, because inside the kernel GCC does not vectorize it.
+// Pass 2 of MovingBottlenecksKernel over the gathered columns: MakeAvShock (av_shock.h)
+// and ReconstructAvCell (moving_bottleneck.h) per AV. A function of its own with restrict
+// parameters, because inside the kernel GCC does not vectorize the loop; here it does
+// (AVX2, AVX-512), and each lane does the scalar operations of those two.
 VSL_KERNEL_FN __attribute__((noinline)) void ReconstructColumns(
     int count, double rho_max, double dx, double dt, const double* __restrict g_in,
     const double* __restrict v_in, const double* __restrict a_in, const double* __restrict rl_in,
@@ -128,42 +126,17 @@ VSL_KERNEL_FN __attribute__((noinline)) void ReconstructColumns(
     const double* __restrict sr_in, double* __restrict f_out, double* __restrict rec_out,
     double* __restrict l_out, double* __restrict r_out, double* __restrict s_out,
     double* __restrict free_out) {
-  const double rc_max = CriticalDensity(rho_max);
-  const double inf = std::numeric_limits<double>::infinity();
   for (int q = 0; q < count; ++q) {
-    const double gamma = g_in[q], v = v_in[q], alpha = a_in[q];
-    const double rho_l = rl_in[q], rho_m = rm_in[q], rho_r = rr_in[q];
-    // MakeAvShock (av_shock.h).
-    const double f_alpha = ConstraintFlux(gamma, rho_max, alpha, v);
-    const double w = std::max(v, 0.0);
-    const double rho_hat = RhoHat(gamma, rho_max, alpha, w);
-    const double rho_chk = RhoCheck(gamma, rho_max, alpha, w);
-    const double flux_hat = Flux(gamma, rho_max, rho_hat);
-    const double supply_hat = Flux(gamma, rho_max, std::max(rho_hat, rc_max));  // Supply
-    const double demand_chk = Flux(gamma, rho_max, std::min(rho_chk, rc_max));  // Demand
-    // ReconstructAvCell (moving_bottleneck.h), step 1: ConstraintActive.
-    const double r = SampleClassicalRiemann(gamma, rho_max, rho_l, rho_r, v);
-    const bool violated = Flux(gamma, rho_max, r) - v * r > f_alpha;
-    const bool active = (v < gamma) & violated;
-    // Steps 2-4.
-    const double dd = (rho_m - rho_chk) / (rho_hat - rho_chk);
-    const bool reconstructed = active & (dd >= 0.0) & (dd <= 1.0);
-    const double supply_right = sr_in[q];
-    const double g_chk = std::min(demand_chk, supply_right);
-    const double f_hat = std::min(flux_hat, supply_right);
-    const double reach = (1.0 - dd) * dx / w;
-    const double dt_r = w > 0.0 ? reach : inf;
-    const double mixed = (dt_r * g_chk + (dt - dt_r) * f_hat) / dt;
-    const double right = dt_r >= dt ? g_chk : mixed;
-    const double left = std::min(dl_in[q], supply_hat);
-    const double speed_m = Speed(gamma, rho_max, rho_m);
-    const double free_speed = std::min(v, speed_m);
-    f_out[q] = flux_hat;
-    rec_out[q] = reconstructed ? 1.0 : 0.0;
-    l_out[q] = reconstructed ? left : 0.0;
-    r_out[q] = reconstructed ? right : 0.0;
-    s_out[q] = reconstructed ? w : free_speed;
-    free_out[q] = free_speed;
+    const AvShock shock = MakeAvShock(g_in[q], rho_max, a_in[q], v_in[q]);
+    const double speed_m = Speed(g_in[q], rho_max, rm_in[q]);
+    const CellReconstruction rec = ReconstructAvCell(shock, rho_max, speed_m, rl_in[q], rm_in[q],
+                                                     rr_in[q], dl_in[q], sr_in[q], dx, dt);
+    f_out[q] = shock.flux_hat;
+    rec_out[q] = rec.reconstructed ? 1.0 : 0.0;
+    l_out[q] = rec.left_flux;
+    r_out[q] = rec.right_flux;
+    s_out[q] = rec.av_speed;
+    free_out[q] = std::min(v_in[q], speed_m);
   }
 }
 
@@ -217,7 +190,6 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   AvGather g;
   g.m = &m;
   g.d = &d;
-  g.target = d.target_speed.empty() ? nullptr : d.target_speed.data();
   g.gamma = gamma_of;
   g.rho = rho;
   g.rc = rc;
@@ -259,11 +231,9 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   double* __restrict dl_in = g.col[Col::kDemandL];
   double* __restrict sr_in = g.col[Col::kSupplyR];
 
-  // Pass 2 (independent per AV, so it vectorizes across AVs): the shock states
-  // (MakeAvShock, av_shock.h) and steps 1-4 (ReconstructAvCell, moving_bottleneck.h),
-  // spelled out because the vectorizer does not see through their structs. Each lane does
-  // the scalar operations of those two in the same order, so the numbers are theirs on
-  // every path (tests/model/step_kernels_test.cc holds the pass to them).
+  // Pass 2 (independent per AV, so it vectorizes across AVs): the shock states and steps
+  // 1-4 of moving_bottleneck.h; the numbers are the scalar functions' on every path
+  // (tests/model/step_kernels_test.cc holds the pass to them).
   ReconstructColumns(count, rho_max, m.dx, dt, g_in, v_in, a_in, rl_in, rm_in, rr_in, dl_in, sr_in,
                      sc.col(Col::kFluxHat), sc.col(Col::kReconstructed), sc.col(Col::kLeft),
                      sc.col(Col::kRight), sc.col(Col::kRecSpeed), sc.col(Col::kFreeSpeed));
