@@ -20,6 +20,10 @@ std::string Num(double v) {
   return buf;
 }
 
+// SUMO's halting speed (Lane::getLastStepHaltingNumber counts vehicles below it), for the
+// halted count and the standstill snapshot alike.
+constexpr double kHaltingSpeedMps = 0.1;
+
 // True when a multiple of `period` lies in (t - dt, t] (the step that ends at t samples).
 bool Crosses(double t, double dt, double period) {
   return std::floor(t / period + 1e-9) > std::floor((t - dt) / period + 1e-9);
@@ -336,7 +340,7 @@ void Microsim::Step() {
     v.odometer = odo;
     v.speed = speed;
     v.seen = step_;
-    if (speed < 0.1) ++halted;  // SUMO's halting speed (Lane::getLastStepHaltingNumber)
+    if (speed < kHaltingSpeedMps) ++halted;
     if (accel_noise && !v.is_av && speed > 0.0) {
       v.accel_error = v.accel_error * noise_decay + noise_kick * normal(noise_rng_);
       v.speed = std::max(0.0, speed + v.accel_error * dt_);
@@ -403,7 +407,7 @@ std::vector<StandstillVehicle> Microsim::Standstill(int per_lane) const {
     const double length = libsumo::Lane::getLength(lane);
     std::vector<std::pair<double, std::string>> halted;
     for (const std::string& id : libsumo::Lane::getLastStepVehicleIDs(lane))
-      if (libsumo::Vehicle::getSpeed(id) < 0.1)
+      if (libsumo::Vehicle::getSpeed(id) < kHaltingSpeedMps)
         halted.push_back({libsumo::Vehicle::getLanePosition(id), id});
     std::sort(halted.begin(), halted.end(), std::greater<>());
     for (int r = 0; r < per_lane && r < static_cast<int>(halted.size()); ++r) {
