@@ -4,12 +4,14 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 #include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
@@ -87,7 +89,20 @@ struct Communicator::Net {
   std::string Where() const { return env.master_addr + ":" + std::to_string(env.master_port); }
 };
 
-std::unique_ptr<Communicator> Communicator::Connect(const DistEnv& env, double timeout_s) {
+void ConnectOptions::Validate() const {
+  auto positive = [](const char* key, double v) {
+    if (!(v > 0.0) || !std::isfinite(v))
+      throw std::invalid_argument(std::string(key) + " must be positive and finite, got " +
+                                  std::to_string(v));
+  };
+  positive("timeout_s", timeout_s);
+  positive("rendezvous_timeout_s", rendezvous_timeout_s);
+}
+
+std::unique_ptr<Communicator> Communicator::Connect(const DistEnv& env, const ConnectOptions& o) {
+  o.Validate();
+  const double timeout_s = o.timeout_s;
+  const double join_s = o.rendezvous_timeout_s;
   std::unique_ptr<Communicator> c(new Communicator());
   c->rank_ = env.rank;
   c->world_ = env.world_size;
@@ -104,18 +119,20 @@ std::unique_ptr<Communicator> Communicator::Connect(const DistEnv& env, double t
   const std::string me = c->Prefix();
   const bool server = env.rank == 0 && !env.agent_store;
   try {
-    n.store = MakeStore(env, server, timeout_s, &n.tcp);
+    // The store's timeout bounds its connect and every get, the Gloo mesh's address exchange
+    // included: the rendezvous bound. Collectives are bounded by the group's own timeout.
+    n.store = MakeStore(env, server, join_s, &n.tcp);
   } catch (const std::exception& e) {
     throw DistributedError(
         me +
         (server ? "cannot host the rendezvous store on port " + std::to_string(env.master_port)
                 : "cannot reach the rendezvous store at " + n.Where() + " within " +
-                      Seconds(timeout_s) +
+                      Seconds(join_s) +
                       " (MASTER_ADDR / MASTER_PORT; is rank 0 or the launcher running?)") +
         ": " + e.what());
   }
   // Rendezvous: every rank signs in; name the ranks that never do.
-  const auto deadline = Clock::now() + Ms(timeout_s);
+  const auto deadline = Clock::now() + Ms(join_s);
   try {
     n.store->set("joined/" + std::to_string(env.rank),
                  ToBytes(Host() + " pid " + std::to_string(::getpid())));
@@ -130,7 +147,7 @@ std::unique_ptr<Communicator> Communicator::Connect(const DistEnv& env, double t
           throw DistributedError(me + "rendezvous failed: rank " + std::to_string(r) + " failed: " +
                                  FromBytes(n.store->get("error/" + std::to_string(r))).substr(1));
       if (Clock::now() > deadline)
-        throw DistributedError(me + "rendezvous timed out after " + Seconds(timeout_s) + ": rank" +
+        throw DistributedError(me + "rendezvous timed out after " + Seconds(join_s) + ": rank" +
                                (missing.size() > 1 ? "s " : " ") + JoinRanks(missing) + " of " +
                                std::to_string(env.world_size) + " never joined (store " +
                                n.Where() + ")");
@@ -146,7 +163,7 @@ std::unique_ptr<Communicator> Communicator::Connect(const DistEnv& env, double t
     opts->threads = 1;
     n.pg = c10::make_intrusive<c10d::ProcessGroupGloo>(
         c10::make_intrusive<c10d::PrefixStore>("pg", n.store), env.rank, env.world_size, opts);
-    n.hb_store = MakeStore(env, false, timeout_s, nullptr);
+    n.hb_store = MakeStore(env, false, join_s, nullptr);
   } catch (const DistributedError&) {
     throw;
   } catch (const std::exception& e) {

@@ -2,7 +2,9 @@
 // TCPStore rendezvous (agents/distributed.h says where the ranks and the store come from).
 // A world of one rank needs no network: every collective is the identity.
 //
-// Faults. Every collective waits at most train.dist_timeout_s. A rank that fails publishes its
+// Faults. Every collective waits at most ConnectOptions::timeout_s (train.dist_timeout_s), the
+// rendezvous at most rendezvous_timeout_s: ranks that start late (a batch scheduler, a loaded
+// machine) need not make the collectives' bound longer, as with torchrun's join timeout. A rank that fails publishes its
 // error in the store (PublishFailure); a background thread of every rank beats a heartbeat
 // there every kHeartbeatPeriodS, with the number of the collective it has reached. When a
 // collective fails (a peer's connection closed, or the timeout), the rank reads the store and
@@ -34,12 +36,19 @@ class DistributedError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+struct ConnectOptions {
+  double timeout_s = 300.0;             // the longest wait of one collective
+  double rendezvous_timeout_s = 300.0;  // the longest wait for every rank to join
+  // std::invalid_argument naming the offending value.
+  void Validate() const;
+};
+
 class Communicator {
  public:
   static constexpr double kHeartbeatPeriodS = 0.25;
 
-  // Joins the run (rendezvous within timeout_s). world_size 1: no network at all.
-  static std::unique_ptr<Communicator> Connect(const DistEnv& env, double timeout_s);
+  // Joins the run (rendezvous within o.rendezvous_timeout_s). world_size 1: no network at all.
+  static std::unique_ptr<Communicator> Connect(const DistEnv& env, const ConnectOptions& o);
   ~Communicator();
   Communicator(const Communicator&) = delete;
   Communicator& operator=(const Communicator&) = delete;

@@ -7,11 +7,13 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <future>
 #include <memory>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "src/model/input_error.h"
@@ -23,7 +25,8 @@ using testing::FreePort;
 using testing::LoopbackRank;
 
 // Runs body(comm) on `world` ranks, one thread each; returns what each thread threw ("" if
-// nothing).
+// nothing). The collectives wait at most timeout_s; the rendezvous gets a minute, so that a
+// loaded machine that starts a rank's thread late does not fail a test of the collectives.
 std::vector<std::string> OnRanks(int world, double timeout_s,
                                  const std::function<void(Communicator&)>& body) {
   const int port = FreePort();
@@ -31,7 +34,7 @@ std::vector<std::string> OnRanks(int world, double timeout_s,
   for (int r = 0; r < world; ++r)
     f.push_back(std::async(std::launch::async, [=] {
       try {
-        auto c = Communicator::Connect(LoopbackRank(r, world, port), timeout_s);
+        auto c = Communicator::Connect(LoopbackRank(r, world, port), ConnectOptions{timeout_s, 60.0});
         body(*c);
       } catch (const std::exception& e) {
         return std::string(e.what()).empty() ? std::string("?") : std::string(e.what());
@@ -45,7 +48,7 @@ std::vector<std::string> OnRanks(int world, double timeout_s,
 
 TEST(Communicator, OneRankNeedsNoNetworkAndChangesNothing) {
   DistEnv single;
-  auto c = Communicator::Connect(single, 1.0);
+  auto c = Communicator::Connect(single, ConnectOptions{1.0, 1.0});
   EXPECT_EQ(c->world_size(), 1);
   EXPECT_TRUE(c->root());
   EXPECT_EQ(c->Prefix(), "");
@@ -99,7 +102,7 @@ TEST(Communicator, RendezvousThatNeverCompletesNamesTheMissingRank) {
   const int port = FreePort();
   const auto t0 = std::chrono::steady_clock::now();
   try {
-    Communicator::Connect(LoopbackRank(0, 3, port), 1.5);
+    Communicator::Connect(LoopbackRank(0, 3, port), ConnectOptions{300.0, 1.5});
     FAIL() << "rendezvous of 3 ranks completed with one";
   } catch (const DistributedError& e) {
     EXPECT_NE(std::string(e.what()).find("ranks 1, 2 of 3 never joined"), std::string::npos)
@@ -109,10 +112,24 @@ TEST(Communicator, RendezvousThatNeverCompletesNamesTheMissingRank) {
   EXPECT_LT(s, 10.0);
 }
 
+TEST(Communicator, BadTimeoutsNameThemselves) {
+  DistEnv single;
+  for (const auto& [o, key] : std::vector<std::pair<ConnectOptions, std::string>>{
+           {{0.0, 1.0}, "timeout_s"}, {{1.0, -2.0}, "rendezvous_timeout_s"},
+           {{std::nan(""), 1.0}, "timeout_s"}}) {
+    try {
+      Communicator::Connect(single, o);
+      ADD_FAILURE() << key << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(key + " must be positive", 0), 0u) << e.what();
+    }
+  }
+}
+
 TEST(Communicator, UnreachableStoreIsNamed) {
   const int port = FreePort();  // nobody listens there
   try {
-    Communicator::Connect(LoopbackRank(1, 2, port), 1.0);
+    Communicator::Connect(LoopbackRank(1, 2, port), ConnectOptions{300.0, 1.0});
     FAIL() << "connected to a store that does not exist";
   } catch (const DistributedError& e) {
     EXPECT_NE(
