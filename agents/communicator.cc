@@ -125,10 +125,10 @@ std::unique_ptr<Communicator> Communicator::Connect(const DistEnv& env, const Co
   } catch (const std::exception& e) {
     throw DistributedError(
         me +
-        (server ? "cannot host the rendezvous store on port " + std::to_string(env.master_port)
-                : "cannot reach the rendezvous store at " + n.Where() + " within " +
-                      Seconds(join_s) +
-                      " (MASTER_ADDR / MASTER_PORT; is rank 0 or the launcher running?)") +
+        (server
+             ? "cannot host the rendezvous store on port " + std::to_string(env.master_port)
+             : "cannot reach the rendezvous store at " + n.Where() + " within " + Seconds(join_s) +
+                   " (MASTER_ADDR / MASTER_PORT; is rank 0 or the launcher running?)") +
         ": " + e.what());
   }
   // Rendezvous: every rank signs in; name the ranks that never do.

@@ -4,11 +4,11 @@
 //
 // Faults. Every collective waits at most ConnectOptions::timeout_s (train.dist_timeout_s), the
 // rendezvous at most rendezvous_timeout_s: ranks that start late (a batch scheduler, a loaded
-// machine) need not make the collectives' bound longer, as with torchrun's join timeout. A rank that fails publishes its
-// error in the store (PublishFailure); a background thread of every rank beats a heartbeat
-// there every kHeartbeatPeriodS, with the number of the collective it has reached. When a
-// collective fails (a peer's connection closed, or the timeout), the rank reads the store and
-// throws a DistributedError that names the culprit: the rank that published an error, the
+// machine) need not make the collectives' bound longer, as with torchrun's join timeout. A rank
+// that fails publishes its error in the store (PublishFailure); a background thread of every rank
+// beats a heartbeat there every kHeartbeatPeriodS, with the number of the collective it has
+// reached. When a collective fails (a peer's connection closed, or the timeout), the rank reads the
+// store and throws a DistributedError that names the culprit: the rank that published an error, the
 // rank whose heartbeat stopped (it died or was stopped), or the rank that is alive but behind
 // (it hangs outside the collectives). A rendezvous that does not complete names the ranks that
 // never joined. When the store itself is gone, its host (rank 0, or the launcher) died.

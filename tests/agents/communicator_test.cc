@@ -34,7 +34,8 @@ std::vector<std::string> OnRanks(int world, double timeout_s,
   for (int r = 0; r < world; ++r)
     f.push_back(std::async(std::launch::async, [=] {
       try {
-        auto c = Communicator::Connect(LoopbackRank(r, world, port), ConnectOptions{timeout_s, 60.0});
+        auto c =
+            Communicator::Connect(LoopbackRank(r, world, port), ConnectOptions{timeout_s, 60.0});
         body(*c);
       } catch (const std::exception& e) {
         return std::string(e.what()).empty() ? std::string("?") : std::string(e.what());
@@ -114,9 +115,10 @@ TEST(Communicator, RendezvousThatNeverCompletesNamesTheMissingRank) {
 
 TEST(Communicator, BadTimeoutsNameThemselves) {
   DistEnv single;
-  for (const auto& [o, key] : std::vector<std::pair<ConnectOptions, std::string>>{
-           {{0.0, 1.0}, "timeout_s"}, {{1.0, -2.0}, "rendezvous_timeout_s"},
-           {{std::nan(""), 1.0}, "timeout_s"}}) {
+  for (const auto& [o, key] :
+       std::vector<std::pair<ConnectOptions, std::string>>{{{0.0, 1.0}, "timeout_s"},
+                                                           {{1.0, -2.0}, "rendezvous_timeout_s"},
+                                                           {{std::nan(""), 1.0}, "timeout_s"}}) {
     try {
       Communicator::Connect(single, o);
       ADD_FAILURE() << key << " accepted";
