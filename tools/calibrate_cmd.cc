@@ -338,6 +338,16 @@ int RunCalibrate(int argc, char** argv) {
       << "jam_spacing_m = " << F(law.jam_spacing_m) << "  # s0 + l\n"
       << "time_headway_s = " << F(law.time_headway_s) << "  # T\n";
   }
+  if (zone.congested_bins > 0)
+    t << "\n[analysis]  # `vsl analyze` on a microsim config: the bound's dropped discharge\n"
+      << "dropped_discharge_veh_per_s = " << F(zone.dropped_discharge_veh_per_s)
+      << "  # measured, all lanes (" << F(zone.dropped_discharge_veh_per_s * vph, "%.0f")
+      << " veh/h)\n"
+      << (zone.dropped_discharge_veh_per_s > zone.capacity_veh_per_s
+              ? "# Above the measured capacity: no free bin loaded the zone to capacity (the\n"
+                "# capacity above is the demand's), so `vsl analyze` rejects this pair; fit runs\n"
+                "# whose free phase reaches breakdown.\n"
+              : "");
   t << "\n# Waves upstream of the zone (a cycle: below "
     << F(o.wave_low_fraction * sim.speed_limit_mps, "%.0f") << " m/s after above "
     << F(o.wave_high_fraction * sim.speed_limit_mps, "%.0f") << " m/s):\n"

@@ -137,6 +137,7 @@ int RunMicrosim(int argc, char** argv) {
     rho_hi =
         a->CheckRangeOpen("rho_b_max_veh_per_m", a->GetDouble("rho_b_max_veh_per_m"), rho_lo, 10.0);
   }
+  cfg.IgnoreTables({"analysis"});  // `vsl analyze`'s (tools/analyze_cmd.cc)
   cfg.CheckAllKeysUsed();
   const std::string config_toml = cfg.ToToml();
   setup.Validate(config_path);

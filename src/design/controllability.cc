@@ -119,6 +119,15 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
     Bad("duration_s", in.duration_s, "finite and > 0");
   if (!(std::isfinite(in.dt_s) && in.dt_s > 0.0)) Bad("dt_s", in.dt_s, "finite and > 0");
   if (!in.demand) throw InputError("controllability: no demand profile");
+  if (!(in.through_share > 0.0 && in.through_share <= 1.0))
+    Bad("through_share", in.through_share, "in (0, 1]");
+  if (!(std::isfinite(in.joining_veh_per_s) && in.joining_veh_per_s >= 0.0 &&
+        in.joining_veh_per_s < qd))
+    Bad("joining_veh_per_s", in.joining_veh_per_s, ">= 0 and below the dropped discharge");
+  // Step 4: meter flow -> bottleneck flow and back (s = 1, j = 0: the identity, exactly).
+  const double share = in.through_share, join = in.joining_veh_per_s;
+  auto at_bottleneck = [&](double q) { return share * q + join; };
+  auto metered = [&](double q) { return (q - join) / share; };
 
   MeterLaw law = in.law;
   if (!cf) law.alpha = in.alpha;
@@ -132,18 +141,21 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   r.capacity_drop_fraction = 1.0 - qd / qc;
   r.meter_target_veh_per_s = (1.0 - in.margin) * qc;
   const MeterPeak peak_above_min = MeterCeiling(in.road, law, in.min_speed_mps);
-  const double at_min = peak_above_min.flow_veh_per_s;
+  // What the meter can make the bottleneck carry: at w_min (alpha law) or at the peak.
+  const double at_min = at_bottleneck(peak_above_min.flow_veh_per_s);
   r.best_meter_flow_veh_per_s = std::min(r.meter_target_veh_per_s, at_min);
+  r.best_metered_flow_veh_per_s = metered(r.best_meter_flow_veh_per_s);
   if (!cf) {
-    r.best_meter_speed_mps = *MeterSpeed(in.road, law, r.best_meter_flow_veh_per_s);
+    r.best_meter_speed_mps = *MeterSpeed(in.road, law, r.best_metered_flow_veh_per_s);
   } else {
     // At the peak itself the inverse may round past w*; below w_min the peak is w_min's.
     r.best_meter_speed_mps =
-        std::max(in.min_speed_mps, MeterSpeed(in.road, law, r.best_meter_flow_veh_per_s)
+        std::max(in.min_speed_mps, MeterSpeed(in.road, law, r.best_metered_flow_veh_per_s)
                                        .value_or(peak_above_min.speed_mps));
   }
-  const std::optional<double> w_target = MeterSpeed(in.road, law, r.meter_target_veh_per_s);
-  const std::optional<double> w_drop = MeterSpeed(in.road, law, qd);
+  const std::optional<double> w_target =
+      MeterSpeed(in.road, law, metered(r.meter_target_veh_per_s));
+  const std::optional<double> w_drop = MeterSpeed(in.road, law, metered(qd));
   if (!cf) {
     // q_meter is decreasing: (q_drop, target] <-> [w(target), w(q_drop)), floored at w_min.
     r.useful_speed_lo_mps = std::max(in.min_speed_mps, w_target.value_or(0.0));
@@ -193,18 +205,24 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
       served_none > 0.0 ? 100.0 * (served_meter - served_none) / served_none : 0.0;
 
   std::ostringstream why;
-  if (r.meter_ceiling_veh_per_s <= qd) {
+  const bool moved = share != 1.0 || join != 0.0;
+  // " veh/s", or " veh/s (<q at the bottleneck> at the bottleneck)" with step 4.
+  auto flow = [&](double q_meter) {
+    std::ostringstream f;
+    f << q_meter << " veh/s";
+    if (moved) f << " (" << at_bottleneck(q_meter) << " at the bottleneck)";
+    return f.str();
+  };
+  if (at_bottleneck(r.meter_ceiling_veh_per_s) <= qd) {
     why << "the meter ceiling " << (cf ? "max_w q_meter(w)" : "alpha*Q_max") << " = "
-        << r.meter_ceiling_veh_per_s
-        << " veh/s does not exceed the dropped discharge " << qd
+        << flow(r.meter_ceiling_veh_per_s) << " does not exceed the dropped discharge " << qd
         << " veh/s: no AV speed lets through more than the broken-down zone serves";
   } else if (at_min <= qd) {
     if (cf)
-      why << "an AV at any allowed speed (" << in.min_speed_mps << " m/s or more) meters at most "
-          << at_min;
+      why << "an AV at any allowed speed (" << in.min_speed_mps << " m/s or more) meters at most ";
     else
-      why << "an AV at the slowest allowed speed " << in.min_speed_mps << " m/s meters " << at_min;
-    why << " veh/s <= the dropped discharge " << qd << " veh/s";
+      why << "an AV at the slowest allowed speed " << in.min_speed_mps << " m/s meters ";
+    why << flow(peak_above_min.flow_veh_per_s) << " <= the dropped discharge " << qd << " veh/s";
   } else if (r.meter_target_veh_per_s <= qd) {
     why << "the meter target (1 - margin) q_cap = " << r.meter_target_veh_per_s
         << " veh/s does not exceed the dropped discharge " << qd << " veh/s";

@@ -30,6 +30,15 @@
 //    ideal meter it serves min(d + queue, q_best), never breaking down. Both ignore travel
 //    time and the meter's own start-up losses, so the difference is an upper bound on what
 //    any buffer of this design can gain on that demand.
+// 4. Flows between the meter and the bottleneck (the microsimulation's weave: an on-ramp
+//    joins at the zone's start, an off-ramp leaves at its end, and the bottleneck flow is
+//    counted on the mainline downstream). A meter flow q reaches the bottleneck as
+//    s q + j (s = through_share, the share of the metered flow that passes the bottleneck;
+//    j = joining_veh_per_s, the unmetered flow that joins in between). q_cap, q_drop, the
+//    meter target and the demand are bottleneck flows; the meter ceiling and the meter table
+//    are meter flows; the best meter flow and speed answer "which AV speed makes the
+//    bottleneck carry q_best": q_meter(w) = (q_best - j) / s. s = 1, j = 0 (the default) is
+//    steps 1-3 as written.
 #ifndef VSL_SRC_DESIGN_CONTROLLABILITY_H_
 #define VSL_SRC_DESIGN_CONTROLLABILITY_H_
 
@@ -95,6 +104,8 @@ struct ControllabilityInput {
   double duration_s = 0.0;               // episode length
   double dt_s = 1.0;                     // point-queue integration step
   std::vector<double> table_speeds_mps;  // w at which to tabulate q_meter (report)
+  double through_share = 1.0;            // s of step 4, (0, 1]
+  double joining_veh_per_s = 0.0;        // j of step 4, >= 0 and < q_drop
 };
 
 struct ControllabilityReport {
@@ -105,8 +116,9 @@ struct ControllabilityReport {
   double dropped_discharge_veh_per_s = 0;  // q_drop
   double capacity_drop_fraction = 0;      // 1 - q_drop / q_cap
   double meter_target_veh_per_s = 0;      // (1 - margin) q_cap
-  double best_meter_flow_veh_per_s = 0;   // q_best
-  double best_meter_speed_mps = 0;        // w with q_meter(w) = q_best (>= w_min)
+  double best_meter_flow_veh_per_s = 0;   // q_best, at the bottleneck
+  double best_meter_speed_mps = 0;        // w with s q_meter(w) + j = q_best (>= w_min)
+  double best_metered_flow_veh_per_s = 0;  // that q_meter(w) = (q_best - j) / s
   // Speeds whose meter lies in (q_drop, meter target]: [lo, hi]; empty when lo > hi.
   double useful_speed_lo_mps = 0, useful_speed_hi_mps = 0;
   double rate_gain_bound_veh_per_s = 0;   // max(0, q_best - q_drop)

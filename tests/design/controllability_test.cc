@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include "src/model/flux.h"
 #include "src/model/input_error.h"
@@ -218,6 +220,61 @@ TEST(AnalyzeControllability, OneLaneCarFollowingBound) {
     ADD_FAILURE() << "no throw";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("jam_spacing_m"), std::string::npos) << e.what();
+  }
+}
+
+// Step 4: a weave between the meter and the bottleneck. 90% of the metered flow passes the
+// bottleneck and 0.2 veh/s join unmetered, so the AVs need only meter (q_best - 0.2) / 0.9.
+TEST(AnalyzeControllability, FlowsBetweenTheMeterAndTheBottleneck) {
+  ControllabilityInput in = DefaultLike();
+  in.through_share = 0.9;
+  in.joining_veh_per_s = 0.2;
+  const ControllabilityReport r = AnalyzeControllability(in);
+  const double q_t = 0.95 * 1.633;
+  EXPECT_NEAR(r.best_meter_flow_veh_per_s, q_t, 1e-12);  // the bottleneck flow
+  EXPECT_NEAR(r.best_metered_flow_veh_per_s, (q_t - 0.2) / 0.9, 1e-12);
+  EXPECT_NEAR(0.9 * MeterFlow(in.road, 0.75, r.best_meter_speed_mps) + 0.2, q_t, 1e-9);
+  // The meter flows less, so its AVs drive faster than without the weave.
+  EXPECT_GT(r.best_meter_speed_mps, AnalyzeControllability(DefaultLike()).best_meter_speed_mps);
+  EXPECT_NEAR(0.9 * MeterFlow(in.road, 0.75, r.useful_speed_hi_mps) + 0.2, 1.44, 1e-9);
+  EXPECT_NEAR(r.rate_gain_bound_veh_per_s, q_t - 1.44, 1e-12);
+  EXPECT_NEAR(r.meter_ceiling_veh_per_s, 1.8, 1e-12);  // a meter flow, unchanged
+  EXPECT_TRUE(r.controllable) << r.reason;
+  // alpha = 0.55: the ceiling 1.32 reaches the bottleneck as 0.9 x 1.32 + 0.2 = 1.388, not
+  // above q_drop. With 0.3 joining, 1.488 is; but an AV at w_min = 2 m/s meters 1.24818, which
+  // gives 1.42336 there: still not. At w_min = 0 the bottleneck gets min(q_t, 1.488) = 1.488.
+  in.alpha = 0.55;
+  const ControllabilityReport low = AnalyzeControllability(in);
+  EXPECT_FALSE(low.controllable);
+  EXPECT_NE(low.reason.find("1.32 veh/s (1.388 at the bottleneck) does not exceed"),
+            std::string::npos)
+      << low.reason;
+  in.joining_veh_per_s = 0.3;
+  const ControllabilityReport at_min = AnalyzeControllability(in);
+  EXPECT_FALSE(at_min.controllable);
+  EXPECT_NE(at_min.reason.find("slowest allowed speed 2 m/s meters 1.24818 veh/s (1.42336 at the "
+                               "bottleneck) <= the dropped discharge 1.44"),
+            std::string::npos)
+      << at_min.reason;
+  in.min_speed_mps = 0.0;
+  const ControllabilityReport lifted = AnalyzeControllability(in);
+  EXPECT_NEAR(lifted.best_meter_flow_veh_per_s, 0.9 * 1.32 + 0.3, 1e-12);
+  EXPECT_NEAR(lifted.best_meter_speed_mps, 0.0, 1e-6);
+  EXPECT_TRUE(lifted.controllable) << lifted.reason;
+  // Bad step-4 values are named.
+  for (auto [share, join, key] : {std::tuple<double, double, const char*>{0.0, 0.0, "through_share"},
+                                  {1.5, 0.0, "through_share"},
+                                  {1.0, -0.1, "joining_veh_per_s"},
+                                  {1.0, 1.44, "joining_veh_per_s"}}) {
+    ControllabilityInput bad = DefaultLike();
+    bad.through_share = share;
+    bad.joining_veh_per_s = join;
+    try {
+      AnalyzeControllability(bad);
+      ADD_FAILURE() << key << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
   }
 }
 

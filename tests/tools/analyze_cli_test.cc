@@ -15,6 +15,7 @@ using ::testing::HasSubstr;
 using testing::RunVsl;
 
 const std::string kDefault = std::string(VSL_SOURCE_DIR) + "/configs/default.toml";
+const std::string kMicrosimDir = std::string(VSL_SOURCE_DIR) + "/configs";
 
 // The value of `key=` on its own line of out ("" when absent).
 std::string Value(const std::string& out, const std::string& key) {
@@ -110,6 +111,108 @@ TEST(AnalyzeCli, OneLaneBadLawKeysExitTwoNamingFileKeyAndLine) {
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("onelane_bad_law.toml:"));
   EXPECT_THAT(r.output, HasSubstr("key 'av.law'"));
+}
+
+// ---------------------------------------------------------------------------------------
+// A `vsl microsim` config: the bound in SUMO's terms (issue 16), counted on the mainline
+// downstream of the zone, where the microsim counts its throughput.
+
+const std::string kMicrosim4 = std::string(VSL_SOURCE_DIR) + "/configs/microsim_4lane.toml";
+
+// The four-lane weave: 90% of the metered mainline passes the zone's end and the 600 veh/h
+// on-ramp joins unmetered. Its measured drop (3.9%) is smaller than the design's 5% margin,
+// so with the shipped margin no buffer can gain; at margin 0 the point-queue bound is small.
+TEST(AnalyzeCli, FourLaneMicrosimConfigCountsTheWeave) {
+  const auto r = RunVsl({"analyze", "--config", kMicrosim4});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Value(r.output, "scenario"), "microsim");
+  EXPECT_EQ(Value(r.output, "lanes"), "4");
+  EXPECT_EQ(Value(r.output, "av_law"), "alpha");
+  EXPECT_EQ(Value(r.output, "through_share"), "0.9");
+  EXPECT_NEAR(std::stod(Value(r.output, "joining_veh_per_s")), 600.0 / 3600.0, 1e-6);
+  const double q_cap = std::stod(Value(r.output, "metered_capacity_veh_per_s"));
+  const double q_drop = std::stod(Value(r.output, "dropped_discharge_veh_per_s"));
+  EXPECT_NEAR(q_cap, 1.46934, 1e-6);
+  EXPECT_NEAR(q_drop, 1.41244, 1e-6);
+  EXPECT_EQ(Value(r.output, "controllable"), "0");
+  EXPECT_EQ(Value(r.output, "rate_gain_bound_veh_per_s"), "0");
+  EXPECT_THAT(Value(r.output, "reason"), HasSubstr("meter target (1 - margin) q_cap"));
+  // The nominal peak at the zone's end: 0.9 x 6408 + 600 veh/h.
+  EXPECT_NEAR(std::stod(Value(r.output, "peak_demand_veh_per_s")), (0.9 * 6408 + 600) / 3600.0,
+              1e-4);
+  // Meter table: the bottleneck gets 0.9 q + 1/6 of each meter flow.
+  const std::string row = "meter_speed_mps=5 meter_flow_veh_per_s=";
+  const size_t at = r.output.find(row);
+  ASSERT_NE(at, std::string::npos) << r.output;
+  const double q5 = std::stod(r.output.substr(at + row.size()));
+  const std::string b = "at_bottleneck_veh_per_s=";
+  const double b5 = std::stod(r.output.substr(r.output.find(b, at) + b.size()));
+  EXPECT_NEAR(b5, 0.9 * q5 + 600.0 / 3600.0, 1e-5);
+  // The planner's design meters (1 - margin) q_cap on the mainline: at the bottleneck
+  // 0.9 x 0.95 q_cap + 1/6.
+  EXPECT_NEAR(std::stod(Value(r.output, "design_at_bottleneck_veh_per_s")),
+              0.9 * 0.95 * q_cap + 600.0 / 3600.0, 1e-5);
+
+  const auto z = RunVsl({"analyze", "--config", kMicrosim4, "--set", "buffer.release_margin=0"});
+  ASSERT_EQ(z.code, 0) << z.output;
+  EXPECT_EQ(Value(z.output, "controllable"), "1");
+  EXPECT_NEAR(std::stod(Value(z.output, "rate_gain_bound_pct")), 100.0 * (q_cap / q_drop - 1.0),
+              0.01);
+  const double bound = std::stod(Value(z.output, "throughput_gain_bound_pct"));
+  EXPECT_GT(bound, 0.0);
+  EXPECT_LT(bound, 100.0 * (q_cap / q_drop - 1.0));
+}
+
+// One lane: the microsim config and the calibrated PDE config (configs/onelane.toml, fitted
+// to the same runs) give the same bound.
+TEST(AnalyzeCli, OneLaneMicrosimConfigMatchesTheCalibratedPdeConfig) {
+  const auto m = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim.toml"});
+  const auto p = RunVsl({"analyze", "--config", kMicrosimDir + "/onelane.toml"});
+  ASSERT_EQ(m.code, 0) << m.output;
+  ASSERT_EQ(p.code, 0) << p.output;
+  EXPECT_EQ(Value(m.output, "through_share"), "1");
+  EXPECT_EQ(Value(m.output, "joining_veh_per_s"), "0");
+  EXPECT_EQ(Value(m.output, "av_law"), "car_following");
+  for (const char* key : {"rate_gain_bound_pct", "throughput_gain_bound_pct", "controllable"})
+    EXPECT_EQ(Value(m.output, key), Value(p.output, key)) << key;
+}
+
+TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
+  struct Case { std::string set, key; };
+  for (const Case& c : {Case{"analysis.dropped_discharge_veh_per_s=-1",
+                             "analysis.dropped_discharge_veh_per_s"},
+                        Case{"analysis.dropped_discharge_veh_per_s=1.5",  // above q_cap
+                             "analysis.dropped_discharge_veh_per_s"},
+                        Case{"analysis.typo=1", "analysis.typo"},
+                        Case{"ramps.off_share=1.5", "ramps.off_share"},
+                        Case{"buffer.alpha=1.5", "buffer.alpha"}}) {
+    const auto r = RunVsl({"analyze", "--config", kMicrosim4, "--set", c.set});
+    EXPECT_EQ(r.code, 2) << c.set << ": " << r.output;
+    EXPECT_THAT(r.output, HasSubstr("key '" + c.key + "'")) << c.set << ": " << r.output;
+    EXPECT_THAT(r.output, ::testing::Not(HasSubstr("controllable="))) << c.set;
+  }
+  // Without [analysis]: the table is named, and what to put there.
+  const std::string bad = ::testing::TempDir() + "/microsim_no_analysis.toml";
+  {
+    std::string text = vsl::testing::Slurp(kMicrosim4);
+    text.resize(text.find("[analysis]"));
+    std::ofstream(bad) << text;
+  }
+  const auto r = RunVsl({"analyze", "--config", bad});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("microsim_no_analysis.toml"));
+  EXPECT_THAT(r.output, HasSubstr("[analysis]"));
+  EXPECT_THAT(r.output, HasSubstr("vsl calibrate"));
+  // In the file: its line.
+  {
+    std::string text = vsl::testing::Slurp(kMicrosim4);
+    const std::string from = "dropped_discharge_veh_per_s = 1.41244";
+    text.replace(text.find(from), from.size(), "dropped_discharge_veh_per_s = 0");
+    std::ofstream(bad) << text;
+  }
+  const auto l = RunVsl({"analyze", "--config", bad});
+  EXPECT_EQ(l.code, 2) << l.output;
+  EXPECT_THAT(l.output, ::testing::ContainsRegex("microsim_no_analysis.toml:[0-9]+"));
 }
 
 }  // namespace

@@ -241,6 +241,14 @@ TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
   const double gamma = t.root().GetTable("fd")->GetDouble("gamma_mps");
   EXPECT_GT(gamma, 20.0);
   EXPECT_LT(gamma, 45.0);
+  // The zone broke down: the dropped discharge for `vsl analyze`. This run's free phase is
+  // demand-limited (900 veh/h), so its "capacity" is the demand's and lies below the drop:
+  // the fit says so.
+  const double q_cap = t.root().GetTable("buffer")->GetDouble("metered_capacity_veh_per_s");
+  const double q_drop = t.root().GetTable("analysis")->GetDouble("dropped_discharge_veh_per_s");
+  EXPECT_GT(q_drop, 0.0);
+  EXPECT_GT(q_drop, q_cap);
+  EXPECT_THAT(fit, HasSubstr("# Above the measured capacity: no free bin loaded the zone"));
   // Bad input: exit 2, the file and field named, no output.
   const std::string out = P("no.toml");
   const Result a = RunVsl({"calibrate", "--microsim", P("missing.h5"), "--out", out});
