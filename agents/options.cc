@@ -98,6 +98,10 @@ void ValidateTrain(const TrainOptions& o, const FailFn& fail) {
     fail("log_every_updates", "value " + Str(o.log_every_updates) + " must be >= 1");
   if (!(o.dist_timeout_s >= 0.1 && o.dist_timeout_s <= 86400.0))
     fail("dist_timeout_s", "value " + Str(o.dist_timeout_s) + " out of range [0.1, 86400]");
+  if (!(o.dist_rendezvous_timeout_s == 0.0 ||
+        (o.dist_rendezvous_timeout_s >= 0.1 && o.dist_rendezvous_timeout_s <= 86400.0)))
+    fail("dist_rendezvous_timeout_s", "value " + Str(o.dist_rendezvous_timeout_s) +
+                                          " must be 0 (as dist_timeout_s) or in [0.1, 86400]");
 }
 
 void ValidateOutput(const OutputOptions& o, const FailFn& fail) {
@@ -179,6 +183,8 @@ TrainOptions TrainOptions::FromConfig(const io::ConfigTable& root) {
   o.eval_max_steps = t->GetInt("eval_max_steps", o.eval_max_steps);
   o.log_every_updates = GetIntIn(*t, "log_every_updates", o.log_every_updates, 1, kMaxInt);
   o.dist_timeout_s = t->GetDouble("dist_timeout_s", o.dist_timeout_s);
+  o.dist_rendezvous_timeout_s =
+      t->GetDouble("dist_rendezvous_timeout_s", o.dist_rendezvous_timeout_s);
   ValidateTrain(o, TableFail(*t));
   return o;
 }

@@ -44,8 +44,11 @@
 //   eval_max_steps     = 100000 step cap of an evaluation episode if the env has no limit
 //   log_every_updates  = 10     plain progress line period when stdout is not a TTY
 //   dist_timeout_s     = 300    distributed runs (agents/distributed.h): the longest wait for
-//                               the rendezvous and for any collective; past it every rank
-//                               stops with an error naming the rank that failed
+//                               any collective; past it every rank stops with an error
+//                               naming the rank that failed
+//   dist_rendezvous_timeout_s = 0  the longest wait for every rank to join (0 = as
+//                               dist_timeout_s): ranks a scheduler starts late need not
+//                               lengthen the collectives' bound (torchrun's join timeout)
 //
 // [output]                      (OutputOptions)
 //   run_dir = "checkpoints/run" run directory (config.toml, metrics.csv, eval.csv, ckpt_*.pt)
@@ -104,6 +107,11 @@ struct TrainOptions {
   int64_t eval_max_steps = 100000;
   int log_every_updates = 10;
   double dist_timeout_s = 300.0;
+  double dist_rendezvous_timeout_s = 0.0;
+  // The rendezvous bound in effect: dist_rendezvous_timeout_s, or dist_timeout_s for 0.
+  double rendezvous_timeout_s() const {
+    return dist_rendezvous_timeout_s > 0.0 ? dist_rendezvous_timeout_s : dist_timeout_s;
+  }
 
   // Environment steps per update over `world_size` ranks.
   int64_t batch_size(int world_size = 1) const {

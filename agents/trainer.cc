@@ -186,7 +186,8 @@ void Trainer::Impl::Build() {
   setup.agent.Validate();
   setup.output.Validate();
   const TrainOptions& o = setup.train;
-  comm = Communicator::Connect(setup.dist, ConnectOptions{o.dist_timeout_s, o.dist_timeout_s});
+  comm =
+      Communicator::Connect(setup.dist, ConnectOptions{o.dist_timeout_s, o.rendezvous_timeout_s()});
   rank = comm->rank();
   world = comm->world_size();
   // Intra-op threads: results are reproducible bit for bit for a fixed count.

@@ -51,6 +51,8 @@ inline TrainSetup ToyWorkerSetup(const std::string& run_dir, const std::string& 
   s.train.eval_episodes = 3;
   s.train.seed = 42;
   s.train.dist_timeout_s = timeout_s;
+  // A loaded machine may start a rank's process late: only the collectives get timeout_s.
+  s.train.dist_rendezvous_timeout_s = 120.0;
   s.agent.hidden_sizes = {16, 16};
   s.output.run_dir = run_dir;
   s.config_text = "[train]\nalgorithm = \"" + algo + "\"\n";

@@ -38,6 +38,7 @@ gae_lambda = 0.0
 learning_rate = 1e-3
 lr_schedule = "cosine"
 seed = 7
+dist_rendezvous_timeout_s = 30.0
 [agent]
 hidden_sizes = [32, 16]
 activation = "relu"
@@ -58,6 +59,9 @@ run_dir = "checkpoints/x"
   EXPECT_EQ(p.activation, "relu");
   EXPECT_TRUE(p.shared_trunk);
   EXPECT_EQ(o.run_dir, "checkpoints/x");
+  EXPECT_EQ(t.rendezvous_timeout_s(), 30.0);
+  EXPECT_EQ(t.dist_timeout_s, 300.0);
+  EXPECT_EQ(TrainOptions().rendezvous_timeout_s(), 300.0);  // 0: as the collectives
   EXPECT_NO_THROW(cfg.CheckAllKeysUsed());
 }
 
@@ -100,6 +104,11 @@ TEST(Options, ValidateNamesTheKey) {
       {[](TrainOptions& o) { o.threads = 0; }, "train.threads"},
       {[](TrainOptions& o) { o.keep_checkpoints = 0; }, "train.keep_checkpoints"},
       {[](TrainOptions& o) { o.eval_episodes = 0; }, "train.eval_episodes"},
+      {[](TrainOptions& o) { o.dist_timeout_s = 0; }, "train.dist_timeout_s"},
+      {[](TrainOptions& o) { o.dist_rendezvous_timeout_s = -1; },
+       "train.dist_rendezvous_timeout_s"},
+      {[](TrainOptions& o) { o.dist_rendezvous_timeout_s = 0.01; },
+       "train.dist_rendezvous_timeout_s"},
   };
   for (const Case& c : cases) {
     TrainOptions o;
@@ -136,14 +145,13 @@ TEST(LearningRate, WarmupThenLinearOrCosineDecay) {
   o.lr_schedule = "linear";
   EXPECT_DOUBLE_EQ(LearningRateAt(o, 0), 0.5);
   EXPECT_DOUBLE_EQ(LearningRateAt(o, 1), 1.0);
-  EXPECT_DOUBLE_EQ(LearningRateAt(o, 2), 1.0);    // first of 9 decay updates
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 2), 1.0);     // first of 9 decay updates
   EXPECT_NEAR(LearningRateAt(o, 5), 0.7, 1e-12);   // p = 3/9: 1 - 0.9 / 3
   EXPECT_NEAR(LearningRateAt(o, 10), 0.2, 1e-12);  // last update, p = 8/9: not yet 0.1
   o.lr_schedule = "cosine";
   EXPECT_DOUBLE_EQ(LearningRateAt(o, 2), 1.0);
   EXPECT_NEAR(LearningRateAt(o, 5), 0.1 + 0.45 * 1.5, 1e-12);  // cos(pi / 3) = 0.5
-  EXPECT_NEAR(LearningRateAt(o, 10), 0.1 + 0.45 * (1 + std::cos(8 * 3.14159265358979 / 9)),
-              1e-9);
+  EXPECT_NEAR(LearningRateAt(o, 10), 0.1 + 0.45 * (1 + std::cos(8 * 3.14159265358979 / 9)), 1e-9);
   EXPECT_GT(LearningRateAt(o, 10), 0.1);
   o.lr_schedule = "constant";
   EXPECT_DOUBLE_EQ(LearningRateAt(o, 10), 1.0);

@@ -26,6 +26,17 @@ std::string Value(const std::string& out, const std::string& key) {
   return out.substr(b, out.find('\n', b) - b);
 }
 
+// Writes src's text to dst with the first `from` replaced by `to` (a bad value in the file,
+// so that the error can name its line).
+void WriteEdited(const std::string& src, const std::string& from, const std::string& to,
+                 const std::string& dst) {
+  std::string text = vsl::testing::Slurp(src);
+  const size_t at = text.find(from);
+  ASSERT_NE(at, std::string::npos) << from << " not in " << src;
+  text.replace(at, from.size(), to);
+  std::ofstream(dst) << text;
+}
+
 TEST(AnalyzeCli, DefaultCorridorIsControllable) {
   const auto r = RunVsl({"analyze", "--config", kDefault});
   ASSERT_EQ(r.code, 0) << r.output;
@@ -48,7 +59,9 @@ TEST(AnalyzeCli, UncontrollableCorridorIsAnAnswerNotAnError) {
 }
 
 TEST(AnalyzeCli, BadInputExitsTwoNamingTheKey) {
-  struct Case { std::string set, key; };
+  struct Case {
+    std::string set, key;
+  };
   for (const Case& c : {Case{"av.alpha=1.5", "av.alpha"},
                         Case{"buffer.release_margin=1.0", "buffer.release_margin"},
                         Case{"buffer.mode=\"sometimes\"", "buffer.mode"},
@@ -73,9 +86,9 @@ TEST(AnalyzeCli, OneLaneConfigUsesTheCarFollowingLaw) {
   EXPECT_EQ(Value(r.output, "controllable"), "1");
   EXPECT_THAT(r.output, HasSubstr("meter_speed_mps=0 meter_flow_veh_per_s=0\n"));
   // q_cf(5) = 5 / (7.78199 + 5 * 1.1108) on the meter table.
-  EXPECT_NEAR(std::stod(r.output.substr(r.output.find("meter_speed_mps=5 meter_flow_veh_per_s=") +
-                                        39)),
-              5.0 / (7.78199 + 5.0 * 1.1108), 1e-5);
+  EXPECT_NEAR(
+      std::stod(r.output.substr(r.output.find("meter_speed_mps=5 meter_flow_veh_per_s=") + 39)),
+      5.0 / (7.78199 + 5.0 * 1.1108), 1e-5);
   // The release speed: the platoon behind an AV at w flows at 0.95 q_cap.
   const double q_t = std::stod(Value(r.output, "meter_target_veh_per_s"));
   EXPECT_NEAR(std::stod(Value(r.output, "best_meter_speed_mps")),
@@ -88,25 +101,22 @@ TEST(AnalyzeCli, OneLaneConfigUsesTheCarFollowingLaw) {
 
 TEST(AnalyzeCli, OneLaneBadLawKeysExitTwoNamingFileKeyAndLine) {
   const std::string cfg = std::string(VSL_SOURCE_DIR) + "/configs/onelane.toml";
-  struct Case { std::string set, key; };
-  for (const Case& c : {Case{"av.law=\"sideways\"", "av.law"},
-                        Case{"av.jam_spacing_m=0", "av.jam_spacing_m"},
-                        Case{"av.time_headway_s=-1", "av.time_headway_s"},
-                        Case{"buffer.switch_on_s=-1", "buffer.switch_on_s"},
-                        Case{"buffer.release_before_m=-1", "buffer.release_before_m"},
-                        Case{"buffer.av_law=\"car_following\"", "buffer.av_law"}}) {
+  struct Case {
+    std::string set, key;
+  };
+  for (const Case& c :
+       {Case{"av.law=\"sideways\"", "av.law"}, Case{"av.jam_spacing_m=0", "av.jam_spacing_m"},
+        Case{"av.time_headway_s=-1", "av.time_headway_s"},
+        Case{"buffer.switch_on_s=-1", "buffer.switch_on_s"},
+        Case{"buffer.release_before_m=-1", "buffer.release_before_m"},
+        Case{"buffer.av_law=\"car_following\"", "buffer.av_law"}}) {
     const auto r = RunVsl({"analyze", "--config", cfg, "--set", c.set});
     EXPECT_EQ(r.code, 2) << c.set << ": " << r.output;
     EXPECT_THAT(r.output, HasSubstr("key '" + c.key + "'")) << c.set;
   }
   // In the file: its name and the line.
   const std::string bad = ::testing::TempDir() + "/onelane_bad_law.toml";
-  {
-    std::string text = vsl::testing::Slurp(cfg);
-    const std::string from = "law = \"car_following\"";
-    text.replace(text.find(from), from.size(), "law = \"sideways\"");
-    std::ofstream(bad) << text;
-  }
+  WriteEdited(cfg, "law = \"car_following\"", "law = \"sideways\"", bad);
   const auto r = RunVsl({"analyze", "--config", bad});
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("onelane_bad_law.toml:"));
@@ -178,14 +188,15 @@ TEST(AnalyzeCli, OneLaneMicrosimConfigMatchesTheCalibratedPdeConfig) {
 }
 
 TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
-  struct Case { std::string set, key; };
-  for (const Case& c : {Case{"analysis.dropped_discharge_veh_per_s=-1",
-                             "analysis.dropped_discharge_veh_per_s"},
-                        Case{"analysis.dropped_discharge_veh_per_s=1.5",  // above q_cap
-                             "analysis.dropped_discharge_veh_per_s"},
-                        Case{"analysis.typo=1", "analysis.typo"},
-                        Case{"ramps.off_share=1.5", "ramps.off_share"},
-                        Case{"buffer.alpha=1.5", "buffer.alpha"}}) {
+  struct Case {
+    std::string set, key;
+  };
+  for (const Case& c :
+       {Case{"analysis.dropped_discharge_veh_per_s=-1", "analysis.dropped_discharge_veh_per_s"},
+        Case{"analysis.dropped_discharge_veh_per_s=1.5",  // above q_cap
+             "analysis.dropped_discharge_veh_per_s"},
+        Case{"analysis.typo=1", "analysis.typo"}, Case{"ramps.off_share=1.5", "ramps.off_share"},
+        Case{"buffer.alpha=1.5", "buffer.alpha"}}) {
     const auto r = RunVsl({"analyze", "--config", kMicrosim4, "--set", c.set});
     EXPECT_EQ(r.code, 2) << c.set << ": " << r.output;
     EXPECT_THAT(r.output, HasSubstr("key '" + c.key + "'")) << c.set << ": " << r.output;
@@ -204,12 +215,8 @@ TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
   EXPECT_THAT(r.output, HasSubstr("[analysis]"));
   EXPECT_THAT(r.output, HasSubstr("vsl calibrate"));
   // In the file: its line.
-  {
-    std::string text = vsl::testing::Slurp(kMicrosim4);
-    const std::string from = "dropped_discharge_veh_per_s = 1.41244";
-    text.replace(text.find(from), from.size(), "dropped_discharge_veh_per_s = 0");
-    std::ofstream(bad) << text;
-  }
+  WriteEdited(kMicrosim4, "dropped_discharge_veh_per_s = 1.41244",
+              "dropped_discharge_veh_per_s = 0", bad);
   const auto l = RunVsl({"analyze", "--config", bad});
   EXPECT_EQ(l.code, 2) << l.output;
   EXPECT_THAT(l.output, ::testing::ContainsRegex("microsim_no_analysis.toml:[0-9]+"));
