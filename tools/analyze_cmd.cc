@@ -22,8 +22,8 @@
 #include <vector>
 
 #include "envs/env_factory.h"
-#include "src/design/controllability.h"
 #include "src/control/control_options.h"
+#include "src/design/controllability.h"
 #include "src/io/config.h"
 #include "src/microsim/scenario.h"
 #include "src/model/dynamic_zone.h"
@@ -108,17 +108,14 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
   in.demand = [&sim, ramps](double t) {
     const double main = sim.demand.FlowAt(t) / 3600.0;
     if (!ramps) return main;
-    return (1.0 - sim.ramps.off_share) * main +
-           sim.ramps.OnFlowAt(sim.demand.times_s, t) / 3600.0;
+    return (1.0 - sim.ramps.off_share) * main + sim.ramps.OnFlowAt(sim.demand.times_s, t) / 3600.0;
   };
   for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
   const design::ControllabilityReport r = design::AnalyzeControllability(in);
   // The planner's design: AVs at the speed that meters (1 - margin) q_cap on the mainline.
   const double design_metered = r.meter_target_veh_per_s;
-  const std::optional<double> design_speed =
-      in.law.car_following ? design::MeterSpeed(in.road, in.law, design_metered)
-                           : design::MeterSpeed(in.road, in.alpha, design_metered);
-  const double design_at_bottleneck = in.through_share * design_metered + in.joining_veh_per_s;
+  const std::optional<double> design_speed = design::MeterSpeed(in.road, in.law, design_metered);
+  const double design_at_bottleneck = in.AtBottleneck(design_metered);
 
   std::printf("config=%s\n", config_path.c_str());
   std::printf("scenario=microsim\n");
@@ -134,7 +131,7 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
   for (size_t k = 0; k < r.table_speeds_mps.size(); ++k)
     std::printf("meter_speed_mps=%.6g meter_flow_veh_per_s=%.6g at_bottleneck_veh_per_s=%.6g\n",
                 r.table_speeds_mps[k], r.table_meter_flow_veh_per_s[k],
-                in.through_share * r.table_meter_flow_veh_per_s[k] + in.joining_veh_per_s);
+                in.AtBottleneck(r.table_meter_flow_veh_per_s[k]));
   PrintBound(in, r);
   std::printf("best_metered_flow_veh_per_s=%.6g\n", r.best_metered_flow_veh_per_s);
   std::printf("design_meter_flow_veh_per_s=%.6g\n", design_metered);

@@ -35,7 +35,7 @@ std::optional<double> MeterSpeed(const GreenshieldsFd& fd, double alpha, double 
   const double g = fd.gamma_mps;
   if (q <= 0.0) return g;
   const double qn = q * 4.0 * g / fd.rho_max_veh_per_m;  // (g - w)(alpha g + beta w) = qn
-  const double c = alpha * g * g - qn;                    // >= 0 iff q <= alpha Q_max
+  const double c = alpha * g * g - qn;                   // >= 0 iff q <= alpha Q_max
   if (c < 0.0) return std::nullopt;
   const double beta = Beta(alpha);
   const double b = (alpha - beta) * g;  // > 0
@@ -46,8 +46,8 @@ std::optional<double> MeterSpeed(const GreenshieldsFd& fd, double alpha, double 
 
 double MeterLaw::AlphaAt(const GreenshieldsFd& fd, double w) const {
   if (!car_following) return alpha;
-  return model::CarFollowingAlpha(fd.gamma_mps, fd.rho_max_veh_per_m, jam_spacing_m,
-                                  time_headway_s, std::clamp(w, 0.0, fd.gamma_mps));
+  return model::CarFollowingAlpha(fd.gamma_mps, fd.rho_max_veh_per_m, jam_spacing_m, time_headway_s,
+                                  std::clamp(w, 0.0, fd.gamma_mps));
 }
 
 double MeterFlow(const GreenshieldsFd& fd, const MeterLaw& law, double w) {
@@ -124,10 +124,7 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   if (!(std::isfinite(in.joining_veh_per_s) && in.joining_veh_per_s >= 0.0 &&
         in.joining_veh_per_s < qd))
     Bad("joining_veh_per_s", in.joining_veh_per_s, ">= 0 and below the dropped discharge");
-  // Step 4: meter flow -> bottleneck flow and back (s = 1, j = 0: the identity, exactly).
-  const double share = in.through_share, join = in.joining_veh_per_s;
-  auto at_bottleneck = [&](double q) { return share * q + join; };
-  auto metered = [&](double q) { return (q - join) / share; };
+  // Step 4 (in.AtBottleneck, in.MeterFlowFor): s = 1, j = 0 is the identity, exactly.
 
   MeterLaw law = in.law;
   if (!cf) law.alpha = in.alpha;
@@ -142,20 +139,20 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   r.meter_target_veh_per_s = (1.0 - in.margin) * qc;
   const MeterPeak peak_above_min = MeterCeiling(in.road, law, in.min_speed_mps);
   // What the meter can make the bottleneck carry: at w_min (alpha law) or at the peak.
-  const double at_min = at_bottleneck(peak_above_min.flow_veh_per_s);
+  const double at_min = in.AtBottleneck(peak_above_min.flow_veh_per_s);
   r.best_meter_flow_veh_per_s = std::min(r.meter_target_veh_per_s, at_min);
-  r.best_metered_flow_veh_per_s = metered(r.best_meter_flow_veh_per_s);
+  r.best_metered_flow_veh_per_s = in.MeterFlowFor(r.best_meter_flow_veh_per_s);
   if (!cf) {
     r.best_meter_speed_mps = *MeterSpeed(in.road, law, r.best_metered_flow_veh_per_s);
   } else {
     // At the peak itself the inverse may round past w*; below w_min the peak is w_min's.
-    r.best_meter_speed_mps =
-        std::max(in.min_speed_mps, MeterSpeed(in.road, law, r.best_metered_flow_veh_per_s)
-                                       .value_or(peak_above_min.speed_mps));
+    r.best_meter_speed_mps = std::max(
+        in.min_speed_mps,
+        MeterSpeed(in.road, law, r.best_metered_flow_veh_per_s).value_or(peak_above_min.speed_mps));
   }
   const std::optional<double> w_target =
-      MeterSpeed(in.road, law, metered(r.meter_target_veh_per_s));
-  const std::optional<double> w_drop = MeterSpeed(in.road, law, metered(qd));
+      MeterSpeed(in.road, law, in.MeterFlowFor(r.meter_target_veh_per_s));
+  const std::optional<double> w_drop = MeterSpeed(in.road, law, in.MeterFlowFor(qd));
   if (!cf) {
     // q_meter is decreasing: (q_drop, target] <-> [w(target), w(q_drop)), floored at w_min.
     r.useful_speed_lo_mps = std::max(in.min_speed_mps, w_target.value_or(0.0));
@@ -205,15 +202,15 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
       served_none > 0.0 ? 100.0 * (served_meter - served_none) / served_none : 0.0;
 
   std::ostringstream why;
-  const bool moved = share != 1.0 || join != 0.0;
+  const bool moved = in.through_share != 1.0 || in.joining_veh_per_s != 0.0;
   // " veh/s", or " veh/s (<q at the bottleneck> at the bottleneck)" with step 4.
   auto flow = [&](double q_meter) {
     std::ostringstream f;
     f << q_meter << " veh/s";
-    if (moved) f << " (" << at_bottleneck(q_meter) << " at the bottleneck)";
+    if (moved) f << " (" << in.AtBottleneck(q_meter) << " at the bottleneck)";
     return f.str();
   };
-  if (at_bottleneck(r.meter_ceiling_veh_per_s) <= qd) {
+  if (in.AtBottleneck(r.meter_ceiling_veh_per_s) <= qd) {
     why << "the meter ceiling " << (cf ? "max_w q_meter(w)" : "alpha*Q_max") << " = "
         << flow(r.meter_ceiling_veh_per_s) << " does not exceed the dropped discharge " << qd
         << " veh/s: no AV speed lets through more than the broken-down zone serves";

@@ -61,9 +61,9 @@ namespace vsl::design {
 // nothing). Unlike the alpha law it is increasing up to where the two meet (w*): in one
 // lane a FASTER AV passes more, and a stopped one blocks the lane (q_meter(0) = 0).
 struct MeterLaw {
-  double alpha = 0.6;          // kAlpha: (0, 1)
-  bool car_following = false;  // the one-lane law instead of alpha
-  double jam_spacing_m = 7.0;  // s, > 0
+  double alpha = 0.6;           // kAlpha: (0, 1)
+  bool car_following = false;   // the one-lane law instead of alpha
+  double jam_spacing_m = 7.0;   // s, > 0
   double time_headway_s = 1.2;  // T, > 0
   // alpha at AV speed w: alpha, or alpha_cf(w).
   double AlphaAt(const GreenshieldsFd& fd, double w) const;
@@ -93,42 +93,47 @@ std::optional<double> MeterSpeed(const GreenshieldsFd& fd, double alpha, double 
 double FreeDensityAtFlow(const GreenshieldsFd& fd, double q);
 
 struct ControllabilityInput {
-  GreenshieldsFd road;                   // the corridor's FD (Q_max = gamma rho_max / 4)
-  double alpha = 0.6;                    // AV flux-constraint parameter, (0, 1)
-  MeterLaw law;                          // used when law.car_following (else alpha)
-  double metered_capacity_veh_per_s = 0;  // q_cap of the bottleneck zone
+  GreenshieldsFd road;                     // the corridor's FD (Q_max = gamma rho_max / 4)
+  double alpha = 0.6;                      // AV flux-constraint parameter, (0, 1)
+  MeterLaw law;                            // used when law.car_following (else alpha)
+  double metered_capacity_veh_per_s = 0;   // q_cap of the bottleneck zone
   double dropped_discharge_veh_per_s = 0;  // q_drop
-  double min_speed_mps = 2.0;            // w_min: slowest buffer speed the design allows
-  double margin = 0.0;                   // the meter aims at (1 - margin) q_cap
-  std::function<double(double)> demand;  // d(t), veh/s, nominal episode demand
-  double duration_s = 0.0;               // episode length
-  double dt_s = 1.0;                     // point-queue integration step
-  std::vector<double> table_speeds_mps;  // w at which to tabulate q_meter (report)
-  double through_share = 1.0;            // s of step 4, (0, 1]
-  double joining_veh_per_s = 0.0;        // j of step 4, >= 0 and < q_drop
+  double min_speed_mps = 2.0;              // w_min: slowest buffer speed the design allows
+  double margin = 0.0;                     // the meter aims at (1 - margin) q_cap
+  std::function<double(double)> demand;    // d(t), veh/s, nominal episode demand
+  double duration_s = 0.0;                 // episode length
+  double dt_s = 1.0;                       // point-queue integration step
+  std::vector<double> table_speeds_mps;    // w at which to tabulate q_meter (report)
+  double through_share = 1.0;              // s of step 4, (0, 1]
+  double joining_veh_per_s = 0.0;          // j of step 4, >= 0 and < q_drop
+  // Step 4's map: a meter flow q at the bottleneck, s q + j, and its inverse.
+  double AtBottleneck(double q_meter) const { return through_share * q_meter + joining_veh_per_s; }
+  double MeterFlowFor(double q_bottleneck) const {
+    return (q_bottleneck - joining_veh_per_s) / through_share;
+  }
 };
 
 struct ControllabilityReport {
-  double road_capacity_veh_per_s = 0;     // Q_max
-  double meter_ceiling_veh_per_s = 0;     // max_w q_meter(w) (alpha law: alpha Q_max at w = 0)
-  double meter_ceiling_speed_mps = 0;     // the w of that maximum
-  double metered_capacity_veh_per_s = 0;  // q_cap
+  double road_capacity_veh_per_s = 0;      // Q_max
+  double meter_ceiling_veh_per_s = 0;      // max_w q_meter(w) (alpha law: alpha Q_max at w = 0)
+  double meter_ceiling_speed_mps = 0;      // the w of that maximum
+  double metered_capacity_veh_per_s = 0;   // q_cap
   double dropped_discharge_veh_per_s = 0;  // q_drop
-  double capacity_drop_fraction = 0;      // 1 - q_drop / q_cap
-  double meter_target_veh_per_s = 0;      // (1 - margin) q_cap
-  double best_meter_flow_veh_per_s = 0;   // q_best, at the bottleneck
-  double best_meter_speed_mps = 0;        // w with s q_meter(w) + j = q_best (>= w_min)
+  double capacity_drop_fraction = 0;       // 1 - q_drop / q_cap
+  double meter_target_veh_per_s = 0;       // (1 - margin) q_cap
+  double best_meter_flow_veh_per_s = 0;    // q_best, at the bottleneck
+  double best_meter_speed_mps = 0;         // w with s q_meter(w) + j = q_best (>= w_min)
   double best_metered_flow_veh_per_s = 0;  // that q_meter(w) = (q_best - j) / s
   // Speeds whose meter lies in (q_drop, meter target]: [lo, hi]; empty when lo > hi.
   double useful_speed_lo_mps = 0, useful_speed_hi_mps = 0;
-  double rate_gain_bound_veh_per_s = 0;   // max(0, q_best - q_drop)
-  double rate_gain_bound_pct = 0;         // ... relative to q_drop
-  double excess_volume_veh = 0;           // int max(0, d - q_cap) dt
+  double rate_gain_bound_veh_per_s = 0;  // max(0, q_best - q_drop)
+  double rate_gain_bound_pct = 0;        // ... relative to q_drop
+  double excess_volume_veh = 0;          // int max(0, d - q_cap) dt
   double peak_demand_veh_per_s = 0;
   double none_served_veh = 0, meter_served_veh = 0;  // point-queue model, step 3
-  double throughput_gain_bound_pct = 0;   // (meter - none) / none * 100
-  bool controllable = false;              // rate and episode bounds both > 0
-  std::string reason;                     // one line when not controllable
+  double throughput_gain_bound_pct = 0;              // (meter - none) / none * 100
+  bool controllable = false;                         // rate and episode bounds both > 0
+  std::string reason;                                // one line when not controllable
   std::vector<double> table_speeds_mps, table_meter_flow_veh_per_s;
 };
 
