@@ -179,10 +179,10 @@ control::ControlOptions EnvConfig::PipelineOptions() const {
   o.grid_step_m = std::min(control.grid_step_m, road.length_m);
   o.lane_nums = {1};
   if (fd_from_road) o.design.fd = RoadFd();
-  o.design.alpha = av.alpha;
-  o.design.car_following = av.law == model::AvLaw::kCarFollowing;
-  o.design.jam_spacing_m = av.jam_spacing_m;
-  o.design.time_headway_s = av.time_headway_s;
+  o.design.law.alpha = av.alpha;
+  o.design.law.car_following = av.law == model::AvLaw::kCarFollowing;
+  o.design.law.jam_spacing_m = av.jam_spacing_m;
+  o.design.law.time_headway_s = av.time_headway_s;
   const int z = BottleneckZone();
   if (o.design.metered_capacity_veh_per_s == 0.0 && z >= 0) {
     o.design.metered_capacity_veh_per_s =

@@ -41,7 +41,7 @@ void PrintMeterLaw(const design::ControllabilityInput& in, double road_capacity)
     std::printf("time_headway_s=%.6g\n", in.law.time_headway_s);
   } else {
     std::printf("av_law=alpha\n");
-    std::printf("alpha=%.6g\n", in.alpha);
+    std::printf("alpha=%.6g\n", in.law.alpha);
   }
 }
 
@@ -84,8 +84,7 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
 
   design::ControllabilityInput in;
   in.road = design.fd;
-  in.alpha = design.alpha;
-  in.law = design.meter_law();
+  in.law = design.law;
   in.metered_capacity_veh_per_s = design.metered_capacity_veh_per_s;
   in.dropped_discharge_veh_per_s = q_drop;
   in.min_speed_mps = design.min_target_speed_mps;
@@ -138,6 +137,22 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
   if (design_speed) std::printf("design_meter_speed_mps=%.6g\n", *design_speed);
   std::printf("design_at_bottleneck_veh_per_s=%.6g\n", design_at_bottleneck);
   std::printf("design_rate_gain_pct=%.4g\n", 100.0 * (design_at_bottleneck - q_drop) / q_drop);
+  if (design.law.car_following) {
+    // One lane (issue 16): the meter is a train of platoons, each at the car-following
+    // spacing behind its AV. Inside the zone a platoon drives at the largest fixed point
+    // of v = V_BN(1 / (s + v T)) (zone_law.h PlatoonSpeed). At the congested limit the
+    // platoon holds the zone broken down, and a broken-down zone passes at most its
+    // dropped discharge: then no platoon meter gains throughput, whatever the bound above.
+    const double v_p = sim.zone.PlatoonSpeed(design.law.jam_spacing_m, design.law.time_headway_s);
+    const bool locks = !(v_p > sim.zone.congested_speed_limit_mps);
+    std::printf(
+        "zone_platoon_density_at_limit_veh_per_m=%.6g\n",
+        1.0 / (design.law.jam_spacing_m + sim.zone.speed_limit_mps * design.law.time_headway_s));
+    std::printf("zone_onset_density_veh_per_m=%.6g\n", sim.zone.onset_density_veh_per_m);
+    std::printf("zone_platoon_speed_mps=%.6g\n", v_p);
+    std::printf("zone_platoon_locks=%d\n", locks ? 1 : 0);
+    if (locks) std::printf("platoon_throughput_bound_pct=0\n");
+  }
   std::printf("controllable=%d\n", r.controllable ? 1 : 0);
   if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
   return 0;
@@ -178,8 +193,7 @@ int RunAnalyze(int argc, char** argv) {
 
   design::ControllabilityInput in;
   in.road = env.RoadFd();
-  in.alpha = env.av.alpha;
-  in.law = design.meter_law();
+  in.law = design.law;  // env_config.cc: the design's law is the env's [av] law
   in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
   in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
   in.min_speed_mps = design.min_target_speed_mps;

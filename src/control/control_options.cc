@@ -178,15 +178,15 @@ void ParseDesignKeys(const io::ConfigTable& t, design::DesignOptions* d) {
   d->solver_tolerance_m = t.GetDouble("solver_tolerance_m", d->solver_tolerance_m);
   d->metered_capacity_veh_per_s =
       t.GetDouble("metered_capacity_veh_per_s", d->metered_capacity_veh_per_s);
-  d->alpha = t.GetDouble("alpha", d->alpha);
-  d->car_following =
+  d->law.alpha = t.GetDouble("alpha", d->law.alpha);
+  d->law.car_following =
       io::ParseAvLaw(t, "av_law",
-                     d->car_following ? model::AvLaw::kCarFollowing : model::AvLaw::kAlpha) ==
+                     d->law.car_following ? model::AvLaw::kCarFollowing : model::AvLaw::kAlpha) ==
       model::AvLaw::kCarFollowing;
   d->release_before_m = t.GetDouble("release_before_m", d->release_before_m);
   d->switch_on_s = t.GetDouble("switch_on_s", d->switch_on_s);
-  d->jam_spacing_m = t.GetDouble("jam_spacing_m", d->jam_spacing_m);
-  d->time_headway_s = t.GetDouble("time_headway_s", d->time_headway_s);
+  d->law.jam_spacing_m = t.GetDouble("jam_spacing_m", d->law.jam_spacing_m);
+  d->law.time_headway_s = t.GetDouble("time_headway_s", d->law.time_headway_s);
   d->release_margin = t.GetDouble("release_margin", d->release_margin);
   d->min_excess_veh = t.GetDouble("min_excess_veh", d->min_excess_veh);
   d->hold_time_s = t.GetDouble("hold_time_s", d->hold_time_s);

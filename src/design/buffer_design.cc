@@ -71,12 +71,12 @@ void DesignOptions::Validate(const std::string& prefix) const {
     if (!pos(metered_capacity_veh_per_s))
       Bad(prefix, "metered_capacity_veh_per_s", metered_capacity_veh_per_s,
           "finite and > 0 in preventive mode");
-    if (!car_following && !(std::isfinite(alpha) && alpha > 0.0 && alpha < 1.0))
-      Bad(prefix, "alpha", alpha, "in (0, 1)");
-    if (car_following && !pos(jam_spacing_m))
-      Bad(prefix, "jam_spacing_m", jam_spacing_m, "finite and > 0");
-    if (car_following && !pos(time_headway_s))
-      Bad(prefix, "time_headway_s", time_headway_s, "finite and > 0");
+    if (!law.car_following && !(std::isfinite(law.alpha) && law.alpha > 0.0 && law.alpha < 1.0))
+      Bad(prefix, "alpha", law.alpha, "in (0, 1)");
+    if (law.car_following && !pos(law.jam_spacing_m))
+      Bad(prefix, "jam_spacing_m", law.jam_spacing_m, "finite and > 0");
+    if (law.car_following && !pos(law.time_headway_s))
+      Bad(prefix, "time_headway_s", law.time_headway_s, "finite and > 0");
     if (!(std::isfinite(release_margin) && release_margin >= 0.0 && release_margin < 1.0))
       Bad(prefix, "release_margin", release_margin, "in [0, 1)");
     if (!(std::isfinite(min_excess_veh) && min_excess_veh >= 0.0))
@@ -330,12 +330,12 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
       s.status = DesignStatus::kNoExcess;
       return s;
     }
-    if (!opts.car_following) {
-      const double w_release = MeterSpeed(opts.fd, opts.alpha, q_t).value_or(0.0);
+    if (!opts.law.car_following) {
+      const double w_release = MeterSpeed(opts.fd, opts.law.alpha, q_t).value_or(0.0);
       s.buffer_speed_mps = std::max({opts.fd.Speed(rho_b), w_release, opts.min_target_speed_mps});
-      s.meter_flow_veh_per_s = MeterFlow(opts.fd, opts.alpha, s.buffer_speed_mps);
+      s.meter_flow_veh_per_s = MeterFlow(opts.fd, opts.law.alpha, s.buffer_speed_mps);
     } else {
-      const MeterLaw law = opts.meter_law();
+      const MeterLaw& law = opts.law;
       const double w_release =
           MeterSpeed(opts.fd, law, q_t).value_or(MeterCeiling(opts.fd, law, 0.0).speed_mps);
       s.buffer_speed_mps =

@@ -131,12 +131,11 @@ struct DesignOptions {
   int gap_elsewhere = 0;
   // Preventive mode only (P1-P5):
   double metered_capacity_veh_per_s = 0.0;  // q_cap of the bottleneck, > 0 (all lanes)
-  double alpha = 0.6;                       // AV flux-constraint parameter, (0, 1)
-  // The one-lane car-following law instead of alpha (controllability.h, MeterLaw):
-  bool car_following = false;
-  double jam_spacing_m = 7.0;               // s0 + vehicle length, > 0
-  double time_headway_s = 1.2;              // T, > 0
-  MeterLaw meter_law() const { return {alpha, car_following, jam_spacing_m, time_headway_s}; }
+  // The AVs' flux-constraint law (controllability.h, MeterLaw): law.alpha in (0, 1), or
+  // the one-lane car-following law (law.car_following; law.jam_spacing_m = s0 + vehicle
+  // length > 0, law.time_headway_s = T > 0). Keys buffer.alpha, av_law, jam_spacing_m,
+  // time_headway_s.
+  MeterLaw law;
   // Both modes (issue 16, both 0 by default: the design as before):
   // The buffer stretch ends release_before_m upstream of x_bn, so that AVs are back at vbar
   // when they reach the bottleneck (>= 0; with a linear target between grid points, one
@@ -146,10 +145,10 @@ struct DesignOptions {
   // remembers since when a lane's buffer is on: the floor of u_b falls linearly from
   // fd.gamma to min_target_speed_mps over switch_on_s (>= 0; 0: at once).
   double switch_on_s = 0.0;
-  double release_margin = 0.05;             // meter target (1 - margin) q_cap, [0, 1)
-  double min_excess_veh = 5.0;              // E below this: no buffer, >= 0
-  double hold_time_s = 1200.0;              // P5 holding time, >= 0
-  double lookahead_m = 8000.0;              // L of the excess integral, > 0
+  double release_margin = 0.05;  // meter target (1 - margin) q_cap, [0, 1)
+  double min_excess_veh = 5.0;   // E below this: no buffer, >= 0
+  double hold_time_s = 1200.0;   // P5 holding time, >= 0
+  double lookahead_m = 8000.0;   // L of the excess integral, > 0
   // Throws vsl::InputError naming `prefix`.<field> and the value.
   void Validate(const std::string& prefix = "buffer") const;
 };
@@ -226,8 +225,8 @@ BufferLength SolveBufferLength(const double* grid_x, const double* density, std:
                                double x_bn, double rho_b, double l_max, double tol_m);
 
 // E = int_{x_bn - l}^{x_bn} max(0, rho(x) - rho_m) dx, exact for the piecewise-linear rho.
-double ExcessMass(const double* grid_x, const double* density, std::size_t n, double x_bn,
-                  double l, double rho_m);
+double ExcessMass(const double* grid_x, const double* density, std::size_t n, double x_bn, double l,
+                  double rho_m);
 
 // Ramp speed u(x) = sqrt(u_b^2 + 2 a_d (x_s - x)) for x <= x_s (u_b for x > x_s).
 double RampSpeed(double u_b, double a_d, double x_s, double x);

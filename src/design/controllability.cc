@@ -102,7 +102,7 @@ double FreeDensityAtFlow(const GreenshieldsFd& fd, double q) {
 ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   in.road.Validate("road");
   const bool cf = in.law.car_following;
-  if (!cf && !(in.alpha > 0.0 && in.alpha < 1.0)) Bad("alpha", in.alpha, "in (0, 1)");
+  if (!cf && !(in.law.alpha > 0.0 && in.law.alpha < 1.0)) Bad("alpha", in.law.alpha, "in (0, 1)");
   if (cf && !(std::isfinite(in.law.jam_spacing_m) && in.law.jam_spacing_m > 0.0))
     Bad("jam_spacing_m", in.law.jam_spacing_m, "finite and > 0");
   if (cf && !(std::isfinite(in.law.time_headway_s) && in.law.time_headway_s > 0.0))
@@ -126,8 +126,7 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
     Bad("joining_veh_per_s", in.joining_veh_per_s, ">= 0 and below the dropped discharge");
   // Step 4 (in.AtBottleneck, in.MeterFlowFor): s = 1, j = 0 is the identity, exactly.
 
-  MeterLaw law = in.law;
-  if (!cf) law.alpha = in.alpha;
+  const MeterLaw& law = in.law;
   ControllabilityReport r;
   r.road_capacity_veh_per_s = 0.25 * in.road.gamma_mps * in.road.rho_max_veh_per_m;
   const MeterPeak ceiling = MeterCeiling(in.road, law, 0.0);

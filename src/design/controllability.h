@@ -94,8 +94,7 @@ double FreeDensityAtFlow(const GreenshieldsFd& fd, double q);
 
 struct ControllabilityInput {
   GreenshieldsFd road;                     // the corridor's FD (Q_max = gamma rho_max / 4)
-  double alpha = 0.6;                      // AV flux-constraint parameter, (0, 1)
-  MeterLaw law;                            // used when law.car_following (else alpha)
+  MeterLaw law;                            // the AVs' law: law.alpha in (0, 1), or car_following
   double metered_capacity_veh_per_s = 0;   // q_cap of the bottleneck zone
   double dropped_discharge_veh_per_s = 0;  // q_drop
   double min_speed_mps = 2.0;              // w_min: slowest buffer speed the design allows

@@ -12,10 +12,12 @@ std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m
   std::snprintf(buf, sizeof buf,
                 "controller=%s throughput_veh_per_h=%.2f mpg=%.2f fuel_gal=%.2f vmt_mi=%.2f "
                 "mean_speed_mph=%.2f speed_std_mph=%.2f throughput_up_veh_per_h=%.2f "
-                "throughput_mid_veh_per_h=%.2f throughput_congested_veh_per_h=%.2f",
+                "throughput_mid_veh_per_h=%.2f throughput_congested_veh_per_h=%.2f "
+                "zone_congested_share=%.4f",
                 controller.c_str(), m.throughput_veh_per_h, m.mpg, m.fuel_gal, m.vmt_mi,
                 m.mean_speed_mph, m.speed_std_mph, m.throughput_up_veh_per_h,
-                m.throughput_mid_veh_per_h, m.throughput_congested_veh_per_h);
+                m.throughput_mid_veh_per_h, m.throughput_congested_veh_per_h,
+                m.zone_congested_share);
   return buf;
 }
 
@@ -32,6 +34,12 @@ void MetricsAccumulator::AddCrossing(Probe probe, double t_s) {
       if (t_s >= window_start_ && t_s < window_end_) ++crossings_window_;
       break;
   }
+}
+
+void MetricsAccumulator::AddZoneState(double t_s, bool at_congested_limit) {
+  if (!(t_s >= window_start_ && t_s < window_end_)) return;
+  ++zone_window_steps_;
+  if (at_congested_limit) ++zone_congested_steps_;
 }
 
 void MetricsAccumulator::AddSample(double speed_mps, double distance_m, double dt_s,
@@ -62,6 +70,11 @@ RunMetrics MetricsAccumulator::Finish(double duration_s) const {
   const double w = m.congested_end_s - m.congested_start_s;
   m.throughput_congested_veh_per_h =
       w > 0.0 ? static_cast<double>(crossings_window_) * 3600.0 / w : 0.0;
+  m.zone_window_steps = zone_window_steps_;
+  m.zone_congested_steps = zone_congested_steps_;
+  m.zone_congested_share = zone_window_steps_ > 0 ? static_cast<double>(zone_congested_steps_) /
+                                                        static_cast<double>(zone_window_steps_)
+                                                  : 0.0;
   m.vmt_mi = distance_m_ / kMetersPerMile;
   // mg -> g -> l -> gal.
   m.fuel_gal = fuel_mg_ * 1e-3 / kGasolineGramsPerLiter / kLitersPerUsGallon;

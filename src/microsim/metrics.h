@@ -18,7 +18,12 @@
 //   mean speed   VMT / VHT: the space-mean speed of the whole run (total distance over
 //                total vehicle time);
 //   speed std    standard deviation of the instantaneous speed over all vehicle-steps
-//                (every step has the same length, so this is the time-weighted std).
+//                (every step has the same length, so this is the time-weighted std);
+//   zone congested share
+//                the share of the congested window's steps in which the zone's law held
+//                the zone at its congested speed limit (zone_law.h: at or above full
+//                density). Not a paper metric: it tells a zone that a controller kept free
+//                from one that is only fed less (issue 16, one lane).
 #ifndef VSL_SRC_MICROSIM_METRICS_H_
 #define VSL_SRC_MICROSIM_METRICS_H_
 
@@ -45,20 +50,23 @@ struct RunMetrics {
   double vmt_mi = 0.0;
   double mean_speed_mph = 0.0;
   double speed_std_mph = 0.0;
+  double zone_congested_share = 0.0;  // in [0, 1]; 0 when the window holds no step
   // Bookkeeping behind the rows.
-  int64_t crossings = 0;      // vehicles past the zone end
+  int64_t crossings = 0;  // vehicles past the zone end
   int64_t crossings_up = 0, crossings_mid = 0, crossings_congested = 0;
-  double congested_start_s = 0.0, congested_end_s = 0.0;  // the window (end clipped to the run)
-  int64_t vehicle_steps = 0;  // samples
-  double vht_h = 0.0;         // vehicle hours
-  double duration_s = 0.0;    // simulated time the throughput is taken over
+  int64_t zone_window_steps = 0, zone_congested_steps = 0;  // behind zone_congested_share
+  double congested_start_s = 0.0, congested_end_s = 0.0;    // the window (end clipped to the run)
+  int64_t vehicle_steps = 0;                                // samples
+  double vht_h = 0.0;                                       // vehicle hours
+  double duration_s = 0.0;  // simulated time the throughput is taken over
 };
 
 // The machine-readable line of one run:
 // "controller=<c> throughput_veh_per_h=<x> mpg=<m> fuel_gal=<f> vmt_mi=<v>
 //  mean_speed_mph=<s> speed_std_mph=<d> throughput_up_veh_per_h=<u>
-//  throughput_mid_veh_per_h=<m> throughput_congested_veh_per_h=<c>" (one line; the first
-// seven keys as before, the zone probes appended).
+//  throughput_mid_veh_per_h=<m> throughput_congested_veh_per_h=<c>
+//  zone_congested_share=<z>" (one line; the first seven keys as before, the zone's
+// appended).
 std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m);
 
 class MetricsAccumulator {
@@ -68,6 +76,9 @@ class MetricsAccumulator {
   void AddSample(double speed_mps, double distance_m, double dt_s, double fuel_mg_per_s);
   // A vehicle passed `probe` at time t_s.
   void AddCrossing(Probe probe, double t_s);
+  // The zone's law over the step that starts at t_s: whether it imposed the congested
+  // speed limit. Counted when t_s lies in the congested window.
+  void AddZoneState(double t_s, bool at_congested_limit);
   // The congested window [start, end) (s); default: none.
   void SetCongestedWindow(double start_s, double end_s) {
     window_start_ = start_s;
@@ -78,7 +89,7 @@ class MetricsAccumulator {
 
  private:
   int64_t samples_ = 0, crossings_ = 0, crossings_up_ = 0, crossings_mid_ = 0,
-          crossings_window_ = 0;
+          crossings_window_ = 0, zone_window_steps_ = 0, zone_congested_steps_ = 0;
   double window_start_ = 0.0, window_end_ = 0.0;
   double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0;
   // Welford's running mean and M2 of the sampled speeds (numerically stable std).

@@ -85,8 +85,8 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
   map_ = EdieGrid(0.0, L, out.map_dx_m, 0.0, T, out.map_dt_s);
   segments_ =
       EdieGrid(0.0, L, opts_.observation.segment_length_m, 0.0, T, opts_.observation.interval_s);
-  frame_nxi_ = static_cast<std::size_t>(
-      std::llround(2.0 * out.av_frame_range_m / out.av_frame_dx_m));
+  frame_nxi_ =
+      static_cast<std::size_t>(std::llround(2.0 * out.av_frame_range_m / out.av_frame_dx_m));
   metrics_.SetCongestedWindow(out.congested_window_s[0], out.congested_window_s[1]);
   const ScenarioFiles files = WriteScenarioFiles(opts_, work_dir);
   std::vector<std::string> cmd = {
@@ -96,8 +96,8 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
       // Vehicles are never removed: no teleports, demand waits for insertion (SUMO's
       // insertion queue is the point queue of DESIGN.md section 3).
       "--time-to-teleport", "-1", "--max-depart-delay", "-1", "--collision.action", "warn",
-      "--no-step-log", "true",
-      "--no-warnings", "true", "--duration-log.disable", "true", "--log", work_dir + "/sumo.log"};
+      "--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true", "--log",
+      work_dir + "/sumo.log"};
   libsumo::Simulation::start(cmd);
   g_running = true;
   try {
@@ -209,9 +209,9 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
     in.gap_m = leader.second + opts_.human.min_gap_m;
     in.leader_speed_mps = libsumo::Vehicle::getSpeed(leader.first);
     // Failsafe (header comment): SUMO's car following brakes harder than b here.
-    const double v_safe = libsumo::Vehicle::getFollowSpeed(
-        id, v.speed, leader.second, in.leader_speed_mps, libsumo::Vehicle::getDecel(leader.first),
-        leader.first);
+    const double v_safe =
+        libsumo::Vehicle::getFollowSpeed(id, v.speed, leader.second, in.leader_speed_mps,
+                                         libsumo::Vehicle::getDecel(leader.first), leader.first);
     if (v_safe < v.speed - opts_.human.decel_mps2 * dt_ - 1e-9) {
       if (v.driven) libsumo::Vehicle::setSpeed(id, -1.0);
       v.driven = false;
@@ -265,6 +265,7 @@ void Microsim::Step() {
   const int n = libsumo::Edge::getLastStepVehicleNumber(kEdgeZone);
   const double limit = opts_.zone.SpeedLimit(n);
   libsumo::Edge::setMaxSpeed(kEdgeZone, limit);
+  metrics_.AddZoneState(time_s_, limit <= opts_.zone.congested_speed_limit_mps);
   zone_.t_s.push_back(time_s_);
   zone_.vehicles.push_back(n);
   zone_.speed_limit_mps.push_back(limit);
@@ -297,8 +298,8 @@ void Microsim::Step() {
   const HumanNoiseOptions& hn = opts_.human_noise;
   const bool accel_noise = hn.model == HumanNoiseModel::kAccel && hn.sigma_error > 0.0;
   const double noise_decay = std::exp(-dt_ / hn.drive_persistence_s);
-  const double noise_kick = hn.sigma_error * opts_.human.accel_mps2 *
-                            std::sqrt(1.0 - noise_decay * noise_decay);
+  const double noise_kick =
+      hn.sigma_error * opts_.human.accel_mps2 * std::sqrt(1.0 - noise_decay * noise_decay);
   std::normal_distribution<double> normal(0.0, 1.0);
   for (const std::string& id : libsumo::Vehicle::getIDList()) {
     auto [it, inserted] = vehicles_.try_emplace(id);
@@ -486,8 +487,8 @@ void Microsim::AddAvFrameSamples(double t_mid) {
                                [](const StepSample& s, double x) { return s.x_mid < x; });
     for (auto it = lo; it != step_samples_.end() && it->x_mid < a.x_mid + R; ++it) {
       if (&*it == &a) continue;
-      const std::size_t k = std::min(
-          frame_nxi_ - 1, static_cast<std::size_t>((it->x_mid - (a.x_mid - R)) / dxi));
+      const std::size_t k =
+          std::min(frame_nxi_ - 1, static_cast<std::size_t>((it->x_mid - (a.x_mid - R)) / dxi));
       b.dist[k] += it->dist;
       b.rel[k] += it->dist - a.dist;
       b.time[k] += dt_;

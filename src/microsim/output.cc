@@ -37,6 +37,8 @@ const PaperRow kPaper[] = {
      &RunMetrics::throughput_mid_veh_per_h},
     {"throughput_congested_veh_per_h", "throughput, congested window", kNan, kNan,
      &RunMetrics::throughput_congested_veh_per_h},
+    {"zone_congested_share", "zone at congested limit (share)", kNan, kNan,
+     &RunMetrics::zone_congested_share},
 };
 
 const char* kMetricColumns[] = {"throughput_veh_per_h",
@@ -81,7 +83,10 @@ const char* kMetricColumns[] = {"throughput_veh_per_h",
                                 "collisions_av_victim",
                                 "failsafe_steps",
                                 "lane_change_steps",
-                                "halted_end"};
+                                "halted_end",
+                                "zone_congested_share",
+                                "zone_window_steps",
+                                "zone_congested_steps"};
 
 std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wall_s,
                               int64_t seed) {
@@ -127,7 +132,10 @@ std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wa
           static_cast<double>(c.collisions_av_victim),
           static_cast<double>(c.failsafe_steps),
           static_cast<double>(c.lane_change_steps),
-          static_cast<double>(c.halted_end)};
+          static_cast<double>(c.halted_end),
+          m.zone_congested_share,
+          static_cast<double>(m.zone_window_steps),
+          static_cast<double>(m.zone_congested_steps)};
 }
 
 double Mean(const std::vector<double>& v) {
@@ -215,9 +223,15 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
   t.rows.push_back(MetricRow(r.metrics, r.counts, r.wall_s, r.seed));
   f.WriteTable("/metrics", t);
   io::H5Table fr;
-  fr.columns = {"av",        "t_s",          "xi_m",
-                "av_x_m",    "av_speed_mps", "av_time_s",
-                "density_veh_per_m", "flow_veh_per_s", "relative_flow_veh_per_s",
+  fr.columns = {"av",
+                "t_s",
+                "xi_m",
+                "av_x_m",
+                "av_speed_mps",
+                "av_time_s",
+                "density_veh_per_m",
+                "flow_veh_per_s",
+                "relative_flow_veh_per_s",
                 "target_mps"};
   for (const AvFrameCell& c : r.av_frame)
     fr.rows.push_back({static_cast<double>(c.av), c.t_s, c.xi_m, c.av_x_m, c.av_speed_mps,
@@ -274,6 +288,9 @@ RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* co
   m.crossings_congested = static_cast<int64_t>(col("crossings_congested"));
   m.congested_start_s = col("congested_start_s");
   m.congested_end_s = col("congested_end_s");
+  m.zone_congested_share = col("zone_congested_share");
+  m.zone_window_steps = static_cast<int64_t>(col("zone_window_steps"));
+  m.zone_congested_steps = static_cast<int64_t>(col("zone_congested_steps"));
   if (wall_s) *wall_s = col("wall_s");
   if (counts) {
     counts->departed = static_cast<int64_t>(col("departed"));
@@ -362,12 +379,11 @@ std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows) {
   out += head + "\n";
   for (const PaperRow& p : kPaper) {
     const bool paper = std::isfinite(p.baseline);
-    std::string line =
-        Pad(p.label, 31) + Pad(paper ? Fmt("%.2f", p.baseline) : "-", 11) +
-        Pad(paper ? Fmt("%.2f", p.planner) + " (" +
-                        Fmt("%+.2f%%", 100.0 * (p.planner / p.baseline - 1.0)) + ")"
-                  : "-",
-            18);
+    std::string line = Pad(p.label, 31) + Pad(paper ? Fmt("%.2f", p.baseline) : "-", 11) +
+                       Pad(paper ? Fmt("%.2f", p.planner) + " (" +
+                                       Fmt("%+.2f%%", 100.0 * (p.planner / p.baseline - 1.0)) + ")"
+                                 : "-",
+                           18);
     double base_mean = 0.0;
     if (base) {
       std::vector<double> b;

@@ -27,12 +27,30 @@ void ZoneLaw::Validate(const std::string& prefix) const {
          "must be in (0, speed_limit_mps = " + FormatValue(speed_limit_mps) + "]");
 }
 
-double ZoneLaw::SpeedLimit(int vehicles) const {
+double ZoneLaw::SpeedLimit(int vehicles) const { return SpeedLimitAt(Density(vehicles)); }
+
+double ZoneLaw::SpeedLimitAt(double rho_veh_per_m) const {
   model::DynamicZoneLaw law;
   law.onset_density_veh_per_m = onset_density_veh_per_m;
   law.full_density_veh_per_m = full_density_veh_per_m;
   law.congested_speed_limit_mps = congested_speed_limit_mps;
-  return model::DynamicZoneSpeed(law, speed_limit_mps, Density(vehicles));
+  return model::DynamicZoneSpeed(law, speed_limit_mps, rho_veh_per_m);
+}
+
+double ZoneLaw::PlatoonSpeed(double jam_spacing_m, double time_headway_s) const {
+  if (!(std::isfinite(jam_spacing_m) && jam_spacing_m > 0.0))
+    throw InputError("zone platoon: jam spacing " + FormatValue(jam_spacing_m) + " must be > 0");
+  if (!(std::isfinite(time_headway_s) && time_headway_s >= 0.0))
+    throw InputError("zone platoon: time headway " + FormatValue(time_headway_s) + " must be >= 0");
+  // Monotone (non-increasing) iteration of an increasing map bounded below by the
+  // congested limit: converges to the largest fixed point at or below the limit.
+  double v = speed_limit_mps;
+  for (int k = 0; k < 100000; ++k) {
+    const double next = SpeedLimitAt(1.0 / (jam_spacing_m + v * time_headway_s));
+    if (!(next < v - 1e-12)) return std::min(v, next);
+    v = next;
+  }
+  return v;
 }
 
 }  // namespace vsl::microsim

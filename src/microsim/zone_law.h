@@ -37,6 +37,19 @@ struct ZoneLaw {
   double Density(int vehicles) const { return vehicles / (length_m() * lanes); }
   // V_BN(n / L_zone), see the header comment.
   double SpeedLimit(int vehicles) const;
+  // V_BN at a per-lane density (SpeedLimit(n) == SpeedLimitAt(Density(n))).
+  double SpeedLimitAt(double rho_veh_per_m) const;
+  // The speed of a compact platoon inside the zone (issue 16, one lane). A platoon at the
+  // car-following equilibrium of speed v (spacing s + v T, s = jam_spacing_m, T =
+  // time_headway_s; the AV law of flux.h CarFollowingFlow) fills its lane at
+  // rho_cf(v) = 1 / (s + v T), and inside the zone it drives at most V_BN(rho_cf(v)).
+  // V_BN(rho_cf(v)) grows with v, so a platoon that enters at the speed limit slows to the
+  // largest fixed point v* = V_BN(rho_cf(v*)) <= speed_limit_mps and no further; the
+  // monotone iteration v <- V_BN(rho_cf(v)) from the limit converges to it. v* ==
+  // congested_speed_limit_mps means that a compact platoon holds the zone at its congested
+  // limit: it then passes at most the zone's dropped discharge, whatever fed it.
+  // s > 0, T >= 0 (InputError otherwise).
+  double PlatoonSpeed(double jam_spacing_m, double time_headway_s) const;
 };
 
 }  // namespace vsl::microsim

@@ -268,7 +268,7 @@ ControlOptions PreventiveCorridor() {
   o.design.fd.rho_max_veh_per_m = 0.32;
   o.design.queue_density_veh_per_m = 0.12;
   o.design.metered_capacity_veh_per_s = 1.69;
-  o.design.alpha = 0.75;
+  o.design.law.alpha = 0.75;
   o.design.max_buffer_length_m = 8000.0;
   o.design.hold_time_s = 1800.0;
   o.max_snapshot_age_s = 300.0;

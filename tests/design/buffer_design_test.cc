@@ -399,7 +399,7 @@ DesignOptions Preventive() {
   o.min_target_speed_mps = 2.0;
   o.solver_tolerance_m = 1e-6;
   o.metered_capacity_veh_per_s = 1.633;
-  o.alpha = 0.75;
+  o.law.alpha = 0.75;
   o.release_margin = 0.05;
   o.min_excess_veh = 5.0;
   o.hold_time_s = 300.0;
@@ -540,7 +540,7 @@ TEST(PreventiveDesign, ValidateNamesThePreventiveKeys) {
   o.metered_capacity_veh_per_s = 0.0;
   expect_key(o, "metered_capacity_veh_per_s");
   o = Preventive();
-  o.alpha = 1.0;
+  o.law.alpha = 1.0;
   expect_key(o, "alpha");
   o = Preventive();
   o.release_margin = 1.0;
@@ -566,21 +566,20 @@ TEST(PreventiveDesign, ValidateNamesThePreventiveKeys) {
 
 TEST(PreventiveDesign, CarFollowingLawCapsTheBufferSpeedAtTheReleaseSpeed) {
   DesignOptions o = Preventive();
-  o.car_following = true;
-  o.jam_spacing_m = 7.0 / 4.0;  // four lanes of platoons at s = 7 m, T = 1.2 s, side by side
-  o.time_headway_s = 1.2 / 4.0;
+  o.law.car_following = true;
+  o.law.jam_spacing_m = 7.0 / 4.0;  // four lanes of platoons at s = 7 m, T = 1.2 s, side by side
+  o.law.time_headway_s = 1.2 / 4.0;
   o.Validate();
   const double q_t = 0.95 * 1.633;
   // The speed whose platoons flow at q_t: w = q_t s / (1 - q_t T).
-  const double w_rel = q_t * o.jam_spacing_m / (1.0 - q_t * o.time_headway_s);
+  const double w_rel = q_t * o.law.jam_spacing_m / (1.0 - q_t * o.law.time_headway_s);
   ASSERT_GT(w_rel, 2.0);
   PreventiveCase c = Surge(3000.0, 4000.0, 0.12);
   // A low rho_b (V(rho_b) fast) is capped at the release speed: the meter passes q_t.
   const DesignSummary fast = c.Run(o, 0.05);
   ASSERT_TRUE(fast.has_buffer());
   EXPECT_NEAR(fast.buffer_speed_mps, w_rel, 1e-9);
-  EXPECT_NEAR(fast.meter_flow_veh_per_s, std::min(q_t, MeterFlow(o.fd, o.meter_law(), w_rel)),
-              1e-12);
+  EXPECT_NEAR(fast.meter_flow_veh_per_s, std::min(q_t, MeterFlow(o.fd, o.law, w_rel)), 1e-12);
   EXPECT_LE(fast.meter_flow_veh_per_s, q_t + 1e-12);
   // A high rho_b (slower than the release) is kept: it meters less.
   const double rho_slow = o.fd.Density(0.5 * w_rel);
@@ -591,7 +590,7 @@ TEST(PreventiveDesign, CarFollowingLawCapsTheBufferSpeedAtTheReleaseSpeed) {
   const DesignSummary alpha = c.Run(Preventive(), rho_slow);
   EXPECT_GE(alpha.buffer_speed_mps, 0.5 * w_rel);
   // Bad law parameters are named.
-  o.jam_spacing_m = -1.0;
+  o.law.jam_spacing_m = -1.0;
   try {
     o.Validate("buffer");
     ADD_FAILURE() << "no throw";

@@ -37,7 +37,9 @@ TEST(MeterFlow, CeilingIsAlphaTimesCapacityAtRest) {
 // The rows of the buffer-gain issue, on the old default road (Q_max = 3.0 veh/s).
 TEST(MeterFlow, IssueRowsOnTheOldDefaultRoad) {
   const GreenshieldsFd fd = Fd(30.0, 0.4);
-  struct Row { double alpha, w, q; };
+  struct Row {
+    double alpha, w, q;
+  };
   for (const Row& r : {Row{0.6, 0.0, 1.80}, Row{0.6, 5.0, 1.56}, Row{0.6, 10.0, 1.29},
                        Row{0.75, 0.0, 2.25}, Row{0.75, 5.0, 1.98}, Row{0.75, 8.0, 1.80},
                        Row{0.9, 0.0, 2.70}, Row{0.9, 10.0, 2.11}, Row{0.9, 15.0, 1.70}}) {
@@ -77,7 +79,7 @@ TEST(FreeDensityAtFlow, InvertsTheFreeBranch) {
 ControllabilityInput DefaultLike() {
   ControllabilityInput in;
   in.road = Fd(30.0, 0.32);
-  in.alpha = 0.75;
+  in.law.alpha = 0.75;
   in.metered_capacity_veh_per_s = 1.633;
   in.dropped_discharge_veh_per_s = 1.44;
   in.min_speed_mps = 2.0;
@@ -111,7 +113,7 @@ TEST(AnalyzeControllability, BoundFromMeterAndDrop) {
 
 TEST(AnalyzeControllability, MeterCeilingAtTheDropIsNotControllable) {
   ControllabilityInput in = DefaultLike();
-  in.alpha = 0.6;  // alpha Q_max = 1.44 = q_drop
+  in.law.alpha = 0.6;  // alpha Q_max = 1.44 = q_drop
   const ControllabilityReport r = AnalyzeControllability(in);
   EXPECT_FALSE(r.controllable);
   EXPECT_EQ(r.rate_gain_bound_veh_per_s, 0.0);
@@ -132,7 +134,7 @@ TEST(AnalyzeControllability, SlowestSpeedAndDemandReasons) {
 
 TEST(AnalyzeControllability, BadInputThrows) {
   ControllabilityInput in = DefaultLike();
-  in.alpha = 1.0;
+  in.law.alpha = 1.0;
   EXPECT_THROW(AnalyzeControllability(in), InputError);
   in = DefaultLike();
   in.dropped_discharge_veh_per_s = 2.0;  // above the metered capacity
@@ -243,7 +245,7 @@ TEST(AnalyzeControllability, FlowsBetweenTheMeterAndTheBottleneck) {
   // alpha = 0.55: the ceiling 1.32 reaches the bottleneck as 0.9 x 1.32 + 0.2 = 1.388, not
   // above q_drop. With 0.3 joining, 1.488 is; but an AV at w_min = 2 m/s meters 1.24818, which
   // gives 1.42336 there: still not. At w_min = 0 the bottleneck gets min(q_t, 1.488) = 1.488.
-  in.alpha = 0.55;
+  in.law.alpha = 0.55;
   const ControllabilityReport low = AnalyzeControllability(in);
   EXPECT_FALSE(low.controllable);
   EXPECT_NE(low.reason.find("1.32 veh/s (1.388 at the bottleneck) does not exceed"),
@@ -262,10 +264,11 @@ TEST(AnalyzeControllability, FlowsBetweenTheMeterAndTheBottleneck) {
   EXPECT_NEAR(lifted.best_meter_speed_mps, 0.0, 1e-6);
   EXPECT_TRUE(lifted.controllable) << lifted.reason;
   // Bad step-4 values are named.
-  for (auto [share, join, key] : {std::tuple<double, double, const char*>{0.0, 0.0, "through_share"},
-                                  {1.5, 0.0, "through_share"},
-                                  {1.0, -0.1, "joining_veh_per_s"},
-                                  {1.0, 1.44, "joining_veh_per_s"}}) {
+  for (auto [share, join, key] :
+       {std::tuple<double, double, const char*>{0.0, 0.0, "through_share"},
+        {1.5, 0.0, "through_share"},
+        {1.0, -0.1, "joining_veh_per_s"},
+        {1.0, 1.44, "joining_veh_per_s"}}) {
     ControllabilityInput bad = DefaultLike();
     bad.through_share = share;
     bad.joining_veh_per_s = join;

@@ -31,7 +31,7 @@ TEST(EnvFactory, ShippedConfigParsesAndUsesEveryKey) {
   const control::ControlOptions p = c.PipelineOptions();
   EXPECT_EQ(p.end_m, c.road.length_m);
   EXPECT_EQ(p.lane_nums, std::vector<int>{1});
-  EXPECT_EQ(p.design.alpha, c.av.alpha);
+  EXPECT_EQ(p.design.law.alpha, c.av.alpha);
   EXPECT_EQ(p.design.fd.gamma_mps, c.road.speed_limit_mps);
   EXPECT_GE(c.BottleneckZone(), 0);
   EXPECT_TRUE(c.road.zones[c.BottleneckZone()].dynamic);

@@ -96,7 +96,7 @@ TEST(Parity, OneLaneTrainingEnvEqualsTheMicrosimPlannerBitForBit) {
   ASSERT_EQ(cfg.av.law, model::AvLaw::kCarFollowing);
   io::Config mc = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/microsim.toml");
   const control::ControlOptions po = control::ParseControlOptions(mc);
-  ASSERT_TRUE(po.design.car_following);
+  ASSERT_TRUE(po.design.law.car_following);
   ASSERT_GT(po.design.switch_on_s, 0.0);
   ASSERT_GT(po.design.release_before_m, 0.0);
   const int buffered = ExpectParity(cfg, po, 70, 7, [&](int k) {

@@ -53,7 +53,29 @@ TEST(MetricsTest, MachineReadableLine) {
             "controller=none throughput_veh_per_h=1492.40 mpg=45.16 fuel_gal=163.57 "
             "vmt_mi=7387.13 mean_speed_mph=40.92 speed_std_mph=20.81 "
             "throughput_up_veh_per_h=0.00 throughput_mid_veh_per_h=0.00 "
-            "throughput_congested_veh_per_h=0.00");
+            "throughput_congested_veh_per_h=0.00 zone_congested_share=0.0000");
+  m.zone_congested_share = 0.25;
+  EXPECT_THAT(FormatMetricsLine("none", m), ::testing::EndsWith(" zone_congested_share=0.2500"));
+}
+
+TEST(MetricsTest, ZoneCongestedShareCountsTheWindowsSteps) {
+  // Steps of 0.5 s over 600 s; window [120, 480): 720 steps. The law is congested on
+  // [100, 200) and [400, 500): inside the window that is [120, 200) and [400, 480), 320 steps.
+  MetricsAccumulator acc;
+  acc.SetCongestedWindow(120.0, 480.0);
+  for (int k = 0; k < 1200; ++k) {
+    const double t = 0.5 * k;
+    acc.AddZoneState(t, (t >= 100.0 && t < 200.0) || (t >= 400.0 && t < 500.0));
+  }
+  const RunMetrics m = acc.Finish(600.0);
+  EXPECT_EQ(m.zone_window_steps, 720);
+  EXPECT_EQ(m.zone_congested_steps, 320);
+  EXPECT_DOUBLE_EQ(m.zone_congested_share, 320.0 / 720.0);
+  // No window (the default): no step counted, share 0.
+  MetricsAccumulator none;
+  none.AddZoneState(10.0, true);
+  EXPECT_EQ(none.Finish(600.0).zone_window_steps, 0);
+  EXPECT_EQ(none.Finish(600.0).zone_congested_share, 0.0);
 }
 
 TEST(MetricsTest, ZoneProbesAndCongestedWindow) {

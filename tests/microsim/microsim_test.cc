@@ -104,7 +104,8 @@ TEST_F(MicrosimTest, ParseNamesTheKey) {
   // The new tables follow the same rule: file, line and key of the bad value.
   const std::pair<const char*, const char*> bad[] = {
       {"[human_noise]\nmodel = \"wiener\"\n", "m.toml:2: key 'human_noise.model'"},
-      {"[human_noise]\nmodel = \"eidm\"\nsigma_gap = 2.0\n", "m.toml:3: key 'human_noise.sigma_gap'"},
+      {"[human_noise]\nmodel = \"eidm\"\nsigma_gap = 2.0\n",
+       "m.toml:3: key 'human_noise.sigma_gap'"},
       {"[av_controller]\nmode = \"pid\"\n", "m.toml:2: key 'av_controller.mode'"},
       {"[av_controller]\nstandstill_gaps_m = [6.0, 5.0, 4.0]\n",
        "m.toml:2: key 'av_controller.standstill_gaps_m'"},
@@ -214,8 +215,8 @@ TEST_F(MicrosimTest, FourLaneWeaveBuildsFromItsConfigAndConservesVehicles) {
   // configs/microsim_4lane.toml, shortened: 3 km, the weave at [2000, 2600] m, 8 minutes.
   const std::string path = std::string(VSL_SOURCE_DIR) + "/configs/microsim_4lane.toml";
   io::Config c = io::Config::LoadFile(
-      path, {"corridor.length_m=3000", "zone.start_m=2000", "zone.end_m=2600",
-             "sim.duration_s=480", "output.congested_window_s=[120,480]", "ramps.off_share=0.2",
+      path, {"corridor.length_m=3000", "zone.start_m=2000", "zone.end_m=2600", "sim.duration_s=480",
+             "output.congested_window_s=[120,480]", "ramps.off_share=0.2",
              "ramps.on_flow_veh_per_h=[900]", "demand.av_share=0.1"});
   const MicrosimOptions o = ParseMicrosimOptions(c);
   ASSERT_EQ(o.lanes, 4);
@@ -231,7 +232,7 @@ TEST_F(MicrosimTest, FourLaneWeaveBuildsFromItsConfigAndConservesVehicles) {
   EXPECT_EQ(k.sumo_departed, k.sumo_arrived + k.running_end);
   EXPECT_EQ(k.departed, k.sumo_departed);
   EXPECT_EQ(k.arrived, k.sumo_arrived);
-  EXPECT_GT(k.on_ramp_departed, 60);   // ~900 veh/h x 8 min
+  EXPECT_GT(k.on_ramp_departed, 60);  // ~900 veh/h x 8 min
   EXPECT_GT(k.off_ramp_arrived, 50);  // ~20% of the mainline that reached the zone
   EXPECT_EQ(k.collisions, 0);
   const RunMetrics m = sim.Metrics();
@@ -357,7 +358,8 @@ TEST_F(MicrosimTest, SegmentSpeedsAndPingsForThePlanner) {
 }
 
 TEST_F(MicrosimTest, RunRecordRoundTripsThroughHdf5) {
-  const MicrosimOptions o = Short();
+  MicrosimOptions o = Short();
+  o.output.congested_window_s = {100.0, 300.0};
   Microsim sim(o, 1, dir_);
   while (!sim.done()) sim.Step();
   const RunRecord r = MakeRunRecord(sim, "none", 1, 0.5, TargetLog{});
@@ -368,6 +370,21 @@ TEST_F(MicrosimTest, RunRecordRoundTripsThroughHdf5) {
   const RunMetrics m = ReadRunMetrics(path, &wall, &k);
   EXPECT_DOUBLE_EQ(m.vmt_mi, r.metrics.vmt_mi);
   EXPECT_EQ(m.crossings, r.metrics.crossings);
+  EXPECT_EQ(m.zone_window_steps, r.metrics.zone_window_steps);
+  EXPECT_EQ(m.zone_congested_steps, r.metrics.zone_congested_steps);
+  EXPECT_DOUBLE_EQ(m.zone_congested_share, r.metrics.zone_congested_share);
+  // The share is the zone record's: the steps of the window whose limit was the congested one.
+  int64_t window = 0, congested = 0;
+  for (std::size_t i = 0; i < r.zone.t_s.size(); ++i) {
+    if (!(r.zone.t_s[i] >= o.output.congested_window_s[0] &&
+          r.zone.t_s[i] < o.output.congested_window_s[1]))
+      continue;
+    ++window;
+    if (r.zone.speed_limit_mps[i] <= o.zone.congested_speed_limit_mps) ++congested;
+  }
+  EXPECT_GT(window, 0);
+  EXPECT_EQ(r.metrics.zone_window_steps, window);
+  EXPECT_EQ(r.metrics.zone_congested_steps, congested);
   EXPECT_EQ(k.departed, r.counts.departed);
   EXPECT_EQ(k.halted_end, r.counts.halted_end);
   EXPECT_DOUBLE_EQ(wall, 0.5);

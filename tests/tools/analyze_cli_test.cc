@@ -187,6 +187,31 @@ TEST(AnalyzeCli, OneLaneMicrosimConfigMatchesTheCalibratedPdeConfig) {
     EXPECT_EQ(Value(m.output, key), Value(p.output, key)) << key;
 }
 
+TEST(AnalyzeCli, OneLaneMicrosimConfigReportsThatAPlatoonLocksTheZone) {
+  // The shipped zone law: a platoon at the fitted car-following spacing (7.78 m + 1.11 s x
+  // 30 m/s) fills the lane at 0.0243 veh/m, above the 0.0075 onset, and slows to the
+  // congested 8 m/s: no platoon meter gains there (zone_law.h PlatoonSpeed).
+  const auto m = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim.toml"});
+  ASSERT_EQ(m.code, 0) << m.output;
+  EXPECT_EQ(Value(m.output, "zone_platoon_density_at_limit_veh_per_m"), "0.0243274");
+  EXPECT_EQ(Value(m.output, "zone_platoon_speed_mps"), "8");
+  EXPECT_EQ(Value(m.output, "zone_platoon_locks"), "1");
+  EXPECT_EQ(Value(m.output, "platoon_throughput_bound_pct"), "0");
+  // A zone whose onset lies above that density keeps a platoon at the limit: no lock, and
+  // no platoon bound printed.
+  const auto g =
+      RunVsl({"analyze", "--config", kMicrosimDir + "/microsim.toml", "--set",
+              "zone.onset_density_veh_per_m=0.03", "--set", "zone.full_density_veh_per_m=0.05"});
+  ASSERT_EQ(g.code, 0) << g.output;
+  EXPECT_EQ(Value(g.output, "zone_platoon_speed_mps"), "30");
+  EXPECT_EQ(Value(g.output, "zone_platoon_locks"), "0");
+  EXPECT_THAT(g.output, ::testing::Not(HasSubstr("platoon_throughput_bound_pct")));
+  // Four lanes (the alpha law: traffic passes the AVs): no platoon lines.
+  const auto f = RunVsl({"analyze", "--config", kMicrosim4});
+  ASSERT_EQ(f.code, 0) << f.output;
+  EXPECT_THAT(f.output, ::testing::Not(HasSubstr("zone_platoon")));
+}
+
 TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
   struct Case {
     std::string set, key;
