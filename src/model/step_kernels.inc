@@ -22,41 +22,72 @@ namespace {
 // sum has independent partial sums so that the compiler vectorizes it without
 // -ffast-math (32 lanes = four AVX-512, eight AVX2, sixteen SSE2 accumulators, hiding
 // the add latency), in a fixed order, so results depend neither on threads nor on the
-// path; the data are read once.
+// path; the data are read once. Each sum is, in this order: 0.0, plus its tail (the
+// elements after its last full block) one by one, plus the 32 partial sums in order.
+//
+// A tail is a serial chain of up to 31 dependent additions, at 512 cells about as long
+// as the whole block loop. The tails read nothing the block loop writes (fluxes, and
+// densities past the blocks), so they are added inside the block loop, a few per block,
+// where the out-of-order core overlaps them with the vector work; what is left of them
+// follows the loop. The same additions in the same order: the same bits.
 VSL_KERNEL_FN void FusedUpdateAndSums(double* __restrict rho, const double* __restrict flux, int n,
                                       double lam, double* mass, double* faces) {
   constexpr int kLanes = 32;
+  // Tail additions per block: 15 blocks (512 cells) take a whole tail of 31.
+  constexpr int kTailPerBlock = 3;
   double am[kLanes] = {}, af[kLanes] = {};
-  int j = 0;
-  for (; j + kLanes <= n - 1; j += kLanes) {  // full blocks of both sums
+  // Where the blocks end: the face sum's blocks cover flux[1 .. jf]; the mass sum has one
+  // more full block when n is a multiple of kLanes.
+  const int jf = (n - 1) / kLanes * kLanes;
+  const int jm = jf + kLanes <= n ? jf + kLanes : jf;
+  double f = 0.0;  // the face sum's tail, flux[1 + jf .. n - 1]
+  double s = 0.0;  // the mass sum's tail, rho[jm .. n - 1] before the update
+  int tf = jf, tm = jm;
+  for (int j = 0; j < jf; j += kLanes) {  // full blocks of both sums
     for (int k = 0; k < kLanes; ++k) {
       am[k] += rho[j + k];
       af[k] += flux[1 + j + k];
       rho[j + k] += lam * (flux[j + k] - flux[j + k + 1]);
     }
+    for (int r = 0; r < kTailPerBlock && tf < n - 1; ++r, ++tf) f += flux[1 + tf];
+    for (int r = 0; r < kTailPerBlock && tm < n; ++r, ++tm) s += rho[tm];
   }
-  // The rest of the face sum: the tail in order, then the partial sums.
-  double f = 0.0;
-  for (int t = j; t < n - 1; ++t) f += flux[1 + t];
+  for (; tf < n - 1; ++tf) f += flux[1 + tf];
+  for (; tm < n; ++tm) s += rho[tm];
+  if (jm > jf) {
+    for (int k = 0; k < kLanes; ++k) am[k] += rho[jf + k];
+  }
+  for (int t = jf; t < n; ++t) rho[t] += lam * (flux[t] - flux[t + 1]);
   for (int k = 0; k < kLanes; ++k) f += af[k];
-  // The rest of the mass sum (one more full block when n is a multiple of kLanes), read
-  // before those cells are updated.
-  int jm = j;
-  if (jm + kLanes <= n) {
-    for (int k = 0; k < kLanes; ++k) am[k] += rho[jm + k];
-    jm += kLanes;
-  }
-  double s = 0.0;
-  for (int t = jm; t < n; ++t) s += rho[t];
   for (int k = 0; k < kLanes; ++k) s += am[k];
-  for (int t = j; t < n; ++t) rho[t] += lam * (flux[t] - flux[t + 1]);
   *mass = s;
   *faces = f;
 }
 
+// max(0, gamma_j, zone speed limits). With independent running maxima, so that the loop
+// vectorizes (one serial max per cell took a tenth of AdvanceTo's time in `vsl bench
+// simulator` at 512 cells, 12 steps per call: latency-bound, 4 cycles a cell). The
+// result is the same number as one running max in cell order: a maximum does not depend
+// on the order, and every running max starts at +0.0 and takes x only when it is strictly
+// larger (std::max keeps its first argument on ties and NaN), so no -0.0 and no NaN ever
+// enters and the largest value has one bit pattern.
 VSL_KERNEL_FN double MaxSpeedBound(const RoadModel& m, const RoadData& d) {
+  constexpr int kLanes = 32;
+  const double* __restrict gamma = d.gamma.data();
+  const int n = static_cast<int>(d.gamma.size());
+  double acc[kLanes] = {};
+  int j = 0;
+  for (; j + kLanes <= n; j += kLanes) {
+    for (int k = 0; k < kLanes; ++k) {
+      // std::max(acc[k], x) spelled out: GCC vectorizes this form (vmaxpd), not the call.
+      const double a = acc[k];
+      const double x = gamma[j + k];
+      acc[k] = a < x ? x : a;
+    }
+  }
   double g = 0.0;
-  for (double x : d.gamma) g = std::max(g, x);
+  for (; j < n; ++j) g = std::max(g, gamma[j]);
+  for (int k = 0; k < kLanes; ++k) g = std::max(g, acc[k]);
   // Dynamic zones may raise their cells up to the zone's speed limit during the step.
   for (const RoadModel::DynamicZone& z : m.dynamic_zones) g = std::max(g, z.speed_limit_mps);
   return g;

@@ -315,7 +315,8 @@ TEST(StepKernelsTest, FusedUpdateGivesTheThreePassBits) {
     for (double a : acc) s += a;
     return s;
   };
-  for (int n : {2, 3, 31, 32, 33, 64, 65, 100, 512}) {
+  // 353 ... 1055: tails added in part or all inside the block loop (step_kernels.inc).
+  for (int n : {2, 3, 31, 32, 33, 64, 65, 97, 100, 353, 383, 512, 544, 1055}) {
     RoadSpec spec;
     spec.length_m = 10.0 * n;
     spec.cells = n;
@@ -339,6 +340,54 @@ TEST(StepKernelsTest, FusedUpdateGivesTheThreePassBits) {
           << what;
       const double faces = blocked_sum(f.data() + 1, n - 1) + 0.5 * (f[0] + f[n]);
       EXPECT_EQ(Bits(d.total_distance_veh_m), Bits(faces * m.dx * dt)) << what;
+    }
+  }
+}
+
+// The stable step's speed bound (step_kernels.inc, MaxSpeedBound) runs independent
+// running maxima; it gives the bits of one running max in cell order, from +0.0, on every
+// path: with the maximum in the first, a middle and the last cell, in a block and in the
+// tail, ties, a zero road (+0.0, -0.0: dt = +inf), and a dynamic zone's speed limit.
+TEST(StepKernelsTest, StableDtIsTheSerialMaximumOnEveryPath) {
+  for (int n : {2, 3, 31, 32, 33, 100, 512, 517}) {
+    RoadSpec spec;
+    spec.length_m = 10.0 * n;
+    spec.cells = n;
+    const RoadModel m = BuildRoadModel(spec);
+    std::vector<std::vector<double>> cases;
+    for (int peak : {0, n / 2, n - 1}) {
+      std::vector<double> g(n);
+      for (int j = 0; j < n; ++j) g[j] = 20.0 + 5.0 * std::sin(0.3 * j);
+      g[peak] = 40.0 + 1e-13 * peak;
+      cases.push_back(g);
+    }
+    cases.push_back(std::vector<double>(n, 30.0));  // all tied
+    std::vector<double> zero(n, 0.0);
+    for (int j = 0; j < n; j += 2) zero[j] = -0.0;
+    cases.push_back(zero);
+    for (bool with_zone : {false, true}) {
+      RoadModel mz = m;
+      if (with_zone) {
+        RoadModel::DynamicZone z;
+        z.first_cell = 0;
+        z.last_cell = std::min(n, 2);
+        z.speed_limit_mps = 35.0;
+        mz.dynamic_zones.push_back(z);
+      }
+      for (const std::vector<double>& g : cases) {
+        double ref = 0.0;
+        for (double x : g) ref = std::max(ref, x);
+        for (const RoadModel::DynamicZone& z : mz.dynamic_zones) {
+          ref = std::max(ref, z.speed_limit_mps);
+        }
+        const double expect = mz.cfl * mz.dx / ref;
+        for (Isa isa : AvailableIsas()) {
+          RoadData d = InitRoadData(mz, std::vector<double>(n, 0.1));
+          d.gamma = g;
+          EXPECT_EQ(Bits(KernelsFor(isa).stable_dt(mz, d)), Bits(expect))
+              << IsaName(isa) << " n=" << n << " zone=" << with_zone << " max=" << ref;
+        }
+      }
     }
   }
 }
