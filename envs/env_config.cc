@@ -145,6 +145,10 @@ void AvOptions::Validate() const {
     Bad("av", "penetration", penetration, "must be in [0, 1]");
   if (!(Finite(alpha) && alpha > 0.0 && alpha < 1.0))
     Bad("av", "alpha", alpha, "must be in (0, 1)");
+  if (!passing && law != model::AvLaw::kCarFollowing)
+    throw KeyError("av.passing",
+                   "false needs av.law = \"car_following\" (one lane: nobody passes an AV); "
+                   "with the alpha law traffic passes the AVs");
   if (law == model::AvLaw::kCarFollowing) {
     Positive("av", "jam_spacing_m", jam_spacing_m);
     Positive("av", "time_headway_s", time_headway_s);

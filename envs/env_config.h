@@ -131,6 +131,14 @@ struct AvOptions {
   model::AvLaw law = model::AvLaw::kAlpha;
   double jam_spacing_m = 7.0;   // s0 + vehicle length, > 0
   double time_headway_s = 1.2;  // T, > 0
+  // passing = false (issue 16, one lane; needs law "car_following"): nobody passes an AV in
+  // the solver either. Its flux constraint is F = 0 (alpha = 0 in the scheme of
+  // src/model/moving_bottleneck.h): the non-classical shock joins rho_hat(V) = rho_max (1 -
+  // V / gamma) behind the AV to vacuum ahead of it, so the vehicles ahead drive off and the
+  // ones that reach it queue behind it, as in one lane. The car-following law's platoon then
+  // flows at f(rho_hat(V)) once it has formed (not at once, as through the law's alpha_cf
+  // shock), and the design still meters with the law's q_cf. true: the law as it is.
+  bool passing = true;
   void Validate() const;
 };
 

@@ -106,6 +106,7 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
     c.av.law = io::ParseAvLaw(*t, "law", c.av.law);
     c.av.jam_spacing_m = t->GetDouble("jam_spacing_m", c.av.jam_spacing_m);
     c.av.time_headway_s = t->GetDouble("time_headway_s", c.av.time_headway_s);
+    c.av.passing = t->GetBool("passing", c.av.passing);
   }
 
   // One set of checks (EnvConfig::Validate); here they only gain the file and line.

@@ -14,6 +14,15 @@
 namespace vsl::envs {
 namespace {
 
+// The solver's law of an AV from [av] (env_config.h AvOptions::passing): with passing =
+// false the AV is the alpha = 0 shock (zero flux relative to it) of the alpha scheme.
+void SetAvLaw(const AvOptions& o, model::AvState* av) {
+  av->alpha = o.passing ? o.alpha : 0.0;
+  av->law = o.passing ? o.law : model::AvLaw::kAlpha;
+  av->jam_spacing_m = o.jam_spacing_m;
+  av->time_headway_s = o.time_headway_s;
+}
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr char kMagic[] = "VSLTENV2";
 
@@ -332,10 +341,7 @@ void TrafficVecEnv::InsertAvs(Env& e, double admitted, double substep_s, double 
     model::AvState av;
     av.position_m = std::min(v_enter * elapsed, 0.5 * e.model.length_m);
     av.max_speed_mps = kInf;
-    av.alpha = cfg_.av.alpha;
-    av.law = cfg_.av.law;
-    av.jam_spacing_m = cfg_.av.jam_spacing_m;
-    av.time_headway_s = cfg_.av.time_headway_s;
+    SetAvLaw(cfg_.av, &av);
     av.on_road = true;
     av.speed_mps = v_enter;
     av.id = e.next_av_id++;
@@ -372,10 +378,7 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
     model::AvState av;
     av.position_m = (static_cast<double>(k) + 0.5) * e.model.length_m / static_cast<double>(n_av);
     av.max_speed_mps = kInf;
-    av.alpha = cfg_.av.alpha;
-    av.law = cfg_.av.law;
-    av.jam_spacing_m = cfg_.av.jam_spacing_m;
-    av.time_headway_s = cfg_.av.time_headway_s;
+    SetAvLaw(cfg_.av, &av);
     av.on_road = true;
     const int cell = std::clamp(static_cast<int>(av.position_m / e.model.dx), 0, e.model.cells - 1);
     av.speed_mps = model::Speed(e.data.gamma[cell], e.model.rho_max, e.data.rho[cell]);

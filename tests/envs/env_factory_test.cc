@@ -110,6 +110,8 @@ INSTANTIATE_TEST_SUITE_P(
         std::make_pair("av.penetration=1.5", "av.penetration"),
         std::make_pair("av.penetration=-0.1", "av.penetration"),
         std::make_pair("av.alpha=1.0", "av.alpha"),
+        std::make_pair("av.passing=false", "av.passing"),  // the alpha law: traffic passes
+        std::make_pair("av.passing=maybe", "av.passing"),
         std::make_pair("action.rho_b_min_veh_per_m=0.3", "action.rho_b_max_veh_per_m"),
         std::make_pair("action.rho_b_max_veh_per_m=0.5", "action.rho_b_max_veh_per_m"),
         std::make_pair("action.rho_b_min_veh_per_m=0", "action.rho_b_min_veh_per_m"),

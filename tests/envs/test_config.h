@@ -11,10 +11,13 @@
 
 namespace vsl::envs::testing {
 
-inline std::string DefaultConfigPath() { return std::string(VSL_SOURCE_DIR) + "/configs/default.toml"; }
+inline std::string DefaultConfigPath() {
+  return std::string(VSL_SOURCE_DIR) + "/configs/default.toml";
+}
 
-inline EnvConfig LoadEnvConfig(const std::vector<std::string>& overrides = {}) {
-  vsl::io::Config c = vsl::io::Config::LoadFile(DefaultConfigPath(), overrides);
+inline EnvConfig LoadEnvConfig(const std::vector<std::string>& overrides = {},
+                               const std::string& path = DefaultConfigPath()) {
+  vsl::io::Config c = vsl::io::Config::LoadFile(path, overrides);
   EnvConfig e = ParseEnvConfig(c.root());
   c.IgnoreTables(kNonEnvTables);
   c.CheckAllKeysUsed();

@@ -250,6 +250,50 @@ TEST(TrafficEnv, VehiclesAreConservedOverAnEpisode) {
   }
 }
 
+TEST(TrafficEnv, NoPassingAvsAreZeroFluxShocksAndLowerTheOneLaneThroughput) {
+  // configs/onelane.toml with av.passing = false (env_config.h AvOptions): every AV of the
+  // solver is the alpha = 0 shock, the design keeps the car-following meter, and vehicles
+  // are still conserved. The slowest buffer then passes less than through the law's
+  // alpha_cf shock, which lets the platoon through at q_cf at once (README, issue 16).
+  const std::string onelane = std::string(VSL_SOURCE_DIR) + "/configs/onelane.toml";
+  const EnvConfig held = LoadEnvConfig({"av.passing=false"}, onelane);
+  const EnvConfig law = LoadEnvConfig({}, onelane);
+  ASSERT_TRUE(law.av.passing);
+  EXPECT_TRUE(held.PipelineOptions().design.law.car_following);
+  double served[2] = {0.0, 0.0};
+  for (int k = 0; k < 2; ++k) {
+    TrafficVecEnv env(k == 0 ? held : law, 1, 1);
+    env.SetAutoreset(false);
+    std::vector<float> obs;
+    env.Reset(7, &obs);
+    const double mass0 = env.road_data(0).Mass(env.road_model(0).dx);
+    StepResult r;
+    int avs_seen = 0;
+    for (int s = 0; s < env.spec().max_episode_steps; ++s) {
+      env.Step({static_cast<float>(held.action.rho_b_max_veh_per_m)}, &r);
+      served[k] += r.info[0].throughput_veh_per_h / 60.0;
+      for (const model::AvState& av : env.road_data(0).avs) {
+        ++avs_seen;
+        EXPECT_EQ(av.law, k == 0 ? model::AvLaw::kAlpha : model::AvLaw::kCarFollowing);
+        if (k == 0) EXPECT_EQ(av.alpha, 0.0);
+      }
+    }
+    EXPECT_GT(avs_seen, 0);
+    const model::RoadData& d = env.road_data(0);
+    const double scale = 1.0 + d.cum_inflow_veh;
+    EXPECT_NEAR(d.Mass(env.road_model(0).dx) - mass0, d.cum_inflow_veh - d.cum_outflow_veh,
+                1e-9 * scale);
+  }
+  EXPECT_LT(served[0], 0.95 * served[1]);
+  // passing = false with the alpha law (several lanes: traffic passes AVs) is an error.
+  try {
+    LoadEnvConfig({"av.passing=false"});
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("av.passing"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrafficEnv, AvInflowFollowsPenetration) {
   // Control off: AVs drive with the traffic, so their share on the road stays near the
   // penetration rate. Target speeds (the preventive stretch most of all) slow AVs below

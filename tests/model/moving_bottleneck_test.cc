@@ -79,6 +79,49 @@ TEST(MovingBottleneckTest, NonClassicalPhysicalCaseFromNotes) {
   EXPECT_NEAR(c.fine.av_position, 1000.0 + 9.0 * 60.0, 2.0 * 3000.0 / 1600);
 }
 
+TEST(MovingBottleneckTest, ZeroFluxAvHoldsItsPlatoon) {
+  // alpha = 0 (envs AvOptions::passing = false: nobody passes, one lane). F_0 = 0, so the
+  // shock joins rho_hat = rho_max (1 - V / gamma) = 0.7 behind the AV to vacuum ahead of it.
+  // From uniform 0.1 at V = 0.3 (gamma = rho_max = 1, f = rho (1 - rho)), exactly: a shock
+  // 0.1 | 0.7 at (f(0.7) - f(0.1)) / 0.6 = 0.2, the AV at 0.3, vacuum ahead of it up to the
+  // shock 0 | 0.1 at f(0.1) / 0.1 = 0.9. The platoon gains 0.06 t, the road ahead loses it.
+  RiemannRun r;
+  r.rho_l = r.rho_r = 0.1;
+  r.x0 = 0.2;
+  r.t_end = 0.5;
+  r.alpha = 0.0;
+  auto exact = [](double xi) {
+    if (xi < 0.2) return 0.1;
+    if (xi < 0.3) return 0.7;
+    if (xi < 0.9) return 0.0;
+    return 0.1;
+  };
+  r.with_av = true;
+  r.cells = 200;
+  const RiemannResult coarse = RunRiemann(r, exact);
+  r.cells = 800;
+  const RiemannResult fine = RunRiemann(r, exact);
+  EXPECT_LT(coarse.rel_l1, 0.05);
+  EXPECT_LT(fine.rel_l1, 0.6 * coarse.rel_l1);
+  EXPECT_NEAR(fine.av_position, 0.2 + 0.3 * 0.5, 2.0 / 800);
+  // Nothing crosses the AV: the vehicles ahead of its cell at the end, plus those that left
+  // the road, are the 0.1 x (1 - 0.2) that were ahead of it at the start (up to the cell
+  // that holds the jump, which the scheme moves with the AV).
+  const double dx = 1.0 / 800;
+  const int cell = static_cast<int>(fine.av_position / dx);
+  double ahead = 0.0;
+  for (int j = cell + 1; j < 800; ++j) ahead += fine.data.rho[j] * dx;
+  EXPECT_GT(fine.data.cum_outflow_veh, 0.0);
+  EXPECT_NEAR(ahead + fine.data.cum_outflow_veh, 0.1 * (1.0 - 0.2), 0.7 * dx);
+  // With alpha = 0.6 the same traffic is not held: f(0.1) - 0.3 x 0.1 = 0.06 < F_0.6, so
+  // the AV constrains nothing and the road ahead keeps gaining vehicles from behind it.
+  r.alpha = 0.6;
+  const RiemannResult passing = RunRiemann(r, [](double) { return 0.1; });
+  double ahead_p = 0.0;
+  for (int j = cell + 1; j < 800; ++j) ahead_p += passing.data.rho[j] * dx;
+  EXPECT_GT(ahead_p + passing.data.cum_outflow_veh, 0.1 * (1.0 - 0.2) + 0.01);
+}
+
 TEST(MovingBottleneckTest, IsolatedNonClassicalShockStaysSharp) {
   // Initial data = the non-classical shock itself: the scheme moves it at V without
   // smearing; only the cell holding the jump differs from the exact solution.
