@@ -251,14 +251,14 @@ TEST(TrafficEnv, VehiclesAreConservedOverAnEpisode) {
 }
 
 TEST(TrafficEnv, NoPassingAvsAreZeroFluxShocksAndLowerTheOneLaneThroughput) {
-  // configs/onelane.toml with av.passing = false (env_config.h AvOptions): every AV of the
+  // configs/onelane.toml, which sets av.passing = false (env_config.h AvOptions): every AV of the
   // solver is the alpha = 0 shock, the design keeps the car-following meter, and vehicles
   // are still conserved. The slowest buffer then passes less than through the law's
   // alpha_cf shock, which lets the platoon through at q_cf at once (README, issue 16).
   const std::string onelane = std::string(VSL_SOURCE_DIR) + "/configs/onelane.toml";
-  const EnvConfig held = LoadEnvConfig({"av.passing=false"}, onelane);
-  const EnvConfig law = LoadEnvConfig({}, onelane);
-  ASSERT_TRUE(law.av.passing);
+  const EnvConfig held = LoadEnvConfig({}, onelane);  // the shipped one-lane config
+  const EnvConfig law = LoadEnvConfig({"av.passing=true"}, onelane);
+  ASSERT_FALSE(held.av.passing);
   EXPECT_TRUE(held.PipelineOptions().design.law.car_following);
   double served[2] = {0.0, 0.0};
   for (int k = 0; k < 2; ++k) {
