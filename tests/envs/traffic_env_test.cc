@@ -275,7 +275,9 @@ TEST(TrafficEnv, NoPassingAvsAreZeroFluxShocksAndLowerTheOneLaneThroughput) {
       for (const model::AvState& av : env.road_data(0).avs) {
         ++avs_seen;
         EXPECT_EQ(av.law, k == 0 ? model::AvLaw::kAlpha : model::AvLaw::kCarFollowing);
-        if (k == 0) EXPECT_EQ(av.alpha, 0.0);
+        if (k == 0) {
+          EXPECT_EQ(av.alpha, 0.0);
+        }
       }
     }
     EXPECT_GT(avs_seen, 0);
