@@ -145,9 +145,9 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
     // dropped discharge: then no platoon meter gains throughput, whatever the bound above.
     const double v_p = sim.zone.PlatoonSpeed(design.law.jam_spacing_m, design.law.time_headway_s);
     const bool locks = !(v_p > sim.zone.congested_speed_limit_mps);
-    std::printf(
-        "zone_platoon_density_at_limit_veh_per_m=%.6g\n",
-        1.0 / (design.law.jam_spacing_m + sim.zone.speed_limit_mps * design.law.time_headway_s));
+    std::printf("zone_platoon_density_at_limit_veh_per_m=%.6g\n",
+                microsim::ZoneLaw::PlatoonDensity(
+                    design.law.jam_spacing_m, design.law.time_headway_s, sim.zone.speed_limit_mps));
     std::printf("zone_onset_density_veh_per_m=%.6g\n", sim.zone.onset_density_veh_per_m);
     std::printf("zone_platoon_speed_mps=%.6g\n", v_p);
     std::printf("zone_platoon_locks=%d\n", locks ? 1 : 0);

@@ -46,7 +46,7 @@ double ZoneLaw::PlatoonSpeed(double jam_spacing_m, double time_headway_s) const 
   // congested limit: converges to the largest fixed point at or below the limit.
   double v = speed_limit_mps;
   for (int k = 0; k < 100000; ++k) {
-    const double next = SpeedLimitAt(1.0 / (jam_spacing_m + v * time_headway_s));
+    const double next = SpeedLimitAt(PlatoonDensity(jam_spacing_m, time_headway_s, v));
     if (!(next < v - 1e-12)) return std::min(v, next);
     v = next;
   }
