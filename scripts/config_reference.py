@@ -58,7 +58,7 @@ def split_value(rest):
 
 
 def parse(path):
-    """Yields (table, key, value, comment) in file order."""
+    """Returns [table, key, value, trailing comment, comment block above] in file order."""
     table = ""
     pending = []  # comment lines since the last key or table
     last = None  # [table, key, value, comment] of the previous key line
@@ -91,11 +91,10 @@ def parse(path):
             if not m:
                 continue
             value, comment = split_value(m.group(2))
-            if not comment and pending and len(pending) <= 2:
-                comment = " ".join(pending)
+            above = " ".join(pending) if len(pending) <= 3 else ""
             pending = []
             eq_col = line.index("=")
-            last = [table, m.group(1), value, comment]
+            last = [table, m.group(1), value, comment, above]
             out.append(last)
     return out
 
@@ -116,33 +115,38 @@ def render():
         lines.append("")
         lines.append("Files: " + ", ".join("`configs/%s`" % f for f in files) + ".")
         lines.append("")
-        tables = {}  # table -> key -> {"values": [(file, value)], "comment": str}
+        tables = {}  # table -> key -> {"values": [(file, value)], "comment", "above"}
         order = []
         for f in files:
-            for table, key, value, comment in parse(os.path.join(ROOT, "configs", f)):
+            name = f.replace(".toml", "")
+            for table, key, value, comment, above in parse(os.path.join(ROOT, "configs", f)):
                 if table not in tables:
                     tables[table] = {}
                     order.append(table)
-                entry = tables[table].setdefault(key, {"values": [], "comment": ""})
-                entry["values"].append((f, value))
-                if comment and not entry["comment"]:
-                    entry["comment"] = comment
+                e = tables[table].setdefault(key, {"values": [], "comment": "", "above": ""})
+                e["values"].append((name, value))
+                if comment and not e["comment"]:
+                    e["comment"] = comment
+                if above and not e["above"]:
+                    e["above"] = "(%s, the comment above the key:) %s" % (name, above)
         for table in order:
             name = table[:-2] if table.endswith("[]") else table
             head = ("`[[%s]]` (array of tables)" % name) if table.endswith("[]") else ("`[%s]`" % name)
             lines.append("#### " + head)
             lines.append("")
-            lines.append("| key | shipped value (file) | meaning (the file's comment) |")
+            lines.append("| key | shipped value (files) | meaning (the file's comment) |")
             lines.append("|---|---|---|")
             for key, e in tables[table].items():
-                seen = []
+                by_value = {}  # value -> files, in file order
                 for f, v in e["values"]:
-                    item = "`%s` (%s)" % (short(v), f.replace(".toml", ""))
-                    if item not in seen:
-                        seen.append(item)
-                if len(seen) > 3:
-                    seen = seen[:3] + ["..."]
-                lines.append("| `%s` | %s | %s |" % (key, "; ".join(seen), md(e["comment"])))
+                    by_value.setdefault(v, [])
+                    if f not in by_value[v]:
+                        by_value[v].append(f)
+                items = ["`%s` (%s)" % (short(v), ", ".join(fs)) for v, fs in by_value.items()]
+                if len(items) > 4:
+                    items = items[:4] + ["... (%d more values)" % (len(items) - 4)]
+                meaning = e["comment"] or e["above"] or "—"
+                lines.append("| `%s` | %s | %s |" % (key, "; ".join(items), md(meaning)))
             lines.append("")
     return "\n".join(lines).rstrip() + "\n"
 
