@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The portable build against a -DVSL_NATIVE=ON build, interleaved in one run (README,
-# "Portable and fast"). Each round runs `vsl bench simulator` with 0 and 16 AVs per road on
+# The portable build against a -DVSL_NATIVE=ON build, interleaved in one run (docs/performance.md).
+# Each round runs `vsl bench simulator` with 0 and 16 AVs per road on
 # both builds, alternating, and prints per round:
 #   portable / native               full solver, the ratio the portable build must keep
 #   portable / native bare loop     against the bare Godunov loop of the native build

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The trained result of distributed training (README, "Distributed training"): trains the
+# The trained result of distributed training (docs/distributed.md): trains the
 # default corridor on 1 rank and on 2 ranks for the same total steps, for several training
 # seeds, evaluates each run on the held-out episodes (seeds 1000-1007) against the best
 # constant, and prints one line per run and the mean and spread per layout.

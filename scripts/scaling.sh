@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Scaling of distributed training (README, "Distributed training"): env steps/s and wall time
+# Scaling of distributed training (docs/distributed.md): env steps/s and wall time
 # to the same number of steps on 1 and 2 ranks, the time inside the collectives per update,
 # and a projection to 8-64 ranks from the measured compute / communication split.
 #

@@ -21,8 +21,8 @@ BUILD_DIR="${1:-build}"
 shift || true
 TARGETS=("$@")
 # libgloo-dev: Gloo's headers, which LibTorch's c10d headers include (distributed training,
-# agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (README recipes,
-# scripts/dist_recipes.sh).
+# agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (docs/distributed.md
+# recipes).
 PKGS=(build-essential cmake ninja-build pkg-config
       libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev

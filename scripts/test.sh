@@ -2,8 +2,8 @@
 # Installs what is needed, builds, and runs the whole test suite (the README's test command).
 #   scripts/test.sh [ctest args...]              Release build in build/
 #   scripts/test.sh --sanitize [ctest args...]   ASan + UBSan build of everything in
-#                                                build-sanitize/ (the release check; README,
-#                                                "Hardening")
+#                                                build-sanitize/ (the release check;
+#                                                docs/testing.md)
 #   scripts/test.sh --sanitize-core [ctest args...]
 #                                                ASan + UBSan build of the torch-free
 #                                                libraries and their tests (-DVSL_TORCH=OFF)
