@@ -61,6 +61,61 @@ void PrintBound(const design::ControllabilityInput& in, const design::Controllab
   std::printf("throughput_gain_bound_pct=%.4g\n", r.throughput_gain_bound_pct);
 }
 
+// The authors' zone law (zone_law.h, "idm_equilibrium"; issue 25), per lane: the static
+// flux curve q(k) = k c v_e(k) and its peak, the free state's capacity with the braking lag
+// (arrivals at the IDM's v0), the vehicle count above which the zone's flux falls as it
+// fills (the collapse threshold), the static fixed point of a zone fed by its own queue
+// (every vehicle at the IDM spacing of V_BN: k <- k_e(c v_e(k)) rises to the jam density,
+// flux 0; what it really discharges then is dynamic: [analysis] dropped_discharge_veh_per_s,
+// measured by `vsl calibrate`), and the buffer's bound against the baseline that no control
+// produces: with the peak demand at or below the free capacity `none` stays free (if
+// nothing perturbs it) and passes the demand, so no buffer gains; above it `none` collapses
+// to the dropped discharge and a meter that keeps the zone free passes at most
+// min(peak demand, free capacity).
+void PrintIdmZone(const microsim::MicrosimOptions& sim, const design::ControllabilityInput& in,
+                  double q_drop) {
+  const microsim::ZoneLaw& z = sim.zone;
+  const microsim::ZoneFluxPeak peak = z.FluxPeak();
+  std::printf("zone_law=idm_equilibrium\n");
+  std::printf("zone_coefficient=%.6g\n", z.coefficient);
+  std::printf("zone_forced_decel_mps2=%.6g\n", z.forced_decel_mps2);
+  std::printf("zone_idm_desired_speed_mps=%.6g\n", z.idm.desired_speed_mps);
+  std::printf("zone_jam_density_veh_per_km=%.6g\n", 1e3 * z.idm.JamDensity());
+  for (double k = 0.0; k <= 1e3 * z.idm.JamDensity(); k += 5.0)
+    std::printf("zone_density_veh_per_km=%.6g zone_limit_mps=%.6g zone_flux_veh_per_h=%.6g\n", k,
+                z.SpeedLimitAt(k / 1e3), 3600.0 * z.Flux(k / 1e3));
+  std::printf("zone_flux_peak_veh_per_h=%.6g\n", 3600.0 * peak.flux_veh_per_s);
+  std::printf("zone_flux_peak_density_veh_per_km=%.6g\n", 1e3 * peak.density_veh_per_m);
+  std::printf("zone_flux_at_50_veh_per_km_veh_per_h=%.6g\n", 3600.0 * z.Flux(0.05));
+  const double entry = z.idm.desired_speed_mps;
+  const double q_free = z.FreeCapacity(entry);
+  microsim::ZoneFreeState at_cap;
+  z.FreeState(q_free, entry, peak, &at_cap);
+  std::printf("zone_free_capacity_veh_per_h=%.6g\n", 3600.0 * q_free);
+  std::printf("zone_free_speed_at_capacity_mps=%.6g\n", at_cap.speed_mps);
+  std::printf("zone_free_vehicles_at_capacity=%.6g\n", at_cap.vehicles);
+  std::printf("zone_braking_m_at_capacity=%.6g\n", at_cap.braking_m);
+  const double n_collapse = peak.density_veh_per_m * z.length_m();
+  std::printf("zone_collapse_vehicles=%.6g\n", n_collapse);
+  std::printf("zone_queue_fixed_point_density_veh_per_km=%.6g\n", 1e3 * z.idm.JamDensity());
+  std::printf("zone_queue_fixed_point_flux_veh_per_h=0\n");
+  std::printf("zone_collapsed_discharge_veh_per_h=%.6g\n", 3600.0 * q_drop);
+  double peak_demand = 0.0;
+  for (double t = 0.0; t <= sim.duration_s; t += 1.0)
+    peak_demand = std::max(peak_demand, in.demand(t));
+  std::printf("zone_peak_demand_veh_per_h=%.6g\n", 3600.0 * peak_demand);
+  microsim::ZoneFreeState at_demand;
+  const bool free = z.FreeState(peak_demand / sim.lanes, entry, peak, &at_demand);
+  if (free) {
+    std::printf("zone_free_vehicles_at_peak_demand=%.6g\n", at_demand.vehicles);
+    std::printf("zone_collapse_margin_vehicles=%.6g\n", n_collapse - at_demand.vehicles);
+  }
+  std::printf("zone_none_state=%s\n", free ? "free" : "collapses");
+  const double served = std::min(peak_demand, sim.lanes * q_free);
+  std::printf("zone_buffer_bound_pct=%.4g\n", free ? 0.0 : 100.0 * (served / q_drop - 1.0));
+  std::printf("zone_buffer_bound_if_collapsed_pct=%.4g\n", 100.0 * (served / q_drop - 1.0));
+}
+
 // The microsim branch (header comment). Everything is read and checked before anything is
 // printed, so bad input prints nothing but the error.
 int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double speed_step) {
@@ -105,6 +160,7 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
     in.joining_veh_per_s = on_min;
   }
   in.demand = [&sim, ramps](double t) {
+    if (sim.demand.platoon) return sim.demand.PlatoonRate(t, sim.human.length_m);
     const double main = sim.demand.FlowAt(t) / 3600.0;
     if (!ramps) return main;
     return (1.0 - sim.ramps.off_share) * main + sim.ramps.OnFlowAt(sim.demand.times_s, t) / 3600.0;
@@ -144,15 +200,24 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
     // platoon holds the zone broken down, and a broken-down zone passes at most its
     // dropped discharge: then no platoon meter gains throughput, whatever the bound above.
     const double v_p = sim.zone.PlatoonSpeed(design.law.jam_spacing_m, design.law.time_headway_s);
-    const bool locks = !(v_p > sim.zone.congested_speed_limit_mps);
+    // The authors' law has no congested limit: a platoon locks the zone where its density
+    // lies on the falling branch of the zone's flux (zone_law.h Congested).
+    const bool locks =
+        sim.zone.kind == microsim::ZoneLawKind::kIdmEquilibrium
+            ? sim.zone.Congested(microsim::ZoneLaw::PlatoonDensity(design.law.jam_spacing_m,
+                                                                   design.law.time_headway_s, v_p),
+                                 sim.zone.FluxPeak())
+            : !(v_p > sim.zone.congested_speed_limit_mps);
     std::printf("zone_platoon_density_at_limit_veh_per_m=%.6g\n",
                 microsim::ZoneLaw::PlatoonDensity(
                     design.law.jam_spacing_m, design.law.time_headway_s, sim.zone.speed_limit_mps));
-    std::printf("zone_onset_density_veh_per_m=%.6g\n", sim.zone.onset_density_veh_per_m);
+    if (sim.zone.kind == microsim::ZoneLawKind::kPiecewiseLinear)
+      std::printf("zone_onset_density_veh_per_m=%.6g\n", sim.zone.onset_density_veh_per_m);
     std::printf("zone_platoon_speed_mps=%.6g\n", v_p);
     std::printf("zone_platoon_locks=%d\n", locks ? 1 : 0);
     if (locks) std::printf("platoon_throughput_bound_pct=0\n");
   }
+  if (sim.zone.kind == microsim::ZoneLawKind::kIdmEquilibrium) PrintIdmZone(sim, in, q_drop);
   std::printf("controllable=%d\n", r.controllable ? 1 : 0);
   if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
   return 0;

@@ -71,14 +71,16 @@ void PrintTiming(const std::string& c, int64_t seed, const microsim::RunMetrics&
       "safety controller=%s seed=%lld collisions=%lld emergency_braking_av=%lld "
       "emergency_braking_human=%lld emergency_braking_severe=%lld emergency_stops=%lld "
       "max_decel_av_mps2=%.2f max_decel_human_mps2=%.2f collisions_av_collider=%lld "
-      "collisions_av_victim=%lld failsafe_steps=%lld lane_change_steps=%lld halted_end=%lld\n",
+      "collisions_av_victim=%lld failsafe_steps=%lld lane_change_steps=%lld halted_end=%lld "
+      "zone_forced_steps=%lld zone_follow_steps=%lld\n",
       c.c_str(), static_cast<long long>(seed), static_cast<long long>(k.collisions),
       static_cast<long long>(k.emergency_braking_av),
       static_cast<long long>(k.emergency_braking_human),
       static_cast<long long>(k.emergency_braking_severe), static_cast<long long>(k.emergency_stops),
       k.max_decel_av_mps2, k.max_decel_human_mps2, static_cast<long long>(k.collisions_av_collider),
       static_cast<long long>(k.collisions_av_victim), static_cast<long long>(k.failsafe_steps),
-      static_cast<long long>(k.lane_change_steps), static_cast<long long>(k.halted_end));
+      static_cast<long long>(k.lane_change_steps), static_cast<long long>(k.halted_end),
+      static_cast<long long>(k.zone_forced_steps), static_cast<long long>(k.zone_follow_steps));
 }
 
 }  // namespace
@@ -163,8 +165,10 @@ int RunMicrosim(int argc, char** argv) {
   if (!setup.sim.av.probe_speeds_mps.empty())
     for (const auto& c : controllers)
       if (c.kind != control::ControllerKind::kNone)
-        throw InputError(config_path + ": key 'av.probe_speeds_mps': probe runs fix every AV's "
-                         "target; use --controller none, not " + c.name);
+        throw InputError(config_path +
+                         ": key 'av.probe_speeds_mps': probe runs fix every AV's "
+                         "target; use --controller none, not " +
+                         c.name);
   const bool need_policy = std::any_of(controllers.begin(), controllers.end(),
                                        [](const auto& c) { return c.needs_policy(); });
   if (need_policy && policy_path.empty())
@@ -194,7 +198,8 @@ int RunMicrosim(int argc, char** argv) {
     PrintTiming(c.name, r.seed, r.metrics, r.counts, r.wall_s);
     if (!quiet) {
       microsim::ControllerRuns row{c.name, {r.seed}, {r.metrics}};
-      std::printf("\n%s", microsim::FormatComparisonTable({row}).c_str());
+      std::printf("\n%s",
+                  microsim::FormatComparisonTable({row}, setup.sim.output.paper_table).c_str());
     }
     std::fprintf(stderr, "vsl microsim: wrote %s%s\n", out_path.c_str(),
                  setup.sim.output.figures ? (" and " + stem + ".{speed,edie}.png").c_str() : "");
@@ -270,7 +275,9 @@ int RunMicrosim(int argc, char** argv) {
   }
   microsim::WriteSummaryH5(out_path, rows, files, config_toml);
   std::printf("all_runs wall_s=%.2f runs=%zu parallel=%d\n", wall, all.size(), par);
-  if (!quiet) std::printf("\n%s", microsim::FormatComparisonTable(rows).c_str());
+  if (!quiet)
+    std::printf("\n%s",
+                microsim::FormatComparisonTable(rows, setup.sim.output.paper_table).c_str());
   std::fflush(stdout);  // the lines above first, when stdout and stderr share a file
   std::fprintf(stderr, "vsl microsim: wrote %s (summary) and %zu run files %s.*.h5\n",
                out_path.c_str(), files.size(), stem.c_str());

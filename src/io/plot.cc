@@ -81,7 +81,11 @@ void WriteHeatmapPng(const std::string& path, const HeatmapOptions& opt,
   plcol0(1);
   plvpor(0.1, 0.86, 0.12, 0.9);
   plwind(x0, x1, y0, y1);
-  plimage(rows.data(), nx, ny, x0, x1, y0, y1, opt.value_min, opt.value_max, x0, x1, y0, y1);
+  // plimagefr, not plimage: plimage scales the colours to the data's own min..max, so a map
+  // whose slowest cell is 17 m/s drew it in the colour of 0 m/s; plimagefr maps
+  // [value_min, value_max] onto the colour bar, the same scale on every figure.
+  plimagefr(rows.data(), nx, ny, x0, x1, y0, y1, opt.value_min, opt.value_max, opt.value_min,
+            opt.value_max, nullptr, nullptr);
   // Overlays (AV trajectories) in black, broken at NaN.
   for (size_t k = 0; k < overlay_x.size() && k < overlay_y.size(); ++k) {
     const auto& xs = overlay_x[k];

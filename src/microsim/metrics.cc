@@ -13,15 +13,22 @@ std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m
                 "controller=%s throughput_veh_per_h=%.2f mpg=%.2f fuel_gal=%.2f vmt_mi=%.2f "
                 "mean_speed_mph=%.2f speed_std_mph=%.2f throughput_up_veh_per_h=%.2f "
                 "throughput_mid_veh_per_h=%.2f throughput_congested_veh_per_h=%.2f "
-                "zone_congested_share=%.4f",
+                "zone_congested_share=%.4f throughput_interval_veh_per_h=%.2f "
+                "throughput_up_interval_veh_per_h=%.2f throughput_mid_interval_veh_per_h=%.2f "
+                "energy_model=%s",
                 controller.c_str(), m.throughput_veh_per_h, m.mpg, m.fuel_gal, m.vmt_mi,
                 m.mean_speed_mph, m.speed_std_mph, m.throughput_up_veh_per_h,
                 m.throughput_mid_veh_per_h, m.throughput_congested_veh_per_h,
-                m.zone_congested_share);
+                m.zone_congested_share, m.throughput_interval_veh_per_h,
+                m.throughput_up_interval_veh_per_h, m.throughput_mid_interval_veh_per_h,
+                EnergyModelName(m.energy_model));
   return buf;
 }
 
-void MetricsAccumulator::AddCrossing(Probe probe, double t_s) {
+void MetricsAccumulator::AddCrossing(Probe probe, double t_s, double dt_s) {
+  const std::size_t i = static_cast<std::size_t>(probe);
+  first_down_s_[i] = std::min(first_down_s_[i], t_s);
+  last_up_s_[i] = std::max(last_up_s_[i], t_s - dt_s);
   switch (probe) {
     case Probe::kUpstream:
       ++crossings_up_;
@@ -43,11 +50,15 @@ void MetricsAccumulator::AddZoneState(double t_s, bool at_congested_limit) {
 }
 
 void MetricsAccumulator::AddSample(double speed_mps, double distance_m, double dt_s,
-                                   double fuel_mg_per_s) {
+                                   double fuel_mg_per_s, double accel_mps2) {
   ++samples_;
   distance_m_ += distance_m;
   time_s_ += dt_s;
-  fuel_mg_ += fuel_mg_per_s * dt_s;
+  if (energy_model_ == EnergyModel::kPfm2019Rav4)
+    pfm_gal_ += Pfm2019Rav4FuelGramsPerSecond(speed_mps, accel_mps2) *
+                kPfmGallonsPerHourPerGramPerSecond / 3600.0 * dt_s;
+  else
+    fuel_mg_ += fuel_mg_per_s * dt_s;
   const double d = speed_mps - mean_;
   mean_ += d / static_cast<double>(samples_);
   m2_ += d * (speed_mps - mean_);
@@ -77,7 +88,17 @@ RunMetrics MetricsAccumulator::Finish(double duration_s) const {
                                                   : 0.0;
   m.vmt_mi = distance_m_ / kMetersPerMile;
   // mg -> g -> l -> gal.
-  m.fuel_gal = fuel_mg_ * 1e-3 / kGasolineGramsPerLiter / kLitersPerUsGallon;
+  m.energy_model = energy_model_;
+  m.fuel_gal = energy_model_ == EnergyModel::kPfm2019Rav4
+                   ? pfm_gal_
+                   : fuel_mg_ * 1e-3 / kGasolineGramsPerLiter / kLitersPerUsGallon;
+  const int64_t counts[3] = {crossings_up_, crossings_mid_, crossings_};
+  double* rates[3] = {&m.throughput_up_interval_veh_per_h, &m.throughput_mid_interval_veh_per_h,
+                      &m.throughput_interval_veh_per_h};
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double span = last_up_s_[i] - first_down_s_[i];
+    *rates[i] = counts[i] > 1 && span > 0.0 ? static_cast<double>(counts[i]) * 3600.0 / span : 0.0;
+  }
   m.mpg = m.fuel_gal > 0.0 ? m.vmt_mi / m.fuel_gal : 0.0;
   m.vht_h = time_s_ / 3600.0;
   m.mean_speed_mph = time_s_ > 0.0 ? distance_m_ / time_s_ / kMpsPerMph : 0.0;

@@ -19,6 +19,16 @@
 //                total vehicle time);
 //   speed std    standard deviation of the instantaneous speed over all vehicle-steps
 //                (every step has the same length, so this is the time-weighted std);
+//   crossing-interval throughput (the paper's authors' definition, CLEAR
+//                trajectory/visualize/time_space_diagram.py, compute_metrics): at each of
+//                the three lines, the vehicles that crossed it divided by the time from the
+//                first moment one of them was downstream of it to the last moment one of
+//                them was upstream (sample times: the step after and before its crossing);
+//                0 with fewer than two crossings. For a platoon that passes a line this is
+//                its discharge rate, whatever the run's length;
+//   fuel (PFM)   with output.energy_model = "pfm2019rav4" (energy_model.h) the fuel is the
+//                sum over vehicle-steps of that model's rate at the step's end speed and
+//                acceleration, in US gallons (the paper's MPG model);
 //   zone congested share
 //                the share of the congested window's steps in which the zone's law held
 //                the zone at its congested speed limit (zone_law.h: at or above full
@@ -27,8 +37,12 @@
 #ifndef VSL_SRC_MICROSIM_METRICS_H_
 #define VSL_SRC_MICROSIM_METRICS_H_
 
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
+
+#include "src/microsim/energy_model.h"
 
 namespace vsl::microsim {
 
@@ -51,6 +65,11 @@ struct RunMetrics {
   double mean_speed_mph = 0.0;
   double speed_std_mph = 0.0;
   double zone_congested_share = 0.0;  // in [0, 1]; 0 when the window holds no step
+  // Crossing-interval throughput (header comment) at the zone's end, start and middle.
+  double throughput_interval_veh_per_h = 0.0;
+  double throughput_up_interval_veh_per_h = 0.0;
+  double throughput_mid_interval_veh_per_h = 0.0;
+  EnergyModel energy_model = EnergyModel::kHbefa3;  // the model of fuel_gal and mpg
   // Bookkeeping behind the rows.
   int64_t crossings = 0;  // vehicles past the zone end
   int64_t crossings_up = 0, crossings_mid = 0, crossings_congested = 0;
@@ -65,17 +84,22 @@ struct RunMetrics {
 // "controller=<c> throughput_veh_per_h=<x> mpg=<m> fuel_gal=<f> vmt_mi=<v>
 //  mean_speed_mph=<s> speed_std_mph=<d> throughput_up_veh_per_h=<u>
 //  throughput_mid_veh_per_h=<m> throughput_congested_veh_per_h=<c>
-//  zone_congested_share=<z>" (one line; the first seven keys as before, the zone's
-// appended).
+//  zone_congested_share=<z> throughput_interval_veh_per_h=<i>
+//  throughput_up_interval_veh_per_h=<u> throughput_mid_interval_veh_per_h=<m>
+//  energy_model=<hbefa3|pfm2019rav4>" (one line; the first seven keys as before, the
+// others appended in the order they were added).
 std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m);
 
 class MetricsAccumulator {
  public:
   // One vehicle over one step: its speed at the end of the step (m/s), the distance it
-  // covered (m), the step (s) and SUMO's fuel rate (mg/s).
-  void AddSample(double speed_mps, double distance_m, double dt_s, double fuel_mg_per_s);
-  // A vehicle passed `probe` at time t_s.
-  void AddCrossing(Probe probe, double t_s);
+  // covered (m), the step (s), SUMO's fuel rate (mg/s; the "hbefa3" model) and the step's
+  // acceleration (m/s^2; the "pfm2019rav4" model).
+  void AddSample(double speed_mps, double distance_m, double dt_s, double fuel_mg_per_s,
+                 double accel_mps2 = 0.0);
+  // A vehicle passed `probe` in the step that ended at t_s (it was upstream at t_s - dt_s).
+  void AddCrossing(Probe probe, double t_s, double dt_s);
+  void SetEnergyModel(EnergyModel m) { energy_model_ = m; }
   // The zone's law over the step that starts at t_s: whether it imposed the congested
   // speed limit. Counted when t_s lies in the congested window.
   void AddZoneState(double t_s, bool at_congested_limit);
@@ -91,7 +115,16 @@ class MetricsAccumulator {
   int64_t samples_ = 0, crossings_ = 0, crossings_up_ = 0, crossings_mid_ = 0,
           crossings_window_ = 0, zone_window_steps_ = 0, zone_congested_steps_ = 0;
   double window_start_ = 0.0, window_end_ = 0.0;
-  double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0;
+  double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0, pfm_gal_ = 0.0;
+  EnergyModel energy_model_ = EnergyModel::kHbefa3;
+  // Per probe: the first time a crossing vehicle was downstream, the last time one was
+  // upstream (crossing-interval throughput).
+  std::array<double, 3> first_down_s_ = {std::numeric_limits<double>::infinity(),
+                                         std::numeric_limits<double>::infinity(),
+                                         std::numeric_limits<double>::infinity()};
+  std::array<double, 3> last_up_s_ = {-std::numeric_limits<double>::infinity(),
+                                      -std::numeric_limits<double>::infinity(),
+                                      -std::numeric_limits<double>::infinity()};
   // Welford's running mean and M2 of the sampled speeds (numerically stable std).
   double mean_ = 0.0, m2_ = 0.0;
 };

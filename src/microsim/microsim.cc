@@ -24,6 +24,11 @@ std::string Num(double v) {
 // halted count and the standstill snapshot alike.
 constexpr double kHaltingSpeedMps = 0.1;
 
+// How far a forced vehicle in the IDM-equilibrium zone looks for its leader (m): beyond
+// 200 m the IDM's interaction term is negligible at the corridor speeds (s* / s < 0.25 at
+// 33 m/s, T = 1 s).
+constexpr double kZoneLeaderLookaheadM = 200.0;
+
 // True when a multiple of `period` lies in (t - dt, t] (the step that ends at t samples).
 bool Crosses(double t, double dt, double period) {
   return std::floor(t / period + 1e-9) > std::floor((t - dt) / period + 1e-9);
@@ -77,6 +82,7 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
   if (g_running) throw std::logic_error("libsumo runs one simulation per process");
   opts_.zone.speed_limit_mps = opts_.speed_limit_mps;
   opts_.zone.lanes = opts_.lanes;
+  opts_.zone.idm = HumanEquilibrium(opts_);
   opts_.Validate();
   dt_ = opts_.step_length_s;
   const OutputOptions& out = opts_.output;
@@ -88,6 +94,8 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
   frame_nxi_ =
       static_cast<std::size_t>(std::llround(2.0 * out.av_frame_range_m / out.av_frame_dx_m));
   metrics_.SetCongestedWindow(out.congested_window_s[0], out.congested_window_s[1]);
+  metrics_.SetEnergyModel(out.energy_model);
+  zone_peak_ = opts_.zone.FluxPeak();
   const ScenarioFiles files = WriteScenarioFiles(opts_, work_dir);
   std::vector<std::string> cmd = {
       "sumo", "--net-file", files.net_xml, "--route-files", files.routes_xml, "--begin", "0",
@@ -193,6 +201,7 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
     if (v.driven) {
       libsumo::Vehicle::setSpeed(id, -1.0);  // back to the vType's car following
       v.driven = false;
+      v.command = -1.0;
       ++counts_.control_calls;
     }
     return;
@@ -215,6 +224,7 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
     if (v_safe < v.speed - opts_.human.decel_mps2 * dt_ - 1e-9) {
       if (v.driven) libsumo::Vehicle::setSpeed(id, -1.0);
       v.driven = false;
+      v.command = -1.0;
       ++counts_.failsafe_steps;
       ++counts_.control_calls;
       return;
@@ -222,6 +232,7 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
   }
   const double next = NextSpeed(c, in, opts_.human.accel_mps2, opts_.human.decel_mps2, dt_);
   libsumo::Vehicle::setSpeed(id, next);
+  v.command = next;
   v.driven = true;
   ++counts_.control_calls;
 }
@@ -247,6 +258,10 @@ void Microsim::ControlAvs() {
       gap = targets_.GapAt(v.x);
       controlled = true;
     }
+    // The authors' zone (zone_law.h): inside it the AVs drive as humans.
+    if (controlled && !opts_.zone.avs_controlled && v.x >= opts_.zone.start_m &&
+        v.x < opts_.zone.end_m)
+      controlled = false;
     // Mandatory lane changes go before the target (header comment).
     const bool release = controlled && WantsStrategicChange(id);
     if (release) {
@@ -264,8 +279,11 @@ void Microsim::Step() {
   // 1. Zone law from the vehicles on the zone now (paper: "at each time step").
   const int n = libsumo::Edge::getLastStepVehicleNumber(kEdgeZone);
   const double limit = opts_.zone.SpeedLimit(n);
-  libsumo::Edge::setMaxSpeed(kEdgeZone, limit);
-  metrics_.AddZoneState(time_s_, limit <= opts_.zone.congested_speed_limit_mps);
+  if (opts_.zone.PerVehicle())
+    EnforceZonePerVehicle(limit);
+  else
+    libsumo::Edge::setMaxSpeed(kEdgeZone, limit);
+  metrics_.AddZoneState(time_s_, opts_.zone.Congested(opts_.zone.Density(n), zone_peak_));
   zone_.t_s.push_back(time_s_);
   zone_.vehicles.push_back(n);
   zone_.speed_limit_mps.push_back(limit);
@@ -332,11 +350,12 @@ void Microsim::Step() {
       double& mx = v.is_av ? counts_.max_decel_av_mps2 : counts_.max_decel_human_mps2;
       mx = std::max(mx, decel);
       // Probes on the mainline only (a ramp position is NaN and never crosses).
-      if (v.x < z_start && x >= z_start) metrics_.AddCrossing(Probe::kUpstream, t);
-      if (v.x < z_mid && x >= z_mid) metrics_.AddCrossing(Probe::kMiddle, t);
-      if (v.x < z_end && x >= z_end) metrics_.AddCrossing(Probe::kDownstream, t);
+      if (v.x < z_start && x >= z_start) metrics_.AddCrossing(Probe::kUpstream, t, dt_);
+      if (v.x < z_mid && x >= z_mid) metrics_.AddCrossing(Probe::kMiddle, t, dt_);
+      if (v.x < z_end && x >= z_end) metrics_.AddCrossing(Probe::kDownstream, t, dt_);
     }
     if (road == kEdgeOffRamp) v.off_ramp = true;
+    const double prev_speed = v.speed;
     v.x = x;
     v.odometer = odo;
     v.speed = speed;
@@ -347,7 +366,9 @@ void Microsim::Step() {
       v.speed = std::max(0.0, speed + v.accel_error * dt_);
       libsumo::Vehicle::setPreviousSpeed(id, v.speed);
     }
-    metrics_.AddSample(speed, dist, dt_, libsumo::Vehicle::getFuelConsumption(id));
+    // The step's acceleration (0 at a vehicle's first step), for the PFM fuel model.
+    const double accel = inserted ? 0.0 : (speed - prev_speed) / dt_;
+    metrics_.AddSample(speed, dist, dt_, libsumo::Vehicle::getFuelConsumption(id), accel);
     if (!std::isfinite(x)) continue;  // on a ramp: not part of the corridor's cells
     // Midpoint of the step on the corridor (a vehicle that just left a ramp is binned at x).
     const double x_mid = std::max(0.0, x - 0.5 * std::min(dist, x));
@@ -382,6 +403,55 @@ void Microsim::Step() {
   }
   // 4. AV control for the next step.
   ControlAvs();
+}
+
+void Microsim::EnforceZonePerVehicle(double v_bn) {
+  // Release the vehicles forced last step that left the zone or fell below V_BN, then
+  // force those at or above it (zone_law.h, "idm_equilibrium"). A released vehicle gets
+  // back its controller's command, or -1 (its own car following).
+  const double decel = opts_.zone.forced_decel_mps2;
+  std::vector<std::string> still;
+  for (const std::string& id : libsumo::Edge::getLastStepVehicleIDs(kEdgeZone)) {
+    auto it = vehicles_.find(id);
+    if (it == vehicles_.end()) continue;  // inserted on the zone this step (ramps): next step
+    Vehicle& v = it->second;
+    if (v.speed >= v_bn) {
+      double cmd = std::max(0.0, v.speed - decel * dt_);
+      if (v.command >= 0.0) cmd = std::min(cmd, v.command);
+      ++counts_.zone_forced_steps;
+      // min(IDM, -decel): where the car following behind the leader brakes harder than the
+      // forced braking, it governs, and it must keep SUMO's emergency braking (a commanded
+      // speed is bounded by the vType's decel: the collisions of a commanded vehicle).
+      const std::pair<std::string, double> leader =
+          libsumo::Vehicle::getLeader(id, kZoneLeaderLookaheadM);
+      if (!leader.first.empty()) {
+        const double v_follow = libsumo::Vehicle::getFollowSpeed(
+            id, v.speed, leader.second, libsumo::Vehicle::getSpeed(leader.first),
+            libsumo::Vehicle::getDecel(leader.first), leader.first);
+        if (v_follow < cmd) {
+          if (v.zone_forced) libsumo::Vehicle::setSpeed(id, v.command);
+          v.zone_forced = false;
+          ++counts_.zone_follow_steps;
+          continue;
+        }
+      }
+      libsumo::Vehicle::setSpeed(id, cmd);
+      v.zone_forced = true;
+      still.push_back(id);
+    } else if (v.zone_forced) {
+      libsumo::Vehicle::setSpeed(id, v.command);
+      v.zone_forced = false;
+    }
+  }
+  std::sort(still.begin(), still.end());
+  for (const std::string& id : zone_forced_) {
+    if (std::binary_search(still.begin(), still.end(), id)) continue;
+    auto it = vehicles_.find(id);
+    if (it == vehicles_.end() || !it->second.zone_forced) continue;  // gone, or released above
+    libsumo::Vehicle::setSpeed(id, it->second.command);
+    it->second.zone_forced = false;
+  }
+  zone_forced_ = std::move(still);
 }
 
 void Microsim::SampleLanes(double t_mid) {

@@ -153,29 +153,31 @@ struct StandstillVehicle {
 
 // Counts of the run besides the metrics.
 struct RunCounts {
-  int64_t departed = 0;       // vehicles inserted (ramps included)
-  int64_t arrived = 0;        // vehicles that left (downstream end or off-ramp)
-  int64_t pending_end = 0;    // demand still waiting for insertion at the end (SUMO queue)
-  int64_t pending_max = 0;    // largest insertion backlog seen (sampled every interval)
-  int64_t avs = 0;            // AVs inserted
-  int64_t control_calls = 0;  // libsumo setMaxSpeed / setTau / setSpeed calls for the AVs
-  int64_t on_ramp_departed = 0;   // inserted on the on-ramp
-  int64_t off_ramp_arrived = 0;   // left through the off-ramp
-  int64_t sumo_departed = 0;      // SUMO's own count (Simulation::getDepartedNumber, summed)
-  int64_t sumo_arrived = 0;       // ... getArrivedNumber
-  int64_t running_end = 0;        // vehicles on the road at the end (Vehicle::getIDCount)
-  int64_t collisions = 0;         // colliding vehicles, summed over steps
+  int64_t departed = 0;                // vehicles inserted (ramps included)
+  int64_t arrived = 0;                 // vehicles that left (downstream end or off-ramp)
+  int64_t pending_end = 0;             // demand still waiting for insertion at the end (SUMO queue)
+  int64_t pending_max = 0;             // largest insertion backlog seen (sampled every interval)
+  int64_t avs = 0;                     // AVs inserted
+  int64_t control_calls = 0;           // libsumo setMaxSpeed / setTau / setSpeed calls for the AVs
+  int64_t on_ramp_departed = 0;        // inserted on the on-ramp
+  int64_t off_ramp_arrived = 0;        // left through the off-ramp
+  int64_t sumo_departed = 0;           // SUMO's own count (Simulation::getDepartedNumber, summed)
+  int64_t sumo_arrived = 0;            // ... getArrivedNumber
+  int64_t running_end = 0;             // vehicles on the road at the end (Vehicle::getIDCount)
+  int64_t collisions = 0;              // colliding vehicles, summed over steps
   int64_t collisions_av_collider = 0;  // collisions (Simulation::getCollisions) an AV drove into
   int64_t collisions_av_victim = 0;    // ... an AV was hit from behind
-  int64_t failsafe_steps = 0;     // follower_stopper: AV-steps handed to SUMO's car following
-  int64_t lane_change_steps = 0;  // AV-steps released for a mandatory lane change (header)
-  int64_t halted_end = 0;         // vehicles standing (speed < 0.1 m/s) at the end of the run
-  int64_t emergency_stops = 0;    // Simulation::getEmergencyStoppingVehiclesNumber, summed
-  int64_t emergency_braking_av = 0;     // AV-steps braking harder than the vType's decel
-  int64_t emergency_braking_human = 0;  // ... humans
-  int64_t emergency_braking_severe = 0; // vehicle-steps at severity >= 1 (emergencyDecel)
-  double max_decel_av_mps2 = 0.0;       // hardest step deceleration of an AV
-  double max_decel_human_mps2 = 0.0;    // ... of a human
+  int64_t failsafe_steps = 0;          // follower_stopper: AV-steps handed to SUMO's car following
+  int64_t lane_change_steps = 0;       // AV-steps released for a mandatory lane change (header)
+  int64_t zone_forced_steps = 0;       // vehicle-steps at or above V_BN in the IDM-equilibrium zone
+  int64_t zone_follow_steps = 0;       // ... of those, braking harder behind the leader (its IDM)
+  int64_t halted_end = 0;              // vehicles standing (speed < 0.1 m/s) at the end of the run
+  int64_t emergency_stops = 0;         // Simulation::getEmergencyStoppingVehiclesNumber, summed
+  int64_t emergency_braking_av = 0;    // AV-steps braking harder than the vType's decel
+  int64_t emergency_braking_human = 0;   // ... humans
+  int64_t emergency_braking_severe = 0;  // vehicle-steps at severity >= 1 (emergencyDecel)
+  double max_decel_av_mps2 = 0.0;        // hardest step deceleration of an AV
+  double max_decel_human_mps2 = 0.0;     // ... of a human
 };
 
 // One Edie cell in an AV's frame (Edie's definitions on the region
@@ -188,10 +190,10 @@ struct RunCounts {
 // AV's mean speed in the bin. Only steps at which the whole frame [x_AV - range, x_AV +
 // range) lies on the corridor count.
 struct AvFrameCell {
-  int av = 0;             // AV index (insertion order)
-  double t_s = 0.0;       // bin centre
-  double xi_m = 0.0;      // cell centre in the frame (negative: behind the AV)
-  double av_x_m = 0.0;    // the AV's mean position in the bin
+  int av = 0;           // AV index (insertion order)
+  double t_s = 0.0;     // bin centre
+  double xi_m = 0.0;    // cell centre in the frame (negative: behind the AV)
+  double av_x_m = 0.0;  // the AV's mean position in the bin
   double av_speed_mps = 0.0;
   double av_time_s = 0.0;  // the AV's time in the bin (the cell's duration)
   double density_veh_per_m = 0.0, flow_veh_per_s = 0.0, relative_flow_veh_per_s = 0.0;
@@ -243,7 +245,7 @@ class Microsim {
 
  private:
   struct Vehicle {
-    double x = 0.0;  // corridor position after the last step (NaN on a ramp)
+    double x = 0.0;         // corridor position after the last step (NaN on a ramp)
     double odometer = 0.0;  // Vehicle::getDistance after the last step
     double speed = 0.0;     // speed after the last step
     double decel_b = 1.5;   // vType decel (emergency braking above it)
@@ -252,8 +254,10 @@ class Microsim {
     int av_index = -1;
     double set_speed = -1.0;  // last values sent (AVs), to skip redundant calls
     int set_gap = -1;
-    bool driven = false;      // setSpeed in force (follower_stopper)
+    bool driven = false;       // setSpeed in force (follower_stopper)
     double accel_error = 0.0;  // human_noise "accel": the driving error's OU state (m/s^2)
+    double command = -1.0;     // the controller's last setSpeed (-1: none in force)
+    bool zone_forced = false;  // the IDM-equilibrium zone's forced braking is in force
     uint64_t seen = 0;
   };
   // Corridor position of a vehicle on road `road` at lane position `pos` (NaN on a ramp).
@@ -261,6 +265,8 @@ class Microsim {
   void ControlAvs();
   void ControlOne(const std::string& id, Vehicle& v, bool controlled, double target, int gap);
   void AddAvFrameSamples(double t_mid);
+  // The IDM-equilibrium zone law, vehicle by vehicle (zone_law.h), at V_BN = v_bn.
+  void EnforceZonePerVehicle(double v_bn);
   void SampleLanes(double t_mid);
 
   MicrosimOptions opts_;
@@ -284,6 +290,8 @@ class Microsim {
   };
   std::vector<AvSample> av_samples_;
   std::vector<double> av_frame_t_;
+  ZoneFluxPeak zone_peak_;                // opts_.zone.FluxPeak(), once
+  std::vector<std::string> zone_forced_;  // vehicles forced last step (sorted)
   TargetProfile targets_;
   bool has_targets_ = false;
   bool control_dirty_ = false;  // targets changed or cleared: resend to every AV

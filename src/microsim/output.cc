@@ -39,103 +39,147 @@ const PaperRow kPaper[] = {
      &RunMetrics::throughput_congested_veh_per_h},
     {"zone_congested_share", "zone at congested limit (share)", kNan, kNan,
      &RunMetrics::zone_congested_share},
+    // The crossing-interval throughputs (metrics.h, the authors' definition).
+    {"throughput_interval_veh_per_h", "zone end, crossing interval", kNan, kNan,
+     &RunMetrics::throughput_interval_veh_per_h},
+    {"throughput_up_interval_veh_per_h", "zone start, crossing interval", kNan, kNan,
+     &RunMetrics::throughput_up_interval_veh_per_h},
+    {"throughput_mid_interval_veh_per_h", "zone middle, crossing interval", kNan, kNan,
+     &RunMetrics::throughput_mid_interval_veh_per_h},
 };
 
-const char* kMetricColumns[] = {"throughput_veh_per_h",
-                                "mpg",
-                                "fuel_gal",
-                                "vmt_mi",
-                                "mean_speed_mph",
-                                "speed_std_mph",
-                                "crossings",
-                                "vehicle_steps",
-                                "vht_h",
-                                "duration_s",
-                                "departed",
-                                "arrived",
-                                "pending_end",
-                                "pending_max",
-                                "avs",
-                                "control_calls",
-                                "wall_s",
-                                "seed",
-                                "throughput_up_veh_per_h",
-                                "throughput_mid_veh_per_h",
-                                "throughput_congested_veh_per_h",
-                                "crossings_up",
-                                "crossings_mid",
-                                "crossings_congested",
-                                "congested_start_s",
-                                "congested_end_s",
-                                "collisions",
-                                "emergency_stops",
-                                "emergency_braking_av",
-                                "emergency_braking_human",
-                                "emergency_braking_severe",
-                                "max_decel_av_mps2",
-                                "max_decel_human_mps2",
-                                "on_ramp_departed",
-                                "off_ramp_arrived",
-                                "sumo_departed",
-                                "sumo_arrived",
-                                "running_end",
-                                "collisions_av_collider",
-                                "collisions_av_victim",
-                                "failsafe_steps",
-                                "lane_change_steps",
-                                "halted_end",
-                                "zone_congested_share",
-                                "zone_window_steps",
-                                "zone_congested_steps"};
+// The /metrics table of a run record: one row, one column per entry, in this order (new
+// columns go at the end). One list for the writer (MetricRow) and the reader
+// (ReadRunMetrics), so the two cannot drift apart.
+struct MetricColumn {
+  enum Kind { kMetrics, kMetricsCount, kCounts, kCountsCount, kWall, kSeed, kEnergyModel };
+  const char* name;
+  Kind kind;
+  double RunMetrics::*metric;
+  int64_t RunMetrics::*metric_count;
+  double RunCounts::*count_value;
+  int64_t RunCounts::*count;
+};
+
+const MetricColumn kMetricColumns[] = {
+    {"throughput_veh_per_h", MetricColumn::kMetrics, &RunMetrics::throughput_veh_per_h, nullptr,
+     nullptr, nullptr},
+    {"mpg", MetricColumn::kMetrics, &RunMetrics::mpg, nullptr, nullptr, nullptr},
+    {"fuel_gal", MetricColumn::kMetrics, &RunMetrics::fuel_gal, nullptr, nullptr, nullptr},
+    {"vmt_mi", MetricColumn::kMetrics, &RunMetrics::vmt_mi, nullptr, nullptr, nullptr},
+    {"mean_speed_mph", MetricColumn::kMetrics, &RunMetrics::mean_speed_mph, nullptr, nullptr,
+     nullptr},
+    {"speed_std_mph", MetricColumn::kMetrics, &RunMetrics::speed_std_mph, nullptr, nullptr,
+     nullptr},
+    {"crossings", MetricColumn::kMetricsCount, nullptr, &RunMetrics::crossings, nullptr, nullptr},
+    {"vehicle_steps", MetricColumn::kMetricsCount, nullptr, &RunMetrics::vehicle_steps, nullptr,
+     nullptr},
+    {"vht_h", MetricColumn::kMetrics, &RunMetrics::vht_h, nullptr, nullptr, nullptr},
+    {"duration_s", MetricColumn::kMetrics, &RunMetrics::duration_s, nullptr, nullptr, nullptr},
+    {"departed", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::departed},
+    {"arrived", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::arrived},
+    {"pending_end", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::pending_end},
+    {"pending_max", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::pending_max},
+    {"avs", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::avs},
+    {"control_calls", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::control_calls},
+    {"wall_s", MetricColumn::kWall, nullptr, nullptr, nullptr, nullptr},
+    {"seed", MetricColumn::kSeed, nullptr, nullptr, nullptr, nullptr},
+    {"throughput_up_veh_per_h", MetricColumn::kMetrics, &RunMetrics::throughput_up_veh_per_h,
+     nullptr, nullptr, nullptr},
+    {"throughput_mid_veh_per_h", MetricColumn::kMetrics, &RunMetrics::throughput_mid_veh_per_h,
+     nullptr, nullptr, nullptr},
+    {"throughput_congested_veh_per_h", MetricColumn::kMetrics,
+     &RunMetrics::throughput_congested_veh_per_h, nullptr, nullptr, nullptr},
+    {"crossings_up", MetricColumn::kMetricsCount, nullptr, &RunMetrics::crossings_up, nullptr,
+     nullptr},
+    {"crossings_mid", MetricColumn::kMetricsCount, nullptr, &RunMetrics::crossings_mid, nullptr,
+     nullptr},
+    {"crossings_congested", MetricColumn::kMetricsCount, nullptr, &RunMetrics::crossings_congested,
+     nullptr, nullptr},
+    {"congested_start_s", MetricColumn::kMetrics, &RunMetrics::congested_start_s, nullptr, nullptr,
+     nullptr},
+    {"congested_end_s", MetricColumn::kMetrics, &RunMetrics::congested_end_s, nullptr, nullptr,
+     nullptr},
+    {"collisions", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::collisions},
+    {"emergency_stops", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::emergency_stops},
+    {"emergency_braking_av", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::emergency_braking_av},
+    {"emergency_braking_human", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::emergency_braking_human},
+    {"emergency_braking_severe", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::emergency_braking_severe},
+    {"max_decel_av_mps2", MetricColumn::kCounts, nullptr, nullptr, &RunCounts::max_decel_av_mps2,
+     nullptr},
+    {"max_decel_human_mps2", MetricColumn::kCounts, nullptr, nullptr,
+     &RunCounts::max_decel_human_mps2, nullptr},
+    {"on_ramp_departed", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::on_ramp_departed},
+    {"off_ramp_arrived", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::off_ramp_arrived},
+    {"sumo_departed", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::sumo_departed},
+    {"sumo_arrived", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::sumo_arrived},
+    {"running_end", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::running_end},
+    {"collisions_av_collider", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::collisions_av_collider},
+    {"collisions_av_victim", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::collisions_av_victim},
+    {"failsafe_steps", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::failsafe_steps},
+    {"lane_change_steps", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::lane_change_steps},
+    {"halted_end", MetricColumn::kCountsCount, nullptr, nullptr, nullptr, &RunCounts::halted_end},
+    {"zone_congested_share", MetricColumn::kMetrics, &RunMetrics::zone_congested_share, nullptr,
+     nullptr, nullptr},
+    {"zone_window_steps", MetricColumn::kMetricsCount, nullptr, &RunMetrics::zone_window_steps,
+     nullptr, nullptr},
+    {"zone_congested_steps", MetricColumn::kMetricsCount, nullptr,
+     &RunMetrics::zone_congested_steps, nullptr, nullptr},
+    {"throughput_interval_veh_per_h", MetricColumn::kMetrics,
+     &RunMetrics::throughput_interval_veh_per_h, nullptr, nullptr, nullptr},
+    {"throughput_up_interval_veh_per_h", MetricColumn::kMetrics,
+     &RunMetrics::throughput_up_interval_veh_per_h, nullptr, nullptr, nullptr},
+    {"throughput_mid_interval_veh_per_h", MetricColumn::kMetrics,
+     &RunMetrics::throughput_mid_interval_veh_per_h, nullptr, nullptr, nullptr},
+    {"energy_model", MetricColumn::kEnergyModel, nullptr, nullptr, nullptr, nullptr},
+    {"zone_forced_steps", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::zone_forced_steps},
+    {"zone_follow_steps", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
+     &RunCounts::zone_follow_steps},
+};
 
 std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wall_s,
                               int64_t seed) {
-  return {m.throughput_veh_per_h,
-          m.mpg,
-          m.fuel_gal,
-          m.vmt_mi,
-          m.mean_speed_mph,
-          m.speed_std_mph,
-          static_cast<double>(m.crossings),
-          static_cast<double>(m.vehicle_steps),
-          m.vht_h,
-          m.duration_s,
-          static_cast<double>(c.departed),
-          static_cast<double>(c.arrived),
-          static_cast<double>(c.pending_end),
-          static_cast<double>(c.pending_max),
-          static_cast<double>(c.avs),
-          static_cast<double>(c.control_calls),
-          wall_s,
-          static_cast<double>(seed),
-          m.throughput_up_veh_per_h,
-          m.throughput_mid_veh_per_h,
-          m.throughput_congested_veh_per_h,
-          static_cast<double>(m.crossings_up),
-          static_cast<double>(m.crossings_mid),
-          static_cast<double>(m.crossings_congested),
-          m.congested_start_s,
-          m.congested_end_s,
-          static_cast<double>(c.collisions),
-          static_cast<double>(c.emergency_stops),
-          static_cast<double>(c.emergency_braking_av),
-          static_cast<double>(c.emergency_braking_human),
-          static_cast<double>(c.emergency_braking_severe),
-          c.max_decel_av_mps2,
-          c.max_decel_human_mps2,
-          static_cast<double>(c.on_ramp_departed),
-          static_cast<double>(c.off_ramp_arrived),
-          static_cast<double>(c.sumo_departed),
-          static_cast<double>(c.sumo_arrived),
-          static_cast<double>(c.running_end),
-          static_cast<double>(c.collisions_av_collider),
-          static_cast<double>(c.collisions_av_victim),
-          static_cast<double>(c.failsafe_steps),
-          static_cast<double>(c.lane_change_steps),
-          static_cast<double>(c.halted_end),
-          m.zone_congested_share,
-          static_cast<double>(m.zone_window_steps),
-          static_cast<double>(m.zone_congested_steps)};
+  std::vector<double> row;
+  for (const MetricColumn& k : kMetricColumns) {
+    switch (k.kind) {
+      case MetricColumn::kMetrics:
+        row.push_back(m.*(k.metric));
+        break;
+      case MetricColumn::kMetricsCount:
+        row.push_back(static_cast<double>(m.*(k.metric_count)));
+        break;
+      case MetricColumn::kCounts:
+        row.push_back(c.*(k.count_value));
+        break;
+      case MetricColumn::kCountsCount:
+        row.push_back(static_cast<double>(c.*(k.count)));
+        break;
+      case MetricColumn::kWall:
+        row.push_back(wall_s);
+        break;
+      case MetricColumn::kSeed:
+        row.push_back(static_cast<double>(seed));
+        break;
+      case MetricColumn::kEnergyModel:
+        row.push_back(static_cast<double>(m.energy_model));
+        break;
+    }
+  }
+  return row;
 }
 
 double Mean(const std::vector<double>& v) {
@@ -219,7 +263,7 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
   f.WriteDataset1D("/targets/buffer_start_m", g.buffer_start_m, "m");
   f.WriteDataset1D("/targets/buffer_speed_mps", g.buffer_speed_mps, "m/s");
   io::H5Table t;
-  for (const char* c : kMetricColumns) t.columns.push_back(c);
+  for (const MetricColumn& c : kMetricColumns) t.columns.push_back(c.name);
   t.rows.push_back(MetricRow(r.metrics, r.counts, r.wall_s, r.seed));
   f.WriteTable("/metrics", t);
   io::H5Table fr;
@@ -264,59 +308,40 @@ RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* co
   const io::H5File f = io::H5File::Open(path);
   const io::H5Table t = f.ReadTable("/metrics");
   if (t.rows.size() != 1) throw std::runtime_error(path + ": /metrics must have one row");
-  auto col = [&](const std::string& name) {
-    for (std::size_t i = 0; i < t.columns.size(); ++i)
-      if (t.columns[i] == name) return t.rows[0][i];
-    throw std::runtime_error(path + ": /metrics has no column " + name);
-  };
   RunMetrics m;
-  m.throughput_veh_per_h = col("throughput_veh_per_h");
-  m.mpg = col("mpg");
-  m.fuel_gal = col("fuel_gal");
-  m.vmt_mi = col("vmt_mi");
-  m.mean_speed_mph = col("mean_speed_mph");
-  m.speed_std_mph = col("speed_std_mph");
-  m.crossings = static_cast<int64_t>(col("crossings"));
-  m.vehicle_steps = static_cast<int64_t>(col("vehicle_steps"));
-  m.vht_h = col("vht_h");
-  m.duration_s = col("duration_s");
-  m.throughput_up_veh_per_h = col("throughput_up_veh_per_h");
-  m.throughput_mid_veh_per_h = col("throughput_mid_veh_per_h");
-  m.throughput_congested_veh_per_h = col("throughput_congested_veh_per_h");
-  m.crossings_up = static_cast<int64_t>(col("crossings_up"));
-  m.crossings_mid = static_cast<int64_t>(col("crossings_mid"));
-  m.crossings_congested = static_cast<int64_t>(col("crossings_congested"));
-  m.congested_start_s = col("congested_start_s");
-  m.congested_end_s = col("congested_end_s");
-  m.zone_congested_share = col("zone_congested_share");
-  m.zone_window_steps = static_cast<int64_t>(col("zone_window_steps"));
-  m.zone_congested_steps = static_cast<int64_t>(col("zone_congested_steps"));
-  if (wall_s) *wall_s = col("wall_s");
-  if (counts) {
-    counts->departed = static_cast<int64_t>(col("departed"));
-    counts->arrived = static_cast<int64_t>(col("arrived"));
-    counts->pending_end = static_cast<int64_t>(col("pending_end"));
-    counts->pending_max = static_cast<int64_t>(col("pending_max"));
-    counts->avs = static_cast<int64_t>(col("avs"));
-    counts->control_calls = static_cast<int64_t>(col("control_calls"));
-    counts->collisions = static_cast<int64_t>(col("collisions"));
-    counts->emergency_stops = static_cast<int64_t>(col("emergency_stops"));
-    counts->emergency_braking_av = static_cast<int64_t>(col("emergency_braking_av"));
-    counts->emergency_braking_human = static_cast<int64_t>(col("emergency_braking_human"));
-    counts->emergency_braking_severe = static_cast<int64_t>(col("emergency_braking_severe"));
-    counts->max_decel_av_mps2 = col("max_decel_av_mps2");
-    counts->max_decel_human_mps2 = col("max_decel_human_mps2");
-    counts->on_ramp_departed = static_cast<int64_t>(col("on_ramp_departed"));
-    counts->off_ramp_arrived = static_cast<int64_t>(col("off_ramp_arrived"));
-    counts->sumo_departed = static_cast<int64_t>(col("sumo_departed"));
-    counts->sumo_arrived = static_cast<int64_t>(col("sumo_arrived"));
-    counts->running_end = static_cast<int64_t>(col("running_end"));
-    counts->collisions_av_collider = static_cast<int64_t>(col("collisions_av_collider"));
-    counts->collisions_av_victim = static_cast<int64_t>(col("collisions_av_victim"));
-    counts->failsafe_steps = static_cast<int64_t>(col("failsafe_steps"));
-    counts->lane_change_steps = static_cast<int64_t>(col("lane_change_steps"));
-    counts->halted_end = static_cast<int64_t>(col("halted_end"));
+  RunCounts c;
+  double wall = 0.0;
+  for (const MetricColumn& k : kMetricColumns) {
+    std::size_t i = 0;
+    while (i < t.columns.size() && t.columns[i] != k.name) ++i;
+    if (i == t.columns.size())
+      throw std::runtime_error(path + ": /metrics has no column " + k.name);
+    const double v = t.rows[0][i];
+    switch (k.kind) {
+      case MetricColumn::kMetrics:
+        m.*(k.metric) = v;
+        break;
+      case MetricColumn::kMetricsCount:
+        m.*(k.metric_count) = static_cast<int64_t>(v);
+        break;
+      case MetricColumn::kCounts:
+        c.*(k.count_value) = v;
+        break;
+      case MetricColumn::kCountsCount:
+        c.*(k.count) = static_cast<int64_t>(v);
+        break;
+      case MetricColumn::kWall:
+        wall = v;
+        break;
+      case MetricColumn::kSeed:
+        break;
+      case MetricColumn::kEnergyModel:
+        m.energy_model = v == 1.0 ? EnergyModel::kPfm2019Rav4 : EnergyModel::kHbefa3;
+        break;
+    }
   }
+  if (wall_s) *wall_s = wall;
+  if (counts) *counts = c;
   return m;
 }
 
@@ -365,7 +390,8 @@ void WriteRunFigures(const std::string& prefix, const RunRecord& r) {
   io::WriteScatterPng(prefix + ".edie.png", so, xs, ys, cs);
 }
 
-std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows) {
+std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows,
+                                  bool authors_throughput) {
   const ControllerRuns* base = nullptr;
   for (const auto& r : rows)
     if (r.controller == "none" && !r.runs.empty()) {
@@ -377,7 +403,15 @@ std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows) {
   for (const auto& r : rows)
     head += Pad(r.controller + " (" + std::to_string(r.runs.size()) + " seeds)", 29);
   out += head + "\n";
-  for (const PaperRow& p : kPaper) {
+  for (PaperRow p : kPaper) {
+    // The paper's bottleneck throughput is the authors' crossing-interval one (metrics.h)
+    // when asked: its values move to that row.
+    if (authors_throughput && p.field == &RunMetrics::throughput_veh_per_h) {
+      p.baseline = p.planner = kNan;
+    } else if (authors_throughput && p.field == &RunMetrics::throughput_interval_veh_per_h) {
+      p.baseline = kPaper[0].baseline;
+      p.planner = kPaper[0].planner;
+    }
     const bool paper = std::isfinite(p.baseline);
     std::string line = Pad(p.label, 31) + Pad(paper ? Fmt("%.2f", p.baseline) : "-", 11) +
                        Pad(paper ? Fmt("%.2f", p.planner) + " (" +

@@ -91,8 +91,11 @@ struct ControllerRuns {
 
 // The paper's table (IDM baseline, Speed Planner) next to the mean over seeds of every
 // controller, with the relative change against the first controller named "none" (when
-// present) and the seed-to-seed standard deviation.
-std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows);
+// present) and the seed-to-seed standard deviation. authors_throughput (output.paper_table):
+// the paper's bottleneck throughput sits beside the crossing-interval row (metrics.h, the
+// authors' definition) instead of the count over the run.
+std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows,
+                                  bool authors_throughput = false);
 
 // Summary HDF5 of a multi-run invocation.
 void WriteSummaryH5(const std::string& path, const std::vector<ControllerRuns>& rows,

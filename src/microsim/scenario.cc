@@ -63,11 +63,11 @@ std::string VTypeXml(const char* id, const IdmDriver& d, double tau, double prob
      << "\" length=\"" << Num(d.length_m) << "\"";
   if (noise.model != HumanNoiseModel::kKrauss) os << " delta=\"" << Num(d.delta) << "\"";
   if (noise.model == HumanNoiseModel::kEidm)
-    os << " treaction=\"" << Num(noise.reaction_time_s) << "\" sigmagap=\""
-       << Num(noise.sigma_gap) << "\" sigmaleader=\"" << Num(noise.sigma_leader)
-       << "\" sigmaerror=\"" << Num(noise.sigma_error) << "\" tPersEstimate=\""
-       << Num(noise.estimate_persistence_s) << "\" tPersDrive=\""
-       << Num(noise.drive_persistence_s) << "\" ccoolness=\"" << Num(noise.coolness) << "\"";
+    os << " treaction=\"" << Num(noise.reaction_time_s) << "\" sigmagap=\"" << Num(noise.sigma_gap)
+       << "\" sigmaleader=\"" << Num(noise.sigma_leader) << "\" sigmaerror=\""
+       << Num(noise.sigma_error) << "\" tPersEstimate=\"" << Num(noise.estimate_persistence_s)
+       << "\" tPersDrive=\"" << Num(noise.drive_persistence_s) << "\" ccoolness=\""
+       << Num(noise.coolness) << "\"";
   if (noise.model == HumanNoiseModel::kKrauss) os << " sigma=\"" << Num(noise.sigma) << "\"";
   if (noise.action_step_s > 0.0) os << " actionStepLength=\"" << Num(noise.action_step_s) << "\"";
   os << " speedFactor=\"" << Num(d.speed_factor) << "\" speedDev=\"" << Num(d.speed_dev)
@@ -80,8 +80,8 @@ std::string VTypeXml(const char* id, const IdmDriver& d, double tau, double prob
 double Interpolate(const std::vector<double>& times, const std::vector<double>& flows, double t) {
   if (flows.size() == 1 || t <= times.front()) return flows.front();
   if (t >= times.back()) return flows.back();
-  const std::size_t j = static_cast<std::size_t>(
-      std::upper_bound(times.begin(), times.end(), t) - times.begin());
+  const std::size_t j =
+      static_cast<std::size_t>(std::upper_bound(times.begin(), times.end(), t) - times.begin());
   const double s = (t - times[j - 1]) / (times[j] - times[j - 1]);
   return flows[j - 1] + s * (flows[j] - flows[j - 1]);
 }
@@ -148,6 +148,21 @@ void DemandOptions::Validate(const std::string& prefix) const {
   Positive(prefix, "piece_s", piece_s);
   if (!(std::isfinite(av_share) && av_share >= 0.0 && av_share <= 1.0))
     Fail(prefix, "av_share", av_share, "must be in [0, 1]");
+  if (platoon) {
+    if (platoon_vehicles < 1 || platoon_vehicles > 1000000)
+      Fail(prefix, "platoon_vehicles", platoon_vehicles, "must be an integer in [1, 1000000]");
+    if (!(std::isfinite(platoon_speed_mps) && platoon_speed_mps > 0.0 && platoon_speed_mps <= 60.0))
+      Fail(prefix, "platoon_speed_mps", platoon_speed_mps, "must be in (0, 60]");
+    if (!(std::isfinite(platoon_time_gap_s) && platoon_time_gap_s > 0.0 &&
+          platoon_time_gap_s <= 60.0))
+      Fail(prefix, "platoon_time_gap_s", platoon_time_gap_s, "must be in (0, 60]");
+  }
+}
+
+double DemandOptions::PlatoonRate(double t, double vehicle_length_m) const {
+  const double headway_s =
+      (platoon_time_gap_s * platoon_speed_mps + vehicle_length_m) / platoon_speed_mps;
+  return t >= 0.0 && t < platoon_vehicles * headway_s ? 1.0 / headway_s : 0.0;
 }
 
 double DemandOptions::FlowAt(double t) const { return Interpolate(times_s, flow_veh_per_h, t); }
@@ -242,8 +257,7 @@ void OutputOptions::Validate(const std::string& prefix) const {
 void MicrosimOptions::Validate() const {
   Positive("corridor", "length_m", length_m);
   Positive("corridor", "speed_limit_mps", speed_limit_mps);
-  if (lanes < 1 || lanes > 8)
-    Fail("corridor", "lanes", lanes, "must be an integer in [1, 8]");
+  if (lanes < 1 || lanes > 8) Fail("corridor", "lanes", lanes, "must be an integer in [1, 8]");
   if (!(step_length_s >= 0.01 && step_length_s <= 2.0))
     Fail("sim", "step_length_s", step_length_s, "must be in [0.01, 2]");
   Positive("sim", "duration_s", duration_s);
@@ -263,6 +277,10 @@ void MicrosimOptions::Validate() const {
   }
   av.Validate("av");
   av_controller.Validate("av_controller");
+  if (ramps.enabled && demand.platoon)
+    throw InputError(
+        "demand.mode: \"platoon\" needs ramps.enabled = false (the platoon is the corridor's only "
+        "demand)");
   if (ramps.enabled) {
     ramps.Validate("ramps");
     if (ramps.on_flow_veh_per_h.size() != 1 &&
@@ -283,13 +301,24 @@ void MicrosimOptions::Validate() const {
   output.Validate("output");
 }
 
+IdmEquilibrium HumanEquilibrium(const MicrosimOptions& o) {
+  IdmEquilibrium e;
+  e.desired_speed_mps = o.human.speed_factor * o.speed_limit_mps;
+  e.time_headway_s = o.human.tau_s;
+  e.min_gap_m = o.human.min_gap_m;
+  e.length_m = o.human.length_m;
+  e.delta = o.human.delta;
+  return e;
+}
+
 MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
   MicrosimOptions o;
   const io::ConfigTable root = config.root();
   if (auto t = root.GetTable("corridor")) {
     o.length_m = t->GetDouble("length_m", o.length_m);
     o.speed_limit_mps = t->GetDouble("speed_limit_mps", o.speed_limit_mps);
-    o.lanes = static_cast<int>(t->CheckRange("lanes", static_cast<double>(t->GetInt("lanes", o.lanes)), 1, 8));
+    o.lanes = static_cast<int>(
+        t->CheckRange("lanes", static_cast<double>(t->GetInt("lanes", o.lanes)), 1, 8));
   }
   if (auto t = root.GetTable("sim")) {
     o.step_length_s = t->GetDouble("step_length_s", o.step_length_s);
@@ -306,6 +335,12 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     z.full_density_veh_per_m = t->GetDouble("full_density_veh_per_m", z.full_density_veh_per_m);
     z.congested_speed_limit_mps =
         t->GetDouble("congested_speed_limit_mps", z.congested_speed_limit_mps);
+    const std::string law = t->GetString("law", ZoneLawKindName(z.kind));
+    if (!ParseZoneLawKind(law, &z.kind))
+      t->Fail("law", "expected \"piecewise_linear\" or \"idm_equilibrium\", got \"" + law + "\"");
+    z.coefficient = t->GetDouble("coefficient", z.coefficient);
+    z.forced_decel_mps2 = t->GetDouble("forced_decel_mps2", z.forced_decel_mps2);
+    z.avs_controlled = t->GetBool("avs_controlled", z.avs_controlled);
   }
   if (auto t = root.GetTable("demand")) {
     DemandOptions& d = o.demand;
@@ -317,6 +352,15 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     if (arr != "poisson" && arr != "uniform")
       t->Fail("arrivals", "expected \"poisson\" or \"uniform\", got \"" + arr + "\"");
     d.poisson = arr == "poisson";
+    const std::string mode = t->GetString("mode", d.platoon ? "platoon" : "flow");
+    if (mode != "flow" && mode != "platoon")
+      t->Fail("mode", "expected \"flow\" or \"platoon\", got \"" + mode + "\"");
+    d.platoon = mode == "platoon";
+    d.platoon_vehicles = static_cast<int>(t->CheckRange(
+        "platoon_vehicles", static_cast<double>(t->GetInt("platoon_vehicles", d.platoon_vehicles)),
+        1, 1000000));
+    d.platoon_speed_mps = t->GetDouble("platoon_speed_mps", d.platoon_speed_mps);
+    d.platoon_time_gap_s = t->GetDouble("platoon_time_gap_s", d.platoon_time_gap_s);
   }
   if (auto t = root.GetTable("human")) {
     IdmDriver& h = o.human;
@@ -330,6 +374,7 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     h.speed_dev = t->GetDouble("speed_dev", h.speed_dev);
     h.emission_class = t->GetString("emission_class", h.emission_class);
   }
+  o.zone.idm = HumanEquilibrium(o);
   if (auto t = root.GetTable("av")) {
     if (t->Has("tau_by_gap_s")) {
       const std::vector<double> v = t->GetDoubleArray("tau_by_gap_s");
@@ -353,8 +398,7 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     else if (m == "accel")
       n.model = HumanNoiseModel::kAccel;
     else
-      t->Fail("model",
-              "expected \"none\", \"eidm\", \"krauss\" or \"accel\", got \"" + m + "\"");
+      t->Fail("model", "expected \"none\", \"eidm\", \"krauss\" or \"accel\", got \"" + m + "\"");
     n.reaction_time_s = t->GetDouble("reaction_time_s", n.reaction_time_s);
     n.sigma_gap = t->GetDouble("sigma_gap", n.sigma_gap);
     n.sigma_leader = t->GetDouble("sigma_leader", n.sigma_leader);
@@ -373,7 +417,8 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     auto three = [&](const char* key, std::array<double, 3>* out) {
       if (!t->Has(key)) return;
       const std::vector<double> v = t->GetDoubleArray(key);
-      if (v.size() != 3) t->Fail(key, "needs 3 values (bands 1, 2, 3), got " + std::to_string(v.size()));
+      if (v.size() != 3)
+        t->Fail(key, "needs 3 values (bands 1, 2, 3), got " + std::to_string(v.size()));
       std::copy(v.begin(), v.end(), out->begin());
     };
     three("standstill_gaps_m", &c.standstill_gaps_m);
@@ -409,12 +454,16 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     if (t->Has("congested_window_s")) {
       const std::vector<double> w = t->GetDoubleArray("congested_window_s");
       if (w.size() != 2)
-        t->Fail("congested_window_s", "needs [start, end] (s), got " + std::to_string(w.size()) +
-                                          " values");
+        t->Fail("congested_window_s",
+                "needs [start, end] (s), got " + std::to_string(w.size()) + " values");
       p.congested_window_s = {w[0], w[1]};
     }
     p.av_frame_dx_m = t->GetDouble("av_frame_dx_m", p.av_frame_dx_m);
     p.av_frame_range_m = t->GetDouble("av_frame_range_m", p.av_frame_range_m);
+    const std::string em = t->GetString("energy_model", EnergyModelName(p.energy_model));
+    if (!ParseEnergyModel(em, &p.energy_model))
+      t->Fail("energy_model", "expected \"hbefa3\" or \"pfm2019rav4\", got \"" + em + "\"");
+    p.paper_table = t->GetBool("paper_table", p.paper_table);
   }
   try {
     o.Validate();
@@ -509,6 +558,20 @@ std::string RoutesXml(const MicrosimOptions& o) {
   // One lane: "first"; several: SUMO's "best" (the least occupied of the lanes that suit the
   // route), so the lanes fill evenly.
   const char* lane = o.lanes > 1 ? "best" : "first";
+  if (d.platoon) {
+    // The closed platoon (scenario.h, DemandOptions::platoon), one <vehicle> each.
+    const double v = d.platoon_speed_mps;
+    const double headway_s = (d.platoon_time_gap_s * v + o.human.length_m) / v;
+    for (int i = 0; i < d.platoon_vehicles; ++i) {
+      const double t = i * headway_s;
+      if (t >= o.duration_s) break;
+      os << "  <vehicle id=\"p" << i << "\" type=\"mix\" route=\"corridor\" depart=\"" << Num(t)
+         << "\" departLane=\"" << lane << "\" departPos=\"base\" departSpeed=\"" << Num(v)
+         << "\"/>\n";
+    }
+    os << "</routes>\n";
+    return os.str();
+  }
   int k = 0;
   for (double a = 0.0; a < o.duration_s - 1e-9; a += d.piece_s, ++k) {
     const double b = std::min(o.duration_s, a + d.piece_s);
@@ -541,21 +604,10 @@ ScenarioFiles WriteScenarioFiles(const MicrosimOptions& o, const std::string& di
   WriteText(con, ConnectionsXml(o));
   WriteText(f.routes_xml, RoutesXml(o));
   const std::string log = dir + "/netconvert.log";
-  std::vector<std::string> args = {o.netconvert,
-                                   "--node-files",
-                                   nod,
-                                   "--edge-files",
-                                   edg,
-                                   "--connection-files",
-                                   con,
-                                   "--output-file",
-                                   f.net_xml,
-                                   "--no-internal-links",
-                                   "true",
-                                   "--no-turnarounds",
-                                   "true",
-                                   "--no-warnings",
-                                   "true"};
+  std::vector<std::string> args = {o.netconvert, "--node-files",        nod,    "--edge-files",
+                                   edg,          "--connection-files",  con,    "--output-file",
+                                   f.net_xml,    "--no-internal-links", "true", "--no-turnarounds",
+                                   "true",       "--no-warnings",       "true"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -53,6 +53,7 @@
 #include <vector>
 
 #include "src/io/config.h"
+#include "src/microsim/energy_model.h"
 #include "src/microsim/vehicle_controller.h"
 #include "src/microsim/zone_law.h"
 
@@ -77,7 +78,19 @@ struct DemandOptions {
   double piece_s = 60.0;  // one <flow> element per piece
   double av_share = 0.04;
   bool poisson = true;  // "poisson" | "uniform" in the config
+  // mode "platoon" (the authors' closed platoon, issue 25): instead of the flows above,
+  // platoon_vehicles vehicles that reach the corridor start undisturbed at
+  // platoon_speed_mps with the spacing platoon_time_gap_s x v + the vehicle length (the
+  // authors' 1.1 v + l), i.e. vehicle i departs at x = 0 at t_i = i (T_gap v + l) / v at
+  // speed v; a vehicle that cannot be inserted then waits in SUMO's insertion queue.
+  bool platoon = false;  // "flow" | "platoon" in the config (key mode)
+  int platoon_vehicles = 1400;
+  double platoon_speed_mps = 20.0;
+  double platoon_time_gap_s = 1.1;
   void Validate(const std::string& prefix = "demand") const;
+  // The platoon's arrival rate at the corridor start at t (veh/s): v / (T_gap v + l) while
+  // it lasts (platoon_vehicles headways), 0 after.
+  double PlatoonRate(double t_s, double vehicle_length_m) const;
   // q(t) (veh/h), linear between knots, constant outside.
   double FlowAt(double t_s) const;
   // (1 / (b - a)) int_a^b q(t) dt, exact for the piecewise-linear q.
@@ -128,8 +141,8 @@ struct AvControlOptions {
 // The on-ramp / off-ramp weave (header comment).
 struct RampOptions {
   bool enabled = false;
-  double on_length_m = 400.0;   // on-ramp, ends at zone.start_m
-  double off_length_m = 400.0;  // off-ramp, starts at zone.end_m
+  double on_length_m = 400.0;                       // on-ramp, ends at zone.start_m
+  double off_length_m = 400.0;                      // off-ramp, starts at zone.end_m
   std::vector<double> on_flow_veh_per_h = {600.0};  // knots demand.times_s (or one value)
   double off_share = 0.1;  // share of the mainline demand that leaves at the off-ramp
   void Validate(const std::string& prefix = "ramps") const;
@@ -151,6 +164,11 @@ struct OutputOptions {
   // [-av_frame_range_m, av_frame_range_m) by av_frame_dx_m, time by edie_dt_s.
   double av_frame_dx_m = 100.0;
   double av_frame_range_m = 500.0;
+  // The fuel model of fuel_gal and MPG (energy_model.h): SUMO's HBEFA3 or the paper's
+  // PFM2019RAV4.
+  EnergyModel energy_model = EnergyModel::kHbefa3;
+  // vsl microsim prints the paper's table (its six rows, ours beside the paper's values).
+  bool paper_table = false;
   void Validate(const std::string& prefix = "output") const;
 };
 
@@ -181,6 +199,11 @@ struct MicrosimOptions {
 // line and key ("<file>:<line>: key '<table.key>': ..."). Keys outside these tables are the
 // caller's (Config::CheckAllKeysUsed).
 MicrosimOptions ParseMicrosimOptions(const io::Config& config);
+
+// The humans' IDM equilibrium (idm_equilibrium.h): v0 = human.speed_factor x the corridor
+// speed limit (SUMO's desired speed), T, s0, l and delta of [human]. ParseMicrosimOptions
+// and Microsim put it into zone.idm (the IDM-equilibrium zone law reads it).
+IdmEquilibrium HumanEquilibrium(const MicrosimOptions& o);
 
 // The generated SUMO inputs.
 struct ScenarioFiles {

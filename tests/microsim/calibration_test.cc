@@ -56,8 +56,8 @@ TEST(CalibrationTest, RecoversAKnownFdFromSyntheticEdieCells) {
   // at V(rho_j), sampled every 0.5 s as Microsim samples SUMO (distance and time per step at
   // the step's midpoint) into 100 m x 60 s cells.
   const MicrosimOptions o = Corridor();
-  const std::vector<double> rhos = {0.004, 0.008, 0.012, 0.016, 0.02, 0.03, 0.04,
-                                    0.05,  0.06,  0.065, 0.07,  0.075};
+  const std::vector<double> rhos = {0.004, 0.008, 0.012, 0.016, 0.02, 0.03,
+                                    0.04,  0.05,  0.06,  0.065, 0.07, 0.075};
   EdieGrid g(0.0, o.length_m, 100.0, 0.0, 60.0 * rhos.size(), 60.0);
   const double dt = 0.5;
   for (std::size_t j = 0; j < rhos.size(); ++j) {

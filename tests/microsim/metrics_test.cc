@@ -13,7 +13,7 @@ TEST(MetricsTest, ConstantSpeedRunByHand) {
   MetricsAccumulator acc;
   for (int s = 0; s < 1200; ++s)
     for (int v = 0; v < 10; ++v) acc.AddSample(20.0, 10.0, 0.5, 1500.0);
-  for (int i = 0; i < 30; ++i) acc.AddCrossing(Probe::kDownstream, 10.0 * i);
+  for (int i = 0; i < 30; ++i) acc.AddCrossing(Probe::kDownstream, 10.0 * i, 0.5);
   const RunMetrics m = acc.Finish(600.0);
   const double meters = 10 * 600.0 * 20.0;
   EXPECT_NEAR(m.vmt_mi, meters / 1609.344, 1e-9);
@@ -53,9 +53,48 @@ TEST(MetricsTest, MachineReadableLine) {
             "controller=none throughput_veh_per_h=1492.40 mpg=45.16 fuel_gal=163.57 "
             "vmt_mi=7387.13 mean_speed_mph=40.92 speed_std_mph=20.81 "
             "throughput_up_veh_per_h=0.00 throughput_mid_veh_per_h=0.00 "
-            "throughput_congested_veh_per_h=0.00 zone_congested_share=0.0000");
+            "throughput_congested_veh_per_h=0.00 zone_congested_share=0.0000 "
+            "throughput_interval_veh_per_h=0.00 throughput_up_interval_veh_per_h=0.00 "
+            "throughput_mid_interval_veh_per_h=0.00 energy_model=hbefa3");
   m.zone_congested_share = 0.25;
-  EXPECT_THAT(FormatMetricsLine("none", m), ::testing::EndsWith(" zone_congested_share=0.2500"));
+  EXPECT_THAT(FormatMetricsLine("none", m), ::testing::HasSubstr(" zone_congested_share=0.2500 "));
+  m.energy_model = EnergyModel::kPfm2019Rav4;
+  EXPECT_THAT(FormatMetricsLine("none", m), ::testing::EndsWith(" energy_model=pfm2019rav4"));
+}
+
+TEST(MetricsTest, CrossingIntervalThroughputByHand) {
+  // The authors' definition (metrics.h): a platoon of 11 vehicles crosses the zone end in
+  // the steps that end at 100, 102, ..., 120 s (dt 0.5): first downstream at 100 s, last
+  // upstream at 119.5 s, 11 / 19.5 s = 2030.77 veh/h; the count over a 600 s run is
+  // 11 / 600 s = 66 veh/h.
+  MetricsAccumulator acc;
+  for (int i = 0; i <= 10; ++i) acc.AddCrossing(Probe::kDownstream, 100.0 + 2.0 * i, 0.5);
+  // Two at the zone start, 30 s apart: 2 / 29.5 s.
+  acc.AddCrossing(Probe::kUpstream, 50.0, 0.5);
+  acc.AddCrossing(Probe::kUpstream, 80.0, 0.5);
+  // One at the middle: undefined, reported 0.
+  acc.AddCrossing(Probe::kMiddle, 60.0, 0.5);
+  const RunMetrics m = acc.Finish(600.0);
+  EXPECT_NEAR(m.throughput_interval_veh_per_h, 11.0 * 3600.0 / 19.5, 1e-9);
+  EXPECT_NEAR(m.throughput_veh_per_h, 66.0, 1e-9);
+  EXPECT_NEAR(m.throughput_up_interval_veh_per_h, 2.0 * 3600.0 / 29.5, 1e-9);
+  EXPECT_EQ(m.throughput_mid_interval_veh_per_h, 0.0);
+}
+
+TEST(MetricsTest, PfmFuelIsTheModelsRateOverTheSteps) {
+  // 4 vehicle-steps of 0.1 s: two at 30 m/s cruising, two at 10 m/s accelerating at 1 m/s^2.
+  MetricsAccumulator acc;
+  acc.SetEnergyModel(EnergyModel::kPfm2019Rav4);
+  acc.AddSample(30.0, 3.0, 0.1, 99999.0, 0.0);  // SUMO's rate is ignored
+  acc.AddSample(30.0, 3.0, 0.1, 99999.0, 0.0);
+  acc.AddSample(10.0, 1.0, 0.1, 99999.0, 1.0);
+  acc.AddSample(10.0, 1.0, 0.1, 99999.0, 1.0);
+  const RunMetrics m = acc.Finish(0.2);
+  const double grams =
+      0.2 * (Pfm2019Rav4FuelGramsPerSecond(30.0, 0.0) + Pfm2019Rav4FuelGramsPerSecond(10.0, 1.0));
+  EXPECT_NEAR(m.fuel_gal, grams * 1.268 / 3600.0, 1e-15);
+  EXPECT_NEAR(m.mpg, (8.0 / 1609.344) / m.fuel_gal, 1e-9);
+  EXPECT_EQ(m.energy_model, EnergyModel::kPfm2019Rav4);
 }
 
 TEST(MetricsTest, ZoneCongestedShareCountsTheWindowsSteps) {
@@ -83,9 +122,9 @@ TEST(MetricsTest, ZoneProbesAndCongestedWindow) {
   MetricsAccumulator acc;
   acc.SetCongestedWindow(120.0, 480.0);
   for (int i = 0; i < 60; ++i) {
-    acc.AddCrossing(Probe::kUpstream, 10.0 * i);
-    if (i % 2 == 0) acc.AddCrossing(Probe::kMiddle, 10.0 * i);
-    if (i % 3 == 0) acc.AddCrossing(Probe::kDownstream, 10.0 * i);
+    acc.AddCrossing(Probe::kUpstream, 10.0 * i, 0.5);
+    if (i % 2 == 0) acc.AddCrossing(Probe::kMiddle, 10.0 * i, 0.5);
+    if (i % 3 == 0) acc.AddCrossing(Probe::kDownstream, 10.0 * i, 0.5);
   }
   const RunMetrics m = acc.Finish(600.0);
   EXPECT_NEAR(m.throughput_up_veh_per_h, 60 * 6.0, 1e-9);
@@ -97,7 +136,7 @@ TEST(MetricsTest, ZoneProbesAndCongestedWindow) {
   // A run that stops inside the window divides by the part that elapsed.
   MetricsAccumulator b;
   b.SetCongestedWindow(120.0, 480.0);
-  b.AddCrossing(Probe::kDownstream, 150.0);
+  b.AddCrossing(Probe::kDownstream, 150.0, 0.5);
   EXPECT_NEAR(b.Finish(300.0).throughput_congested_veh_per_h, 3600.0 / 180.0, 1e-9);
 }
 

@@ -121,6 +121,22 @@ TEST_F(MicrosimTest, ParseNamesTheKey) {
       {"[output]\ncongested_window_s = [600.0, 100.0]\n",
        "m.toml:2: key 'output.congested_window_s'"},
       {"[output]\nav_frame_range_m = 250.0\n", "m.toml:2: key 'output.av_frame_range_m'"},
+      // The authors' zone law, the platoon and the paper's metrics (issue 25).
+      {"[zone]\nlaw = \"idm\"\n", "m.toml:2: key 'zone.law'"},
+      {"[zone]\nlaw = \"idm_equilibrium\"\ncoefficient = 1.5\n",
+       "m.toml:3: key 'zone.coefficient'"},
+      {"[zone]\nlaw = \"idm_equilibrium\"\nforced_decel_mps2 = 0.0\n",
+       "m.toml:3: key 'zone.forced_decel_mps2'"},
+      {"[zone]\navs_controlled = 1\n", "m.toml:2: key 'zone.avs_controlled'"},
+      {"[demand]\nmode = \"closed\"\n", "m.toml:2: key 'demand.mode'"},
+      {"[demand]\nmode = \"platoon\"\nplatoon_vehicles = 0\n",
+       "m.toml:3: key 'demand.platoon_vehicles'"},
+      {"[demand]\nmode = \"platoon\"\nplatoon_speed_mps = -20.0\n",
+       "m.toml:3: key 'demand.platoon_speed_mps'"},
+      {"[demand]\nmode = \"platoon\"\nplatoon_time_gap_s = 0.0\n",
+       "m.toml:3: key 'demand.platoon_time_gap_s'"},
+      {"[output]\nenergy_model = \"vt-cpfm\"\n", "m.toml:2: key 'output.energy_model'"},
+      {"[output]\npaper_table = \"yes\"\n", "m.toml:2: key 'output.paper_table'"},
   };
   for (const auto& [toml, want] : bad) {
     io::Config k = io::Config::FromString(toml, "m.toml");
@@ -161,6 +177,83 @@ TEST_F(MicrosimTest, ConstantSpeedRunFuelAndMpg) {
   // 30 vehicles entered in 300 s; those that reached 2600 m (after ~87 s) crossed.
   EXPECT_GT(m.crossings, 15);
   EXPECT_LE(m.crossings, sim.counts().departed);
+}
+
+TEST_F(MicrosimTest, IdmEquilibriumZoneForcesBrakingAtAndAboveItsLimit) {
+  // The authors' law (zone_law.h, issue 25) on a 2 km road, zone [1000, 1600]: a platoon of
+  // 3 AVs (uncontrolled: they drive as the IDM humans) 200 m apart enters at 30 m/s. With at
+  // most 3 vehicles in the zone V_BN = 0.6 v_e(n / 600 m) is about 19.8 m/s. Every step a
+  // vehicle in the zone starts at or above V_BN it must lose exactly forced_decel dt (its
+  // leader is far: min(IDM, -1) = -1); below V_BN it drives its IDM (free road:
+  // it accelerates).
+  MicrosimOptions o;
+  o.length_m = 2000.0;
+  o.speed_limit_mps = 33.0;
+  o.step_length_s = 0.1;
+  o.duration_s = 120.0;
+  o.zone.start_m = 1000.0;
+  o.zone.end_m = 1600.0;
+  o.zone.kind = ZoneLawKind::kIdmEquilibrium;
+  o.zone.coefficient = 0.6;
+  o.zone.forced_decel_mps2 = 1.0;
+  o.human = IdmDriver{1.3, 2.0, 1.0, 2.0, 4.0, 4.0, 1.0, 0.0, "HBEFA3/PC_G_EU4"};
+  o.av.tau_by_gap_s = {1.0, 1.5, 2.0};
+  o.demand.platoon = true;
+  o.demand.platoon_vehicles = 3;
+  o.demand.platoon_speed_mps = 30.0;
+  o.demand.platoon_time_gap_s = (200.0 - 4.0) / 30.0;
+  o.demand.av_share = 1.0;
+  o.output.av_sample_s = 0.1;
+  o.observation.interval_s = 60.0;
+  Microsim sim(o, 1, dir_);
+  while (!sim.done()) sim.Step();
+  const AvTracks t = sim.av_tracks();
+  ASSERT_EQ(t.avs, 3u);
+  const ZoneSeries& z = sim.zone_series();
+  ASSERT_EQ(z.t_s.size(), t.t_s.size());
+  int forced = 0, free_ = 0;
+  for (std::size_t f = 0; f + 1 < t.t_s.size(); ++f) {
+    // zone_series()[f + 1] is the law before the step that ends at t_s[f + 1].
+    const double v_bn = z.speed_limit_mps[f + 1];
+    for (std::size_t a = 0; a < t.avs; ++a) {
+      const double x = t.position_m[f * t.avs + a], v = t.speed_mps[f * t.avs + a];
+      const double v_next = t.speed_mps[(f + 1) * t.avs + a];
+      if (std::isnan(x) || std::isnan(v_next) || x < 1000.0 || x >= 1600.0) continue;
+      if (v >= v_bn) {
+        EXPECT_NEAR(v_next, v - 0.1, 1e-9) << "t=" << t.t_s[f] << " av " << a;
+        ++forced;
+      } else {
+        EXPECT_GT(v_next, v) << "t=" << t.t_s[f] << " av " << a;
+        ++free_;
+      }
+    }
+  }
+  EXPECT_GT(forced, 100);  // ~10 s of braking from 30 to ~19.8 m/s, per vehicle
+  EXPECT_GT(free_, 20);
+  EXPECT_GT(sim.counts().zone_forced_steps, 100);
+  EXPECT_EQ(sim.counts().collisions, 0);
+  // V_BN itself: 0.6 v_e(n / 600 m) at the zone's count.
+  for (std::size_t i = 0; i < z.t_s.size(); i += 50)
+    EXPECT_DOUBLE_EQ(z.speed_limit_mps[i],
+                     0.6 * HumanEquilibrium(o).SpeedAt(z.vehicles[i] / 600.0));
+}
+
+TEST_F(MicrosimTest, PlatoonDemandInsertsItsVehiclesAtItsHeadway) {
+  MicrosimOptions o = Short();
+  o.demand.platoon = true;
+  o.demand.platoon_vehicles = 5;
+  o.demand.platoon_speed_mps = 20.0;
+  o.demand.platoon_time_gap_s = 1.1;
+  const std::string xml = RoutesXml(o);
+  // headway (1.1 x 20 + 5) / 20 = 1.35 s.
+  EXPECT_THAT(xml, HasSubstr("<vehicle id=\"p0\" type=\"mix\" route=\"corridor\" depart=\"0\""));
+  EXPECT_THAT(xml, HasSubstr("<vehicle id=\"p4\" type=\"mix\" route=\"corridor\" depart=\"5.4\""));
+  EXPECT_THAT(xml, HasSubstr("departSpeed=\"20\""));
+  EXPECT_THAT(xml, ::testing::Not(HasSubstr("<flow")));
+  EXPECT_NEAR(o.demand.PlatoonRate(1.0, o.human.length_m), 1.0 / 1.35, 1e-12);
+  EXPECT_EQ(o.demand.PlatoonRate(7.0, o.human.length_m), 0.0);
+  const RunMetrics m = Run(o, 1);
+  EXPECT_EQ(m.crossings_up, 5);
 }
 
 TEST_F(MicrosimTest, SameSeedSameRunOtherSeedOtherRun) {

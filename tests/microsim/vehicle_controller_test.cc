@@ -36,7 +36,7 @@ struct Trace {
 
 // leader(t) -> leader speed (m/s); the leader's front starts gap0 + length ahead.
 Trace Follow(const VehicleControllerOptions& o, double v0, double gap0, double target,
-          double time_gap, double seconds, const std::function<double(double)>& leader) {
+             double time_gap, double seconds, const std::function<double(double)>& leader) {
   double x = 0.0, v = v0, xl = gap0 + kLength, vl = leader(0.0);
   Trace tr;
   for (double t = 0.0; t < seconds; t += kDt) {

@@ -100,5 +100,93 @@ TEST(ZoneLawTest, ValidateNamesTheKey) {
   EXPECT_THROW(z.Validate(), InputError);
 }
 
+// The authors' law (zone_law.h "idm_equilibrium") with their IDM and c = 0.6.
+ZoneLaw Authors() {
+  ZoneLaw z = Law();
+  z.kind = ZoneLawKind::kIdmEquilibrium;
+  z.speed_limit_mps = 33.0;
+  z.coefficient = 0.6;
+  z.forced_decel_mps2 = 1.0;
+  z.idm = IdmEquilibrium{33.0, 1.0, 2.0, 4.0, 4.0};
+  return z;
+}
+
+TEST(ZoneLawTest, IdmEquilibriumLawIsCTimesTheInverseEquilibrium) {
+  const ZoneLaw z = Authors();
+  for (int n = 1; n < 100; n += 7) {
+    const double k = n / 600.0;
+    EXPECT_DOUBLE_EQ(z.SpeedLimit(n), 0.6 * z.idm.SpeedAt(k));
+    // The humans' equilibrium at V_BN / c is the zone's density.
+    if (k < z.idm.JamDensity()) {
+      EXPECT_NEAR(z.idm.DensityAt(z.SpeedLimit(n) / 0.6), k, 1e-13);
+    }
+  }
+  EXPECT_DOUBLE_EQ(z.SpeedLimit(0), 0.6 * 33.0);
+  EXPECT_DOUBLE_EQ(z.SpeedLimit(100), 0.0);  // 100 / 600 m = the jam density 1 / (s0 + l)
+  EXPECT_TRUE(z.PerVehicle());
+  EXPECT_FALSE(Law().PerVehicle());
+}
+
+TEST(ZoneLawTest, FluxPeakMatchesADenseScanAndThePapersThroughputs) {
+  const ZoneLaw z = Authors();
+  const ZoneFluxPeak p = z.FluxPeak();
+  // An independent scan at 1e-7 veh/m over [0.02, 0.06] (a coarse look at 1e-3 over the
+  // whole range puts the maximum there).
+  double best = 0.0, at = 0.0;
+  for (double k = 1e-3; k < 1.0 / 6.0; k += 1e-3)
+    EXPECT_LE(k * 0.6 * z.idm.SpeedAt(k), p.flux_veh_per_s + 1e-12);
+  for (double k = 0.02; k < 0.06; k += 1e-7) {
+    const double q = k * 0.6 * z.idm.SpeedAt(k);
+    if (q > best) {
+      best = q;
+      at = k;
+    }
+  }
+  EXPECT_NEAR(p.flux_veh_per_s, best, 1e-9);
+  EXPECT_NEAR(p.density_veh_per_m, at, 2e-6);
+  EXPECT_GE(p.flux_veh_per_s, best - 1e-12);
+  // The note's figures: a peak of about 1563 veh/h near 37 veh/km; 1486 veh/h at 50 veh/km.
+  EXPECT_NEAR(3600.0 * p.flux_veh_per_s, 1563.3, 0.5);
+  EXPECT_NEAR(1e3 * p.density_veh_per_m, 37.4, 0.2);
+  EXPECT_NEAR(3600.0 * z.Flux(0.05), 1485.7, 0.5);
+  // Congested: the falling branch.
+  EXPECT_FALSE(z.Congested(0.03, p));
+  EXPECT_TRUE(z.Congested(0.05, p));
+}
+
+TEST(ZoneLawTest, FreeStateHasTheBrakingLagAndACapacityAboveThePeak) {
+  const ZoneLaw z = Authors();
+  // Slow arrivals (at or below V): no braking lag, the free state is the static curve.
+  ZoneFreeState s;
+  ASSERT_TRUE(z.FreeState(0.3, 0.0, &s));
+  EXPECT_NEAR(s.vehicles / 600.0 * s.speed_mps, 0.3, 1e-6);  // q = k V
+  EXPECT_NEAR(s.speed_mps, z.SpeedLimitAt(s.vehicles / 600.0), 2e-3);
+  EXPECT_NEAR(z.FreeCapacity(0.0), z.FluxPeak().flux_veh_per_s, 1e-4);
+  // Arrivals at v0 brake (v0^2 - V^2) / (2 b) above V: the zone holds fewer vehicles, so the
+  // free state carries more than the static peak (the issue's ~2050-2075 veh/h).
+  const double cap = z.FreeCapacity(33.0);
+  EXPECT_GT(cap, z.FluxPeak().flux_veh_per_s * 1.2);
+  ASSERT_TRUE(z.FreeState(0.9 * cap, 33.0, &s));
+  EXPECT_NEAR(s.braking_m, std::min(600.0, (33.0 * 33.0 - s.speed_mps * s.speed_mps) / 2.0), 1e-6);
+  EXPECT_NEAR(s.speed_mps, z.SpeedLimitAt(s.vehicles / 600.0), 2e-3);
+  EXPECT_FALSE(z.FreeState(1.01 * cap, 33.0, nullptr));
+}
+
+TEST(ZoneLawTest, IdmEquilibriumLawValidatesItsKeys) {
+  ZoneLaw z = Authors();
+  z.coefficient = 0.0;
+  EXPECT_THAT([&] { z.Validate("zone"); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("zone.coefficient")));
+  z = Authors();
+  z.forced_decel_mps2 = -1.0;
+  EXPECT_THAT([&] { z.Validate("zone"); },
+              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("zone.forced_decel_mps2")));
+  ZoneLawKind k = ZoneLawKind::kPiecewiseLinear;
+  EXPECT_TRUE(ParseZoneLawKind("idm_equilibrium", &k));
+  EXPECT_EQ(k, ZoneLawKind::kIdmEquilibrium);
+  EXPECT_STREQ(ZoneLawKindName(k), "idm_equilibrium");
+  EXPECT_FALSE(ParseZoneLawKind("idm", &k));
+}
+
 }  // namespace
 }  // namespace vsl::microsim

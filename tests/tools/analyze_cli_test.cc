@@ -212,6 +212,43 @@ TEST(AnalyzeCli, OneLaneMicrosimConfigReportsThatAPlatoonLocksTheZone) {
   EXPECT_THAT(f.output, ::testing::Not(HasSubstr("zone_platoon")));
 }
 
+TEST(AnalyzeCli, PaperConfigAnalysesTheAuthorsZoneLaw) {
+  // configs/microsim_paper.toml (issue 25): V_BN = 0.6 v_e(k), the authors' IDM.
+  const std::string paper = kMicrosimDir + "/microsim_paper.toml";
+  const auto r = RunVsl({"analyze", "--config", paper});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Value(r.output, "zone_law"), "idm_equilibrium");
+  EXPECT_NEAR(std::stod(Value(r.output, "zone_flux_peak_veh_per_h")), 1563.3, 0.1);
+  EXPECT_NEAR(std::stod(Value(r.output, "zone_flux_peak_density_veh_per_km")), 37.37, 0.02);
+  EXPECT_NEAR(std::stod(Value(r.output, "zone_flux_at_50_veh_per_km_veh_per_h")), 1485.7, 0.1);
+  EXPECT_EQ(Value(r.output, "zone_jam_density_veh_per_km"), "166.667");
+  EXPECT_THAT(r.output, HasSubstr("zone_density_veh_per_km=0 zone_limit_mps=19.8 "));
+  // The free state with the braking lag carries more than the static peak.
+  EXPECT_GT(std::stod(Value(r.output, "zone_free_capacity_veh_per_h")), 1563.3);
+  // The shipped demand (1492 veh/h) keeps the zone free: no buffer can pass more.
+  EXPECT_EQ(Value(r.output, "zone_none_state"), "free");
+  EXPECT_EQ(Value(r.output, "zone_buffer_bound_pct"), "0");
+  EXPECT_EQ(Value(r.output, "throughput_gain_bound_pct"), "0");
+  // A compact AV platoon (6 m + v x 1 s) is past the peak: it locks the zone.
+  EXPECT_EQ(Value(r.output, "zone_platoon_locks"), "1");
+  EXPECT_THAT(r.output, ::testing::Not(HasSubstr("zone_onset_density")));
+  // The authors' closed platoon (about 2770 veh/h) is above the free capacity: none collapses
+  // to the measured discharge, and a meter that keeps the zone free would gain.
+  const auto p = RunVsl({"analyze", "--config", paper, "--set", "demand.mode=platoon", "--set",
+                         "demand.platoon_speed_mps=20", "--set", "demand.platoon_time_gap_s=1.1"});
+  ASSERT_EQ(p.code, 0) << p.output;
+  EXPECT_EQ(Value(p.output, "zone_none_state"), "collapses");
+  EXPECT_GT(std::stod(Value(p.output, "zone_buffer_bound_pct")), 100.0);
+  // Bad values of the law's keys: exit 2, the key named, nothing printed.
+  for (const std::string set :
+       {"zone.coefficient=1.5", "zone.forced_decel_mps2=0", "zone.law=idm", "demand.mode=closed"}) {
+    const auto b = RunVsl({"analyze", "--config", paper, "--set", set});
+    EXPECT_EQ(b.code, 2) << set << ": " << b.output;
+    EXPECT_THAT(b.output, HasSubstr("key '" + set.substr(0, set.find('=')) + "'")) << b.output;
+    EXPECT_THAT(b.output, ::testing::Not(HasSubstr("zone_law="))) << set;
+  }
+}
+
 TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
   struct Case {
     std::string set, key;

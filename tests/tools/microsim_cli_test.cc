@@ -7,10 +7,10 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <fstream>
-#include <utility>
 #include <filesystem>
+#include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/io/config.h"
@@ -133,6 +133,46 @@ TEST_F(MicrosimCliTest, ShortConstantRunWritesRecordFiguresAndLine) {
   EXPECT_EQ(f.ReadTable("/metrics").rows.size(), 1u);
 }
 
+TEST_F(MicrosimCliTest, PaperConfigPrintsThePapersTableWithTheAuthorsThroughput) {
+  // configs/microsim_paper.toml, 3 km, 4 simulated minutes (0.1 s steps): the authors' zone
+  // law, PFM2019RAV4 fuel, the paper's 1492.4 beside the crossing-interval row.
+  const std::string paper = std::string(VSL_SOURCE_DIR) + "/configs/microsim_paper.toml";
+  const Result r = RunVsl({"microsim",
+                           "--config",
+                           paper,
+                           "--set",
+                           "corridor.length_m=3000",
+                           "--set",
+                           "zone.start_m=2000",
+                           "--set",
+                           "zone.end_m=2600",
+                           "--set",
+                           "planner.end_m=3000",
+                           "--set",
+                           "sim.duration_s=240",
+                           "--set",
+                           "output.congested_window_s=[60,240]",
+                           "--set",
+                           "bottleneck.known_m=[2000.0]",
+                           "--controller",
+                           "none",
+                           "--no-figures",
+                           "--out",
+                           P("p.h5")});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(" energy_model=pfm2019rav4"));
+  EXPECT_THAT(r.output, ::testing::ContainsRegex("zone end, crossing interval +1492.40 +1567.18"));
+  EXPECT_THAT(r.output, ::testing::ContainsRegex("bottleneck throughput \\(veh/h\\) +- +- "));
+  EXPECT_THAT(r.output, HasSubstr(" zone_forced_steps="));
+  EXPECT_THAT(r.output, HasSubstr("collisions=0 "));
+  // The run record keeps the new columns (the multi-seed summary reads them back).
+  const vsl::io::H5Table t = vsl::io::H5File::Open(P("p.h5")).ReadTable("/metrics");
+  bool interval = false;
+  for (std::size_t i = 0; i < t.columns.size(); ++i)
+    if (t.columns[i] == "throughput_interval_veh_per_h") interval = t.rows[0][i] > 1000.0;
+  EXPECT_TRUE(interval);
+}
+
 TEST_F(MicrosimCliTest, SeedsRunInParallelProcessesAndPlannerRuns) {
   // The synthetic policy of `vsl plan` (obs offsets -2000..500 m) fits the 3 km corridor.
   ASSERT_EQ(RunVsl({"plan", "--write-demo-policy", P("policy.pt")}).code, 0);
@@ -179,14 +219,15 @@ TEST_F(MicrosimCliTest, NewKeysFollowTheBadInputRule) {
     std::ofstream f(cfg);
     f << vsl::testing::Slurp(kConfig) << "\n[ramps]\nenabled = true\non_length_m = -3.0\n";
   }
-  const Result r = RunVsl({"microsim", "--config", cfg, "--controller", "none", "--out", P("m.h5")});
+  const Result r =
+      RunVsl({"microsim", "--config", cfg, "--controller", "none", "--out", P("m.h5")});
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("bad.toml:"));
   EXPECT_THAT(r.output, HasSubstr("key 'ramps.on_length_m'"));
   EXPECT_FALSE(fs::exists(P("m.h5")));
   // Probes fix the targets: no planner with them.
-  const Result p = Run({"--controller", "constant:0.07", "--set", "av.probe_speeds_mps=[5]", "--out",
-                        P("m.h5")});
+  const Result p = Run(
+      {"--controller", "constant:0.07", "--set", "av.probe_speeds_mps=[5]", "--out", P("m.h5")});
   EXPECT_EQ(p.code, 2) << p.output;
   EXPECT_THAT(p.output, HasSubstr("av.probe_speeds_mps"));
   EXPECT_FALSE(fs::exists(P("m.h5")));
@@ -194,12 +235,13 @@ TEST_F(MicrosimCliTest, NewKeysFollowTheBadInputRule) {
 
 TEST_F(MicrosimCliTest, FullDefaultRunHasNoCollisionAndNoEmergencyBraking) {
   // The whole default scenario (11 km, 90 minutes) with the planner's path in the loop
-  // (constant:0.0654, u_b at the one-lane release speed) and the FollowerStopper driving the AVs: SUMO reports no collision, an
-  // AV brakes harder than its decel only when its failsafe handed it to SUMO's car following,
-  // and nobody brakes at the emergency level (SUMO's warning level).
-  const Result r = Run({"--controller", "constant:0.0654", "--set", "av_controller.mode=follower_stopper",
-                        "--no-figures", "--quiet", "--out", P("full.h5")},
-                       /*shorten=*/false);
+  // (constant:0.0654, u_b at the one-lane release speed) and the FollowerStopper driving the AVs:
+  // SUMO reports no collision, an AV brakes harder than its decel only when its failsafe handed it
+  // to SUMO's car following, and nobody brakes at the emergency level (SUMO's warning level).
+  const Result r =
+      Run({"--controller", "constant:0.0654", "--set", "av_controller.mode=follower_stopper",
+           "--no-figures", "--quiet", "--out", P("full.h5")},
+          /*shorten=*/false);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr(" collisions=0 "));
   EXPECT_THAT(r.output, HasSubstr(" emergency_braking_severe=0 "));
@@ -224,10 +266,10 @@ TEST_F(MicrosimCliTest, FullDefaultRunHasNoCollisionAndNoEmergencyBraking) {
 TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
   // A short congested run: 3 km, zone [2000, 2600], 8 free minutes at 900 veh/h, then a
   // surge of 2400 veh/h that breaks the zone down.
-  const Result m = Run({"--controller", "none", "--set", "sim.duration_s=1500", "--set",
-                        "demand.times_s=[0,480,540]", "--set",
-                        "demand.flow_veh_per_h=[900,900,2400]", "--set", "demand.av_share=0.04",
-                        "--no-figures", "--quiet", "--out", P("run.h5")});
+  const Result m =
+      Run({"--controller", "none", "--set", "sim.duration_s=1500", "--set",
+           "demand.times_s=[0,480,540]", "--set", "demand.flow_veh_per_h=[900,900,2400]", "--set",
+           "demand.av_share=0.04", "--no-figures", "--quiet", "--out", P("run.h5")});
   ASSERT_EQ(m.code, 0) << m.output;
   const Result c = RunVsl({"calibrate", "--microsim", P("run.h5"), "--out", P("fit.toml")});
   ASSERT_EQ(c.code, 0) << c.output;
@@ -256,7 +298,8 @@ TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
   EXPECT_THAT(a.output, HasSubstr("missing.h5"));
   {
     vsl::io::H5File f = vsl::io::H5File::Create(P("other.h5"));
-    f.WriteStringAttr("/", "config", "[corridor]\nlength_m = 3000.0\n[zone]\nstart_m = 2000.0\nend_m = 2600.0\n");
+    f.WriteStringAttr("/", "config",
+                      "[corridor]\nlength_m = 3000.0\n[zone]\nstart_m = 2000.0\nend_m = 2600.0\n");
     f.WriteStringAttr("/", "controller", "none");
     f.WriteDataset1D("/edie/x_m", {50.0, 150.0}, "m");
     f.Close();
@@ -275,11 +318,12 @@ TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
   EXPECT_THAT(d.output, HasSubstr("badcfg.h5: / attribute config"));
   EXPECT_THAT(d.output, HasSubstr("zone.end_m"));
   // Runs from different corridors do not mix.
-  const Result e = Run({"--controller", "none", "--set", "sim.duration_s=120", "--set",
-                        "corridor.length_m=3500", "--no-figures", "--quiet", "--out", P("long.h5")});
+  const Result e =
+      Run({"--controller", "none", "--set", "sim.duration_s=120", "--set", "corridor.length_m=3500",
+           "--no-figures", "--quiet", "--out", P("long.h5")});
   ASSERT_EQ(e.code, 0) << e.output;
-  const Result g = RunVsl({"calibrate", "--microsim", P("run.h5"), "--microsim", P("long.h5"),
-                           "--out", out});
+  const Result g =
+      RunVsl({"calibrate", "--microsim", P("run.h5"), "--microsim", P("long.h5"), "--out", out});
   EXPECT_EQ(g.code, 2) << g.output;
   EXPECT_THAT(g.output, HasSubstr("long.h5: config corridor.length_m"));
   // Free flow only: no jam density to fit.
@@ -287,8 +331,9 @@ TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
   EXPECT_EQ(h.code, 2) << h.output;
   EXPECT_THAT(h.output, HasSubstr("long.h5: /edie/density_veh_per_m"));
   // A probe run alone gives no FD.
-  const Result pr = Run({"--controller", "none", "--set", "sim.duration_s=120", "--set",
-                         "av.probe_speeds_mps=[5]", "--no-figures", "--quiet", "--out", P("probe.h5")});
+  const Result pr =
+      Run({"--controller", "none", "--set", "sim.duration_s=120", "--set",
+           "av.probe_speeds_mps=[5]", "--no-figures", "--quiet", "--out", P("probe.h5")});
   ASSERT_EQ(pr.code, 0) << pr.output;
   const Result q = RunVsl({"calibrate", "--microsim", P("probe.h5"), "--out", out});
   EXPECT_EQ(q.code, 2) << q.output;
