@@ -13,17 +13,18 @@
 #ifndef VSL_AGENTS_ALGORITHM_H_
 #define VSL_AGENTS_ALGORITHM_H_
 
+#include <torch/nn/utils/clip_grad.h>
+#include <torch/optim/adam.h>
+#include <torch/types.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <torch/types.h>
-#include <torch/nn/utils/clip_grad.h>
-#include <torch/optim/adam.h>
 
 #include "agents/communicator.h"
 #include "agents/options.h"
@@ -40,7 +41,12 @@ struct UpdateStats {
   double clip_fraction = 0.0;  // PPO: share of samples with |r - 1| > clip_range
   double grad_norm = 0.0;      // global norm before clipping (last gradient step)
   int64_t gradient_steps = 0;
-  bool finite = true;          // false: a loss or gradient was NaN/inf; no step was taken
+  bool finite = true;  // false: a loss or gradient was NaN/inf; no step was taken
+  // Wall time of the update's parts (TrainProfile): backward passes (with the gradient
+  // all-reduce of a distributed run) and clipping + optimizer steps; the rest of the update
+  // is the minibatch forwards and losses.
+  double backward_s = 0.0;
+  double optimizer_s = 0.0;
 };
 
 class Algorithm {
@@ -58,8 +64,8 @@ class Algorithm {
   Algorithm(ActorCritic policy, const TrainOptions& options)
       : policy_(std::move(policy)),
         options_(options),
-        optimizer_(policy_->parameters(), torch::optim::AdamOptions(options.learning_rate)
-                                              .eps(options.adam_eps)) {}
+        optimizer_(policy_->parameters(),
+                   torch::optim::AdamOptions(options.learning_rate).eps(options.adam_eps)) {}
 
   int world() const { return comm_ != nullptr ? comm_->world_size() : 1; }
 
@@ -69,6 +75,7 @@ class Algorithm {
   // summed over the ranks in the same all-reduce.
   bool GradientStep(const torch::Tensor& loss, double lr, UpdateStats* stats,
                     std::vector<double>* extras = nullptr) {
+    const auto t_backward = std::chrono::steady_clock::now();
     if (world() == 1) {
       if (!std::isfinite(loss.item<double>())) {
         stats->finite = false;
@@ -87,8 +94,8 @@ class Algorithm {
       std::vector<float> tail{static_cast<float>(loss.item<double>())};
       if (extras != nullptr)
         for (double e : *extras) tail.push_back(static_cast<float>(e));
-      parts.push_back(torch::from_blob(tail.data(), {static_cast<int64_t>(tail.size())},
-                                       torch::kFloat32));
+      parts.push_back(
+          torch::from_blob(tail.data(), {static_cast<int64_t>(tail.size())}, torch::kFloat32));
       torch::Tensor flat = torch::cat(parts).contiguous();
       comm_->AllReduceSum(flat);
       int64_t off = 0;
@@ -108,8 +115,10 @@ class Algorithm {
         return false;
       }
     }
-    const double max_norm =
-        options_.max_grad_norm > 0.0 ? options_.max_grad_norm : std::numeric_limits<double>::infinity();
+    const auto t_optimizer = std::chrono::steady_clock::now();
+    stats->backward_s += std::chrono::duration<double>(t_optimizer - t_backward).count();
+    const double max_norm = options_.max_grad_norm > 0.0 ? options_.max_grad_norm
+                                                         : std::numeric_limits<double>::infinity();
     const double norm = torch::nn::utils::clip_grad_norm_(policy_->parameters(), max_norm);
     stats->grad_norm = norm;
     if (!std::isfinite(norm)) {
@@ -120,6 +129,8 @@ class Algorithm {
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
     optimizer_.step();
     ++stats->gradient_steps;
+    stats->optimizer_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_optimizer).count();
     return true;
   }
 
@@ -131,8 +142,8 @@ class Algorithm {
   // Sum over ranks of a few doubles (identity in a single process).
   void SumOverRanks(std::vector<double>* v) const {
     if (world() == 1 || v->empty()) return;
-    torch::Tensor t = torch::from_blob(v->data(), {static_cast<int64_t>(v->size())},
-                                       torch::kFloat64).clone();
+    torch::Tensor t =
+        torch::from_blob(v->data(), {static_cast<int64_t>(v->size())}, torch::kFloat64).clone();
     comm_->AllReduceSum(t);
     std::memcpy(v->data(), t.data_ptr<double>(), v->size() * sizeof(double));
   }
@@ -147,7 +158,7 @@ class Algorithm {
     };
     const int64_t n = b.size();
     return {f(b.obs(), {n, b.obs_dim()}), f(b.raw_actions(), {n}), f(b.logp(), {n}),
-            f(b.values(), {n}),          f(b.advantages(), {n}),  f(b.returns(), {n})};
+            f(b.values(), {n}),           f(b.advantages(), {n}),  f(b.returns(), {n})};
   }
   // (A - mean) / (std + 1e-8) over each of a few global minibatches of n_global samples
   // (unbiased std); advs holds this rank's part of each. Data parallel: the statistics in

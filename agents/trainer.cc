@@ -160,6 +160,7 @@ struct Trainer::Impl {
   void StartNew();
   void ResumeFromLatest();
   double CollectRollout();
+  TrainProfile profile;  // this Run()'s time, by part (trainer.h)
   struct EvalRow {
     double mean = 0, std = 0, min = 0, max = 0, throughput = 0;
   };
@@ -326,7 +327,12 @@ double Trainer::Impl::CollectRollout() {
   const int stride = d + 5;
   std::vector<double> packet(static_cast<size_t>(n) * stride);
   double throughput_sum = 0.0;
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point a) {
+    return std::chrono::duration<double>(Clock::now() - a).count();
+  };
   for (int t = 0; t < setup.train.n_steps; ++t) {
+    auto t_part = Clock::now();
     // The normalizer sees the observations of all G envs, in global order.
     policy->UpdateObsStats(torch::from_blob(state.obs.data(), {g, d}, torch::kFloat32));
     torch::NoGradGuard no_grad;
@@ -340,7 +346,11 @@ double Trainer::Impl::CollectRollout() {
     CopyOut(a.raw_action, &u);
     CopyOut(a.logp, &logp);
     CopyOut(a.value, &values);
+    profile.rollout_policy_s += since(t_part);
+    t_part = Clock::now();
     env->Step(actions, &step);
+    profile.rollout_env_s += since(t_part);
+    t_part = Clock::now();
     if (step.obs.size() != obs.size() || step.reward.size() != static_cast<size_t>(n) ||
         step.terminated.size() != static_cast<size_t>(n) ||
         step.truncated.size() != static_cast<size_t>(n))
@@ -358,7 +368,11 @@ double Trainer::Impl::CollectRollout() {
                     step.final_obs.begin() + static_cast<size_t>(i + 1) * d,
                     masked_final.begin() + static_cast<size_t>(i) * d);
       const torch::Tensor f = torch::from_blob(masked_final.data(), {n, d}, torch::kFloat32);
+      const auto t_value = Clock::now();
       CopyOut(policy->Value(policy->NormalizeObs(f)), &final_values);
+      const double value_s = since(t_value);
+      profile.rollout_policy_s += value_s;
+      profile.rollout_buffer_s -= value_s;  // inside the buffer's span below: the policy's
     }
     // A step that is both terminated and truncated counts as terminated (no bootstrap).
     std::vector<uint8_t> trunc(step.truncated);
@@ -395,7 +409,9 @@ double Trainer::Impl::CollectRollout() {
     }
     state.steps += g;
     obs = step.obs;
+    profile.rollout_buffer_s += since(t_part);
   }
+  const auto t_gae = Clock::now();
   // Bootstrap after the last step with V(s_T) (normalized with the current statistics).
   torch::NoGradGuard no_grad;
   const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
@@ -403,6 +419,7 @@ double Trainer::Impl::CollectRollout() {
   CopyOut(policy->Value(policy->NormalizeObs(obs_t)), &last_values);
   buffer->ComputeReturnsAndAdvantages(last_values.data(), setup.train.gamma,
                                       setup.train.gae_lambda);
+  profile.gae_s += since(t_gae);
   return throughput_sum / (static_cast<double>(g) * setup.train.n_steps);
 }
 
@@ -569,6 +586,13 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
     out.allreduce_s = comm->timing("all-reduce").seconds;
     out.allgather_s = comm->timing("all-gather").seconds;
+    profile.updates = state.update - run_start_update;
+    profile.wall_s = out.wall_s;
+    profile.other_s = out.wall_s - profile.rollout_env_s - profile.rollout_policy_s -
+                      profile.rollout_buffer_s - profile.gae_s - profile.update_forward_s -
+                      profile.update_backward_s - profile.update_optimizer_s - profile.evaluate_s -
+                      profile.checkpoint_s;
+    out.profile = profile;
     if (world > 1 && st != TrainStatus::kDiverged && state.update > run_start_update) {
       char buf[256];
       const double per = 1000.0 / static_cast<double>(state.update - run_start_update);
@@ -598,7 +622,13 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
     const auto t0 = std::chrono::steady_clock::now();
     const double lr = LearningRateAt(o, state.update, world);
     const double throughput = CollectRollout();
+    const auto t_update = std::chrono::steady_clock::now();
     const UpdateStats stats = algo->Update(*buffer, lr, gen);
+    const double update_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_update).count();
+    profile.update_backward_s += stats.backward_s;
+    profile.update_optimizer_s += stats.optimizer_s;
+    profile.update_forward_s += update_s - stats.backward_s - stats.optimizer_s;
     ++state.update;
     // Both tests read values that are the same on every rank (summed losses and gradients,
     // identical parameters), so the ranks stop together.
@@ -627,6 +657,7 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
 
     const bool last = state.update == total_updates;
     bool new_best = false;
+    const auto t_eval = std::chrono::steady_clock::now();
     if (o.eval_every_updates > 0 && (state.update % o.eval_every_updates == 0 || last)) {
       const EvalRow e = Evaluate();
       run.AppendEval(std::to_string(state.update) + ',' + std::to_string(state.steps) + ',' +
@@ -639,6 +670,8 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
         new_best = true;
       }
     }
+    const auto t_checkpoint = std::chrono::steady_clock::now();
+    profile.evaluate_s += std::chrono::duration<double>(t_checkpoint - t_eval).count();
     const bool periodic =
         o.checkpoint_every_updates > 0 && state.update % o.checkpoint_every_updates == 0;
     if (periodic || last || new_best) {
@@ -647,6 +680,8 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
         last_checkpoint = run.WriteCheckpoint(state.update, bytes, o.keep_checkpoints);
       if (new_best) run.WriteBest(bytes);
     }
+    profile.checkpoint_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_checkpoint).count();
     const double run_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
     Progress(stats, steps_per_s, run_s, state.steps - run_start_steps, last);
@@ -656,6 +691,38 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
   return finish(TrainStatus::kCompleted, "training complete: " + std::to_string(state.update) +
                                              " updates, " + std::to_string(state.steps) +
                                              " steps; checkpoint " + last_checkpoint);
+}
+
+std::string TrainProfile::Format() const {
+  const std::pair<const char*, double> parts[] = {{"rollout_env", rollout_env_s},
+                                                  {"rollout_policy", rollout_policy_s},
+                                                  {"rollout_buffer", rollout_buffer_s},
+                                                  {"gae", gae_s},
+                                                  {"update_forward", update_forward_s},
+                                                  {"update_backward", update_backward_s},
+                                                  {"update_optimizer", update_optimizer_s},
+                                                  {"evaluate", evaluate_s},
+                                                  {"checkpoint", checkpoint_s},
+                                                  {"other", other_s}};
+  std::string out;
+  char line[160];
+  std::snprintf(line, sizeof line, "profile_updates=%lld\nprofile_wall_s=%.6g\n",
+                static_cast<long long>(updates), wall_s);
+  out += line;
+  for (const auto& [name, s] : parts) {
+    std::snprintf(line, sizeof line, "profile_%s_s=%.6g\nprofile_%s_pct=%.4g\n", name, s, name,
+                  wall_s > 0.0 ? 100.0 * s / wall_s : 0.0);
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "# %-18s %10s %7s %12s\n", "part", "s", "%", "ms/update");
+  out += line;
+  for (const auto& [name, s] : parts) {
+    std::snprintf(line, sizeof line, "# %-18s %10.3f %7.1f %12.3f\n", name, s,
+                  wall_s > 0.0 ? 100.0 * s / wall_s : 0.0,
+                  updates > 0 ? 1000.0 * s / static_cast<double>(updates) : 0.0);
+    out += line;
+  }
+  return out;
 }
 
 // ---------------------------------------------------------------------------------------

@@ -79,6 +79,26 @@ TrainSetup TrainSetupFromConfig(const io::ConfigTable& root, const std::string& 
 
 enum class TrainStatus { kCompleted, kInterrupted, kDiverged };
 
+// Where the wall time of one Run() went (seconds, this rank; issue 29's "profile first").
+// The parts add up to wall_s but for `other_s` (progress lines, metrics rows, stop checks).
+struct TrainProfile {
+  int64_t updates = 0;              // updates this Run() made
+  double rollout_env_s = 0.0;       // VecEnv::Step: the env, its observation pipeline
+  double rollout_policy_s = 0.0;    // normalizer, noise, the policy's forward, bootstraps
+  double rollout_buffer_s = 0.0;    // rollout buffer adds and the per-step env gather
+  double gae_s = 0.0;               // last values and the returns / advantages
+  double update_forward_s = 0.0;    // minibatch forwards and losses (the rest of Update)
+  double update_backward_s = 0.0;   // backward passes (and the gradient all-reduce)
+  double update_optimizer_s = 0.0;  // gradient clipping and Adam steps
+  double evaluate_s = 0.0;          // the periodic evaluations
+  double checkpoint_s = 0.0;        // snapshots and checkpoint / best writes
+  double other_s = 0.0;             // the remainder of wall_s
+  double wall_s = 0.0;
+  // key=value lines (`profile_<part>_s=`, `profile_<part>_pct=`, `profile_updates=`) and one
+  // table, for `vsl bench train` and `vsl train`'s last lines.
+  std::string Format() const;
+};
+
 struct TrainOutcome {
   TrainStatus status = TrainStatus::kCompleted;
   int64_t updates = 0, steps = 0, episodes = 0;
@@ -88,6 +108,7 @@ struct TrainOutcome {
   double wall_s = 0.0;       // of this Run()
   double allreduce_s = 0.0;  // inside all-reduces (gradients, stop flag), waits included
   double allgather_s = 0.0;  // inside all-gathers (per-step env outcomes, evaluations)
+  TrainProfile profile;
   int exit_code() const { return status == TrainStatus::kDiverged ? 1 : 0; }
 };
 

@@ -1,12 +1,17 @@
 // `vsl bench simulator|env|planner`: throughput figures. Machine-readable key=value lines
 // (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=; with `planner --controller mpc`
 // also mpc_solve_ms_per_update= and the other mpc_* figures) plus one human line each.
+#include <stdlib.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "agents/trainer.h"
+#include "envs/env_factory.h"
 #include "src/io/config.h"
 #include "src/model/bench_simulator.h"
 #include "tools/commands.h"
@@ -21,6 +26,47 @@
 #endif
 
 namespace vsl::tools {
+namespace {
+
+// `vsl bench train`: `updates` updates of the config's training in a scratch run directory
+// (removed afterwards), then the trainer's profile (agents/trainer.h TrainProfile).
+int BenchTrain(const std::string& config_path, const std::vector<std::string>& sets,
+               int64_t updates, unsigned hw) {
+  io::Config config = io::Config::LoadFile(config_path, sets);
+  agents::TrainSetup setup = agents::TrainSetupFromConfig(config.root(), config.ToToml());
+  std::string dir = (std::filesystem::temp_directory_path() / "vsl_bench_train_XXXXXX").string();
+  if (::mkdtemp(dir.data()) == nullptr) throw std::runtime_error("cannot create " + dir);
+  setup.output.run_dir = dir + "/run";
+  setup.progress = false;
+  setup.train.total_steps = updates * setup.train.batch_size();
+  agents::VecEnvFactory make_env = [&config](int num_envs, uint64_t, int threads) {
+    return envs::MakeVecEnv(config.root(), num_envs, threads);
+  };
+  agents::TrainOutcome out;
+  try {
+    agents::Trainer trainer(setup, make_env);
+    config.IgnoreTables({"eval"});
+    config.CheckAllKeysUsed();
+    out = trainer.Run(false);
+  } catch (...) {
+    std::filesystem::remove_all(dir);
+    throw;
+  }
+  std::filesystem::remove_all(dir);
+  std::printf("%s", out.profile.Format().c_str());
+  std::printf("train_steps_per_s=%.6g\n",
+              out.profile.wall_s > 0.0 ? static_cast<double>(out.steps) / out.profile.wall_s : 0.0);
+  std::printf(
+      "# train: %s, %lld updates of %lld steps (%d envs, train.threads = %d), %u hw "
+      "threads: %.2f s, %.3g env steps/s\n",
+      config_path.c_str(), static_cast<long long>(out.updates),
+      static_cast<long long>(setup.train.batch_size()), setup.train.num_envs, setup.train.threads,
+      hw, out.profile.wall_s,
+      out.profile.wall_s > 0.0 ? static_cast<double>(out.steps) / out.profile.wall_s : 0.0);
+  return out.exit_code();
+}
+
+}  // namespace
 
 int RunBench(int argc, char** argv) {
   CLI::App app{"Throughput benchmarks (report ratios and rates, with the machine context)",
@@ -59,23 +105,36 @@ int RunBench(int argc, char** argv) {
       ->check(CLI::IsMember({"policy", "mpc"}));
   p->add_option("--seconds", plan_seconds, "wall-clock seconds to run")->check(CLI::PositiveNumber);
 
+  std::string train_config;
+  int64_t train_updates = 20;
+  std::vector<std::string> train_sets;
+  auto* tr = app.add_subcommand(
+      "train",
+      "where the time of training goes: env, policy, buffer, GAE, update, eval, checkpoints");
+  tr->add_option("--config", train_config, "training config (TOML), e.g. configs/default.toml")
+      ->required();
+  tr->add_option("--updates", train_updates, "updates to run")->check(CLI::PositiveNumber);
+  tr->add_option("--set", train_sets, "dotted.key=value override");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
     return app.exit(err) == 0 ? 0 : 2;
   }
   const unsigned hw = std::thread::hardware_concurrency();
+  if (tr->parsed()) return BenchTrain(train_config, train_sets, train_updates, hw);
   if (s->parsed()) {
     const model::SimBenchResult r = model::BenchSimulator(sim);
     std::printf("cell_updates_per_s=%.6g\n", r.cell_updates_per_s);
     std::printf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s);
     std::printf("isa=%s\n", r.isa.c_str());
     std::printf("bare_isa=%s\n", r.bare_isa.c_str());
-    std::printf("# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
-                "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
-                sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
-                r.bare_isa.c_str(), r.bare_cell_updates_per_s,
-                r.cell_updates_per_s / r.bare_cell_updates_per_s);
+    std::printf(
+        "# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
+        "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
+        sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
+        r.bare_isa.c_str(), r.bare_cell_updates_per_s,
+        r.cell_updates_per_s / r.bare_cell_updates_per_s);
     return 0;
   }
   if (e->parsed()) {

@@ -120,6 +120,37 @@ TEST(Trainer, WritesRunDirectory) {
   fs::remove_all(dir);
 }
 
+TEST(Trainer, ProfileAccountsForTheRunsWallTime) {
+  // TrainProfile (trainer.h): every part >= 0, the parts and `other` add up to wall_s, and
+  // the parts the toy run exercises (rollouts, updates, evaluations, checkpoints) took time.
+  const std::string dir = TempDir("profile");
+  Trainer t(SmallSetup("ppo", dir), ToyFactory(SmallEnv()));
+  const TrainOutcome out = t.Run(false);
+  ASSERT_EQ(out.status, TrainStatus::kCompleted) << out.message;
+  const TrainProfile& p = out.profile;
+  EXPECT_EQ(p.updates, 8);
+  EXPECT_DOUBLE_EQ(p.wall_s, out.wall_s);
+  const double parts[] = {
+      p.rollout_env_s,    p.rollout_policy_s,  p.rollout_buffer_s,   p.gae_s,
+      p.update_forward_s, p.update_backward_s, p.update_optimizer_s, p.evaluate_s,
+      p.checkpoint_s};
+  double sum = p.other_s;
+  for (double x : parts) {
+    EXPECT_GE(x, 0.0);
+    sum += x;
+  }
+  EXPECT_NEAR(sum, p.wall_s, 1e-9 * std::max(1.0, p.wall_s));
+  EXPECT_GE(p.other_s, -1e-9);
+  EXPECT_GT(p.rollout_env_s + p.rollout_policy_s, 0.0);
+  EXPECT_GT(p.update_backward_s, 0.0);
+  EXPECT_GT(p.update_optimizer_s, 0.0);
+  const std::string f = p.Format();
+  EXPECT_NE(f.find("profile_updates=8\n"), std::string::npos) << f;
+  EXPECT_NE(f.find("profile_update_backward_s="), std::string::npos) << f;
+  EXPECT_NE(f.find("# update_optimizer "), std::string::npos) << f;
+  fs::remove_all(dir);
+}
+
 // Interrupted by SIGINT after update 3, resumed in a new Trainer: the same final weights,
 // optimizer-driven trajectory, metrics and evaluations as a straight run, bit for bit.
 TEST(Trainer, SigintThenResumeMatchesStraightRunBitForBit) {
@@ -261,8 +292,11 @@ constexpr double kDeadlineS = 120.0;
 std::vector<std::string> WorkerArgs(const std::string& run, const std::string& algo, int envs,
                                     int updates, std::vector<std::string> extra = {},
                                     const std::string& timeout_s = "30") {
-  std::vector<std::string> a{"--dir",     run, "--algo", algo, "--envs", std::to_string(envs),
-                             "--updates", std::to_string(updates), "--timeout", timeout_s};
+  std::vector<std::string> a{"--dir",     run,
+                             "--algo",    algo,
+                             "--envs",    std::to_string(envs),
+                             "--updates", std::to_string(updates),
+                             "--timeout", timeout_s};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -330,14 +364,13 @@ TEST(TrainerDistributed, TwoRanksMatchOneRankWithTwiceTheEnvs) {
   ActorCritic pa = a.MakePolicy(), pb = b.MakePolicy();
   double max_diff = 0.0;
   for (const auto& kv : pa->named_parameters()) {
-    max_diff = std::max(max_diff, (kv.value() - pb->named_parameters()[kv.key()])
-                                      .abs().max().item<double>());
+    max_diff = std::max(max_diff,
+                        (kv.value() - pb->named_parameters()[kv.key()]).abs().max().item<double>());
     EXPECT_TRUE(torch::allclose(kv.value(), pb->named_parameters()[kv.key()], 0.0, 1e-6))
         << kv.key();
   }
   for (const auto& kv : pa->named_buffers())  // the normalizer saw the same observations
-    EXPECT_TRUE(torch::allclose(kv.value(), pb->named_buffers()[kv.key()], 1e-12, 0.0))
-        << kv.key();
+    EXPECT_TRUE(torch::allclose(kv.value(), pb->named_buffers()[kv.key()], 1e-12, 0.0)) << kv.key();
   RecordProperty("max_abs_weight_difference", std::to_string(max_diff));
   std::printf("2 ranks x 2 envs vs 1 rank x 4 envs: max |weight difference| %.3g\n", max_diff);
   fs::remove_all(dir);
@@ -398,11 +431,10 @@ TEST(TrainerDistributed, TwoRankRunResumesExactly) {
   const std::string dir = TempDir("dist_resume");
   fs::create_directories(dir);
   RunRanks(2, WorkerArgs(dir + "/straight", "ppo", 2, 8), dir + "/s");
-  const auto first = RunRanks(
-      2, WorkerArgs(dir + "/split", "ppo", 2, 8, {"--stop-at", "4", "--fault-rank", "1"}),
-      dir + "/a");
-  EXPECT_NE(first[0].output().find("stopped at update 4"), std::string::npos)
-      << first[0].output();
+  const auto first =
+      RunRanks(2, WorkerArgs(dir + "/split", "ppo", 2, 8, {"--stop-at", "4", "--fault-rank", "1"}),
+               dir + "/a");
+  EXPECT_NE(first[0].output().find("stopped at update 4"), std::string::npos) << first[0].output();
   RunRanks(2, WorkerArgs(dir + "/split", "ppo", 2, 8, {"--resume"}), dir + "/b");
   CheckpointReader a(dir + "/straight/ckpt_8.pt"), b(dir + "/split/ckpt_8.pt");
   ActorCritic pa = a.MakePolicy(), pb = b.MakePolicy();

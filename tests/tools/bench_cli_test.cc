@@ -1,0 +1,46 @@
+// `vsl bench` through the binary: `bench train` runs a few updates of a shipped config and
+// prints where the time went (agents/trainer.h TrainProfile); bad input exits 2.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "tests/tools/cli_test_util.h"
+
+namespace vsl {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::RunVsl;
+
+const std::string kDefault = std::string(VSL_SOURCE_DIR) + "/configs/default.toml";
+
+TEST(BenchCli, TrainPrintsTheProfileOfEveryPart) {
+  const auto r = RunVsl({"bench", "train", "--config", kDefault, "--updates", "2", "--set",
+                         "train.eval_every_updates=1", "--set", "train.num_envs=4"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("profile_updates=2\n"));
+  for (const char* part :
+       {"rollout_env", "rollout_policy", "rollout_buffer", "gae", "update_forward",
+        "update_backward", "update_optimizer", "evaluate", "checkpoint", "other"}) {
+    EXPECT_THAT(r.output, HasSubstr(std::string("profile_") + part + "_s=")) << part;
+    EXPECT_THAT(r.output, HasSubstr(std::string("profile_") + part + "_pct=")) << part;
+  }
+  EXPECT_THAT(r.output, HasSubstr("train_steps_per_s="));
+  EXPECT_THAT(r.output, HasSubstr("2 updates of 180 steps (4 envs"));
+}
+
+TEST(BenchCli, TrainBadInputExitsTwoNamingTheKey) {
+  const auto k =
+      RunVsl({"bench", "train", "--config", kDefault, "--updates", "1", "--set", "train.typo=1"});
+  EXPECT_EQ(k.code, 2) << k.output;
+  EXPECT_THAT(k.output, HasSubstr("train.typo"));
+  const auto u = RunVsl({"bench", "train", "--config", kDefault, "--updates", "0"});
+  EXPECT_EQ(u.code, 2) << u.output;
+  const auto m = RunVsl({"bench", "train", "--updates", "1"});
+  EXPECT_EQ(m.code, 2) << m.output;
+  EXPECT_THAT(m.output, HasSubstr("--config"));
+}
+
+}  // namespace
+}  // namespace vsl
