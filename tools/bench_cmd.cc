@@ -7,18 +7,12 @@
 #include <thread>
 #include <vector>
 
+#include "envs/env_bench.h"
+#include "src/control/controller.h"
 #include "src/io/config.h"
 #include "src/model/bench_simulator.h"
-#include "tools/commands.h"
-#if __has_include("envs/env_bench.h")
-#include "envs/env_bench.h"
-#define VSL_HAVE_ENV_BENCH 1
-#endif
-#if __has_include("src/planner/planner_bench.h")
-#include "src/control/controller.h"
 #include "src/planner/planner_bench.h"
-#define VSL_HAVE_PLANNER_BENCH 1
-#endif
+#include "tools/commands.h"
 
 namespace vsl::tools {
 
@@ -71,15 +65,15 @@ int RunBench(int argc, char** argv) {
     std::printf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s);
     std::printf("isa=%s\n", r.isa.c_str());
     std::printf("bare_isa=%s\n", r.bare_isa.c_str());
-    std::printf("# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
-                "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
-                sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
-                r.bare_isa.c_str(), r.bare_cell_updates_per_s,
-                r.cell_updates_per_s / r.bare_cell_updates_per_s);
+    std::printf(
+        "# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
+        "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
+        sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
+        r.bare_isa.c_str(), r.bare_cell_updates_per_s,
+        r.cell_updates_per_s / r.bare_cell_updates_per_s);
     return 0;
   }
   if (e->parsed()) {
-#ifdef VSL_HAVE_ENV_BENCH
     io::Config cfg = io::Config::LoadFile(env_config, env_sets);
     const double rate =
         envs::BenchEnvStepsPerSecond(cfg.root(), env_envs, env_seconds, env_threads);
@@ -87,13 +81,8 @@ int RunBench(int argc, char** argv) {
     std::printf("# env: %s, %d envs, %u hw threads, threads=%d: %.3g env steps/s\n",
                 env_config.c_str(), env_envs, hw, env_threads, rate);
     return 0;
-#else
-    std::fprintf(stderr, "vsl bench env: not built\n");
-    return 1;
-#endif
   }
   if (p->parsed()) {
-#ifdef VSL_HAVE_PLANNER_BENCH
     const control::TargetMode mode =
         control::ParseController(plan_controller, "--controller").target_mode();
     const planner::PlannerBenchResult r = planner::RunPlannerBench(plan_config, plan_seconds, mode);
@@ -118,10 +107,6 @@ int RunBench(int argc, char** argv) {
     std::printf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n",
                 r.update_ms);
     return 0;
-#else
-    std::fprintf(stderr, "vsl bench planner: not built\n");
-    return 1;
-#endif
   }
   return 2;
 }

@@ -5,7 +5,6 @@
 // Exit codes (DESIGN.md section 4): 0 done or stopped cleanly by SIGINT/SIGTERM (checkpoint
 // written), 2 bad input, 1 runtime failure (including a diverged run).
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -13,14 +12,10 @@
 
 #include "agents/distributed.h"
 #include "agents/trainer.h"
+#include "envs/env_factory.h"
 #include "src/io/config.h"
 #include "src/model/input_error.h"
 #include "tools/commands.h"
-
-#if __has_include("envs/env_factory.h")
-#include "envs/env_factory.h"
-#define VSL_HAVE_ENV_FACTORY 1
-#endif
 
 namespace vsl::tools {
 
@@ -30,11 +25,13 @@ int RunTrain(int argc, char** argv) {
   std::vector<std::string> sets;
   bool quiet = false;
   int nproc = 1;
-  app.add_option("--config", config_path, "TOML config: environment tables + [train], [agent], [output]");
+  app.add_option("--config", config_path,
+                 "TOML config: environment tables + [train], [agent], [output]");
   app.add_option("--set", sets, "override a config key, dotted.key=value (repeatable)")
       ->allow_extra_args(false);
-  app.add_option("--resume", resume_dir,
-                 "continue the run in RUN_DIR from its newest checkpoint (uses RUN_DIR/config.toml)");
+  app.add_option(
+      "--resume", resume_dir,
+      "continue the run in RUN_DIR from its newest checkpoint (uses RUN_DIR/config.toml)");
   app.add_flag("--quiet", quiet, "no progress lines");
   app.add_option("--nproc", nproc,
                  "start N local ranks of a data-parallel run (under torchrun, srun or mpirun "
@@ -48,7 +45,8 @@ int RunTrain(int argc, char** argv) {
   const bool resume = !resume_dir.empty();
   if (resume && (!config_path.empty() || !sets.empty()))
     throw InputError("--resume takes the config from RUN_DIR/config.toml; drop --config/--set");
-  if (!resume && config_path.empty()) throw InputError("--config FILE (or --resume RUN_DIR) is required");
+  if (!resume && config_path.empty())
+    throw InputError("--config FILE (or --resume RUN_DIR) is required");
   if (resume) {
     config_path = (std::filesystem::path(resume_dir) / "config.toml").string();
     if (!std::filesystem::exists(config_path))
@@ -61,8 +59,10 @@ int RunTrain(int argc, char** argv) {
   setup.dist = agents::DistEnv::FromEnvironment();
   if (nproc > 1) {
     if (setup.dist.launcher != "single")
-      throw InputError("--nproc starts the ranks itself; drop it when a launcher (torchrun, srun, "
-                       "mpirun) sets the rank (" + setup.dist.launcher + ")");
+      throw InputError(
+          "--nproc starts the ranks itself; drop it when a launcher (torchrun, srun, "
+          "mpirun) sets the rank (" +
+          setup.dist.launcher + ")");
     setup.train.Validate();  // a bad config fails once here, not once per rank
     std::vector<std::string> child{"vsl", "train"};
     for (int i = 1; i < argc; ++i) {
@@ -76,24 +76,19 @@ int RunTrain(int argc, char** argv) {
     }
     return agents::LaunchLocalRanks(nproc, child, setup.train.dist_timeout_s);
   }
-#ifndef VSL_HAVE_ENV_FACTORY
-  std::fprintf(stderr, "vsl train: this build has no traffic environment (envs/env_factory.h)\n");
-  return 1;
-#else
   // The real env is seeded through VecEnv::Reset(seed) (env i: seed + i).
   agents::VecEnvFactory make_env = [&config](int num_envs, uint64_t, int threads) {
     return envs::MakeVecEnv(config.root(), num_envs, threads);
   };
   agents::Trainer trainer(setup, make_env);
   config.IgnoreTables({"eval"});  // [eval] belongs to `vsl evaluate`
-  config.CheckAllKeysUsed();  // every table has been read by now: reject unknown keys
+  config.CheckAllKeysUsed();      // every table has been read by now: reject unknown keys
   agents::InstallStopSignalHandlers();
   const agents::TrainOutcome out = trainer.Run(resume);
   if (trainer.rank() == 0)  // the ranks end alike; rank 0 speaks for them
-    std::fprintf(out.status == agents::TrainStatus::kDiverged ? stderr : stdout,
-                 "vsl train: %s\n", out.message.c_str());
+    std::fprintf(out.status == agents::TrainStatus::kDiverged ? stderr : stdout, "vsl train: %s\n",
+                 out.message.c_str());
   return out.exit_code();
-#endif
 }
 
 }  // namespace vsl::tools

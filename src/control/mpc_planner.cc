@@ -350,51 +350,45 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpopt(const MpcOptions& m, bool meh
   return app;
 }
 
-}  // namespace
+// Why Plan falls back to the smoothed profile: the status and the message's reason.
+struct Failure {
+  MpcStatus status;
+  std::string why;
+};
 
-MpcPlanner::MpcPlanner(MpcOptions opts) : opts_(std::move(opts)), solver_(new Solver) {
-  opts_.Validate("mpc");
-  solver_->fast = MakeIpopt(opts_, true, std::min(opts_.max_iterations, kMehrotraMaxIterations));
-  solver_->robust = MakeIpopt(opts_, false, opts_.max_iterations);
-}
+// The refined time grid T^p of the header, step 2: nodes t_0..t_M and s_hat_k = s_hat(t_k).
+struct TimeGrid {
+  std::vector<double> t, s_hat;
+};
 
-MpcPlanner::~MpcPlanner() = default;
-
-MpcReport MpcPlanner::Plan(const double* grid_x, const double* vbar, std::size_t n,
-                           double* target) {
-  const auto t_begin = std::chrono::steady_clock::now();
+// Plan's input contract: n >= 2, grid_x strictly increasing, vbar finite and >= 0.
+void CheckPlanInput(const double* grid_x, const double* vbar, std::size_t n) {
   if (n < 2) throw InputError("mpc: the grid needs at least 2 points, got " + std::to_string(n));
   CheckGrid(grid_x, n, "grid");
   for (std::size_t i = 0; i < n; ++i)
     if (!(std::isfinite(vbar[i]) && vbar[i] >= 0.0))
       throw InputError("mpc: smoothed speed " + std::to_string(i) +
                        " must be finite and >= 0, got " + FormatValue(vbar[i]));
-  const MpcOptions& o = opts_;
-  MpcReport rep;
-  traj_ = MpcTrajectory();
-  auto elapsed_ms = [&] {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_begin)
-        .count();
-  };
-  auto fallback = [&](MpcStatus st, const std::string& why) {
-    rep.status = st;
-    rep.message =
-        std::string("fallback to the smoothed profile: ") + MpcStatusName(st) + ": " + why;
-    std::copy(vbar, vbar + n, target);
-    rep.solve_ms = elapsed_ms();
-    return rep;
-  };
+}
 
-  // Step 1: the ETA grid (grid points up to the horizon end s_l, s_l itself) and eq. (ETA).
+// How close a grid point must be to the horizon end s_l to count as s_l (steps 1 and 4).
+double HorizonSnap(double s_l) { return 1e-9 * std::max(1.0, std::fabs(s_l)); }
+
+// Step 1 (header): the ETA grid S = [s_0, ..., s_l] (the grid points before the horizon
+// end s_l = min(s_0 + horizon_m, grid_x[n-1]), then s_l itself with the speed linear
+// between grid points) and its arrival times, eq. (ETA). Returns s_l.
+double BuildEtaGrid(const double* grid_x, const double* vbar, std::size_t n, const MpcOptions& o,
+                    std::vector<double>* eta_s, std::vector<double>* eta_v,
+                    std::vector<double>* eta_t) {
   const double s0 = grid_x[0];
   const double s_l = std::min(s0 + o.horizon_m, grid_x[n - 1]);
-  const double snap = 1e-9 * std::max(1.0, std::fabs(s_l));
-  eta_s_.clear();
-  eta_v_.clear();
+  const double snap = HorizonSnap(s_l);
+  eta_s->clear();
+  eta_v->clear();
   std::size_t j = 0;
   for (; j < n && grid_x[j] < s_l - snap; ++j) {
-    eta_s_.push_back(grid_x[j]);
-    eta_v_.push_back(vbar[j]);
+    eta_s->push_back(grid_x[j]);
+    eta_v->push_back(vbar[j]);
   }
   double v_l = vbar[n - 1];
   if (j < n) {
@@ -405,71 +399,84 @@ MpcReport MpcPlanner::Plan(const double* grid_x, const double* vbar, std::size_t
       v_l = vbar[j - 1] + w * (vbar[j] - vbar[j - 1]);
     }
   }
-  eta_s_.push_back(s_l);
-  eta_v_.push_back(v_l);
-  eta_t_ = EstimateArrivalTimesLinear(eta_s_.data(), eta_v_.data(), eta_s_.size(), 0.0,
+  eta_s->push_back(s_l);
+  eta_v->push_back(v_l);
+  *eta_t = EstimateArrivalTimesLinear(eta_s->data(), eta_v->data(), eta_s->size(), 0.0,
                                       o.eta_min_speed_mps);
-  rep.horizon_end_m = s_l;
-  rep.horizon_s = eta_t_.back();
+  return s_l;
+}
 
-  // Step 2: the refined time grid T^p and s_hat at its nodes (s_hat is linear in t on each
-  // ETA segment, the constant speed u_i).
-  if (eta_s_.size() < 2) return fallback(MpcStatus::kSolverError, "empty horizon");
-  // A guard against a time grid too fine to allocate (e.g. time_step_s = 1e-6).
-  if (eta_t_.back() / o.time_step_s > kMaxSteps)
-    return fallback(MpcStatus::kSolverError,
-                    "the ETA horizon of " + Fmt("%.1f", eta_t_.back()) + " s needs more than " +
-                        std::to_string(kMaxSteps) +
-                        " steps of mpc.time_step_s = " + FormatValue(o.time_step_s));
-  std::vector<double> t_node{0.0}, s_hat{s0};
-  for (std::size_t i = 1; i < eta_s_.size(); ++i) {
-    const double dt = eta_t_[i] - eta_t_[i - 1];
-    const double ds = eta_s_[i] - eta_s_[i - 1];
-    const int parts = std::max(1, static_cast<int>(std::ceil(dt / o.time_step_s - 1e-9)));
+// Step 2 (header): the refined time grid T^p and s_hat at its nodes (s_hat is linear in t on
+// each ETA segment, the constant speed u_i). Fails on an empty horizon or a grid too fine
+// to allocate (e.g. time_step_s = 1e-6).
+std::optional<Failure> RefineTimeGrid(const std::vector<double>& eta_s,
+                                      const std::vector<double>& eta_t, double time_step_s,
+                                      TimeGrid* grid) {
+  if (eta_s.size() < 2) return Failure{MpcStatus::kSolverError, "empty horizon"};
+  if (eta_t.back() / time_step_s > kMaxSteps)
+    return Failure{MpcStatus::kSolverError,
+                   "the ETA horizon of " + Fmt("%.1f", eta_t.back()) + " s needs more than " +
+                       std::to_string(kMaxSteps) +
+                       " steps of mpc.time_step_s = " + FormatValue(time_step_s)};
+  std::vector<double>& t_node = grid->t;
+  std::vector<double>& s_hat = grid->s_hat;
+  t_node.assign(1, 0.0);
+  s_hat.assign(1, eta_s[0]);
+  for (std::size_t i = 1; i < eta_s.size(); ++i) {
+    const double dt = eta_t[i] - eta_t[i - 1];
+    const double ds = eta_s[i] - eta_s[i - 1];
+    const int parts = std::max(1, static_cast<int>(std::ceil(dt / time_step_s - 1e-9)));
     for (int p = 1; p <= parts; ++p) {
       const double w = static_cast<double>(p) / parts;
-      t_node.push_back(p == parts ? eta_t_[i] : eta_t_[i - 1] + w * dt);
-      s_hat.push_back(p == parts ? eta_s_[i] : eta_s_[i - 1] + w * ds);
+      t_node.push_back(p == parts ? eta_t[i] : eta_t[i - 1] + w * dt);
+      s_hat.push_back(p == parts ? eta_s[i] : eta_s[i - 1] + w * ds);
     }
   }
-  const std::size_t M = t_node.size() - 1;
-  rep.steps = M;
-  const double v0 = std::clamp(vbar[0], o.v_min_mps, o.v_max_mps);
+  return std::nullopt;
+}
 
-  // Feasibility pre-check (header): fastest and slowest reachable node positions.
-  {
-    double s_far = s0, s_near = s0;
-    for (std::size_t k = 0; k < M; ++k) {
-      const double h = t_node[k + 1] - t_node[k];
-      const double v_far = k == 0 ? v0 : o.v_max_mps, v_near = k == 0 ? v0 : o.v_min_mps;
-      // Trapezoid = the zero-order-hold position update with v_{k+1} at the bound.
-      s_far += 0.5 * h * (v_far + o.v_max_mps);
-      s_near += 0.5 * h * (v_near + o.v_min_mps);
-      const double eps = 1e-6 * std::max(1.0, o.d_max_m);
-      if (s_hat[k + 1] - s_far > o.d_max_m + eps)
-        return fallback(MpcStatus::kInfeasible,
-                        "even at mpc.v_max_mps = " + FormatValue(o.v_max_mps) + " the plan falls " +
-                            Fmt("%.1f", s_hat[k + 1] - s_far) +
-                            " m behind the ETA at t = " + Fmt("%.1f", t_node[k + 1]) +
-                            " s (s_hat = " + Fmt("%.1f", s_hat[k + 1]) +
-                            " m), more than mpc.d_max_m = " + FormatValue(o.d_max_m) +
-                            "; raise mpc.v_max_mps or mpc.d_max_m");
-      if (s_near - s_hat[k + 1] > eps)
-        return fallback(MpcStatus::kInfeasible,
-                        "even at mpc.v_min_mps = " + FormatValue(o.v_min_mps) +
-                            " the plan gets ahead of the ETA at t = " + Fmt("%.1f", t_node[k + 1]) +
-                            " s (s_hat = " + Fmt("%.1f", s_hat[k + 1]) +
-                            " m): traffic is slower than mpc.v_min_mps; lower it");
-    }
+// Feasibility pre-check (header): the fastest (v_k = v_max for k >= 1) and slowest
+// (v_k = v_min) reachable node positions against s_hat, exact one-sided necessary
+// conditions of the QP.
+std::optional<Failure> PreCheckFeasibility(const MpcOptions& o, const TimeGrid& grid, double s0,
+                                           double v0) {
+  const std::vector<double>& t_node = grid.t;
+  const std::vector<double>& s_hat = grid.s_hat;
+  double s_far = s0, s_near = s0;
+  for (std::size_t k = 0; k + 1 < t_node.size(); ++k) {
+    const double h = t_node[k + 1] - t_node[k];
+    const double v_far = k == 0 ? v0 : o.v_max_mps, v_near = k == 0 ? v0 : o.v_min_mps;
+    // Trapezoid = the zero-order-hold position update with v_{k+1} at the bound.
+    s_far += 0.5 * h * (v_far + o.v_max_mps);
+    s_near += 0.5 * h * (v_near + o.v_min_mps);
+    const double eps = 1e-6 * std::max(1.0, o.d_max_m);
+    if (s_hat[k + 1] - s_far > o.d_max_m + eps)
+      return Failure{MpcStatus::kInfeasible,
+                     "even at mpc.v_max_mps = " + FormatValue(o.v_max_mps) + " the plan falls " +
+                         Fmt("%.1f", s_hat[k + 1] - s_far) + " m behind the ETA at t = " +
+                         Fmt("%.1f", t_node[k + 1]) + " s (s_hat = " + Fmt("%.1f", s_hat[k + 1]) +
+                         " m), more than mpc.d_max_m = " + FormatValue(o.d_max_m) +
+                         "; raise mpc.v_max_mps or mpc.d_max_m"};
+    if (s_near - s_hat[k + 1] > eps)
+      return Failure{MpcStatus::kInfeasible,
+                     "even at mpc.v_min_mps = " + FormatValue(o.v_min_mps) +
+                         " the plan gets ahead of the ETA at t = " + Fmt("%.1f", t_node[k + 1]) +
+                         " s (s_hat = " + Fmt("%.1f", s_hat[k + 1]) +
+                         " m): traffic is slower than mpc.v_min_mps; lower it"};
   }
+  return std::nullopt;
+}
 
-  // Step 3: the QP. Starting point: on the ETA (d = 0), at its segment speeds (clamped).
+// Step 3 (header), the QP's data. Starting point: on the ETA (d = 0), at its segment speeds
+// (clamped to [v_min, v_max]).
+QpData MakeQp(const MpcOptions& o, const TimeGrid& grid, double v0) {
+  const std::size_t M = grid.t.size() - 1;
   QpData q;
   q.h.resize(M);
   q.ds_hat.resize(M);
   for (std::size_t k = 0; k < M; ++k) {
-    q.h[k] = t_node[k + 1] - t_node[k];
-    q.ds_hat[k] = s_hat[k + 1] - s_hat[k];
+    q.h[k] = grid.t[k + 1] - grid.t[k];
+    q.ds_hat[k] = grid.s_hat[k + 1] - grid.s_hat[k];
   }
   q.d_max = o.d_max_m;
   q.v_min = o.v_min_mps;
@@ -479,95 +486,185 @@ MpcReport MpcPlanner::Plan(const double* grid_x, const double* vbar, std::size_t
   q.x_start[M + 1] = v0;
   for (std::size_t k = 1; k <= M; ++k)
     q.x_start[M + 1 + k] = std::clamp(q.ds_hat[k - 1] / q.h[k - 1], o.v_min_mps, o.v_max_mps);
+  return q;
+}
 
-  Ipopt::ApplicationReturnStatus ist = Ipopt::Internal_Error;
-  rep.solver_called = true;
+// Step 3 (header), the solve: Mehrotra's predictor-corrector (`fast`), and only when it does
+// not succeed Ipopt's default filter line search (`robust`). Fills rep's solver fields,
+// *ist (the last attempt's status) and *ipopt_line (the outcome for the message); fails
+// unless Ipopt solved the QP (to the acceptable level at least) and returned a point.
+std::optional<Failure> SolveQp(Ipopt::IpoptApplication& fast, Ipopt::IpoptApplication& robust,
+                               const MpcOptions& o, QpData* q, MpcReport* rep,
+                               Ipopt::ApplicationReturnStatus* ist, std::string* ipopt_line) {
+  *ist = Ipopt::Internal_Error;
+  rep->solver_called = true;
   std::string attempts;  // "" or the note that the fast attempt failed
   auto solve = [&](Ipopt::IpoptApplication& app) {
-    q.x.clear();
-    Ipopt::SmartPtr<Ipopt::TNLP> nlp = new QpTnlp(&q);
-    ist = app.OptimizeTNLP(nlp);
+    q->x.clear();
+    Ipopt::SmartPtr<Ipopt::TNLP> nlp = new QpTnlp(q);
+    *ist = app.OptimizeTNLP(nlp);
     Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app.Statistics();
-    if (Ipopt::IsValid(stats)) rep.iterations += stats->IterationCount();
+    if (Ipopt::IsValid(stats)) rep->iterations += stats->IterationCount();
   };
   try {
-    solve(*solver_->fast);
-    if (ist != Ipopt::Solve_Succeeded && ist != Ipopt::Solved_To_Acceptable_Level) {
-      attempts = " (after Mehrotra: " + std::string(IpoptStatusName(ist)) + " in " +
-                 std::to_string(rep.iterations) + ")";
-      solve(*solver_->robust);
+    solve(fast);
+    if (*ist != Ipopt::Solve_Succeeded && *ist != Ipopt::Solved_To_Acceptable_Level) {
+      attempts = " (after Mehrotra: " + std::string(IpoptStatusName(*ist)) + " in " +
+                 std::to_string(rep->iterations) + ")";
+      solve(robust);
     }
   } catch (const std::exception& e) {
-    rep.ipopt_status = "exception";
-    return fallback(MpcStatus::kSolverError, std::string("Ipopt threw: ") + e.what());
+    rep->ipopt_status = "exception";
+    return Failure{MpcStatus::kSolverError, std::string("Ipopt threw: ") + e.what()};
   }
-  rep.ipopt_status = IpoptStatusName(ist);
-  rep.objective = q.objective;
-  const std::string ipopt_line = "ipopt " + rep.ipopt_status + ", " +
-                                 std::to_string(rep.iterations) + " iterations" + attempts;
-  if (ist == Ipopt::Infeasible_Problem_Detected)
-    return fallback(MpcStatus::kInfeasible,
-                    ipopt_line + ": no trajectory within mpc.d_max_m = " + FormatValue(o.d_max_m) +
-                        " behind the ETA with speeds in [mpc.v_min_mps, mpc.v_max_mps] = [" +
-                        FormatValue(o.v_min_mps) + ", " + FormatValue(o.v_max_mps) + "]");
-  if (ist == Ipopt::Maximum_Iterations_Exceeded)
-    return fallback(MpcStatus::kMaxIterations,
-                    ipopt_line + ", mpc.max_iterations = " + std::to_string(o.max_iterations));
-  if (ist != Ipopt::Solve_Succeeded && ist != Ipopt::Solved_To_Acceptable_Level)
-    return fallback(MpcStatus::kSolverError, ipopt_line);
-  if (q.x.size() != 2 * M + 2) return fallback(MpcStatus::kSolverError, ipopt_line + ": no result");
+  rep->ipopt_status = IpoptStatusName(*ist);
+  rep->objective = q->objective;
+  *ipopt_line = "ipopt " + rep->ipopt_status + ", " + std::to_string(rep->iterations) +
+                " iterations" + attempts;
+  if (*ist == Ipopt::Infeasible_Problem_Detected)
+    return Failure{MpcStatus::kInfeasible,
+                   *ipopt_line + ": no trajectory within mpc.d_max_m = " + FormatValue(o.d_max_m) +
+                       " behind the ETA with speeds in [mpc.v_min_mps, mpc.v_max_mps] = [" +
+                       FormatValue(o.v_min_mps) + ", " + FormatValue(o.v_max_mps) + "]"};
+  if (*ist == Ipopt::Maximum_Iterations_Exceeded)
+    return Failure{MpcStatus::kMaxIterations,
+                   *ipopt_line + ", mpc.max_iterations = " + std::to_string(o.max_iterations)};
+  if (*ist != Ipopt::Solve_Succeeded && *ist != Ipopt::Solved_To_Acceptable_Level)
+    return Failure{MpcStatus::kSolverError, *ipopt_line};
+  if (q->x.size() != 2 * q->h.size() + 2)
+    return Failure{MpcStatus::kSolverError, *ipopt_line + ": no result"};
+  return std::nullopt;
+}
 
-  // Check every constraint at the result (the solver's tolerances are on a scaled problem).
-  traj_.t_s = t_node;
-  traj_.s_hat_m = s_hat;
-  traj_.s_m.resize(M + 1);
-  traj_.v_mps.assign(q.x.begin() + (M + 1), q.x.end());
-  traj_.a_mps2.resize(M);
+// Step 3 (header), the result: the trajectory (s = s_hat - d, a_k = (v_{k+1} - v_k) / h_k)
+// and every constraint checked at it (the solver's tolerances are on a scaled problem).
+// Fills *traj and rep's max_delay_m and max_violation; fails on a violation above
+// 100 * mpc.tolerance.
+std::optional<Failure> CheckResult(const MpcOptions& o, const TimeGrid& grid, const QpData& q,
+                                   const std::string& ipopt_line, MpcTrajectory* traj,
+                                   MpcReport* rep) {
+  const std::size_t M = q.h.size();
+  traj->t_s = grid.t;
+  traj->s_hat_m = grid.s_hat;
+  traj->s_m.resize(M + 1);
+  traj->v_mps.assign(q.x.begin() + (M + 1), q.x.end());
+  traj->a_mps2.resize(M);
   double viol = 0.0, max_delay = 0.0;
   for (std::size_t k = 0; k <= M; ++k) {
-    const double d = q.x[k], v = traj_.v_mps[k];
-    traj_.s_m[k] = s_hat[k] - d;
+    const double d = q.x[k], v = traj->v_mps[k];
+    traj->s_m[k] = grid.s_hat[k] - d;
     max_delay = std::max(max_delay, d);
     viol = std::max({viol, -d, d - o.d_max_m, o.v_min_mps - v, v - o.v_max_mps});
     if (k < M) {
       const double h = q.h[k];
-      traj_.a_mps2[k] = (traj_.v_mps[k + 1] - v) / h;
+      traj->a_mps2[k] = (traj->v_mps[k + 1] - v) / h;
       viol = std::max(viol,
-                      std::fabs(q.x[k + 1] - d + 0.5 * h * (v + traj_.v_mps[k + 1]) - q.ds_hat[k]));
+                      std::fabs(q.x[k + 1] - d + 0.5 * h * (v + traj->v_mps[k + 1]) - q.ds_hat[k]));
     }
   }
-  rep.max_delay_m = max_delay;
-  rep.max_violation = viol;
+  rep->max_delay_m = max_delay;
+  rep->max_violation = viol;
   const double check_tol = 100.0 * o.tolerance;
   if (!(viol <= check_tol))
-    return fallback(MpcStatus::kSolverError, ipopt_line + ", but a constraint is violated by " +
-                                                 Fmt("%.3g", viol) + " > " +
-                                                 Fmt("%.3g", check_tol));
+    return Failure{MpcStatus::kSolverError, ipopt_line + ", but a constraint is violated by " +
+                                                Fmt("%.3g", viol) + " > " + Fmt("%.3g", check_tol)};
+  return std::nullopt;
+}
 
-  // Step 4: the target speed by position.
+// Step 4 (header): the target speed by position. Inside the plan the constant-acceleration
+// kinematics of the zero-order hold, from its end to s_l the last planned speed, beyond the
+// horizon end s_l the smoothed profile vbar.
+void TargetByPosition(const double* grid_x, const double* vbar, std::size_t n, double s_l,
+                      const MpcTrajectory& traj, double* target) {
+  const double snap = HorizonSnap(s_l);
+  const std::size_t M = traj.a_mps2.size();
   std::size_t k = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double x = grid_x[i];
     if (x > s_l + snap) {
       target[i] = vbar[i];
-    } else if (x >= traj_.s_m[M]) {
-      target[i] = traj_.v_mps[M];
+    } else if (x >= traj.s_m[M]) {
+      target[i] = traj.v_mps[M];
     } else {
-      while (k + 1 < M && traj_.s_m[k + 1] < x) ++k;
-      const double vk = traj_.v_mps[k], vk1 = traj_.v_mps[k + 1];
-      const double v2 = vk * vk + 2.0 * traj_.a_mps2[k] * (x - traj_.s_m[k]);
+      while (k + 1 < M && traj.s_m[k + 1] < x) ++k;
+      const double vk = traj.v_mps[k], vk1 = traj.v_mps[k + 1];
+      const double v2 = vk * vk + 2.0 * traj.a_mps2[k] * (x - traj.s_m[k]);
       // The kinematic formula is exact; the clamp only absorbs the solver's residual.
       target[i] = std::clamp(std::sqrt(std::max(0.0, v2)), std::min(vk, vk1), std::max(vk, vk1));
     }
   }
-  rep.status = ist == Ipopt::Solve_Succeeded ? MpcStatus::kSolved : MpcStatus::kAcceptable;
-  rep.solve_ms = elapsed_ms();
+}
+
+// The one-line outcome of a plan that is used (MpcReport::message).
+std::string SolvedMessage(const MpcReport& rep, const std::string& ipopt_line, double s0) {
   std::ostringstream msg;
   msg << MpcStatusName(rep.status) << ": " << ipopt_line << ", objective "
-      << Fmt("%.4g", rep.objective) << " m^2/s^3, " << M << " steps, horizon "
-      << Fmt("%.0f", s_l - s0) << " m / " << Fmt("%.1f", rep.horizon_s) << " s, max delay "
-      << Fmt("%.1f", max_delay) << " m";
-  rep.message = msg.str();
+      << Fmt("%.4g", rep.objective) << " m^2/s^3, " << rep.steps << " steps, horizon "
+      << Fmt("%.0f", rep.horizon_end_m - s0) << " m / " << Fmt("%.1f", rep.horizon_s)
+      << " s, max delay " << Fmt("%.1f", rep.max_delay_m) << " m";
+  return msg.str();
+}
+
+}  // namespace
+
+MpcPlanner::MpcPlanner(MpcOptions opts) : opts_(std::move(opts)), solver_(new Solver) {
+  opts_.Validate("mpc");
+  solver_->fast = MakeIpopt(opts_, true, std::min(opts_.max_iterations, kMehrotraMaxIterations));
+  solver_->robust = MakeIpopt(opts_, false, opts_.max_iterations);
+}
+
+MpcPlanner::~MpcPlanner() = default;
+
+// The paper's optimal planner (header, steps 1-4), each step a function above; any failure
+// returns the smoothed profile with the reason (fallback).
+MpcReport MpcPlanner::Plan(const double* grid_x, const double* vbar, std::size_t n,
+                           double* target) {
+  const auto t_begin = std::chrono::steady_clock::now();
+  CheckPlanInput(grid_x, vbar, n);
+  const MpcOptions& o = opts_;
+  MpcReport rep;
+  traj_ = MpcTrajectory();
+  auto elapsed_ms = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_begin)
+        .count();
+  };
+  auto fallback = [&](const Failure& f) {
+    rep.status = f.status;
+    rep.message =
+        std::string("fallback to the smoothed profile: ") + MpcStatusName(f.status) + ": " + f.why;
+    std::copy(vbar, vbar + n, target);
+    rep.solve_ms = elapsed_ms();
+    return rep;
+  };
+
+  // Step 1: the ETA grid and eq. (ETA).
+  const double s0 = grid_x[0];
+  const double s_l = BuildEtaGrid(grid_x, vbar, n, o, &eta_s_, &eta_v_, &eta_t_);
+  rep.horizon_end_m = s_l;
+  rep.horizon_s = eta_t_.back();
+
+  // Step 2: the refined time grid T^p.
+  TimeGrid grid;
+  if (auto f = RefineTimeGrid(eta_s_, eta_t_, o.time_step_s, &grid)) return fallback(*f);
+  rep.steps = grid.t.size() - 1;
+  const double v0 = std::clamp(vbar[0], o.v_min_mps, o.v_max_mps);
+
+  // Feasibility pre-check: Ipopt is not called on a QP proved infeasible.
+  if (auto f = PreCheckFeasibility(o, grid, s0, v0)) return fallback(*f);
+
+  // Step 3: the QP, its solve and the check of its result.
+  QpData q = MakeQp(o, grid, v0);
+  Ipopt::ApplicationReturnStatus ist = Ipopt::Internal_Error;
+  std::string ipopt_line;
+  if (auto f = SolveQp(*solver_->fast, *solver_->robust, o, &q, &rep, &ist, &ipopt_line))
+    return fallback(*f);
+  if (auto f = CheckResult(o, grid, q, ipopt_line, &traj_, &rep)) return fallback(*f);
+
+  // Step 4: the target speed by position.
+  TargetByPosition(grid_x, vbar, n, s_l, traj_, target);
+  rep.status = ist == Ipopt::Solve_Succeeded ? MpcStatus::kSolved : MpcStatus::kAcceptable;
+  rep.solve_ms = elapsed_ms();
+  rep.message = SolvedMessage(rep, ipopt_line, s0);
   return rep;
 }
 
