@@ -1,6 +1,7 @@
-// `vsl bench simulator|env|planner`: throughput figures. Machine-readable key=value lines
-// (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=; with `planner --controller mpc`
-// also mpc_solve_ms_per_update= and the other mpc_* figures) plus one human line each.
+// `vsl bench simulator|env|planner|train`: throughput figures. Machine-readable key=value
+// lines (cell_updates_per_s=, env_steps_per_s=, plan_update_ms=; with `planner --controller
+// mpc` also mpc_solve_ms_per_update= and the other mpc_* figures; `train`: profile_*= and
+// train_steps_per_s=) plus one human line each.
 #include <stdlib.h>
 
 #include <CLI/CLI.hpp>
@@ -11,19 +12,13 @@
 #include <vector>
 
 #include "agents/trainer.h"
+#include "envs/env_bench.h"
 #include "envs/env_factory.h"
+#include "src/control/controller.h"
 #include "src/io/config.h"
 #include "src/model/bench_simulator.h"
-#include "tools/commands.h"
-#if __has_include("envs/env_bench.h")
-#include "envs/env_bench.h"
-#define VSL_HAVE_ENV_BENCH 1
-#endif
-#if __has_include("src/planner/planner_bench.h")
-#include "src/control/controller.h"
 #include "src/planner/planner_bench.h"
-#define VSL_HAVE_PLANNER_BENCH 1
-#endif
+#include "tools/commands.h"
 
 namespace vsl::tools {
 namespace {
@@ -138,7 +133,6 @@ int RunBench(int argc, char** argv) {
     return 0;
   }
   if (e->parsed()) {
-#ifdef VSL_HAVE_ENV_BENCH
     io::Config cfg = io::Config::LoadFile(env_config, env_sets);
     const double rate =
         envs::BenchEnvStepsPerSecond(cfg.root(), env_envs, env_seconds, env_threads);
@@ -146,13 +140,8 @@ int RunBench(int argc, char** argv) {
     std::printf("# env: %s, %d envs, %u hw threads, threads=%d: %.3g env steps/s\n",
                 env_config.c_str(), env_envs, hw, env_threads, rate);
     return 0;
-#else
-    std::fprintf(stderr, "vsl bench env: not built\n");
-    return 1;
-#endif
   }
   if (p->parsed()) {
-#ifdef VSL_HAVE_PLANNER_BENCH
     const control::TargetMode mode =
         control::ParseController(plan_controller, "--controller").target_mode();
     const planner::PlannerBenchResult r = planner::RunPlannerBench(plan_config, plan_seconds, mode);
@@ -177,10 +166,6 @@ int RunBench(int argc, char** argv) {
     std::printf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n",
                 r.update_ms);
     return 0;
-#else
-    std::fprintf(stderr, "vsl bench planner: not built\n");
-    return 1;
-#endif
   }
   return 2;
 }
