@@ -13,10 +13,6 @@
 #ifndef VSL_AGENTS_ALGORITHM_H_
 #define VSL_AGENTS_ALGORITHM_H_
 
-#include <torch/nn/utils/clip_grad.h>
-#include <torch/optim/adam.h>
-#include <torch/types.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,6 +21,13 @@
 #include <memory>
 #include <string>
 #include <vector>
+
+// clip_grad.h does not include what it uses: torch/types.h goes first.
+// clang-format off
+#include <torch/types.h>
+#include <torch/nn/utils/clip_grad.h>
+#include <torch/optim/adam.h>
+// clang-format on
 
 #include "agents/communicator.h"
 #include "agents/options.h"
