@@ -7,7 +7,9 @@
 #include "agents/checkpoint.h"
 #include "agents/policy.h"
 #include "agents/run_dir.h"
+#include "envs/env_config.h"
 #include "src/io/atomic_file.h"
+#include "src/io/config.h"
 #include "src/model/input_error.h"
 
 namespace vsl::agents {
@@ -46,6 +48,9 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
                      " entries, the policy takes " + std::to_string(p.obs_dim()));
   if (!(in.rho_b_max > in.rho_b_min))
     throw InputError("export: rho_b_max must be > rho_b_min");
+  if (in.rho_b_off_above &&
+      !(*in.rho_b_off_above >= in.rho_b_min && *in.rho_b_off_above < in.rho_b_max))
+    throw InputError("export: rho_b_off_above must lie in [rho_b_min, rho_b_max)");
   torch::NoGradGuard no_grad;
   torch::jit::Module m("VslPolicy");
   for (size_t k = 0; k < p.actor_layers().size(); ++k) {
@@ -64,6 +69,9 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
   m.register_attribute("obs_positions_m", c10::TensorType::get(), positions);
   m.register_attribute("rho_b_min", c10::FloatType::get(), c10::IValue(in.rho_b_min));
   m.register_attribute("rho_b_max", c10::FloatType::get(), c10::IValue(in.rho_b_max));
+  if (in.rho_b_off_above)
+    m.register_attribute("rho_b_off_above", c10::FloatType::get(),
+                         c10::IValue(*in.rho_b_off_above));
   m.register_attribute("obs_clip", c10::FloatType::get(), c10::IValue(p.options().obs_clip));
   m.register_attribute("config", c10::StringType::get(), c10::IValue(in.config));
   m.register_attribute("created_by", c10::StringType::get(), c10::IValue(in.created_by));
@@ -87,6 +95,20 @@ ExportInput LoadExportInput(const std::string& checkpoint_path, const std::strin
   in.rho_b_max = reader.arch().action_high;
   in.config = reader.state().config_text;
   in.created_by = created_by;
+  // "Off" (issue 26): the training config's [action] says whether the range includes it.
+  const io::Config cfg = io::Config::FromString(in.config, checkpoint_path + ": config");
+  if (auto a = cfg.root().GetTable("action")) {
+    const double band = a->GetDouble("off_band_veh_per_m", 0.0);
+    if (band > 0.0) {
+      in.rho_b_off_above =
+          a->GetDouble("rho_b_max_veh_per_m", envs::ActionOptions{}.rho_b_max_veh_per_m);
+      const double top = *in.rho_b_off_above + band;  // envs::ActionOptions::High
+      if (top != in.rho_b_max)
+        throw InputError(checkpoint_path + ": action.rho_b_max_veh_per_m + off_band_veh_per_m = " +
+                         FormatValue(top) + " of its config is not the checkpoint's action " +
+                         "range top " + FormatValue(in.rho_b_max));
+    }
+  }
   return in;
 }
 

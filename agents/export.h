@@ -10,13 +10,17 @@
 //   buffers:    obs_mean, obs_std (float32, std = sqrt(var + 1e-8))
 //   attributes: format_version (int, kPolicyFormatVersion), obs_positions_m (Tensor, float64,
 //       offsets from the standing bottleneck, negative = upstream), rho_b_min, rho_b_max,
-//       obs_clip (float), config (str, the training config), created_by (str).
+//       obs_clip (float), config (str, the training config), created_by (str), and
+//       rho_b_off_above (float, only when the action range includes "off", issue 26: the
+//       training config's [action] rho_b_max_veh_per_m with off_band_veh_per_m > 0; outputs
+//       above it mean no buffer, src/control/buffer_policy.h RhoBOfAction).
 // The file is written atomically (temporary + rename).
 #ifndef VSL_AGENTS_EXPORT_H_
 #define VSL_AGENTS_EXPORT_H_
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +34,7 @@ struct ExportInput {
   std::shared_ptr<ActorCriticImpl> policy;  // the trained network (weights + normalizer)
   std::vector<double> obs_positions_m;      // size obs_dim
   double rho_b_min = 0.0, rho_b_max = 0.0;  // action bounds, veh/m
+  std::optional<double> rho_b_off_above;    // set when the range includes "off"
   std::string config;                       // training config (TOML)
   std::string created_by;
 };
@@ -49,7 +54,9 @@ class TorchScriptExporter : public PolicyExporter {
 // Throws vsl::InputError when nothing is found.
 std::string ResolveCheckpointPath(const std::string& checkpoint_or_run_dir);
 
-// Reads a training checkpoint (checkpoint.h) into an ExportInput.
+// Reads a training checkpoint (checkpoint.h) into an ExportInput; rho_b_off_above from the
+// training config's [action] (vsl::InputError when it disagrees with the checkpoint's
+// action range).
 ExportInput LoadExportInput(const std::string& checkpoint_path, const std::string& created_by);
 
 }  // namespace vsl::agents

@@ -127,7 +127,16 @@ void ObservationOptions::Validate() const {
   if (predictor.empty()) throw KeyError("observation.predictor", "must be \"none\" or a file path");
 }
 
+std::optional<double> ActionOptions::OffAbove() const {
+  if (off_band_veh_per_m > 0.0) return rho_b_max_veh_per_m;
+  return std::nullopt;
+}
+
 void ActionOptions::Validate(double rho_max) const {
+  if (!(std::isfinite(off_band_veh_per_m) &&
+        (off_band_veh_per_m == 0.0 || off_band_veh_per_m >= 1e-6)))
+    Bad("action", "off_band_veh_per_m", off_band_veh_per_m,
+        "must be 0 (no \"off\" action) or finite and >= 1e-6");
   Positive("action", "rho_b_min_veh_per_m", rho_b_min_veh_per_m);
   Positive("action", "rho_b_max_veh_per_m", rho_b_max_veh_per_m);
   if (!(rho_b_max_veh_per_m > rho_b_min_veh_per_m))
@@ -194,7 +203,34 @@ control::ControlOptions EnvConfig::PipelineOptions() const {
                                           road.zones[z].speed_limit_mps, road.rho_max_veh_per_m)
             .metered_capacity_veh_per_s;
   }
+  if (o.guard.enabled) o.guard.site = SiteInput();
   return o;
+}
+
+design::ControllabilityInput EnvConfig::SiteInput() const {
+  const int z = BottleneckZone();
+  if (z < 0)
+    throw KeyError("road.zone", "the guard and vsl analyze need a dynamic bottleneck zone");
+  const model::ZoneSpec& zone = road.zones[z];
+  const model::DynamicZoneCapacity nominal = model::ComputeDynamicZoneCapacity(
+      ZoneLawAtSeverity(1.0), zone.speed_limit_mps, road.rho_max_veh_per_m);
+  const design::DesignOptions& d = pipeline.design;
+  design::ControllabilityInput in;
+  in.road = RoadFd();
+  in.law.alpha = av.alpha;  // the design's law is the env's [av] law (PipelineOptions)
+  in.law.car_following = av.law == model::AvLaw::kCarFollowing;
+  in.law.jam_spacing_m = av.jam_spacing_m;
+  in.law.time_headway_s = av.time_headway_s;
+  in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
+  in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
+  in.min_speed_mps = d.min_target_speed_mps;
+  in.margin = d.release_margin;
+  const DemandOptions& dem = demand;
+  in.demand = [dem](double t) {
+    return dem.times_s.empty() ? dem.constant_veh_per_s : dem.Rate(t);
+  };
+  in.duration_s = episode.duration_s;
+  return in;
 }
 
 int EnvConfig::MaxEpisodeSteps() const {

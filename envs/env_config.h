@@ -12,6 +12,7 @@
 #define VSL_ENVS_ENV_CONFIG_H_
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -109,10 +110,20 @@ struct ObservationOptions {
   void Validate() const;
 };
 
-// [action]
+// [action] The policy's rho_b in [rho_b_min, rho_b_max]. "No buffer" as an action (issue 26,
+// opt-in): off_band_veh_per_m > 0 widens the range to [rho_b_min, rho_b_max + off_band]
+// and an action above rho_b_max designs no buffer (control::RhoBOfAction: rho_b = 0, the
+// design's kOff, target = the smoothed TSE exactly); constant:off is the range's top. It also
+// turns the guard on by default (guard.enabled, control_options.h). 0 (the default): the
+// range and every output as before, bit for bit.
 struct ActionOptions {
   double rho_b_min_veh_per_m = 0.05;
   double rho_b_max_veh_per_m = 0.2;
+  double off_band_veh_per_m = 0.0;  // 0, or >= 1e-6 (a float action must land in the band)
+  // rho_b_max when the range includes "off", nullopt otherwise.
+  std::optional<double> OffAbove() const;
+  // The top of the action range: rho_b_max + off_band.
+  double High() const { return rho_b_max_veh_per_m + off_band_veh_per_m; }
   void Validate(double rho_max) const;
 };
 
@@ -172,6 +183,11 @@ struct EnvConfig {
   // episode.severity_min (the best day's: the design never releases faster than that and
   // never sees the episode's own severity; which slower rate is safe is the policy's call).
   control::ControlOptions PipelineOptions() const;
+  // The site parameters of `vsl analyze` for this corridor (tools/analyze_cmd.cc) and of the
+  // env's guard (PipelineOptions fills guard.site with it): the road's FD, the AVs' law, the
+  // bottleneck zone's metered capacity and dropped discharge at the nominal severity 1, the
+  // design's floor and margin, the demand and the episode.
+  design::ControllabilityInput SiteInput() const;
   int MaxEpisodeSteps() const;
   int LatencySteps() const;
   int SubstepsPerInterval() const;

@@ -83,7 +83,10 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
         t->GetDouble("rho_b_min_veh_per_m", c.action.rho_b_min_veh_per_m);
     c.action.rho_b_max_veh_per_m =
         t->GetDouble("rho_b_max_veh_per_m", c.action.rho_b_max_veh_per_m);
+    c.action.off_band_veh_per_m = t->GetDouble("off_band_veh_per_m", c.action.off_band_veh_per_m);
   }
+  // The guard (issue 26) is on by default where the action range includes "off".
+  c.pipeline.guard.enabled = c.action.off_band_veh_per_m > 0.0;
   // The pipeline's tables, read by the control layer's parser (the planner's keys). The
   // env's defaults first: the fusion window is one control interval (the pings of the
   // interval that just ended).

@@ -77,8 +77,11 @@ void LayoutAvs(const AvLog& log, EpisodeFields* f) {
 
 std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,
                                                       const EnvConfig& cfg, int sweep_points) {
+  if (spec.off() && !cfg.action.OffAbove())
+    throw InputError(spec.name +
+                     ": the action range has no \"off\" (set action.off_band_veh_per_m > 0)");
   return control::ExpandSweep(spec, cfg.action.rho_b_min_veh_per_m, cfg.action.rho_b_max_veh_per_m,
-                              sweep_points, "eval.sweep_points");
+                              sweep_points, "eval.sweep_points", cfg.action.OffAbove().has_value());
 }
 
 EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Controller* controller,
@@ -169,7 +172,8 @@ std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const control::Control
       out.push_back(RunEpisodes(cfg, c.name, &ctl, episodes, seed, 1, record_fields,
                                 control::TargetMode::kMpc));
     } else {
-      const float v = static_cast<float>(c.rho_b);
+      // constant:off is the top of the range (in the "off" band, issue 26).
+      const float v = static_cast<float>(c.off() ? cfg.action.High() : c.rho_b);
       Controller ctl = [v](const std::vector<float>&, int n, int, std::vector<float>* a) {
         a->assign(n, v);
       };

@@ -32,7 +32,7 @@ EnvSpec MakeSpec(const EnvConfig& cfg) {
   s.obs_dim = static_cast<int>(cfg.observation.offsets_m.size());
   s.obs_positions_m = cfg.observation.offsets_m;
   s.action_low = cfg.action.rho_b_min_veh_per_m;
-  s.action_high = cfg.action.rho_b_max_veh_per_m;
+  s.action_high = cfg.action.High();  // rho_b_max (+ the "off" band, issue 26)
   s.max_episode_steps = cfg.MaxEpisodeSteps();
   s.control_interval_s = cfg.control.interval_s;
   s.reward_scale = cfg.reward.scale;
@@ -409,12 +409,15 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   const model::RoadModel& m = e.model;
 
   // 1. Target design from the observation the agent saw: the pipeline's Design on the
-  // Observe of the previous step's end, one rho_b for every site.
+  // Observe of the previous step's end, one rho_b for every site ("off" -> 0, the planner's
+  // map of a policy output: control::RhoBOfAction).
   control::Plan& plan = e.plan;
-  e.rho_rows.assign(plan.sites(), action);
+  const double rho_b = control::RhoBOfAction(action, cfg_.action.OffAbove());
+  e.rho_rows.assign(plan.sites(), rho_b);
   e.pipeline.Design(e.rho_rows.data(), e.rho_rows.size(), &plan);
   const control::LanePlan& lane = plan.lanes.front();
   e.design = lane.design;
+  const bool guard_open = lane.guard_open;  // the plan is observed again below
   e.applied_target = lane.target_mps;
   e.applied_headway = lane.max_headway;
   if (lane.mpc && lane.mpc_reused_from_lane < 0) {
@@ -481,8 +484,9 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   info->speed_std_mps = std::sqrt(std::max(0.0, svv / m.cells - mean_v * mean_v));
   info->queue_veh = d.queue_veh;
   info->rho_b = control_enabled_ && target_mode_ == control::TargetMode::kDesign
-                    ? action
+                    ? rho_b
                     : std::numeric_limits<double>::quiet_NaN();
+  info->guard_open = guard_open;
   const design::DesignStatus st = e.design.status;
   info->bottleneck_found = st != design::DesignStatus::kNoBottleneck &&
                            st != design::DesignStatus::kOutsideGrid &&

@@ -34,7 +34,7 @@ struct EnvInfo {
   double travel_time_veh_h = 0.0;     // total travel time in the interval
   double distance_veh_km = 0.0;       // vehicle-km travelled in the interval
   double queue_veh = 0.0;             // upstream point queue at the end of the interval
-  double rho_b = 0.0;                 // the action actually applied (after clipping)
+  double rho_b = 0.0;                 // the action actually applied (after clipping; 0: "off")
   int episode_step = 0;               // steps taken in the current episode after this one
   bool bottleneck_found = false;
   // Added by envs/traffic_env (additions only; fields above are the trainer's contract).
@@ -42,6 +42,7 @@ struct EnvInfo {
   double x_bn_m = 0.0;                // bottleneck location used by the design (0 if none)
   double buffer_length_m = 0.0;       // l_b of the design applied in the interval (0: none)
   double buffer_speed_mps = 0.0;      // u_b of that design (0: no buffer)
+  bool guard_open = true;             // the guard let the primary site buffer (issue 26)
 };
 
 struct StepResult {

@@ -14,6 +14,11 @@
 // ramps.off_share of the metered mainline flow passes there and the on-ramp joins unmetered
 // (controllability.h, step 4). It also prints what the planner's own design meters
 // (design_*): the design aims the mainline meter at (1 - margin) q_cap and knows no ramps.
+//
+// Where the planner's guard is on (issue 26: [guard] enabled, on by default with [action]
+// off_band_veh_per_m > 0), guard_* lines follow: design::SiteGainBound of the same site
+// parameters the planner's guard gets (envs::EnvConfig::SiteInput,
+// closed_loop::MicrosimSiteInput), signed, and guard_open (1: the planner lays buffers).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
@@ -22,6 +27,7 @@
 #include <vector>
 
 #include "envs/env_factory.h"
+#include "src/closed_loop/microsim_config.h"
 #include "src/control/control_options.h"
 #include "src/design/controllability.h"
 #include "src/io/config.h"
@@ -61,54 +67,32 @@ void PrintBound(const design::ControllabilityInput& in, const design::Controllab
   std::printf("throughput_gain_bound_pct=%.4g\n", r.throughput_gain_bound_pct);
 }
 
+// The guard of issue 26 (only where it is on, so that the output of a config without it is
+// as before): the bound of the site parameters, by the function the planner calls.
+void PrintGuard(const control::GuardOptions& guard) {
+  if (!guard.enabled) return;
+  const design::SiteBound b = design::SiteGainBound(guard.site);
+  std::printf("guard_enabled=1\n");
+  std::printf("guard_best_meter_flow_veh_per_s=%.9g\n", b.best_meter_flow_veh_per_s);
+  std::printf("guard_rate_gain_veh_per_s=%.9g\n", b.rate_gain_veh_per_s);
+  std::printf("guard_rate_gain_pct=%.4g\n", b.rate_gain_pct);
+  std::printf("guard_platoon_locks=%d\n", b.platoon_locks ? 1 : 0);
+  std::printf("guard_open=%d\n", b.positive() ? 1 : 0);
+}
+
 // The microsim branch (header comment). Everything is read and checked before anything is
 // printed, so bad input prints nothing but the error.
 int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double speed_step) {
   const microsim::MicrosimOptions sim = microsim::ParseMicrosimOptions(cfg);
-  const control::ControlOptions plan = control::ParseControlOptions(cfg);
-  const auto analysis = cfg.root().GetTable("analysis");
-  if (!analysis)
-    cfg.root().Fail("analysis",
-                    "missing required table [analysis] (dropped_discharge_veh_per_s: the zone's "
-                    "discharge once broken down, as `vsl calibrate` measures it)");
-  const double q_drop = analysis->CheckRangeOpen(
-      "dropped_discharge_veh_per_s", analysis->GetDouble("dropped_discharge_veh_per_s"), 0.0, 1e3);
-  cfg.IgnoreTables({"policy", "action"});
-  cfg.CheckAllKeysUsed();
+  const closed_loop::MicrosimAction action = closed_loop::ParseMicrosimAction(cfg);
+  const control::ControlOptions plan = closed_loop::ParseMicrosimPlan(cfg, sim, action);
   const design::DesignOptions& design = plan.design;
-  if (q_drop > design.metered_capacity_veh_per_s)
-    analysis->Fail("dropped_discharge_veh_per_s",
-                   "the dropped discharge " + std::to_string(q_drop) +
-                       " veh/s exceeds buffer.metered_capacity_veh_per_s " +
-                       std::to_string(design.metered_capacity_veh_per_s));
+  const double q_drop = control::ParseDroppedDischarge(cfg, design);
+  cfg.IgnoreTables({"policy"});
+  cfg.CheckAllKeysUsed();
 
-  design::ControllabilityInput in;
-  in.road = design.fd;
-  in.law = design.law;
-  in.metered_capacity_veh_per_s = design.metered_capacity_veh_per_s;
-  in.dropped_discharge_veh_per_s = q_drop;
-  in.min_speed_mps = design.min_target_speed_mps;
-  in.margin = design.release_margin;
-  in.duration_s = sim.duration_s;
-  const bool ramps = sim.ramps.enabled;
-  // The on-ramp flow the meter can count on: its smallest value over the run (the knots
-  // and the run's ends; it is linear in between).
-  double on_min = 0.0;
-  if (ramps) {
-    on_min = sim.ramps.OnFlowAt(sim.demand.times_s, 0.0);
-    on_min = std::min(on_min, sim.ramps.OnFlowAt(sim.demand.times_s, sim.duration_s));
-    for (double t : sim.demand.times_s)
-      if (t >= 0.0 && t <= sim.duration_s)
-        on_min = std::min(on_min, sim.ramps.OnFlowAt(sim.demand.times_s, t));
-    on_min /= 3600.0;
-    in.through_share = 1.0 - sim.ramps.off_share;
-    in.joining_veh_per_s = on_min;
-  }
-  in.demand = [&sim, ramps](double t) {
-    const double main = sim.demand.FlowAt(t) / 3600.0;
-    if (!ramps) return main;
-    return (1.0 - sim.ramps.off_share) * main + sim.ramps.OnFlowAt(sim.demand.times_s, t) / 3600.0;
-  };
+  // The site parameters of the closed loop's guard (src/closed_loop/microsim_config.h).
+  design::ControllabilityInput in = closed_loop::MicrosimSiteInput(sim, design, q_drop);
   for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
   const design::ControllabilityReport r = design::AnalyzeControllability(in);
   // The planner's design: AVs at the speed that meters (1 - margin) q_cap on the mainline.
@@ -144,7 +128,7 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
     // platoon holds the zone broken down, and a broken-down zone passes at most its
     // dropped discharge: then no platoon meter gains throughput, whatever the bound above.
     const double v_p = sim.zone.PlatoonSpeed(design.law.jam_spacing_m, design.law.time_headway_s);
-    const bool locks = !(v_p > sim.zone.congested_speed_limit_mps);
+    const bool locks = in.platoon_locks;  // ZoneLaw::PlatoonLocks, as the guard's
     std::printf("zone_platoon_density_at_limit_veh_per_m=%.6g\n",
                 microsim::ZoneLaw::PlatoonDensity(
                     design.law.jam_spacing_m, design.law.time_headway_s, sim.zone.speed_limit_mps));
@@ -155,6 +139,7 @@ int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double spee
   }
   std::printf("controllable=%d\n", r.controllable ? 1 : 0);
   if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
+  PrintGuard(plan.guard);
   return 0;
 }
 
@@ -191,17 +176,8 @@ int RunAnalyze(int argc, char** argv) {
   };
   const model::DynamicZoneCapacity nominal = capacity(1.0);
 
-  design::ControllabilityInput in;
-  in.road = env.RoadFd();
-  in.law = design.law;  // env_config.cc: the design's law is the env's [av] law
-  in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
-  in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
-  in.min_speed_mps = design.min_target_speed_mps;
-  in.margin = design.release_margin;
-  in.demand = [&env](double t) {
-    return env.demand.times_s.empty() ? env.demand.constant_veh_per_s : env.demand.Rate(t);
-  };
-  in.duration_s = env.episode.duration_s;
+  // The site parameters of the env's guard (envs/env_config.h SiteInput).
+  design::ControllabilityInput in = env.SiteInput();
   for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
   const design::ControllabilityReport r = design::AnalyzeControllability(in);
 
@@ -229,6 +205,7 @@ int RunAnalyze(int argc, char** argv) {
   }
   std::printf("controllable=%d\n", r.controllable ? 1 : 0);
   if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
+  PrintGuard(env.PipelineOptions().guard);
   return 0;
 }
 

@@ -208,6 +208,7 @@ int RunEvaluate(int argc, char** argv) {
     control::CheckConstantInBounds(
         c, env_cfg.action.rho_b_min_veh_per_m, env_cfg.action.rho_b_max_veh_per_m,
         "action.rho_b_min_veh_per_m / action.rho_b_max_veh_per_m of " + config_path);
+    envs::ExpandController(c, env_cfg, sweep_points);  // constant:off needs the "off" band
     specs.push_back(c);
   }
 

@@ -2,6 +2,7 @@
 // control layer in the loop (src/closed_loop: the same pipeline as `vsl plan` and the env).
 //
 //   vsl microsim --config configs/microsim.toml --controller none|policy|mpc|sweep|constant:<rho_b>
+//                (or constant:off: no buffer, the target is the smoothed TSE; issue 26)
 //                [--controller ...] [--policy P.pt] [--seed S | --seeds 1,2,3] [--jobs N]
 //                [--set k=v]... [--no-figures] --out M.h5
 //
@@ -20,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "src/closed_loop/microsim_config.h"
 #include "src/closed_loop/microsim_loop.h"
 #include "src/closed_loop/process_pool.h"
 #include "src/control/controller.h"
@@ -94,9 +96,10 @@ int RunMicrosim(int argc, char** argv) {
   int jobs = 0, sweep_points = 0;
   bool no_figures = false, quiet = false;
   app.add_option("--config", config_path, "microsim config (TOML), e.g. configs/microsim.toml");
-  app.add_option("--controller", controller_strs,
-                 "none | policy | mpc | sweep | constant:<rho_b> (repeatable; rho_b in the "
-                 "policy's training units, veh/m over policy.lane_scale lanes)");
+  app.add_option(
+      "--controller", controller_strs,
+      "none | policy | mpc | sweep | constant:<rho_b> | constant:off (repeatable; rho_b in the "
+      "policy's training units, veh/m over policy.lane_scale lanes)");
   app.add_option("--policy", policy_path, "TorchScript policy (vsl export); needed by policy");
   auto* seed_opt = app.add_option("--seed", seed, "SUMO seed of a single run (default 1)");
   auto* seeds_opt = app.add_option("--seeds", seeds_str, "comma-separated seeds, one process each");
@@ -126,18 +129,14 @@ int RunMicrosim(int argc, char** argv) {
   closed_loop::LoopSetup setup;
   io::Config cfg = io::Config::LoadFile(config_path, sets);
   setup.sim = microsim::ParseMicrosimOptions(cfg);
-  setup.plan = control::ParseControlOptions(cfg);
+  // [action]: the bounds of sweep and of constants, in the policy's training units, and the
+  // "off" band (issue 26: sweep adds constant:off, the guard is on by default).
+  const closed_loop::MicrosimAction action = closed_loop::ParseMicrosimAction(cfg);
+  const double rho_lo = action.rho_b_min_veh_per_m, rho_hi = action.rho_b_max_veh_per_m;
+  setup.plan = closed_loop::ParseMicrosimPlan(cfg, setup.sim, action);
   if (auto t = cfg.root().GetTable("policy"))
     setup.lane_scale = t->CheckRangeOpen("lane_scale", t->GetDouble("lane_scale", 4.0), 0.0, 1e3);
-  // [action]: the bounds of sweep and of constants, in the policy's training units.
-  double rho_lo = 0.0, rho_hi = 0.0;
-  if (auto a = cfg.root().GetTable("action")) {
-    rho_lo =
-        a->CheckRangeOpen("rho_b_min_veh_per_m", a->GetDouble("rho_b_min_veh_per_m"), 0.0, 10.0);
-    rho_hi =
-        a->CheckRangeOpen("rho_b_max_veh_per_m", a->GetDouble("rho_b_max_veh_per_m"), rho_lo, 10.0);
-  }
-  cfg.IgnoreTables({"analysis"});  // `vsl analyze`'s (tools/analyze_cmd.cc)
+  cfg.IgnoreTables({"analysis"});  // `vsl analyze`'s (tools/analyze_cmd.cc), and the guard's
   cfg.CheckAllKeysUsed();
   const std::string config_toml = cfg.ToToml();
   setup.Validate(config_path);
@@ -149,8 +148,9 @@ int RunMicrosim(int argc, char** argv) {
     if (c.kind == control::ControllerKind::kSweep && !(rho_hi > rho_lo))
       throw InputError("--controller sweep: " + config_path +
                        " needs an [action] table with rho_b_min_veh_per_m < rho_b_max_veh_per_m");
-    for (const control::ControllerSpec& e : control::ExpandSweep(
-             c, rho_lo, rho_hi, sweep_points > 0 ? sweep_points : 7, "--sweep-points")) {
+    for (const control::ControllerSpec& e :
+         control::ExpandSweep(c, rho_lo, rho_hi, sweep_points > 0 ? sweep_points : 7,
+                              "--sweep-points", action.off_band_veh_per_m > 0.0)) {
       if (rho_hi > rho_lo)
         control::CheckConstantInBounds(
             e, rho_lo, rho_hi,

@@ -7,6 +7,11 @@
 //   vsl plan --controller mpc --tse T.csv ... (or --watch DIR ...): the optimal (MPC)
 //            planner's target (src/control/mpc_planner.h, config table [mpc]); no --policy.
 //   vsl plan --controller constant:<rho_b> ...: the pipeline with a constant rho_b.
+//   vsl plan --controller constant:off ...: no buffer at any site (target = smoothed TSE).
+// A policy whose archive says its range includes "off" (rho_b_off_above, issue 26) is read
+// as the env read it (control::RhoBOfAction). [guard] enabled = true (with [analysis]
+// dropped_discharge_veh_per_s) lays a buffer only where the sites' bound is positive; the
+// decision is logged per site and written to the profile (guard_open).
 // The plan is the control layer's (src/control/pipeline.h), the same code the RL env
 // trains on; src/planner only loads the policy and writes the files.
 //   --tse-predictor P.pt (one-shot only): the latest snapshot is replaced by the TSE
@@ -62,7 +67,8 @@ int RunPlan(int argc, char** argv) {
   std::string controller_name = "policy";
   app.add_option("--controller", controller_name,
                  "policy: buffer design with the policy's rho_b (default); constant:<rho_b>: "
-                 "with a constant rho_b; mpc: the optimal (ETA + QP) planner's target");
+                 "with a constant rho_b; constant:off: no buffer; mpc: the optimal (ETA + QP) "
+                 "planner's target");
   app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required with policy");
   auto* tse_opt = app.add_option("--tse", tse_path, "segment speeds time_s,position_m,speed_mps");
   app.add_option("--pings", pings_path,
@@ -107,7 +113,7 @@ int RunPlan(int argc, char** argv) {
   if (controller.kind == control::ControllerKind::kNone ||
       controller.kind == control::ControllerKind::kSweep)
     throw InputError("--controller " + controller_name +
-                     ": vsl plan plans with policy, constant:<rho_b> or mpc");
+                     ": vsl plan plans with policy, constant:<rho_b>, constant:off or mpc");
   if (controller.needs_policy() && policy_path.empty())
     throw InputError("--policy is required (or --controller mpc | constant:<rho_b>)");
   if (config_path.empty()) throw InputError("--config is required");
@@ -213,13 +219,20 @@ int RunPlan(int argc, char** argv) {
                      l.mpc->message.c_str(), l.mpc->solve_ms);
       continue;
     }
-    for (const control::Site& site : l.sites)
+    for (const control::Site& site : l.sites) {
+      // The guard's decision (issue 26), only where it is on: the log reads as before.
+      std::string guard;
+      if (plan.guard)
+        guard = std::string(", guard_open=") + (site.guard_open ? "1" : "0") + " (rate bound " +
+                FormatValue(plan.guard->rate_gain_veh_per_s) + " veh/s" +
+                (plan.guard->platoon_locks ? ", platoon lock" : "") + ")";
       std::fprintf(stderr,
                    "vsl plan: lane %d: %s bottleneck at %.1f m, rho_b %.4g veh/m, "
-                   "%s, buffer [%.1f, %.1f] m, deceleration from %.1f m\n",
+                   "%s, buffer [%.1f, %.1f] m, deceleration from %.1f m%s\n",
                    l.lane_num, site.known ? "known" : "standing", site.x_m, site.rho_b_veh_per_m,
                    design::DesignStatusName(site.design.status), site.design.buffer_start_m,
-                   site.design.x_bn_m, site.design.decel_start_m);
+                   site.design.x_bn_m, site.design.decel_start_m, guard.c_str());
+    }
   }
   std::fprintf(stderr,
                "vsl plan: wrote %s (%zu snapshots, %zu lanes x %zu points) policy_queries=%zu "

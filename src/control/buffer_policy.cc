@@ -15,6 +15,12 @@ namespace {
 
 }  // namespace
 
+double RhoBOfAction(double action, std::optional<double> off_above) {
+  // Compared in float32, the actions' type (VecEnv, the TorchScript output): a constant or a
+  // policy output of exactly rho_b_max (float 0.3 > double 0.3) still buffers.
+  return off_above && static_cast<float>(action) > static_cast<float>(*off_above) ? 0.0 : action;
+}
+
 void CheckPolicyOutputs(const double* rho_b, std::size_t batch, double lo, double hi,
                         const std::string& name) {
   const double tol = 1e-6 * std::max(1.0, std::abs(hi));
@@ -47,10 +53,15 @@ void CheckPolicyCompatible(const BufferPolicy& policy, const ControlOptions& opt
                          "] = " + FormatValue(off[i - 1]) + " and [" + std::to_string(i) +
                          "] = " + FormatValue(off[i]));
   }
-  if (!(std::isfinite(policy.rho_b_min()) && std::isfinite(policy.rho_b_max()) &&
-        policy.rho_b_min() > 0.0 && policy.rho_b_min() <= policy.rho_b_max()))
-    Mismatch(name, "need 0 < rho_b_min <= rho_b_max, got " + FormatValue(policy.rho_b_min()) +
-                       ", " + FormatValue(policy.rho_b_max()));
+  const double lo = policy.rho_b_min(), hi = policy.rho_b_max();
+  const bool constant_off = lo == 0.0 && hi == 0.0;  // constant:off
+  if (!constant_off && !(std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && lo <= hi))
+    Mismatch(name,
+             "need 0 < rho_b_min <= rho_b_max, got " + FormatValue(lo) + ", " + FormatValue(hi));
+  const std::optional<double> off_above = policy.rho_b_off_above();
+  if (off_above && !(std::isfinite(*off_above) && *off_above >= lo && *off_above < hi))
+    Mismatch(name, "need rho_b_min <= rho_b_off_above < rho_b_max, got " + FormatValue(*off_above) +
+                       " with [" + FormatValue(lo) + ", " + FormatValue(hi) + "]");
 }
 
 ConstantPolicy::ConstantPolicy(double rho_b, std::vector<double> obs_positions_m)
@@ -60,13 +71,22 @@ void ConstantPolicy::Query(const float*, std::size_t batch, double* rho_b) {
   std::fill(rho_b, rho_b + batch, rho_b_);
 }
 
-std::string ConstantPolicy::Describe() const { return "constant rho_b " + FormatValue(rho_b_); }
+std::string ConstantPolicy::Describe() const {
+  return rho_b_ == 0.0 ? std::string("constant off (no buffer)")
+                       : "constant rho_b " + FormatValue(rho_b_);
+}
 
 ScaledPolicy::ScaledPolicy(std::shared_ptr<BufferPolicy> inner, double scale)
     : inner_(std::move(inner)), scale_(scale) {
   if (!inner_) throw std::logic_error("ScaledPolicy: no policy");
   if (!(std::isfinite(scale_) && scale_ > 0.0))
     throw InputError("policy.lane_scale must be finite and > 0, got " + FormatValue(scale_));
+}
+
+std::optional<double> ScaledPolicy::rho_b_off_above() const {
+  const std::optional<double> off = inner_->rho_b_off_above();
+  if (!off) return std::nullopt;
+  return *off / scale_;
 }
 
 void ScaledPolicy::Query(const float* obs, std::size_t batch, double* rho_b) {

@@ -9,17 +9,32 @@
 // resolvable; points that fall outside the corridor for a particular x_bn take the
 // constant extrapolation of the profile (its value at the corridor edge) and are counted
 // in the plan's report (LanePlan::obs_outside_corridor).
+//
+// "No buffer" as an action (issue 26, opt-in): a policy whose action range includes "off"
+// has rho_b_off_above() = the top of the buffers, rho_b_max() = the top of the range; an
+// action a in (rho_b_off_above, rho_b_max] means no buffer, which the design takes as
+// rho_b = 0 (src/design/buffer_design.h, kOff: target = the smoothed TSE exactly). The env
+// ([action] off_band_veh_per_m: rho_b_off_above = rho_b_max_veh_per_m, the range's top
+// rho_b_max_veh_per_m + off_band_veh_per_m) and every BufferPolicy map an action with the
+// one RhoBOfAction, so that the planner reads an action as the env did. Query() returns the
+// mapped rho_b (0 for "off"). Without "off" the map is the identity, bit for bit.
 #ifndef VSL_SRC_CONTROL_BUFFER_POLICY_H_
 #define VSL_SRC_CONTROL_BUFFER_POLICY_H_
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace vsl::control {
 
 struct ControlOptions;
+
+// The rho_b an action designs with: 0 ("off") when off_above is set and action > *off_above
+// in float32 (the actions' type: float(rho_b_max) itself still buffers), the action itself
+// otherwise (header comment).
+double RhoBOfAction(double action, std::optional<double> off_above);
 
 class BufferPolicy {
  public:
@@ -29,16 +44,20 @@ class BufferPolicy {
   virtual const std::vector<double>& obs_positions_m() const = 0;
   virtual double rho_b_min() const = 0;
   virtual double rho_b_max() const = 0;
+  // Set when the action range includes "off": outputs above it mean no buffer (header).
+  virtual std::optional<double> rho_b_off_above() const { return std::nullopt; }
   // obs: batch rows of obs_positions_m().size() speeds (m/s), row-major. Writes batch
-  // rho_b values (veh/m). Implementations throw vsl::InputError when an output is not
-  // finite or outside [rho_b_min, rho_b_max] (CheckPolicyOutputs).
+  // rho_b values (veh/m; 0: "off", RhoBOfAction). Implementations throw vsl::InputError when an
+  // output is not finite or outside [rho_b_min, rho_b_max] (CheckPolicyOutputs).
   virtual void Query(const float* obs, std::size_t batch, double* rho_b) = 0;
   // A short description for logs ("policy.pt (format 1, 12 obs, created_by ...)").
   virtual std::string Describe() const = 0;
 };
 
 // Throws vsl::InputError naming the offending offset when the policy's observation points
-// cannot be used on this corridor, or its bounds are not 0 < rho_b_min <= rho_b_max.
+// cannot be used on this corridor, or its bounds are not 0 < rho_b_min <= rho_b_max (the
+// constant "off" has rho_b_min = rho_b_max = 0) with rho_b_off_above in [rho_b_min,
+// rho_b_max).
 void CheckPolicyCompatible(const BufferPolicy& policy, const ControlOptions& opts,
                            const std::string& name);
 
@@ -46,7 +65,8 @@ void CheckPolicyCompatible(const BufferPolicy& policy, const ControlOptions& opt
 void CheckPolicyOutputs(const double* rho_b, std::size_t batch, double lo, double hi,
                         const std::string& name);
 
-// rho_b = a constant, whatever the observation (the registry's constant:<rho_b>). Its
+// rho_b = a constant, whatever the observation (the registry's constant:<rho_b>; rho_b = 0
+// is constant:off, no buffer anywhere: the target is the smoothed TSE). Its
 // observation points are the ones given (the env's or the planner's offsets), so that a
 // constant's plan reports the same observation a policy would get.
 class ConstantPolicy : public BufferPolicy {
@@ -72,6 +92,7 @@ class ScaledPolicy : public BufferPolicy {
   const std::vector<double>& obs_positions_m() const override { return inner_->obs_positions_m(); }
   double rho_b_min() const override { return inner_->rho_b_min() / scale_; }
   double rho_b_max() const override { return inner_->rho_b_max() / scale_; }
+  std::optional<double> rho_b_off_above() const override;
   void Query(const float* obs, std::size_t batch, double* rho_b) override;
   std::string Describe() const override;
 

@@ -252,6 +252,26 @@ void ParseKernelKeys(const io::ConfigTable& s, design::KernelOptions* k) {
   k->sigma_m = s.GetDouble("sigma_m", k->sigma_m);
 }
 
+double ParseDroppedDischarge(const io::Config& config, const design::DesignOptions& design) {
+  const auto analysis = config.root().GetTable("analysis");
+  if (!analysis)
+    config.root().Fail("analysis",
+                       "missing required table [analysis] (dropped_discharge_veh_per_s: the "
+                       "zone's discharge once broken down, as `vsl calibrate` measures it)");
+  const double q_drop = analysis->CheckRangeOpen(
+      "dropped_discharge_veh_per_s", analysis->GetDouble("dropped_discharge_veh_per_s"), 0.0, 1e3);
+  if (q_drop > design.metered_capacity_veh_per_s)
+    analysis->Fail("dropped_discharge_veh_per_s",
+                   "the dropped discharge " + std::to_string(q_drop) +
+                       " veh/s exceeds buffer.metered_capacity_veh_per_s " +
+                       std::to_string(design.metered_capacity_veh_per_s));
+  return q_drop;
+}
+
+void ParseGuardKeys(const io::ConfigTable& g, GuardOptions* o) {
+  o->enabled = g.GetBool("enabled", o->enabled);
+}
+
 void ParseControlOptions(const io::Config& config, CorridorKeys corridor, ControlOptions* o,
                          bool validate) {
   const io::ConfigTable root = config.root();
@@ -276,7 +296,13 @@ void ParseControlOptions(const io::Config& config, CorridorKeys corridor, Contro
   if (auto b = root.GetTable("buffer")) ParseDesignKeys(*b, &o->design);
   if (auto b = root.GetTable("bottleneck")) ParseFrontierKeys(*b, &o->bottleneck, &o->locate);
   if (auto m = root.GetTable("mpc")) ParseMpcKeys(*m, &o->mpc);
+  if (auto g = root.GetTable("guard")) ParseGuardKeys(*g, &o->guard);
   if (validate) io::WithKeyLocations(config, [&] { o->Validate(); });
+  // The guard's site parameters of a planner config: the design's and [analysis] (the env
+  // sets its own, envs::EnvConfig::PipelineOptions; `vsl microsim` adds the ramps).
+  if (o->guard.enabled && corridor == CorridorKeys::kRequired)
+    o->guard.site =
+        design::SiteControllability(o->design, ParseDroppedDischarge(config, o->design));
 }
 
 ControlOptions ParseControlOptions(const io::Config& config) {

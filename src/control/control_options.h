@@ -18,6 +18,7 @@
 //                identify, known_match_m, and design::FrontierOptions (the PeMS frontier
 //                rule and the track classification of the identification)
 //   [mpc]        MpcOptions of the optimal planner (controller "mpc")
+//   [guard]      enabled: the guard of issue 26 (GuardOptions)
 #ifndef VSL_SRC_CONTROL_CONTROL_OPTIONS_H_
 #define VSL_SRC_CONTROL_CONTROL_OPTIONS_H_
 
@@ -65,6 +66,22 @@ struct LocateOptions {
   void Validate(const std::string& prefix = "bottleneck") const;  // vsl::KeyError
 };
 
+// [guard] (issue 26, "do no harm"): at each site the pipeline lays a buffer only where the
+// bound of the site's calibrated parameters is positive (design::SiteGainBound, the function
+// `vsl analyze` computes its bound with); elsewhere the site gets no buffer (design status
+// guard_closed, target = the smoothed TSE), whatever the policy asks. The key is
+// guard.enabled; its default is the caller's: on where the config opts into "off" ([action]
+// off_band_veh_per_m > 0: the env, `vsl microsim`, `vsl analyze`), off otherwise (every
+// config shipped before issue 26 plans as before, bit for bit; `vsl plan` configs set it).
+// The site parameters are filled by the caller from the same builder `vsl analyze` uses
+// (envs::EnvConfig::SiteInput, closed_loop::MicrosimSiteInput, design::SiteControllability
+// with [analysis] dropped_discharge_veh_per_s for `vsl plan`); every site shares them, as
+// every site shares the design's [buffer] parameters.
+struct GuardOptions {
+  bool enabled = false;
+  design::ControllabilityInput site;  // demand, duration and table unused
+};
+
 struct ControlOptions {
   // Corridor [start_m, end_m] in the direction of travel (postmiles converted to m).
   double start_m = 0.0;
@@ -88,6 +105,7 @@ struct ControlOptions {
   design::FrontierOptions bottleneck;
   LocateOptions locate;
   MpcOptions mpc;
+  GuardOptions guard;
 
   // Throws vsl::KeyError naming the key ("planner.grid_step_m", "buffer.decel_mps2") and
   // the value.
@@ -105,6 +123,7 @@ enum class CorridorKeys {
 };
 
 // Reads the tables above from config into *o (missing keys keep o's values), validates and
+// (kRequired, guard on) fills guard.site from the design and [analysis], and
 // attaches file:line to any error (io::WithKeyLocations). Unknown keys inside these tables
 // are left for the caller's Config::CheckAllKeysUsed(). A relative fd.calibration_csv is
 // resolved against the directory of the config file. With kForbidden the caller sets the
@@ -121,6 +140,11 @@ void ParseMpcKeys(const io::ConfigTable& mpc, MpcOptions* o);
 void ParseFrontierKeys(const io::ConfigTable& bottleneck, design::FrontierOptions* f,
                        LocateOptions* locate);
 void ParseKernelKeys(const io::ConfigTable& smoothing, design::KernelOptions* k);
+void ParseGuardKeys(const io::ConfigTable& guard, GuardOptions* g);
+// [analysis] dropped_discharge_veh_per_s (required, in (0, 1e3] and at most the design's
+// metered capacity): the zone's calibrated discharge once broken down (`vsl calibrate`), read
+// by `vsl analyze` and by the guard; vsl::InputError naming the key and its line otherwise.
+double ParseDroppedDischarge(const io::Config& config, const design::DesignOptions& design);
 
 }  // namespace vsl::control
 

@@ -8,7 +8,9 @@
 
 namespace vsl::control {
 
-std::string ConstantName(double rho_b) { return "constant:" + FormatValue(rho_b); }
+std::string ConstantName(double rho_b) {
+  return rho_b == 0.0 ? std::string(kConstantOffName) : "constant:" + FormatValue(rho_b);
+}
 
 std::string ControllerSpec::tag() const {
   std::string s = name;
@@ -33,6 +35,11 @@ ControllerSpec ParseController(const std::string& text, const std::string& what)
     s.kind = ControllerKind::kMpc;
     return s;
   }
+  if (text == kConstantOffName) {
+    s.kind = ControllerKind::kConstant;
+    s.rho_b = 0.0;
+    return s;
+  }
   const std::string prefix = "constant:";
   if (text.compare(0, prefix.size(), prefix) == 0) {
     const std::string num = text.substr(prefix.size());
@@ -40,14 +47,14 @@ ControllerSpec ParseController(const std::string& text, const std::string& what)
     const double v = std::strtod(num.c_str(), &end);
     if (num.empty() || end == nullptr || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
       throw InputError(what + ": controller '" + text +
-                       "': constant:<rho_b> needs a finite rho_b > 0 (veh/m)");
+                       "': constant:<rho_b> needs a finite rho_b > 0 (veh/m), or constant:off");
     s.kind = ControllerKind::kConstant;
     s.rho_b = v;
     s.name = ConstantName(v);
     return s;
   }
   throw InputError(what + ": unknown controller '" + text +
-                   "' (expected none, constant:<rho_b>, sweep, policy or mpc)");
+                   "' (expected none, constant:<rho_b>, constant:off, sweep, policy or mpc)");
 }
 
 std::vector<ControllerSpec> ParseControllers(const std::vector<std::string>& texts,
@@ -63,7 +70,7 @@ std::vector<ControllerSpec> ParseControllers(const std::vector<std::string>& tex
 }
 
 std::vector<ControllerSpec> ExpandSweep(const ControllerSpec& spec, double lo, double hi,
-                                        int points, const std::string& points_key) {
+                                        int points, const std::string& points_key, bool with_off) {
   if (spec.kind != ControllerKind::kSweep) return {spec};
   if (points < 2)
     throw InputError(points_key + ": value " + std::to_string(points) + " must be >= 2");
@@ -81,12 +88,13 @@ std::vector<ControllerSpec> ExpandSweep(const ControllerSpec& spec, double lo, d
     c.name = ConstantName(c.rho_b);
     out.push_back(c);
   }
+  if (with_off) out.push_back(ParseController(kConstantOffName, points_key));
   return out;
 }
 
 void CheckConstantInBounds(const ControllerSpec& spec, double lo, double hi,
                            const std::string& bounds_key) {
-  if (spec.kind != ControllerKind::kConstant) return;
+  if (spec.kind != ControllerKind::kConstant || spec.off()) return;
   if (spec.rho_b < lo || spec.rho_b > hi)
     throw InputError(spec.name + ": rho_b outside the action bounds [" + FormatValue(lo) + ", " +
                      FormatValue(hi) + "] (" + bounds_key + ")");

@@ -29,6 +29,13 @@ ControlPipeline::ControlPipeline(ControlOptions opts, TargetMode mode,
           "increasing, got " +
           FormatValue(obs_positions_[i]) + " at index " + std::to_string(i));
   if (mode_ == TargetMode::kMpc) mpc_ = std::make_unique<MpcPlanner>(opts_.mpc);
+  if (opts_.guard.enabled) {
+    try {
+      guard_ = design::SiteGainBound(opts_.guard.site);
+    } catch (const InputError& e) {
+      throw InputError(std::string("guard.enabled: the sites' parameters: ") + e.what());
+    }
+  }
   grid_ = opts_.Grid();
   const double h = opts_.locate.frontier_spacing_m;
   if (h > 0.0)
@@ -147,6 +154,7 @@ void ControlPipeline::Sites(LanePlan* L, std::size_t li) {
     s.known = known;
     s.rho_b_veh_per_m = 0.0;
     s.design = design::DesignSummary{};
+    s.guard_open = true;
     s.obs_mps.resize(obs_positions_.size());
     s.obs_outside_corridor = 0;
     for (double off : obs_positions_)
@@ -190,6 +198,7 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
   out->policy_queries = 0;
   out->mpc_solves = 0;
   out->mpc_solve_ms = 0.0;
+  out->guard = guard_;
   out->fusion = FuseLanes(opts_, segment_, pings, now, &fused_, &fusion_scratch_);
   lane_profiles_.resize(nl);
 
@@ -235,6 +244,7 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
         L.sites.clear();
       }
       L.policy_queried = false;
+      L.guard_open = true;
       L.rho_b_veh_per_m = 0.0;
       if (L.sites.empty()) {
         L.obs_mps.clear();
@@ -299,13 +309,18 @@ void ControlPipeline::Design(const double* rho_b, std::size_t n_rho, Plan* out) 
       o = &gradual_;
     }
     bool any_buffer = false;
+    // Header, "Guard": the same decision at every site (they share the parameters).
+    const bool open = !guard_ || guard_->positive();
     for (std::size_t k = 0; k < L.sites.size(); ++k, ++r) {
       Site& s = L.sites[k];
       s.rho_b_veh_per_m = rho_b[r];
+      s.guard_open = open;
       int* hw = k == 0 ? L.max_headway.data() : site_headway_.data();
       double* tg = k == 0 ? L.target_mps.data() : site_target_.data();
       s.design = design::DesignTargetSpeed(*o, grid_.data(), L.smoothed_mps.data(),
-                                           L.density_veh_per_m.data(), n, s.x_m, rho_b[r], tg, hw);
+                                           L.density_veh_per_m.data(), n, s.x_m,
+                                           open ? rho_b[r] : 0.0, tg, hw);
+      if (!open) s.design.status = design::DesignStatus::kGuardClosed;
       any_buffer = any_buffer || s.design.has_buffer();
       if (k > 0) {
         for (std::size_t i = 0; i < n; ++i) {
@@ -320,6 +335,7 @@ void ControlPipeline::Design(const double* rho_b, std::size_t n_rho, Plan* out) 
       on_since_[li] = now;
     L.design = L.sites.back().design;
     L.policy_queried = true;
+    L.guard_open = open;
     L.rho_b_veh_per_m = L.sites.back().rho_b_veh_per_m;
   }
 }

@@ -31,6 +31,12 @@
 //      t < switch_on_s (since the first update that designed one), its sites are designed
 //      with the floor of u_b raised to gamma - (t / switch_on_s) (gamma - min_target), so
 //      the AVs' target falls from vbar to u_b over switch_on_s instead of at once.
+//      Guard (issue 26, [guard] enabled, control_options.h GuardOptions): a site whose
+//      calibrated bound (design::SiteGainBound, `vsl analyze`'s) is not positive is designed
+//      with rho_b = 0 ("off") and reported as guard_closed (Site::guard_open false); the
+//      policy is still queried there (its rho_b is reported), so the env's rows and the
+//      planner's stay the same. An action "off" (RhoBOfAction, buffer_policy.h) reaches the
+//      design as rho_b = 0 too.
 //   6. the Plan (target and max_headway per lane and grid point, every stage for the
 //      --out-profile), which src/planner/plan_output.h writes as speed_planner.json.
 //   Update = Observe, one batched BufferPolicy query over all (lane, site) rows, Design.
@@ -74,6 +80,7 @@ struct Site {
   std::size_t obs_outside_corridor = 0;  // obs points clamped to the corridor edge
   double rho_b_veh_per_m = 0.0;          // the rho_b designed with (after Design)
   design::DesignSummary design;          // its design (after Design)
+  bool guard_open = true;                // the guard lets a buffer be laid (always without it)
 };
 
 // Every stage of one lane on the planner grid (the --out-profile content).
@@ -90,6 +97,7 @@ struct LanePlan {
   // The primary site is the most downstream one (sites.back()); these mirror it.
   design::DesignSummary design;  // kNoBottleneck without sites
   bool policy_queried = false;   // true when the lane has a site (kDesign)
+  bool guard_open = true;        // the primary site's guard decision (true without a site)
   double rho_b_veh_per_m = 0.0;
   std::vector<double> obs_mps;
   std::size_t obs_outside_corridor = 0;
@@ -108,7 +116,9 @@ struct Plan {
   TargetMode mode = TargetMode::kDesign;
   std::size_t policy_queries = 0;  // batched forward calls in this update (0 or 1)
   std::size_t mpc_solves = 0;      // QPs solved in this update (lanes minus reused ones)
-  double mpc_solve_ms = 0.0;       // their total wall time
+  // The guard's bound of the sites (every site shares it); nullopt without the guard.
+  std::optional<design::SiteBound> guard;
+  double mpc_solve_ms = 0.0;  // their total wall time
   // (lane, site) rows of the policy query, in lane then site order.
   std::size_t sites() const;
 };
@@ -168,6 +178,8 @@ class ControlPipeline {
   const std::vector<double>& grid() const { return grid_; }
   const std::vector<double>& obs_positions() const { return obs_positions_; }
   std::size_t updates() const { return updates_; }
+  // The guard's bound (nullopt when [guard] is off), computed once at construction.
+  const std::optional<design::SiteBound>& guard() const { return guard_; }
   std::optional<double> last_time_s() const { return last_time_; }
 
  private:
@@ -180,6 +192,7 @@ class ControlPipeline {
   TargetMode mode_ = TargetMode::kDesign;
   std::vector<double> obs_positions_;
   std::unique_ptr<MpcPlanner> mpc_;  // kMpc only
+  std::optional<design::SiteBound> guard_;
   std::vector<double> grid_;
   std::vector<design::BottleneckTracker> trackers_;  // one per lane
   std::vector<design::BottleneckTracker> backup_;    // trackers_ before Observe (scratch)

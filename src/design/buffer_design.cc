@@ -112,6 +112,10 @@ const char* DesignStatusName(DesignStatus s) {
       return "clamped_to_max";
     case DesignStatus::kNoExcess:
       return "no_excess";
+    case DesignStatus::kOff:
+      return "off";
+    case DesignStatus::kGuardClosed:
+      return "guard_closed";
   }
   return "unknown";
 }
@@ -281,9 +285,9 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
       throw InputError(os.str());
     }
   }
-  if (!(std::isfinite(rho_b) && rho_b > 0.0)) {
+  if (!(std::isfinite(rho_b) && rho_b >= 0.0)) {
     std::ostringstream os;
-    os << "design rho_b must be finite and > 0, got " << rho_b;
+    os << "design rho_b must be finite and >= 0 (0: no buffer), got " << rho_b;
     throw InputError(os.str());
   }
   if (x_bn && !std::isfinite(*x_bn)) {
@@ -300,6 +304,10 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
   s.x_bn_m = *x_bn;
   if (*x_bn < grid_x[0] || *x_bn > grid_x[n - 1]) {
     s.status = DesignStatus::kOutsideGrid;
+    return s;
+  }
+  if (rho_b == 0.0) {  // "off" (header): the else-branch of the paper's pipeline
+    s.status = DesignStatus::kOff;
     return s;
   }
   const double xb = *x_bn;
@@ -383,6 +391,17 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
     target_speed[i] = std::min(target_speed[i], cap);
   }
   return s;
+}
+
+ControllabilityInput SiteControllability(const DesignOptions& opts, double q_drop_veh_per_s) {
+  ControllabilityInput in;
+  in.road = opts.fd;
+  in.law = opts.law;
+  in.metered_capacity_veh_per_s = opts.metered_capacity_veh_per_s;
+  in.dropped_discharge_veh_per_s = q_drop_veh_per_s;
+  in.min_speed_mps = opts.min_target_speed_mps;
+  in.margin = opts.release_margin;
+  return in;
 }
 
 TargetDesign DesignTargetSpeed(const DesignOptions& opts, const std::vector<double>& grid_x,

@@ -101,6 +101,11 @@
 // release_before_m (both modes) moves the stretch's downstream end to x_e = x_bn -
 // release_before_m: [x_e - l_b, x_e] instead of [x_bn - l_b, x_bn] (l_max and the sweep
 // measured from x_e); the excess and the queue are still measured at x_bn.
+// "No buffer" (issue 26): rho_b = 0 is the action "off" (a buffer of density 0, u_b = V(0) =
+// gamma, the speed limit: no AV meters anything). At a site it gives status kOff and the
+// paper pipeline's else-branch, target = vbar and gap_elsewhere exactly (no ramp, no sweep).
+// The control layer maps the policy's action onto it (src/control/buffer_policy.h,
+// RhoBOfAction: an action above rho_b_max in the opt-in band [action] off_band_veh_per_m).
 // The design is stateless (same inputs, same target), so the env and the planner share it.
 #ifndef VSL_SRC_DESIGN_BUFFER_DESIGN_H_
 #define VSL_SRC_DESIGN_BUFFER_DESIGN_H_
@@ -161,6 +166,9 @@ enum class DesignStatus {
   kConverged,       // buffer designed, l_b root found
   kClampedToMax,    // buffer designed with l_b = l_max (no root within the limit)
   kNoExcess,        // preventive: predicted excess E < min_excess_veh: target = vbar
+  kOff,             // rho_b = 0, the action "no buffer" (issue 26): target = vbar
+  kGuardClosed,     // set by the control pipeline: the site's bound is not positive (issue
+                    // 26, SiteGainBound): no buffer, target = vbar
 };
 enum class DecelStatus { kNone, kNotNeeded, kConverged, kReachesGridStart };
 const char* DesignStatusName(DesignStatus s);
@@ -195,7 +203,8 @@ struct TargetDesign {
 };
 
 // The entry point (env and planner). Sizes of grid_x, smoothed_speed and density_on_grid
-// must match (n >= 1), grid strictly increasing, values finite; rho_b finite and > 0.
+// must match (n >= 1), grid strictly increasing, values finite; rho_b finite and >= 0
+// (0: "off", see the header comment).
 // Violations throw vsl::InputError. opts must be valid (call Validate() once).
 TargetDesign DesignTargetSpeed(const DesignOptions& opts, const std::vector<double>& grid_x,
                                const std::vector<double>& smoothed_speed,
@@ -208,6 +217,12 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
                                 const double* smoothed_speed, const double* density_on_grid,
                                 std::size_t n, std::optional<double> x_bn, double rho_b,
                                 double* target_speed, int* max_headway);
+
+// The site parameters of the guard (issue 26) and of `vsl analyze` that the design itself
+// holds: road = the design FD, the AVs' law, q_cap = metered_capacity_veh_per_s, w_min =
+// min_target_speed_mps, margin = release_margin; q_drop given (the zone's calibrated
+// dropped discharge). Step 4's ramps, the platoon lock and the demand are the caller's.
+ControllabilityInput SiteControllability(const DesignOptions& opts, double q_drop_veh_per_s);
 
 // Building blocks (exposed for tests and diagnostics; inputs as for DesignTargetSpeed).
 // Upstream end x_q of the queue area ending at x_bn; returns x_bn when rho(x_bn) <= thr.

@@ -99,7 +99,10 @@ double FreeDensityAtFlow(const GreenshieldsFd& fd, double q) {
   return 2.0 * q / (fd.gamma_mps * (1.0 + disc));
 }
 
-ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
+namespace {
+// The checks of the site parameters (SiteGainBound); the demand's follow in
+// AnalyzeControllability.
+void CheckSite(const ControllabilityInput& in) {
   in.road.Validate("road");
   const bool cf = in.law.car_following;
   if (!cf && !(in.law.alpha > 0.0 && in.law.alpha < 1.0)) Bad("alpha", in.law.alpha, "in (0, 1)");
@@ -115,16 +118,37 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
         in.min_speed_mps < in.road.gamma_mps))
     Bad("min_speed_mps", in.min_speed_mps, "in [0, gamma)");
   if (!(in.margin >= 0.0 && in.margin < 1.0)) Bad("margin", in.margin, "in [0, 1)");
-  if (!(std::isfinite(in.duration_s) && in.duration_s > 0.0))
-    Bad("duration_s", in.duration_s, "finite and > 0");
-  if (!(std::isfinite(in.dt_s) && in.dt_s > 0.0)) Bad("dt_s", in.dt_s, "finite and > 0");
-  if (!in.demand) throw InputError("controllability: no demand profile");
   if (!(in.through_share > 0.0 && in.through_share <= 1.0))
     Bad("through_share", in.through_share, "in (0, 1]");
   if (!(std::isfinite(in.joining_veh_per_s) && in.joining_veh_per_s >= 0.0 &&
         in.joining_veh_per_s < qd))
     Bad("joining_veh_per_s", in.joining_veh_per_s, ">= 0 and below the dropped discharge");
-  // Step 4 (in.AtBottleneck, in.MeterFlowFor): s = 1, j = 0 is the identity, exactly.
+}
+}  // namespace
+
+SiteBound SiteGainBound(const ControllabilityInput& in) {
+  CheckSite(in);
+  // Step 4 (in.AtBottleneck): s = 1, j = 0 is the identity, exactly.
+  SiteBound b;
+  b.peak_above_min = MeterCeiling(in.road, in.law, in.min_speed_mps);
+  // What the meter can make the bottleneck carry: at w_min (alpha law) or at the peak.
+  b.at_min_veh_per_s = in.AtBottleneck(b.peak_above_min.flow_veh_per_s);
+  b.best_meter_flow_veh_per_s =
+      std::min((1.0 - in.margin) * in.metered_capacity_veh_per_s, b.at_min_veh_per_s);
+  b.rate_gain_veh_per_s = b.best_meter_flow_veh_per_s - in.dropped_discharge_veh_per_s;
+  b.rate_gain_pct = 100.0 * b.rate_gain_veh_per_s / in.dropped_discharge_veh_per_s;
+  b.platoon_locks = in.platoon_locks;
+  return b;
+}
+
+ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
+  const SiteBound site = SiteGainBound(in);
+  if (!(std::isfinite(in.duration_s) && in.duration_s > 0.0))
+    Bad("duration_s", in.duration_s, "finite and > 0");
+  if (!(std::isfinite(in.dt_s) && in.dt_s > 0.0)) Bad("dt_s", in.dt_s, "finite and > 0");
+  if (!in.demand) throw InputError("controllability: no demand profile");
+  const bool cf = in.law.car_following;
+  const double qc = in.metered_capacity_veh_per_s, qd = in.dropped_discharge_veh_per_s;
 
   const MeterLaw& law = in.law;
   ControllabilityReport r;
@@ -136,10 +160,9 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
   r.dropped_discharge_veh_per_s = qd;
   r.capacity_drop_fraction = 1.0 - qd / qc;
   r.meter_target_veh_per_s = (1.0 - in.margin) * qc;
-  const MeterPeak peak_above_min = MeterCeiling(in.road, law, in.min_speed_mps);
-  // What the meter can make the bottleneck carry: at w_min (alpha law) or at the peak.
-  const double at_min = in.AtBottleneck(peak_above_min.flow_veh_per_s);
-  r.best_meter_flow_veh_per_s = std::min(r.meter_target_veh_per_s, at_min);
+  const MeterPeak& peak_above_min = site.peak_above_min;
+  const double at_min = site.at_min_veh_per_s;
+  r.best_meter_flow_veh_per_s = site.best_meter_flow_veh_per_s;
   r.best_metered_flow_veh_per_s = in.MeterFlowFor(r.best_meter_flow_veh_per_s);
   if (!cf) {
     r.best_meter_speed_mps = *MeterSpeed(in.road, law, r.best_metered_flow_veh_per_s);
@@ -162,7 +185,7 @@ ControllabilityReport AnalyzeControllability(const ControllabilityInput& in) {
     r.useful_speed_hi_mps = w_target.value_or(ceiling.speed_mps);
     if (!w_drop) r.useful_speed_hi_mps = -1.0;  // the peak does not reach q_drop
   }
-  r.rate_gain_bound_veh_per_s = std::max(0.0, r.best_meter_flow_veh_per_s - qd);
+  r.rate_gain_bound_veh_per_s = std::max(0.0, site.rate_gain_veh_per_s);
   r.rate_gain_bound_pct = 100.0 * r.rate_gain_bound_veh_per_s / qd;
   for (double w : in.table_speeds_mps) {
     r.table_speeds_mps.push_back(w);

@@ -105,6 +105,10 @@ struct ControllabilityInput {
   std::vector<double> table_speeds_mps;    // w at which to tabulate q_meter (report)
   double through_share = 1.0;              // s of step 4, (0, 1]
   double joining_veh_per_s = 0.0;          // j of step 4, >= 0 and < q_drop
+  // One lane (issue 16): the zone holds any platoon broken down (microsim::ZoneLaw::
+  // PlatoonLocks), so no meter gains whatever q_best is. Read by SiteGainBound only: `vsl
+  // analyze` prints it apart (zone_platoon_locks) and AnalyzeControllability ignores it.
+  bool platoon_locks = false;
   // Step 4's map: a meter flow q at the bottleneck, s q + j, and its inverse.
   double AtBottleneck(double q_meter) const { return through_share * q_meter + joining_veh_per_s; }
   double MeterFlowFor(double q_bottleneck) const {
@@ -139,6 +143,26 @@ struct ControllabilityReport {
 // Throws vsl::InputError on invalid input (non-finite, alpha outside (0, 1), q_drop > q_cap,
 // no demand, duration <= 0).
 ControllabilityReport AnalyzeControllability(const ControllabilityInput& in);
+
+// The guard of issue 26: the demand-free part of step 3 for one site's calibrated
+// parameters (in.road, law, q_cap, q_drop, w_min, margin, through_share, joining,
+// platoon_locks; in.demand, duration_s, dt_s and the table are not read). It is the one
+// computation of q_best and of the rate bound: AnalyzeControllability (`vsl analyze`) takes
+// both from it, and the control pipeline (src/control/pipeline.h) lays a buffer at a site
+// only where positive(), so the planner and `vsl analyze` cannot disagree.
+struct SiteBound {
+  MeterPeak peak_above_min;              // MeterCeiling(road, law, w_min), a meter flow
+  double at_min_veh_per_s = 0;           // that peak at the bottleneck (step 4)
+  double best_meter_flow_veh_per_s = 0;  // q_best = min((1 - margin) q_cap, at_min)
+  double rate_gain_veh_per_s = 0;        // q_best - q_drop, signed (< 0: a meter costs)
+  double rate_gain_pct = 0;              // ... relative to q_drop
+  bool platoon_locks = false;            // in.platoon_locks
+  // No platoon lock and q_best > q_drop: only then can a buffer raise the discharge.
+  bool positive() const { return !platoon_locks && rate_gain_veh_per_s > 0.0; }
+};
+// Throws vsl::InputError on invalid site parameters (the checks of AnalyzeControllability
+// that do not concern the demand).
+SiteBound SiteGainBound(const ControllabilityInput& in);
 
 }  // namespace vsl::design
 

@@ -50,6 +50,11 @@ struct ZoneLaw {
   // limit: it then passes at most the zone's dropped discharge, whatever fed it.
   // s > 0, T >= 0 (InputError otherwise).
   double PlatoonSpeed(double jam_spacing_m, double time_headway_s) const;
+  // The lock of `vsl analyze` and of the guard (issue 26): v* is not above the congested
+  // limit, so no platoon meter gains throughput here.
+  bool PlatoonLocks(double jam_spacing_m, double time_headway_s) const {
+    return !(PlatoonSpeed(jam_spacing_m, time_headway_s) > congested_speed_limit_mps);
+  }
   // rho_cf(v) = 1 / (s + v T): the lane density of that platoon at speed v.
   static double PlatoonDensity(double jam_spacing_m, double time_headway_s, double v_mps) {
     return 1.0 / (jam_spacing_m + v_mps * time_headway_s);

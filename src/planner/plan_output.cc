@@ -101,6 +101,11 @@ std::string PlanProfileCsv(const Plan& plan) {
     else
       os << "none";
     os << " policy_queried=" << (L.policy_queried ? 1 : 0);
+    // The guard (issue 26), only where it is on: a plan without it reads as before.
+    if (plan.guard)
+      os << " guard_open=" << (L.guard_open ? 1 : 0)
+         << " guard_rate_gain_veh_per_s=" << plan.guard->rate_gain_veh_per_s
+         << " guard_platoon_locks=" << (plan.guard->platoon_locks ? 1 : 0);
     if (L.policy_queried) os << " rho_b_veh_per_m=" << L.rho_b_veh_per_m;
     os << " design_status=" << design::DesignStatusName(d.status)
        << " decel_status=" << design::DecelStatusName(d.decel_status)
@@ -112,7 +117,8 @@ std::string PlanProfileCsv(const Plan& plan) {
       os << "# lane " << L.lane_num << " site: x_m=" << site.x_m
          << " known=" << (site.known ? 1 : 0) << " rho_b_veh_per_m=" << site.rho_b_veh_per_m
          << " design_status=" << design::DesignStatusName(site.design.status)
-         << " buffer_length_m=" << site.design.buffer_length_m << "\n";
+         << " buffer_length_m=" << site.design.buffer_length_m
+         << (plan.guard ? (site.guard_open ? " guard_open=1" : " guard_open=0") : "") << "\n";
     if (L.mpc) {
       const control::MpcReport& m = *L.mpc;
       os << "# lane " << L.lane_num << " mpc: status=" << control::MpcStatusName(m.status)
@@ -172,6 +178,11 @@ void WritePlanProfileHdf5(const Plan& plan, const std::string& path,
         g, "standing_bottleneck_m",
         L.bottleneck.standing_bottleneck_m ? *L.bottleneck.standing_bottleneck_m : NaN());
     f.WriteDoubleAttr(g, "rho_b_veh_per_m", L.policy_queried ? L.rho_b_veh_per_m : NaN());
+    if (plan.guard) {  // issue 26, only where the guard is on
+      f.WriteDoubleAttr(g, "guard_open", L.guard_open ? 1.0 : 0.0);
+      f.WriteDoubleAttr(g, "guard_rate_gain_veh_per_s", plan.guard->rate_gain_veh_per_s);
+      f.WriteDoubleAttr(g, "guard_platoon_locks", plan.guard->platoon_locks ? 1.0 : 0.0);
+    }
     f.WriteStringAttr(g, "design_status", design::DesignStatusName(d.status));
     f.WriteStringAttr(g, "decel_status", design::DecelStatusName(d.decel_status));
     f.WriteDoubleAttr(g, "queue_start_m", d.queue_start_m);

@@ -73,6 +73,13 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
   if (!(p->rho_b_min_ > 0.0 && p->rho_b_min_ <= p->rho_b_max_))
     c.Fail("need 0 < rho_b_min <= rho_b_max, got rho_b_min = " + FormatValue(p->rho_b_min_) +
            ", rho_b_max = " + FormatValue(p->rho_b_max_));
+  if (c.Has("rho_b_off_above")) {
+    p->off_above_ = c.Number("rho_b_off_above");
+    if (!(*p->off_above_ >= p->rho_b_min_ && *p->off_above_ < p->rho_b_max_))
+      c.Fail("need rho_b_min <= rho_b_off_above < rho_b_max, got rho_b_off_above = " +
+             FormatValue(*p->off_above_) + " with [" + FormatValue(p->rho_b_min_) + ", " +
+             FormatValue(p->rho_b_max_) + "]");
+  }
   p->config_ = c.String("config");
   p->created_by_ = c.String("created_by");
   p->impl_->module = c.module();
@@ -98,7 +105,7 @@ void TorchPolicy::Query(const float* obs, std::size_t batch, double* rho_b) {
   const std::vector<double> out =
       Forward(impl_->module, obs, batch, obs_positions_m_.size(), path_);
   control::CheckPolicyOutputs(out.data(), batch, rho_b_min_, rho_b_max_, path_);
-  std::copy(out.begin(), out.end(), rho_b);
+  for (std::size_t i = 0; i < batch; ++i) rho_b[i] = control::RhoBOfAction(out[i], off_above_);
 }
 
 void TorchPolicy::SetThreads(int threads) { at::set_num_threads(std::max(1, threads)); }
@@ -107,13 +114,14 @@ std::string TorchPolicy::Describe() const {
   std::ostringstream os;
   os << path_ << " (format_version " << format_version_ << ", " << obs_positions_m_.size()
      << " obs points " << obs_positions_m_.front() << ".." << obs_positions_m_.back()
-     << " m, rho_b in [" << rho_b_min_ << ", " << rho_b_max_ << "] veh/m, created_by '"
-     << created_by_ << "')";
+     << " m, rho_b in [" << rho_b_min_ << ", " << rho_b_max_ << "] veh/m";
+  if (off_above_) os << ", off above " << *off_above_ << " veh/m";
+  os << ", created_by '" << created_by_ << "')";
   return os.str();
 }
 
 void WriteSyntheticPolicy(const std::string& path, const std::vector<double>& obs_positions_m,
-                          double rho_b_min, double rho_b_max) {
+                          double rho_b_min, double rho_b_max, std::optional<double> off_above) {
   torch::jit::Module m("SyntheticBufferPolicy");
   m.register_attribute("format_version", c10::IntType::get(),
                        c10::IValue(static_cast<int64_t>(kPolicyFormatVersion)));
@@ -121,6 +129,8 @@ void WriteSyntheticPolicy(const std::string& path, const std::vector<double>& ob
                        torch::tensor(obs_positions_m, torch::kFloat64));
   m.register_attribute("rho_b_min", c10::FloatType::get(), c10::IValue(rho_b_min));
   m.register_attribute("rho_b_max", c10::FloatType::get(), c10::IValue(rho_b_max));
+  if (off_above)
+    m.register_attribute("rho_b_off_above", c10::FloatType::get(), c10::IValue(*off_above));
   m.register_attribute("config", c10::StringType::get(), c10::IValue(std::string("")));
   m.register_attribute("created_by", c10::StringType::get(),
                        c10::IValue(std::string("vsl planner synthetic policy")));

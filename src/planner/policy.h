@@ -13,6 +13,9 @@
 //   - obs_positions_m is a 1-D tensor with >= 1 entries, all finite, strictly increasing
 //     (offsets from the standing bottleneck, negative = upstream);
 //   - rho_b_min, rho_b_max are finite floats with 0 < rho_b_min <= rho_b_max;
+//   - rho_b_off_above (optional, issue 26): a finite float in [rho_b_min, rho_b_max) when
+//     the action range includes "off" (outputs above it: no buffer, control::RhoBOfAction);
+//     absent in archives made before it, which mean "no off";
 //   - config, created_by are strings (kept for the report);
 //   - probe: forward(obs[3, obs_dim]) with uniform speeds 0, 10 and 30 m/s at every
 //     observation point must succeed (obs_dim = number of obs_positions_m: a network
@@ -24,6 +27,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +49,7 @@ class TorchPolicy : public control::BufferPolicy {
   const std::vector<double>& obs_positions_m() const override { return obs_positions_m_; }
   double rho_b_min() const override { return rho_b_min_; }
   double rho_b_max() const override { return rho_b_max_; }
+  std::optional<double> rho_b_off_above() const override { return off_above_; }
   void Query(const float* obs, std::size_t batch, double* rho_b) override;
   std::string Describe() const override;
 
@@ -62,6 +67,7 @@ class TorchPolicy : public control::BufferPolicy {
   int format_version_ = 0;
   std::vector<double> obs_positions_m_;
   double rho_b_min_ = 0.0, rho_b_max_ = 0.0;
+  std::optional<double> off_above_;
   std::string config_, created_by_;
   std::size_t queries_ = 0;
 };
@@ -69,8 +75,10 @@ class TorchPolicy : public control::BufferPolicy {
 // A small TorchScript policy that honours the file contract, for benchmarks and smoke
 // tests when no trained policy is at hand: rho_b = clamp(a + b * mean(obs), lo, hi)
 // with a = hi, b = (lo - hi) / 30 (slower traffic -> lower buffer density). Saved to path.
+// off_above set: the archive's rho_b_off_above (its range includes "off").
 void WriteSyntheticPolicy(const std::string& path, const std::vector<double>& obs_positions_m,
-                          double rho_b_min, double rho_b_max);
+                          double rho_b_min, double rho_b_max,
+                          std::optional<double> off_above = std::nullopt);
 
 }  // namespace vsl::planner
 

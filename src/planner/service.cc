@@ -128,13 +128,17 @@ ServiceStats RunPlannerService(control::ControlPipeline& planner, control::Buffe
         const auto t3 = Clock::now();
         ++st.plans;
         std::size_t standing = 0, sites = 0;
-        std::string mpc;  // mpc controller: each lane's status, e.g. " mpc=solved,solved,..."
+        std::string mpc;    // mpc controller: each lane's status, e.g. " mpc=solved,solved,..."
+        std::string guard;  // the guard (issue 26), only where it is on: " guard_open=1,0,..."
         for (const auto& l : plan.lanes) {
           standing += l.bottleneck.standing_bottleneck_m ? 1 : 0;
           sites += l.sites.size();
           if (l.mpc)
             mpc += std::string(mpc.empty() ? " mpc=" : ",") + control::MpcStatusName(l.mpc->status);
+          if (plan.guard)
+            guard += std::string(guard.empty() ? " guard_open=" : ",") + (l.guard_open ? "1" : "0");
         }
+        mpc += guard;
         std::fprintf(log,
                      "vsl plan: %s: planned tse_time_s=%.1f lanes=%zu standing=%zu sites=%zu "
                      "pings=%zu%s latency_ms=%.3f total_ms=%.3f\n",

@@ -115,6 +115,45 @@ TEST(Export, FromCheckpointAndRunDirectory) {
   fs::remove_all(dir);
 }
 
+// Issue 26: a checkpoint trained with "off" in its range ([action] off_band_veh_per_m > 0)
+// exports rho_b_off_above = the config's rho_b_max; one without it exports no attribute.
+TEST(Export, OffBandOfTheTrainingConfigBecomesRhoBOffAbove) {
+  const fs::path dir = fs::temp_directory_path() / "vsl_export_off";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  PolicyOptions o;
+  o.hidden_sizes = {8};
+  const ExportInput in = MakeInput(o);
+  PolicyArch arch;
+  arch.obs_dim = 4;
+  arch.action_low = 0.02;
+  arch.action_high = 0.1 + 0.02;  // the env's top: rho_b_max + off_band
+  arch.obs_positions_m = in.obs_positions_m;
+  arch.options = o;
+  TrainingState st;
+  st.config_text = "[action]\nrho_b_max_veh_per_m = 0.1\noff_band_veh_per_m = 0.02\n";
+  WriteCheckpoint((dir / "ckpt_1.pt").string(), arch, *in.policy, nullptr, st);
+  const ExportInput loaded = LoadExportInput((dir / "ckpt_1.pt").string(), "vsl test");
+  ASSERT_TRUE(loaded.rho_b_off_above.has_value());
+  EXPECT_EQ(*loaded.rho_b_off_above, 0.1);
+  TorchScriptExporter().Export(loaded, (dir / "policy.pt").string());
+  torch::jit::Module m = torch::jit::load((dir / "policy.pt").string());
+  EXPECT_EQ(m.attr("rho_b_off_above").toDouble(), 0.1);
+  EXPECT_EQ(m.attr("rho_b_max").toDouble(), 0.1 + 0.02);
+  // A band that disagrees with the checkpoint's range is refused.
+  st.config_text = "[action]\nrho_b_max_veh_per_m = 0.1\noff_band_veh_per_m = 0.03\n";
+  WriteCheckpoint((dir / "ckpt_2.pt").string(), arch, *in.policy, nullptr, st);
+  EXPECT_THROW(LoadExportInput((dir / "ckpt_2.pt").string(), "t"), InputError);
+  // Without the band: no attribute.
+  st.config_text = "[action]\nrho_b_max_veh_per_m = 0.12\n";
+  WriteCheckpoint((dir / "ckpt_3.pt").string(), arch, *in.policy, nullptr, st);
+  const ExportInput plain = LoadExportInput((dir / "ckpt_3.pt").string(), "t");
+  EXPECT_FALSE(plain.rho_b_off_above.has_value());
+  TorchScriptExporter().Export(plain, (dir / "plain.pt").string());
+  EXPECT_FALSE(torch::jit::load((dir / "plain.pt").string()).hasattr("rho_b_off_above"));
+  fs::remove_all(dir);
+}
+
 TEST(Export, RejectsInconsistentInput) {
   PolicyOptions o;
   ExportInput in = MakeInput(o);

@@ -79,5 +79,38 @@ TEST(ControllerRegistry, ConstantOutsideTheBoundsIsRefused) {
   }
 }
 
+// Issue 26: "no buffer" as a controller.
+TEST(ControllerRegistry, ConstantOffIsNoBuffer) {
+  const ControllerSpec off = ParseController("constant:off", "--c");
+  EXPECT_EQ(off.kind, ControllerKind::kConstant);
+  EXPECT_TRUE(off.off());
+  EXPECT_EQ(off.rho_b, 0.0);
+  EXPECT_EQ(off.name, "constant:off");
+  EXPECT_EQ(off.tag(), "constant_off");
+  EXPECT_TRUE(off.plans());
+  EXPECT_FALSE(ParseController("constant:0.2", "--c").off());
+  // Inside any bounds (it is not a density), and a sweep adds it only when asked.
+  CheckConstantInBounds(off, 0.15, 0.3, "action bounds");
+  const ControllerSpec s = ParseController("sweep", "--c");
+  EXPECT_EQ(ExpandSweep(s, 0.15, 0.30, 4, "k").size(), 4u);
+  const std::vector<ControllerSpec> v = ExpandSweep(s, 0.15, 0.30, 4, "k", /*with_off=*/true);
+  ASSERT_EQ(v.size(), 5u);
+  EXPECT_EQ(v.back().name, "constant:off");
+  EXPECT_TRUE(v.back().off());
+  EXPECT_THROW(ParseControllers({"constant:off", "constant:off"}, "--c"), InputError);
+}
+
+TEST(ControllerRegistry, BadOffTokensNameTheToken) {
+  for (const char* bad :
+       {"constant:of", "constant:off:1", "constant:OFF", "constant: off", "off"}) {
+    try {
+      ParseController(bad, "--controller");
+      FAIL() << "accepted '" << bad << "'";
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(std::string("'") + bad + "'")) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace vsl::control

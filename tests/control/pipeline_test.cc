@@ -501,5 +501,127 @@ TEST(KnownBottleneck, BufferSwitchesOnGraduallyAndResetsWhenOff) {
   EXPECT_EQ(again.lanes[0].target_mps, again.lanes[0].smoothed_mps);
 }
 
+// ---------------------------------------------------------------------------------------
+// Issue 26: "off" as an action and the guard.
+
+// PreventiveCorridor with the known site 8600 m and the guard on, the zone's dropped
+// discharge q_drop (q_best = 0.95 x 1.69 = 1.6055 veh/s here).
+ControlOptions Guarded(double q_drop) {
+  ControlOptions o = PreventiveCorridor();
+  o.locate.known_m = {8600.0};
+  o.guard.enabled = true;
+  o.guard.site = design::SiteControllability(o.design, q_drop);
+  return o;
+}
+
+TEST(Guard, ANegativeBoundGetsNoBufferAPositiveOneDoes) {
+  auto policy = std::make_shared<FakePolicy>(0.26);
+  TestPlanner closed(Guarded(1.65), policy);  // q_best - q_drop = -0.0445 veh/s
+  const Plan c = closed.Update(FreeFlow(kT0, 0.09), {}, kT0 + 60);
+  const LanePlan& L = c.lanes[0];
+  ASSERT_TRUE(c.guard.has_value());
+  EXPECT_LT(c.guard->rate_gain_veh_per_s, 0.0);
+  ASSERT_EQ(L.sites.size(), 1u);
+  EXPECT_FALSE(L.sites[0].guard_open);
+  EXPECT_FALSE(L.guard_open);
+  EXPECT_TRUE(L.policy_queried);  // still asked: the env's rows and the planner's agree
+  EXPECT_EQ(policy->calls, 1);
+  EXPECT_DOUBLE_EQ(L.rho_b_veh_per_m, 0.26);
+  EXPECT_EQ(L.design.status, design::DesignStatus::kGuardClosed);
+  EXPECT_STREQ(design::DesignStatusName(L.design.status), "guard_closed");
+  EXPECT_FALSE(L.design.has_buffer());
+  EXPECT_EQ(L.target_mps, L.smoothed_mps);  // exactly the smoothed TSE
+  EXPECT_EQ(L.max_headway, std::vector<int>(L.max_headway.size(), 0));
+
+  TestPlanner open(Guarded(1.5), std::make_shared<FakePolicy>(0.26));
+  const Plan p = open.Update(FreeFlow(kT0, 0.09), {}, kT0 + 60);
+  ASSERT_TRUE(p.guard.has_value());
+  EXPECT_GT(p.guard->rate_gain_veh_per_s, 0.0);
+  EXPECT_TRUE(p.lanes[0].guard_open);
+  EXPECT_TRUE(p.lanes[0].sites[0].guard_open);
+  EXPECT_TRUE(p.lanes[0].design.has_buffer());
+  // The open guard changes nothing: the plan of the same traffic without it, bit for bit.
+  ControlOptions plain = Guarded(1.5);
+  plain.guard.enabled = false;
+  TestPlanner none(plain, std::make_shared<FakePolicy>(0.26));
+  const Plan q = none.Update(FreeFlow(kT0, 0.09), {}, kT0 + 60);
+  EXPECT_FALSE(q.guard.has_value());
+  EXPECT_EQ(q.lanes[0].target_mps, p.lanes[0].target_mps);
+  EXPECT_EQ(q.lanes[0].max_headway, p.lanes[0].max_headway);
+}
+
+TEST(Guard, IsTheBoundVslAnalyzeComputes) {
+  for (double q_drop : {1.3, 1.5, 1.6055, 1.65}) {
+    const ControlOptions o = Guarded(q_drop);
+    ControlPipeline pipe(o, TargetMode::kDesign, {0.0});
+    ASSERT_TRUE(pipe.guard().has_value());
+    // AnalyzeControllability (vsl analyze) on the same site parameters and any demand.
+    design::ControllabilityInput in = o.guard.site;
+    in.demand = [](double) { return 2.0; };
+    in.duration_s = 3600.0;
+    const design::ControllabilityReport r = design::AnalyzeControllability(in);
+    EXPECT_EQ(pipe.guard()->best_meter_flow_veh_per_s, r.best_meter_flow_veh_per_s);
+    EXPECT_EQ(pipe.guard()->rate_gain_veh_per_s, r.best_meter_flow_veh_per_s - q_drop);
+    EXPECT_EQ(pipe.guard()->positive(), r.rate_gain_bound_veh_per_s > 0.0) << q_drop;
+  }
+}
+
+TEST(Guard, BadSiteParametersAreRefusedNamingTheGuard) {
+  ControlOptions o = Guarded(1.5);
+  o.guard.site.dropped_discharge_veh_per_s = 2.0;  // above q_cap
+  try {
+    ControlPipeline pipe(o, TargetMode::kDesign, {0.0});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("guard.enabled"));
+    EXPECT_THAT(e.what(), HasSubstr("dropped_discharge_veh_per_s"));
+  }
+}
+
+TEST(OffAction, DesignsTheSmoothedProfileAtEverySite) {
+  ControlOptions o = PreventiveCorridor();
+  o.locate.known_m = {8600.0};
+  ControlPipeline pipe(o, TargetMode::kDesign, {-1000.0, 0.0});
+  Plan plan;
+  pipe.Observe(FreeFlow(kT0, 0.09), {}, kT0 + 60, &plan);
+  ASSERT_EQ(plan.sites(), 1u);
+  Plan buffered = plan;
+  const double on = 0.26;
+  pipe.Design(&on, 1, &buffered);
+  ASSERT_TRUE(buffered.lanes[0].design.has_buffer());
+  const double off = RhoBOfAction(0.36, 0.35);  // an action in the "off" band
+  ASSERT_EQ(off, 0.0);
+  pipe.Design(&off, 1, &plan);
+  const LanePlan& L = plan.lanes[0];
+  EXPECT_EQ(L.design.status, design::DesignStatus::kOff);
+  EXPECT_TRUE(L.guard_open);
+  EXPECT_EQ(L.target_mps, L.smoothed_mps);
+  EXPECT_EQ(L.max_headway, std::vector<int>(L.max_headway.size(), 0));
+}
+
+TEST(GuardKeys, ParseAndBadInputNameTheKeyAndLine) {
+  const std::string base =
+      "[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\n"
+      "[buffer]\nmode = \"preventive\"\nmetered_capacity_veh_per_s = 1.69\n";
+  // Off by default in a planner config: [analysis] is then an unknown table.
+  io::Config c = io::Config::FromString(base, "p.toml");
+  EXPECT_FALSE(ParseControlOptions(c).guard.enabled);
+  io::Config g = io::Config::FromString(
+      base + "[guard]\nenabled = true\n[analysis]\ndropped_discharge_veh_per_s = 1.5\n", "p.toml");
+  const ControlOptions on = ParseControlOptions(g);
+  g.CheckAllKeysUsed();
+  EXPECT_TRUE(on.guard.enabled);
+  EXPECT_EQ(on.guard.site.dropped_discharge_veh_per_s, 1.5);
+  EXPECT_EQ(on.guard.site.metered_capacity_veh_per_s, 1.69);
+  EXPECT_THAT(ControlConfigError(base + "[guard]\nenabled = 3\n"),
+              HasSubstr("p.toml:9: key 'guard.enabled'"));
+  EXPECT_THAT(ControlConfigError(base + "[guard]\nenabled = true\n"), HasSubstr("[analysis]"));
+  EXPECT_THAT(ControlConfigError(base + "[guard]\nenabled = true\n[analysis]\n"
+                                        "dropped_discharge_veh_per_s = 1.8\n"),
+              HasSubstr("p.toml:11: key 'analysis.dropped_discharge_veh_per_s'"));
+  EXPECT_THAT(ControlConfigError(base + "[guard]\nenable = true\n"),
+              HasSubstr("p.toml:9: key 'guard.enable': unknown key"));
+}
+
 }  // namespace
 }  // namespace vsl::control

@@ -300,7 +300,7 @@ TEST(DesignTargetSpeed, RejectsBadInput) {
   const Scenario s = MakeScenario(o);
   std::vector<double> short_rho(s.rho.begin(), s.rho.end() - 1);
   EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, short_rho, s.x_bn, 0.1), InputError);
-  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.0), InputError);
+  EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, -0.1), InputError);
   EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, std::nan("")), InputError);
   EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, s.rho, std::nan(""), 0.1), InputError);
   std::vector<double> bad_x = s.x;
@@ -310,6 +310,53 @@ TEST(DesignTargetSpeed, RejectsBadInput) {
   bad_rho[7] = std::numeric_limits<double>::infinity();
   EXPECT_THROW(DesignTargetSpeed(o, s.x, s.smooth, bad_rho, s.x_bn, 0.1), InputError);
   EXPECT_THROW(DesignTargetSpeed(o, {}, {}, {}, std::nullopt, 0.1), InputError);
+}
+
+// Issue 26: rho_b = 0 is "off", the paper pipeline's else-branch: the smoothed profile and
+// the open road's gap exactly, where any rho_b > 0 lays a buffer.
+TEST(DesignTargetSpeed, OffGivesTheSmoothedProfileExactly) {
+  const DesignOptions o = Options();
+  const Scenario s = MakeScenario(o);
+  ASSERT_TRUE(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.15).summary.has_buffer());
+  const TargetDesign d = DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.0);
+  EXPECT_EQ(d.summary.status, DesignStatus::kOff);
+  EXPECT_STREQ(DesignStatusName(d.summary.status), "off");
+  EXPECT_FALSE(d.summary.has_buffer());
+  EXPECT_EQ(d.summary.x_bn_m, s.x_bn);
+  EXPECT_EQ(d.target_speed_mps, s.smooth);  // bit for bit
+  EXPECT_EQ(d.max_headway, std::vector<int>(s.x.size(), o.gap_elsewhere));
+}
+
+TEST(PreventiveDesign, OffGivesTheSmoothedProfileWhereAnyBufferMeters) {
+  DesignOptions o = Options();
+  o.mode = BufferMode::kPreventive;
+  o.metered_capacity_veh_per_s = 1.0;
+  o.law.alpha = 0.75;
+  o.Validate();
+  const Scenario s = MakeScenario(o);
+  for (double rho_b : {0.05, 0.2, 0.35})
+    EXPECT_TRUE(DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, rho_b).summary.has_buffer());
+  const TargetDesign d = DesignTargetSpeed(o, s.x, s.smooth, s.rho, s.x_bn, 0.0);
+  EXPECT_EQ(d.summary.status, DesignStatus::kOff);
+  EXPECT_EQ(d.target_speed_mps, s.smooth);
+  EXPECT_EQ(d.summary.excess_veh, 0.0);  // nothing measured: no meter
+}
+
+TEST(SiteControllability, TakesTheDesignsParameters) {
+  DesignOptions o = Options();
+  o.metered_capacity_veh_per_s = 1.5;
+  o.release_margin = 0.07;
+  o.law.alpha = 0.6;
+  const ControllabilityInput in = SiteControllability(o, 1.4);
+  EXPECT_EQ(in.road.gamma_mps, o.fd.gamma_mps);
+  EXPECT_EQ(in.road.rho_max_veh_per_m, o.fd.rho_max_veh_per_m);
+  EXPECT_EQ(in.law.alpha, 0.6);
+  EXPECT_EQ(in.metered_capacity_veh_per_s, 1.5);
+  EXPECT_EQ(in.dropped_discharge_veh_per_s, 1.4);
+  EXPECT_EQ(in.min_speed_mps, o.min_target_speed_mps);
+  EXPECT_EQ(in.margin, 0.07);
+  EXPECT_EQ(in.through_share, 1.0);
+  EXPECT_FALSE(in.platoon_locks);
 }
 
 TEST(DesignOptions, ValidateNamesTheOffendingKey) {

@@ -282,4 +282,52 @@ TEST(AnalyzeControllability, FlowsBetweenTheMeterAndTheBottleneck) {
 }
 
 }  // namespace
+// Issue 26's guard: SiteGainBound is the computation AnalyzeControllability takes its
+// bound from, so the two agree to the bit, and its sign is the guard's decision.
+TEST(SiteGainBound, IsTheBoundOfAnalyzeControllability) {
+  for (double margin : {0.0, 0.05, 0.15}) {
+    for (double q_drop : {1.2, 1.44, 1.55, 1.6}) {
+      ControllabilityInput in = DefaultLike();
+      in.margin = margin;
+      in.dropped_discharge_veh_per_s = q_drop;
+      const SiteBound b = SiteGainBound(in);
+      const ControllabilityReport r = AnalyzeControllability(in);
+      EXPECT_EQ(b.best_meter_flow_veh_per_s, r.best_meter_flow_veh_per_s);
+      EXPECT_EQ(b.rate_gain_veh_per_s, r.best_meter_flow_veh_per_s - q_drop);
+      EXPECT_EQ(std::max(0.0, b.rate_gain_veh_per_s), r.rate_gain_bound_veh_per_s);
+      // Positive exactly where the rate bound is (the demand is not part of the guard).
+      EXPECT_EQ(b.positive(), r.rate_gain_bound_veh_per_s > 0.0) << margin << " " << q_drop;
+    }
+  }
+}
+
+TEST(SiteGainBound, SignedBelowTheMarginAndClosedByAPlatoonLock) {
+  // The four-lane weave of issue 26: a 3.9% drop under a 5% margin costs 1.1% of q_drop.
+  ControllabilityInput in = DefaultLike();
+  in.metered_capacity_veh_per_s = 1.46934;
+  in.dropped_discharge_veh_per_s = 1.41244;
+  const SiteBound b = SiteGainBound(in);
+  EXPECT_NEAR(b.rate_gain_veh_per_s, 0.95 * 1.46934 - 1.41244, 1e-12);
+  EXPECT_LT(b.rate_gain_pct, -1.0);
+  EXPECT_FALSE(b.positive());
+  // A positive bound, and the one-lane lock that overrides it.
+  in = DefaultLike();
+  EXPECT_TRUE(SiteGainBound(in).positive());
+  in.platoon_locks = true;
+  const SiteBound locked = SiteGainBound(in);
+  EXPECT_GT(locked.rate_gain_veh_per_s, 0.0);
+  EXPECT_FALSE(locked.positive());
+  // The lock is the guard's: AnalyzeControllability's report is unchanged by it.
+  EXPECT_TRUE(AnalyzeControllability(in).controllable);
+}
+
+TEST(SiteGainBound, NeedsNoDemandButChecksTheSite) {
+  ControllabilityInput in = DefaultLike();
+  in.demand = nullptr;
+  in.duration_s = 0.0;
+  EXPECT_NO_THROW(SiteGainBound(in));
+  in.dropped_discharge_veh_per_s = 2.0;  // above q_cap
+  EXPECT_THROW(SiteGainBound(in), InputError);
+}
+
 }  // namespace vsl::design

@@ -185,6 +185,47 @@ TEST(EnvFactory, ErrorsCarryFileAndLine) {
   }
 }
 
+// Issue 26: the "off" band and the guard, with their file and line.
+TEST(EnvFactory, OffBandAndGuardKeys) {
+  const std::string base =
+      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
+      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
+      "congested_speed_limit_mps = 20.0\n"
+      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n";
+  auto error = [&](const std::string& tail) {
+    vsl::io::Config cfg = vsl::io::Config::FromString(base + tail, "t.toml");
+    try {
+      ParseEnvConfig(cfg.root());
+      cfg.CheckAllKeysUsed();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  for (const char* bad : {"-0.01", "1e-9", "nan"}) {
+    const std::string e = error(std::string("[action]\noff_band_veh_per_m = ") + bad + "\n");
+    EXPECT_NE(e.find("t.toml:18: key 'action.off_band_veh_per_m'"), std::string::npos) << e;
+  }
+  const std::string g = error("[guard]\nenabled = \"yes\"\n");
+  EXPECT_NE(g.find("t.toml:18: key 'guard.enabled'"), std::string::npos) << g;
+  // Absent: no "off", no guard; present: the range's top, the guard on by default.
+  vsl::io::Config plain = vsl::io::Config::FromString(base, "t.toml");
+  const EnvConfig p = ParseEnvConfig(plain.root());
+  EXPECT_FALSE(p.action.OffAbove().has_value());
+  EXPECT_FALSE(p.PipelineOptions().guard.enabled);
+  vsl::io::Config off =
+      vsl::io::Config::FromString(base + "[action]\noff_band_veh_per_m = 0.02\n", "t.toml");
+  const EnvConfig o = ParseEnvConfig(off.root());
+  ASSERT_TRUE(o.action.OffAbove().has_value());
+  EXPECT_EQ(*o.action.OffAbove(), o.action.rho_b_max_veh_per_m);
+  EXPECT_EQ(o.action.High(), o.action.rho_b_max_veh_per_m + 0.02);
+  EXPECT_TRUE(o.PipelineOptions().guard.enabled);
+  vsl::io::Config unguarded = vsl::io::Config::FromString(
+      base + "[action]\noff_band_veh_per_m = 0.02\n[guard]\nenabled = false\n", "t.toml");
+  EXPECT_FALSE(ParseEnvConfig(unguarded.root()).PipelineOptions().guard.enabled);
+}
+
 TEST(EnvFactory, MinimalConfigUsesDefaultsAndConstantDemand) {
   vsl::io::Config cfg = vsl::io::Config::FromString(
       "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"

@@ -6,7 +6,9 @@
 // (its options, its config, its call sequence) breaks this.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,11 +30,35 @@ control::ControlOptions PlannerDefault() {
   return o;
 }
 
+// What the deployed planner queries: a policy whose output is the env's action, read as
+// TorchPolicy reads an archive's output (control::RhoBOfAction with its rho_b_off_above).
+class ActionPolicy : public control::BufferPolicy {
+ public:
+  ActionPolicy(double action, std::optional<double> off_above, std::vector<double> obs)
+      : action_(action), off_above_(off_above), obs_(std::move(obs)) {}
+  const std::vector<double>& obs_positions_m() const override { return obs_; }
+  double rho_b_min() const override { return action_; }
+  double rho_b_max() const override { return action_; }
+  std::optional<double> rho_b_off_above() const override { return off_above_; }
+  void Query(const float*, std::size_t batch, double* rho_b) override {
+    for (std::size_t i = 0; i < batch; ++i) rho_b[i] = control::RhoBOfAction(action_, off_above_);
+  }
+  std::string Describe() const override { return "action"; }
+
+ private:
+  double action_;
+  std::optional<double> off_above_;
+  std::vector<double> obs_;
+};
+
 // The env's control step against the planner with options po, for `steps` steps with the
-// actions action(k); returns the number of steps that designed a buffer.
+// actions action(k); returns the number of steps that designed a buffer. off_above: the
+// planner's policy's "off" threshold (the archive's rho_b_off_above); statuses counts the
+// design statuses seen.
 template <typename Action>
 int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int steps, uint64_t seed,
-                 Action action_of) {
+                 Action action_of, std::optional<double> off_above = std::nullopt,
+                 std::map<design::DesignStatus, int>* statuses = nullptr) {
   TrafficVecEnv env(cfg, 1, 1);
   env.SetAutoreset(false);
   control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
@@ -44,7 +70,8 @@ int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int st
     // A float action, as the env receives it (VecEnv actions are float32).
     const double action = static_cast<float>(action_of(k));
     // The deployed planner on the env's last snapshot and pings, at the env's time.
-    control::ConstantPolicy policy(action, cfg.observation.offsets_m);
+    ActionPolicy policy(action, off_above, cfg.observation.offsets_m);
+    const double rho_b = control::RhoBOfAction(action, off_above);
     const control::Plan plan =
         planner.Update(env.last_snapshot(0), env.last_pings(0), env.road_data(0).t, &policy);
     const control::LanePlan& L = plan.lanes[0];
@@ -68,8 +95,10 @@ int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int st
     EXPECT_EQ(env.last_design(0).buffer_length_m, L.design.buffer_length_m) << "step " << k;
     EXPECT_EQ(env.last_design(0).buffer_speed_mps, L.design.buffer_speed_mps) << "step " << k;
     if (env.applied_target(0) != L.target_mps) return -1;
-    for (const control::Site& s : L.sites) EXPECT_EQ(s.rho_b_veh_per_m, action);
-    EXPECT_EQ(step.info[0].rho_b, action);
+    for (const control::Site& s : L.sites) EXPECT_EQ(s.rho_b_veh_per_m, rho_b);
+    EXPECT_EQ(step.info[0].rho_b, rho_b);
+    EXPECT_EQ(step.info[0].guard_open, L.guard_open) << "step " << k;
+    if (statuses != nullptr) ++(*statuses)[L.design.status];
     buffered += L.design.has_buffer() ? 1 : 0;
   }
   // Not vacuous: pings were fused, under latency.
@@ -84,6 +113,35 @@ TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
   const int buffered =
       ExpectParity(cfg, PlannerDefault(), 70, 7, [](int k) { return 0.15 + 0.01 * (k % 15); });
   EXPECT_GT(buffered, 5);  // not vacuous: buffers were designed
+}
+
+// Issue 26: the same with "off" in the action range (some actions in the band) and the guard
+// on, open (the default corridor's bound is positive) and closed (a 20% release margin under
+// its 12% drop). The deployed planner gets the archive's off threshold and the site's
+// calibrated parameters, as `vsl plan` would.
+TEST(Parity, OffAndTheGuardKeepTheEnvAndThePlannerBitForBit) {
+  for (const bool closed : {false, true}) {
+    std::vector<std::string> sets = {"episode.duration_s=4200", "action.off_band_veh_per_m=0.02"};
+    if (closed) sets.push_back("buffer.release_margin=0.2");
+    const EnvConfig cfg = testing::LoadEnvConfig(sets);
+    ASSERT_TRUE(cfg.action.OffAbove().has_value());
+    control::ControlOptions po = PlannerDefault();
+    po.design.release_margin = cfg.pipeline.design.release_margin;
+    po.guard = cfg.PipelineOptions().guard;
+    ASSERT_TRUE(po.guard.enabled);
+    std::map<design::DesignStatus, int> statuses;
+    // 0.15 .. 0.32: the top two of every 18 steps are in the "off" band (0.30, 0.32].
+    const int buffered = ExpectParity(
+        cfg, po, 70, 7, [](int k) { return 0.15 + 0.01 * (k % 18); }, cfg.action.OffAbove(),
+        &statuses);
+    if (closed) {
+      EXPECT_EQ(buffered, 0);
+      EXPECT_GT(statuses[design::DesignStatus::kGuardClosed], 60);
+    } else {
+      EXPECT_GT(buffered, 5);
+      EXPECT_GT(statuses[design::DesignStatus::kOff], 4);
+    }
+  }
 }
 
 // The one-lane scenario: configs/onelane.toml (what checkpoints/onelane trained on, the

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "src/design/controllability.h"
 #include "tests/envs/test_config.h"
 
 namespace vsl::envs {
@@ -218,6 +219,47 @@ TEST(TrafficEnv, ActionsAreClipped) {
   env.Step({0.1f, 0.1f, 0.1f}, &r);
   EXPECT_TRUE(std::isnan(r.info[0].rho_b));
   EXPECT_TRUE(env.road_data(0).target_speed.empty());
+}
+
+// Issue 26: the top of an action range with "off" designs no buffer, and the guard closes a
+// site whose bound is negative (here a 20% release margin under a 12% capacity drop).
+TEST(TrafficEnv, OffActionGivesTheSmoothedTseAndTheGuardIsInTheInfo) {
+  const EnvConfig cfg =
+      LoadEnvConfig({"episode.duration_s=3000", "action.off_band_veh_per_m=0.02"});
+  TrafficVecEnv env(cfg, 2, 1);
+  EXPECT_EQ(env.spec().action_high, cfg.action.rho_b_max_veh_per_m + 0.02);
+  env.SetAutoreset(false);
+  std::vector<float> obs;
+  env.Reset(3, &obs);
+  StepResult r;
+  int buffered = 0, off = 0;
+  for (int k = 0; k < 40; ++k) {
+    // The smoothed profile the next Design works on (the Observe of the last step's end).
+    const std::vector<double> smoothed = env.plan(1).lanes[0].smoothed_mps;
+    env.Step({0.26f, 1.0f}, &r);                      // 1.0 clips to the top: "off"
+    EXPECT_EQ(env.applied_target(1), smoothed) << k;  // the smoothed TSE, bit for bit
+    EXPECT_TRUE(r.info[0].guard_open);
+    EXPECT_TRUE(r.info[1].guard_open);
+    EXPECT_EQ(r.info[1].rho_b, 0.0);
+    EXPECT_FALSE(env.last_design(1).has_buffer());
+    off += env.last_design(1).status == design::DesignStatus::kOff ? 1 : 0;
+    buffered += env.last_design(0).has_buffer() ? 1 : 0;
+  }
+  EXPECT_GT(buffered, 0);
+  EXPECT_EQ(off, 40);  // the known site is designed "off" at every step
+  const EnvConfig closed = LoadEnvConfig(
+      {"episode.duration_s=3000", "action.off_band_veh_per_m=0.02", "buffer.release_margin=0.2"});
+  ASSERT_FALSE(design::SiteGainBound(closed.PipelineOptions().guard.site).positive());
+  TrafficVecEnv env2(closed, 1, 1);
+  env2.SetAutoreset(false);
+  env2.Reset(3, &obs);
+  for (int k = 0; k < 40; ++k) {
+    env2.Step({0.26f}, &r);
+    EXPECT_FALSE(r.info[0].guard_open);
+    EXPECT_EQ(r.info[0].rho_b, static_cast<double>(0.26f));  // what the agent asked
+    EXPECT_EQ(env2.last_design(0).status, design::DesignStatus::kGuardClosed);
+    EXPECT_EQ(r.info[0].buffer_length_m, 0.0);
+  }
 }
 
 TEST(TrafficEnv, VehiclesAreConservedOverAnEpisode) {

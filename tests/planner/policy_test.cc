@@ -151,6 +151,45 @@ TEST(PolicyTest, NotATorchScriptFile) {
   EXPECT_THROW(TorchPolicy::Load("/nonexistent/policy.pt"), InputError);
 }
 
+// Issue 26: an archive says whether its range includes "off" (rho_b_off_above); the planner
+// reads its outputs as the env read the actions (control::RhoBOfAction). Archives made
+// before it have no such attribute and mean "no off".
+TEST(PolicyTest, OffAboveIsReadAndOutputsAboveItMeanNoBuffer) {
+  const std::string path = ::testing::TempDir() + "/policy_test_off.pt";
+  WriteSyntheticPolicy(path, {-1000.0, 0.0}, 0.15, 0.32, 0.30);
+  std::shared_ptr<TorchPolicy> p = TorchPolicy::Load(path);
+  ASSERT_TRUE(p->rho_b_off_above().has_value());
+  EXPECT_EQ(*p->rho_b_off_above(), 0.30);
+  EXPECT_THAT(p->Describe(), ::testing::HasSubstr("off above 0.3"));
+  control::ControlOptions o;
+  control::CheckPolicyCompatible(*p, o, p->Describe());
+  // Uniform 0 m/s -> the top 0.32 ("off" -> 0); 30 m/s -> 0.15; 15 m/s -> 0.235.
+  const std::vector<float> obs = {0.0f, 0.0f, 30.0f, 30.0f, 15.0f, 15.0f};
+  std::vector<double> rho(3, -1.0);
+  p->Query(obs.data(), 3, rho.data());
+  EXPECT_EQ(rho[0], 0.0);
+  EXPECT_NEAR(rho[1], 0.15, 1e-6);
+  EXPECT_NEAR(rho[2], 0.235, 1e-6);
+  // Without the attribute (an old archive): the same outputs are densities.
+  const std::string old = ::testing::TempDir() + "/policy_test_no_off.pt";
+  WriteSyntheticPolicy(old, {-1000.0, 0.0}, 0.15, 0.32);
+  std::shared_ptr<TorchPolicy> q = TorchPolicy::Load(old);
+  EXPECT_FALSE(q->rho_b_off_above().has_value());
+  q->Query(obs.data(), 3, rho.data());
+  EXPECT_NEAR(rho[0], 0.32, 1e-6);
+  // A threshold outside [rho_b_min, rho_b_max) is refused naming the attribute.
+  for (double bad : {0.1, 0.32}) {
+    WriteSyntheticPolicy(path, {-1000.0, 0.0}, 0.15, 0.32, bad);
+    try {
+      TorchPolicy::Load(path);
+      FAIL() << bad;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("incompatible policy"));
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("rho_b_off_above"));
+    }
+  }
+}
+
 TEST(PolicyTest, SyntheticPolicyHonoursTheContractAndDrivesThePlanner) {
   const std::string path = ::testing::TempDir() + "/policy_test_synth.pt";
   WriteSyntheticPolicy(path, {-2000.0, -1000.0, 0.0, 500.0}, 0.05, 0.3);

@@ -247,5 +247,58 @@ TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
   EXPECT_THAT(l.output, ::testing::ContainsRegex("microsim_no_analysis.toml:[0-9]+"));
 }
 
+// Issue 26: where the guard is on (the "off" band opts in), `vsl analyze` prints the bound
+// the planner's guard computes (design::SiteGainBound); without it, nothing new.
+TEST(AnalyzeCli, GuardLinesOnlyWhereTheGuardIsOn) {
+  const auto plain = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim_4lane.toml"});
+  ASSERT_EQ(plain.code, 0) << plain.output;
+  EXPECT_EQ(Value(plain.output, "guard_enabled"), "");
+  // Four lanes: a 3.9% drop under the 5% margin, bound -1.17%: no buffer.
+  const auto four =
+      RunVsl({"analyze", "--config", kMicrosimDir + "/microsim_4lane.toml", "--set",
+              "action.off_band_veh_per_m=0.02", "--set", "action.rho_b_min_veh_per_m=0.15", "--set",
+              "action.rho_b_max_veh_per_m=0.3"});
+  ASSERT_EQ(four.code, 0) << four.output;
+  EXPECT_EQ(Value(four.output, "guard_enabled"), "1");
+  EXPECT_EQ(Value(four.output, "guard_open"), "0");
+  const double pct = std::stod(Value(four.output, "guard_rate_gain_pct"));
+  EXPECT_LT(pct, -1.1);
+  EXPECT_GT(pct, -1.2);
+  EXPECT_EQ(Value(four.output, "guard_platoon_locks"), "0");
+  // Its output otherwise as before, line for line.
+  EXPECT_EQ(four.output.substr(0, plain.output.size()), plain.output);
+  // One lane: the platoon lock closes it.
+  const auto one = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim.toml", "--set",
+                           "action.off_band_veh_per_m=0.01"});
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_EQ(Value(one.output, "zone_platoon_locks"), "1");
+  EXPECT_EQ(Value(one.output, "guard_platoon_locks"), "1");
+  EXPECT_EQ(Value(one.output, "guard_open"), "0");
+  // The PDE default: positive, open; [guard] enabled = false turns it off.
+  const auto pde =
+      RunVsl({"analyze", "--config", kDefault, "--set", "action.off_band_veh_per_m=0.02"});
+  ASSERT_EQ(pde.code, 0) << pde.output;
+  EXPECT_EQ(Value(pde.output, "guard_open"), "1");
+  EXPECT_GT(std::stod(Value(pde.output, "guard_rate_gain_veh_per_s")), 0.0);
+  const auto off = RunVsl({"analyze", "--config", kDefault, "--set",
+                           "action.off_band_veh_per_m=0.02", "--set", "guard.enabled=false"});
+  ASSERT_EQ(off.code, 0) << off.output;
+  EXPECT_EQ(Value(off.output, "guard_enabled"), "");
+}
+
+TEST(AnalyzeCli, BadGuardKeysExitTwoNamingTheKey) {
+  const auto band =
+      RunVsl({"analyze", "--config", kDefault, "--set", "action.off_band_veh_per_m=-1"});
+  EXPECT_EQ(band.code, 2) << band.output;
+  EXPECT_THAT(band.output, HasSubstr("action.off_band_veh_per_m"));
+  const auto guard = RunVsl({"analyze", "--config", kDefault, "--set", "guard.enabled=3"});
+  EXPECT_EQ(guard.code, 2) << guard.output;
+  EXPECT_THAT(guard.output, HasSubstr("guard.enabled"));
+  const auto ms = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim.toml", "--set",
+                          "action.off_band_veh_per_m=-0.5"});
+  EXPECT_EQ(ms.code, 2) << ms.output;
+  EXPECT_THAT(ms.output, HasSubstr("action.off_band_veh_per_m"));
+}
+
 }  // namespace
 }  // namespace vsl

@@ -125,5 +125,100 @@ TEST_F(ParityCli, PlanActsAtAKnownBottleneckBeforeBreakdown) {
   EXPECT_THAT(id.output, HasSubstr("policy_queries=0"));
 }
 
+// Issue 26 through the binary: an action in the "off" band in the env and `vsl plan
+// --controller constant:off` give the same target (the smoothed TSE), and a closed guard in
+// the env (a 20% release margin) and in `vsl plan` ([guard] enabled with the site's dropped
+// discharge) too, bit for bit; the plan's profile shows the guard's decision.
+TEST_F(ParityCli, OffAndTheGuardEqualVslPlanBitForBit) {
+  const std::vector<std::string> sets = {"bottleneck.identify=false",
+                                         "action.off_band_veh_per_m=0.02"};
+  for (const bool closed : {false, true}) {
+    std::vector<std::string> env_sets = sets;
+    if (closed) env_sets.push_back("buffer.release_margin=0.2");
+    const envs::EnvConfig cfg = DefaultEnv(env_sets);
+    envs::TrafficVecEnv env(cfg, 1, 1);
+    env.SetAutoreset(false);
+    std::vector<float> obs;
+    env.Reset(5, &obs);
+    envs::StepResult step;
+    const double q_drop = cfg.SiteInput().dropped_discharge_veh_per_s;
+    int compared = 0;
+    for (int k = 0; k < 30 && compared < 2; ++k) {
+      WriteInputs(env, P("tse.csv"), P("pings.csv"));
+      const double now = env.road_data(0).t;
+      env.Step({closed ? 0.26f : 0.32f}, &step);
+      if (k < 20) continue;  // a loaded approach, where a buffer would be laid
+      std::vector<std::string> args = {"plan",
+                                       "--config",
+                                       Src("configs/planner_default.toml"),
+                                       "--set",
+                                       "bottleneck.identify=false",
+                                       "--tse",
+                                       P("tse.csv"),
+                                       "--pings",
+                                       P("pings.csv"),
+                                       "--now",
+                                       Exact(now),
+                                       "--out",
+                                       P("plan.json"),
+                                       "--out-profile",
+                                       P("profile.h5")};
+      if (closed) {
+        EXPECT_EQ(env.last_design(0).status, design::DesignStatus::kGuardClosed);
+        EXPECT_FALSE(step.info[0].guard_open);
+        for (const std::string& a :
+             {std::string("--controller"), std::string("constant:0.26"), std::string("--set"),
+              std::string("buffer.release_margin=0.2"), std::string("--set"),
+              std::string("guard.enabled=true"), std::string("--set"),
+              "analysis.dropped_discharge_veh_per_s=" + Exact(q_drop)})
+          args.push_back(a);
+      } else {
+        EXPECT_EQ(env.last_design(0).status, design::DesignStatus::kOff);
+        args.push_back("--controller");
+        args.push_back("constant:off");
+      }
+      const testing::Result r = RunVsl(args);
+      ASSERT_EQ(r.code, 0) << r.output;
+      const io::H5File f = io::H5File::Open(P("profile.h5"));
+      const std::vector<double> target = f.ReadDataset("/lane_1/target_speed_mps").data;
+      EXPECT_EQ(target, env.applied_target(0)) << "step " << k;
+      EXPECT_EQ(target, f.ReadDataset("/lane_1/smoothed_mps").data);  // the smoothed TSE
+      if (closed) {
+        EXPECT_EQ(f.ReadStringAttr("/lane_1", "design_status"), "guard_closed");
+        EXPECT_EQ(f.ReadDoubleAttr("/lane_1", "guard_open"), 0.0);
+        EXPECT_LT(f.ReadDoubleAttr("/lane_1", "guard_rate_gain_veh_per_s"), 0.0);
+        EXPECT_THAT(r.output, HasSubstr("guard_closed"));
+        EXPECT_THAT(r.output, HasSubstr("guard_open=0"));
+      } else {
+        EXPECT_EQ(f.ReadStringAttr("/lane_1", "design_status"), "off");
+        EXPECT_THAT(r.output, ::testing::Not(HasSubstr("guard_open")));
+      }
+      EXPECT_EQ(i, env.applied_target(0).size());
+      ++compared;
+    }
+    EXPECT_EQ(compared, 2);
+  }
+}
+
+// The new token's bad spellings exit 2 naming the token, before any output is written.
+TEST_F(ParityCli, BadOffTokensExitTwoAndWriteNothing) {
+  for (const char* bad : {"constant:of", "constant:off:1"}) {
+    const testing::Result r =
+        RunVsl({"plan", "--controller", bad, "--config", Src("configs/planner_default.toml"),
+                "--tse", P("none.csv"), "--out", P("plan.json")});
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_THAT(r.output, HasSubstr(std::string("'") + bad + "'"));
+    EXPECT_FALSE(fs::exists(P("plan.json")));
+  }
+  // constant:off in the env needs the "off" band of the action range.
+  const testing::Result e =
+      RunVsl({"evaluate", "--config", Src("configs/default.toml"), "--baseline", "constant:off",
+              "--episodes", "1", "--out", P("eval.h5")});
+  EXPECT_EQ(e.code, 2) << e.output;
+  EXPECT_THAT(e.output, HasSubstr("constant:off"));
+  EXPECT_THAT(e.output, HasSubstr("action.off_band_veh_per_m"));
+  EXPECT_FALSE(fs::exists(P("eval.h5")));
+}
+
 }  // namespace
 }  // namespace vsl
