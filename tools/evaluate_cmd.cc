@@ -1,5 +1,6 @@
 // `vsl evaluate`: headless evaluation of a learned policy (--checkpoint or --policy) and of
-// the baselines (none | constant:<rho_b> | sweep | mpc) on an environment config. Prints one
+// the baselines (none | constant:<rho_b> | constant:off | sweep | mpc) on an environment
+// config (constant:off needs [action] off_band_veh_per_m > 0). Prints one
 // machine-readable line per controller, writes E.h5 (per-episode fields + summary table)
 // and PNG figures: time-space heatmaps of speed and target speed per controller, and the
 // learning curve of the run directory when one is known.
@@ -155,8 +156,8 @@ int RunEvaluate(int argc, char** argv) {
   auto* po = app.add_option("--policy", policy_path, "exported TorchScript policy (.pt)");
   ck->excludes(po);
   app.add_option("--baseline", baselines,
-                 "none | constant:<rho_b> | sweep | mpc (repeatable; default with a policy: none, "
-                 "sweep; without: none)");
+                 "none | constant:<rho_b> | constant:off | sweep | mpc (repeatable; default with a "
+                 "policy: none, sweep; without: none)");
   app.add_option("--episodes", episodes, "episodes per controller")->check(CLI::Range(1, 4096));
   app.add_option("--seed", seed, "episode k uses seed + k (same for every controller)");
   app.add_option("--threads", threads, "0 = all cores")->check(CLI::NonNegativeNumber);
@@ -273,8 +274,13 @@ int RunEvaluate(int argc, char** argv) {
   const envs::EvalResult* none = nullptr;
   const envs::EvalResult* best_const = nullptr;
   const envs::EvalResult* pol = nullptr;
+  const envs::EvalResult* off = nullptr;  // constant:off (issue 26), reported beside
   for (const auto& r : results) {
     if (r.controller == "none") none = &r;
+    if (r.controller == control::kConstantOffName) {
+      off = &r;
+      continue;
+    }
     if (r.controller.rfind("constant:", 0) == 0 &&
         (!best_const || r.throughput_veh_per_h > best_const->throughput_veh_per_h))
       best_const = &r;
@@ -285,6 +291,10 @@ int RunEvaluate(int argc, char** argv) {
                 best_const->controller.c_str(),
                 100.0 * (best_const->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
                 100.0 * (best_const->speed_std_mps / none->speed_std_mps - 1.0));
+  if (none && off)
+    std::printf("# constant:off: throughput %+.2f%% vs none, speed std %+.2f%%\n",
+                100.0 * (off->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
+                100.0 * (off->speed_std_mps / none->speed_std_mps - 1.0));
   if (pol && none) {
     std::printf("# policy: throughput %+.2f%% vs none",
                 100.0 * (pol->throughput_veh_per_h / none->throughput_veh_per_h - 1.0));

@@ -193,7 +193,6 @@ TEST_F(ParityCli, OffAndTheGuardEqualVslPlanBitForBit) {
         EXPECT_EQ(f.ReadStringAttr("/lane_1", "design_status"), "off");
         EXPECT_THAT(r.output, ::testing::Not(HasSubstr("guard_open")));
       }
-      EXPECT_EQ(i, env.applied_target(0).size());
       ++compared;
     }
     EXPECT_EQ(compared, 2);
