@@ -125,6 +125,64 @@ TEST_F(ParityCli, PlanActsAtAKnownBottleneckBeforeBreakdown) {
   EXPECT_THAT(id.output, HasSubstr("policy_queries=0"));
 }
 
+// Issue 26: `vsl plan` with the guard on lays the buffer of the same snapshot where the site's
+// bound is positive and none where it is negative, and says so in the profile and the log.
+TEST_F(ParityCli, PlanGuardOpensAndClosesAndSaysSo) {
+  std::ofstream t(P("rising.csv"));
+  t << "time_s,position_m,speed_mps\n";
+  for (double x = 200.0; x < 10000.0; x += 400.0) t << "1700000000," << x << ",21.5625\n";
+  t.close();
+  ASSERT_EQ(RunVsl({"plan", "--write-demo-policy", P("demo.pt")}).code, 0);
+  // q_best = 0.95 x 1.69 = 1.6055 veh/s: q_drop 1.5 opens the guard, 1.65 closes it.
+  for (const char* q_drop : {"1.5", "1.65"}) {
+    const bool open = std::string(q_drop) == "1.5";
+    const testing::Result r = RunVsl(
+        {"plan", "--policy", P("demo.pt"), "--config", Src("configs/planner_default.toml"), "--set",
+         "guard.enabled=true", "--set",
+         std::string("analysis.dropped_discharge_veh_per_s=") + q_drop, "--tse", P("rising.csv"),
+         "--now", "1700000060", "--out", P("plan.json"), "--out-profile", P("profile.csv")});
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("policy_queries=1"));
+    const std::string prof = testing::Slurp(P("profile.csv"));
+    EXPECT_THAT(prof, HasSubstr(std::string("policy_queried=1 guard_open=") + (open ? "1" : "0")));
+    EXPECT_THAT(prof, HasSubstr(std::string("known=1 rho_b_veh_per_m=")));
+    if (open) {
+      EXPECT_THAT(r.output, HasSubstr("guard_open=1"));
+      EXPECT_THAT(prof, ::testing::AnyOf(HasSubstr("design_status=converged"),
+                                         HasSubstr("design_status=clamped_to_max")));
+    } else {
+      EXPECT_THAT(r.output, HasSubstr("guard_open=0"));
+      EXPECT_THAT(prof, HasSubstr("design_status=guard_closed"));
+    }
+  }
+  // Bad guard input: exit 2 naming the key, no output written.
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"guard.enabled=true"},
+        std::vector<std::string>{"guard.enabled=true", "analysis.dropped_discharge_veh_per_s=9"},
+        std::vector<std::string>{"guard.enabled=2"}}) {
+    std::vector<std::string> args = {"plan",
+                                     "--policy",
+                                     P("demo.pt"),
+                                     "--config",
+                                     Src("configs/planner_default.toml"),
+                                     "--tse",
+                                     P("rising.csv"),
+                                     "--now",
+                                     "1700000060",
+                                     "--out",
+                                     P("bad.json")};
+    for (const std::string& b : bad) {
+      args.push_back("--set");
+      args.push_back(b);
+    }
+    const testing::Result r = RunVsl(args);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_THAT(r.output, ::testing::AnyOf(HasSubstr("guard.enabled"), HasSubstr("[analysis]"),
+                                           HasSubstr("analysis.dropped_discharge_veh_per_s")));
+    EXPECT_FALSE(fs::exists(P("bad.json")));
+  }
+}
+
 // Issue 26 through the binary: an action in the "off" band in the env and `vsl plan
 // --controller constant:off` give the same target (the smoothed TSE), and a closed guard in
 // the env (a 20% release margin) and in `vsl plan` ([guard] enabled with the site's dropped
