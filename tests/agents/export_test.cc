@@ -82,19 +82,31 @@ TEST_P(ExportTest, RoundTripMatchesNetworkAndHasAttributes) {
 
 INSTANTIATE_TEST_SUITE_P(Architectures, ExportTest, ::testing::Values(0, 1, 2));
 
-TEST(Export, FromCheckpointAndRunDirectory) {
-  const fs::path dir = fs::temp_directory_path() / "vsl_export_rundir";
+// An empty directory under the temporary one.
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
-  PolicyOptions o;
-  o.hidden_sizes = {8};
-  const ExportInput in = MakeInput(o);
+  return dir;
+}
+
+// The checkpoint architecture of in (its obs points, its action range).
+PolicyArch ArchOf(const ExportInput& in, const PolicyOptions& o) {
   PolicyArch arch;
   arch.obs_dim = 4;
   arch.action_low = in.rho_b_min;
   arch.action_high = in.rho_b_max;
   arch.obs_positions_m = in.obs_positions_m;
   arch.options = o;
+  return arch;
+}
+
+TEST(Export, FromCheckpointAndRunDirectory) {
+  const fs::path dir = FreshDir("vsl_export_rundir");
+  PolicyOptions o;
+  o.hidden_sizes = {8};
+  const ExportInput in = MakeInput(o);
+  const PolicyArch arch = ArchOf(in, o);
   TrainingState st;
   st.config_text = "[agent]\nhidden_sizes = [8]\n";
   WriteCheckpoint((dir / "ckpt_3.pt").string(), arch, *in.policy, nullptr, st);
@@ -118,18 +130,12 @@ TEST(Export, FromCheckpointAndRunDirectory) {
 // Issue 26: a checkpoint trained with "off" in its range ([action] off_band_veh_per_m > 0)
 // exports rho_b_off_above = the config's rho_b_max; one without it exports no attribute.
 TEST(Export, OffBandOfTheTrainingConfigBecomesRhoBOffAbove) {
-  const fs::path dir = fs::temp_directory_path() / "vsl_export_off";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = FreshDir("vsl_export_off");
   PolicyOptions o;
   o.hidden_sizes = {8};
-  const ExportInput in = MakeInput(o);
-  PolicyArch arch;
-  arch.obs_dim = 4;
-  arch.action_low = 0.02;
-  arch.action_high = 0.1 + 0.02;  // the env's top: rho_b_max + off_band
-  arch.obs_positions_m = in.obs_positions_m;
-  arch.options = o;
+  ExportInput in = MakeInput(o);
+  in.rho_b_max = 0.1 + 0.02;  // the env's top: rho_b_max + off_band
+  const PolicyArch arch = ArchOf(in, o);
   TrainingState st;
   st.config_text = "[action]\nrho_b_max_veh_per_m = 0.1\noff_band_veh_per_m = 0.02\n";
   WriteCheckpoint((dir / "ckpt_1.pt").string(), arch, *in.policy, nullptr, st);

@@ -97,12 +97,15 @@ TEST_F(ParityCli, EnvControlStepEqualsVslPlanBitForBit) {
   EXPECT_EQ(compared, 3) << "too few steps with a buffer to compare";
 }
 
-TEST_F(ParityCli, PlanActsAtAKnownBottleneckBeforeBreakdown) {
-  // A rising approach density (0.09 veh/m over four lanes, 21.6 m/s) and no queue.
-  std::ofstream t(P("rising.csv"));
+// A rising approach density (0.09 veh/m over four lanes, 21.6 m/s) and no queue.
+void WriteRising(const std::string& path) {
+  std::ofstream t(path);
   t << "time_s,position_m,speed_mps\n";
   for (double x = 200.0; x < 10000.0; x += 400.0) t << "1700000000," << x << ",21.5625\n";
-  t.close();
+}
+
+TEST_F(ParityCli, PlanActsAtAKnownBottleneckBeforeBreakdown) {
+  WriteRising(P("rising.csv"));
   ASSERT_EQ(RunVsl({"plan", "--write-demo-policy", P("demo.pt")}).code, 0);
   const testing::Result r =
       RunVsl({"plan", "--policy", P("demo.pt"), "--config", Src("configs/planner_default.toml"),
@@ -128,10 +131,7 @@ TEST_F(ParityCli, PlanActsAtAKnownBottleneckBeforeBreakdown) {
 // Issue 26: `vsl plan` with the guard on lays the buffer of the same snapshot where the site's
 // bound is positive and none where it is negative, and says so in the profile and the log.
 TEST_F(ParityCli, PlanGuardOpensAndClosesAndSaysSo) {
-  std::ofstream t(P("rising.csv"));
-  t << "time_s,position_m,speed_mps\n";
-  for (double x = 200.0; x < 10000.0; x += 400.0) t << "1700000000," << x << ",21.5625\n";
-  t.close();
+  WriteRising(P("rising.csv"));
   ASSERT_EQ(RunVsl({"plan", "--write-demo-policy", P("demo.pt")}).code, 0);
   // q_best = 0.95 x 1.69 = 1.6055 veh/s: q_drop 1.5 opens the guard, 1.65 closes it.
   for (const char* q_drop : {"1.5", "1.65"}) {
