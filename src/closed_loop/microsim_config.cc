@@ -40,7 +40,9 @@ design::ControllabilityInput MicrosimSiteInput(const microsim::MicrosimOptions& 
   }
   const microsim::DemandOptions demand = sim.demand;
   const microsim::RampOptions ramp = sim.ramps;
-  in.demand = [demand, ramp, ramps](double t) {
+  const double length_m = sim.human.length_m;
+  in.demand = [demand, ramp, ramps, length_m](double t) {
+    if (demand.platoon) return demand.PlatoonRate(t, length_m);
     const double main = demand.FlowAt(t) / 3600.0;
     if (!ramps) return main;
     return (1.0 - ramp.off_share) * main + ramp.OnFlowAt(demand.times_s, t) / 3600.0;

@@ -12,7 +12,8 @@
 // flow passes there and the on-ramp joins unmetered (its smallest flow over the run: the
 // knots and the run's ends; it is linear in between). One lane with the car-following law:
 // the zone's platoon lock (microsim::ZoneLaw::PlatoonLocks). Also the demand of [demand] and
-// [ramps] and the run's duration, for AnalyzeControllability.
+// [ramps] (a platoon demand, demand.mode = "platoon", at its rate) and the run's duration,
+// for AnalyzeControllability.
 #ifndef VSL_SRC_CLOSED_LOOP_MICROSIM_CONFIG_H_
 #define VSL_SRC_CLOSED_LOOP_MICROSIM_CONFIG_H_
 
