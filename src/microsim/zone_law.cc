@@ -196,4 +196,11 @@ double ZoneLaw::PlatoonSpeed(double jam_spacing_m, double time_headway_s) const 
   return v;
 }
 
+bool ZoneLaw::PlatoonLocks(double jam_spacing_m, double time_headway_s) const {
+  const double v_p = PlatoonSpeed(jam_spacing_m, time_headway_s);
+  if (kind == ZoneLawKind::kIdmEquilibrium)
+    return Congested(PlatoonDensity(jam_spacing_m, time_headway_s, v_p), FluxPeak());
+  return !(v_p > congested_speed_limit_mps);
+}
+
 }  // namespace vsl::microsim

@@ -123,6 +123,11 @@ struct ZoneLaw {
   // limit: it then passes at most the zone's dropped discharge, whatever fed it.
   // s > 0, T >= 0 (InputError otherwise).
   double PlatoonSpeed(double jam_spacing_m, double time_headway_s) const;
+  // The lock of `vsl analyze` and of the guard (issue 26): no platoon meter gains
+  // throughput here. Piecewise-linear law: v* is not above the congested limit; the authors'
+  // law, which has no congested limit: the platoon's density rho_cf(v*) lies on the falling
+  // branch of the zone's flux (Congested).
+  bool PlatoonLocks(double jam_spacing_m, double time_headway_s) const;
   // rho_cf(v) = 1 / (s + v T): the lane density of that platoon at speed v.
   static double PlatoonDensity(double jam_spacing_m, double time_headway_s, double v_mps) {
     return 1.0 / (jam_spacing_m + v_mps * time_headway_s);
