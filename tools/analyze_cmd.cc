@@ -5,160 +5,22 @@
 // (src/design/controllability.h has the equations). A bound <= 0 is an answer, not bad
 // input: exit 0 with `controllable=0` and a one-line `reason=`. Bad input: exit 2.
 //
-// A `vsl microsim` config ([corridor] instead of [road]) gets the same bound in the SUMO
-// corridor's own terms, from what the planner is given and what SUMO measured: the planner's
-// FD ([fd]) and AV law ([buffer]), the zone's measured capacity ([buffer]
-// metered_capacity_veh_per_s) and dropped discharge ([analysis] dropped_discharge_veh_per_s;
-// `vsl calibrate` writes both), the demand of [demand] and [ramps], all counted where the
-// microsim counts its throughput: the mainline downstream of the zone. With ramps, 1 -
-// ramps.off_share of the metered mainline flow passes there and the on-ramp joins unmetered
-// (controllability.h, step 4). It also prints what the planner's own design meters
-// (design_*): the design aims the mainline meter at (1 - margin) q_cap and knows no ramps.
+// An env config ([road]) is analysed by envs/corridor_analysis.h, a `vsl microsim` config
+// ([corridor] instead of [road]) by src/closed_loop/microsim_analysis.h, in the SUMO
+// corridor's own terms. The report is built before anything is printed, so bad input
+// prints nothing but the error; the Python module (vsl.analyze) returns the same report.
 #include <CLI/CLI.hpp>
-#include <algorithm>
 #include <cstdio>
-#include <optional>
 #include <string>
 #include <vector>
 
-#include "envs/env_factory.h"
-#include "src/control/control_options.h"
-#include "src/design/controllability.h"
+#include "envs/corridor_analysis.h"
+#include "src/closed_loop/microsim_analysis.h"
 #include "src/io/config.h"
-#include "src/microsim/scenario.h"
-#include "src/model/dynamic_zone.h"
-#include "src/model/input_error.h"
+#include "src/io/key_value_report.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
-namespace {
-
-void PrintMeterLaw(const design::ControllabilityInput& in, double road_capacity) {
-  std::printf("road_capacity_veh_per_s=%.6g\n", road_capacity);
-  if (in.law.car_following) {
-    std::printf("av_law=car_following\n");
-    std::printf("jam_spacing_m=%.6g\n", in.law.jam_spacing_m);
-    std::printf("time_headway_s=%.6g\n", in.law.time_headway_s);
-  } else {
-    std::printf("av_law=alpha\n");
-    std::printf("alpha=%.6g\n", in.law.alpha);
-  }
-}
-
-void PrintBound(const design::ControllabilityInput& in, const design::ControllabilityReport& r) {
-  std::printf("min_target_speed_mps=%.6g\n", in.min_speed_mps);
-  std::printf("release_margin=%.6g\n", in.margin);
-  std::printf("meter_target_veh_per_s=%.6g\n", r.meter_target_veh_per_s);
-  std::printf("best_meter_flow_veh_per_s=%.6g\n", r.best_meter_flow_veh_per_s);
-  std::printf("best_meter_speed_mps=%.6g\n", r.best_meter_speed_mps);
-  std::printf("useful_speed_range_mps=%.6g,%.6g\n", r.useful_speed_lo_mps, r.useful_speed_hi_mps);
-  std::printf("rate_gain_bound_veh_per_s=%.6g\n", r.rate_gain_bound_veh_per_s);
-  std::printf("rate_gain_bound_pct=%.4g\n", r.rate_gain_bound_pct);
-  std::printf("peak_demand_veh_per_s=%.6g\n", r.peak_demand_veh_per_s);
-  std::printf("excess_volume_veh=%.6g\n", r.excess_volume_veh);
-  std::printf("point_queue_none_served_veh=%.6g\n", r.none_served_veh);
-  std::printf("point_queue_meter_served_veh=%.6g\n", r.meter_served_veh);
-  std::printf("throughput_gain_bound_pct=%.4g\n", r.throughput_gain_bound_pct);
-}
-
-// The microsim branch (header comment). Everything is read and checked before anything is
-// printed, so bad input prints nothing but the error.
-int AnalyzeMicrosim(io::Config& cfg, const std::string& config_path, double speed_step) {
-  const microsim::MicrosimOptions sim = microsim::ParseMicrosimOptions(cfg);
-  const control::ControlOptions plan = control::ParseControlOptions(cfg);
-  const auto analysis = cfg.root().GetTable("analysis");
-  if (!analysis)
-    cfg.root().Fail("analysis",
-                    "missing required table [analysis] (dropped_discharge_veh_per_s: the zone's "
-                    "discharge once broken down, as `vsl calibrate` measures it)");
-  const double q_drop = analysis->CheckRangeOpen(
-      "dropped_discharge_veh_per_s", analysis->GetDouble("dropped_discharge_veh_per_s"), 0.0, 1e3);
-  cfg.IgnoreTables({"policy", "action"});
-  cfg.CheckAllKeysUsed();
-  const design::DesignOptions& design = plan.design;
-  if (q_drop > design.metered_capacity_veh_per_s)
-    analysis->Fail("dropped_discharge_veh_per_s",
-                   "the dropped discharge " + std::to_string(q_drop) +
-                       " veh/s exceeds buffer.metered_capacity_veh_per_s " +
-                       std::to_string(design.metered_capacity_veh_per_s));
-
-  design::ControllabilityInput in;
-  in.road = design.fd;
-  in.law = design.law;
-  in.metered_capacity_veh_per_s = design.metered_capacity_veh_per_s;
-  in.dropped_discharge_veh_per_s = q_drop;
-  in.min_speed_mps = design.min_target_speed_mps;
-  in.margin = design.release_margin;
-  in.duration_s = sim.duration_s;
-  const bool ramps = sim.ramps.enabled;
-  // The on-ramp flow the meter can count on: its smallest value over the run (the knots
-  // and the run's ends; it is linear in between).
-  double on_min = 0.0;
-  if (ramps) {
-    on_min = sim.ramps.OnFlowAt(sim.demand.times_s, 0.0);
-    on_min = std::min(on_min, sim.ramps.OnFlowAt(sim.demand.times_s, sim.duration_s));
-    for (double t : sim.demand.times_s)
-      if (t >= 0.0 && t <= sim.duration_s)
-        on_min = std::min(on_min, sim.ramps.OnFlowAt(sim.demand.times_s, t));
-    on_min /= 3600.0;
-    in.through_share = 1.0 - sim.ramps.off_share;
-    in.joining_veh_per_s = on_min;
-  }
-  in.demand = [&sim, ramps](double t) {
-    const double main = sim.demand.FlowAt(t) / 3600.0;
-    if (!ramps) return main;
-    return (1.0 - sim.ramps.off_share) * main + sim.ramps.OnFlowAt(sim.demand.times_s, t) / 3600.0;
-  };
-  for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
-  const design::ControllabilityReport r = design::AnalyzeControllability(in);
-  // The planner's design: AVs at the speed that meters (1 - margin) q_cap on the mainline.
-  const double design_metered = r.meter_target_veh_per_s;
-  const std::optional<double> design_speed = design::MeterSpeed(in.road, in.law, design_metered);
-  const double design_at_bottleneck = in.AtBottleneck(design_metered);
-
-  std::printf("config=%s\n", config_path.c_str());
-  std::printf("scenario=microsim\n");
-  std::printf("lanes=%d\n", sim.lanes);
-  PrintMeterLaw(in, r.road_capacity_veh_per_s);
-  std::printf("meter_ceiling_veh_per_s=%.6g\n", r.meter_ceiling_veh_per_s);
-  std::printf("meter_ceiling_speed_mps=%.6g\n", r.meter_ceiling_speed_mps);
-  std::printf("metered_capacity_veh_per_s=%.6g\n", r.metered_capacity_veh_per_s);
-  std::printf("dropped_discharge_veh_per_s=%.6g\n", r.dropped_discharge_veh_per_s);
-  std::printf("capacity_drop_pct=%.4g\n", 100.0 * r.capacity_drop_fraction);
-  std::printf("through_share=%.6g\n", in.through_share);
-  std::printf("joining_veh_per_s=%.6g\n", in.joining_veh_per_s);
-  for (size_t k = 0; k < r.table_speeds_mps.size(); ++k)
-    std::printf("meter_speed_mps=%.6g meter_flow_veh_per_s=%.6g at_bottleneck_veh_per_s=%.6g\n",
-                r.table_speeds_mps[k], r.table_meter_flow_veh_per_s[k],
-                in.AtBottleneck(r.table_meter_flow_veh_per_s[k]));
-  PrintBound(in, r);
-  std::printf("best_metered_flow_veh_per_s=%.6g\n", r.best_metered_flow_veh_per_s);
-  std::printf("design_meter_flow_veh_per_s=%.6g\n", design_metered);
-  if (design_speed) std::printf("design_meter_speed_mps=%.6g\n", *design_speed);
-  std::printf("design_at_bottleneck_veh_per_s=%.6g\n", design_at_bottleneck);
-  std::printf("design_rate_gain_pct=%.4g\n", 100.0 * (design_at_bottleneck - q_drop) / q_drop);
-  if (design.law.car_following) {
-    // One lane (issue 16): the meter is a train of platoons, each at the car-following
-    // spacing behind its AV. Inside the zone a platoon drives at the largest fixed point
-    // of v = V_BN(1 / (s + v T)) (zone_law.h PlatoonSpeed). At the congested limit the
-    // platoon holds the zone broken down, and a broken-down zone passes at most its
-    // dropped discharge: then no platoon meter gains throughput, whatever the bound above.
-    const double v_p = sim.zone.PlatoonSpeed(design.law.jam_spacing_m, design.law.time_headway_s);
-    const bool locks = !(v_p > sim.zone.congested_speed_limit_mps);
-    std::printf("zone_platoon_density_at_limit_veh_per_m=%.6g\n",
-                microsim::ZoneLaw::PlatoonDensity(
-                    design.law.jam_spacing_m, design.law.time_headway_s, sim.zone.speed_limit_mps));
-    std::printf("zone_onset_density_veh_per_m=%.6g\n", sim.zone.onset_density_veh_per_m);
-    std::printf("zone_platoon_speed_mps=%.6g\n", v_p);
-    std::printf("zone_platoon_locks=%d\n", locks ? 1 : 0);
-    if (locks) std::printf("platoon_throughput_bound_pct=0\n");
-  }
-  std::printf("controllable=%d\n", r.controllable ? 1 : 0);
-  if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
-  return 0;
-}
-
-}  // namespace
 
 int RunAnalyze(int argc, char** argv) {
   CLI::App app{"Can this corridor be controlled? Meter ceiling vs capacity drop (key=value).",
@@ -175,60 +37,12 @@ int RunAnalyze(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  io::Config cfg = io::Config::LoadFile(config_path, sets);
-  if (!cfg.root().Has("road") && cfg.root().Has("corridor"))
-    return AnalyzeMicrosim(cfg, config_path, speed_step);
-  const envs::EnvConfig env = envs::ParseEnvConfig(cfg.root());
-  cfg.IgnoreTables({"train", "agent", "output", "eval"});
-  cfg.CheckAllKeysUsed();
-
-  const model::ZoneSpec& zone = env.road.zones[env.BottleneckZone()];
-  const double rho_max = env.road.rho_max_veh_per_m;
-  const design::DesignOptions design = env.PipelineOptions().design;
-  auto capacity = [&](double severity) {
-    return model::ComputeDynamicZoneCapacity(env.ZoneLawAtSeverity(severity), zone.speed_limit_mps,
-                                             rho_max);
-  };
-  const model::DynamicZoneCapacity nominal = capacity(1.0);
-
-  design::ControllabilityInput in;
-  in.road = env.RoadFd();
-  in.law = design.law;  // env_config.cc: the design's law is the env's [av] law
-  in.metered_capacity_veh_per_s = nominal.metered_capacity_veh_per_s;
-  in.dropped_discharge_veh_per_s = nominal.overloaded_discharge_veh_per_s;
-  in.min_speed_mps = design.min_target_speed_mps;
-  in.margin = design.release_margin;
-  in.demand = [&env](double t) {
-    return env.demand.times_s.empty() ? env.demand.constant_veh_per_s : env.demand.Rate(t);
-  };
-  in.duration_s = env.episode.duration_s;
-  for (double w = 0.0; w < in.road.gamma_mps; w += speed_step) in.table_speeds_mps.push_back(w);
-  const design::ControllabilityReport r = design::AnalyzeControllability(in);
-
-  std::printf("config=%s\n", config_path.c_str());
-  PrintMeterLaw(in, r.road_capacity_veh_per_s);
-  std::printf("meter_ceiling_veh_per_s=%.6g\n", r.meter_ceiling_veh_per_s);
-  std::printf("meter_ceiling_speed_mps=%.6g\n", r.meter_ceiling_speed_mps);
-  std::printf("metered_capacity_veh_per_s=%.6g\n", r.metered_capacity_veh_per_s);
-  std::printf("metered_density_veh_per_m=%.6g\n", nominal.metered_density_veh_per_m);
-  std::printf("dropped_discharge_veh_per_s=%.6g\n", r.dropped_discharge_veh_per_s);
-  std::printf("capacity_drop_pct=%.4g\n", 100.0 * r.capacity_drop_fraction);
-  for (double s : {env.episode.severity_min, env.episode.severity_max}) {
-    const model::DynamicZoneCapacity c = capacity(s);
-    std::printf("severity=%.6g metered_capacity_veh_per_s=%.6g dropped_discharge_veh_per_s=%.6g\n",
-                s, c.metered_capacity_veh_per_s, c.overloaded_discharge_veh_per_s);
-  }
-  for (size_t k = 0; k < r.table_speeds_mps.size(); ++k)
-    std::printf("meter_speed_mps=%.6g meter_flow_veh_per_s=%.6g\n", r.table_speeds_mps[k],
-                r.table_meter_flow_veh_per_s[k]);
-  PrintBound(in, r);
-  if (r.best_meter_speed_mps > 0.0) {
-    // P5 of buffer_design.h: the stretch holds a stored vehicle at most l_max / u_b.
-    const double l_max = std::min(design.max_buffer_length_m, zone.start_m);
-    std::printf("max_hold_time_s=%.6g\n", l_max / r.best_meter_speed_mps);
-  }
-  std::printf("controllable=%d\n", r.controllable ? 1 : 0);
-  if (!r.controllable) std::printf("reason=%s\n", r.reason.c_str());
+  const io::Config cfg = io::Config::LoadFile(config_path, sets);
+  const io::KeyValueReport report =
+      closed_loop::IsMicrosimConfig(cfg)
+          ? closed_loop::AnalyzeMicrosimCorridor(cfg, config_path, speed_step)
+          : envs::AnalyzeEnvCorridor(cfg, config_path, speed_step);
+  std::fputs(report.Format().c_str(), stdout);
   return 0;
 }
 
