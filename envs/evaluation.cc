@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include "envs/traffic_env.h"
@@ -74,6 +75,29 @@ void LayoutAvs(const AvLog& log, EpisodeFields* f) {
 }
 
 }  // namespace
+
+Controller PolicyController(control::BufferPolicy* policy) {
+  // The buffer is the controller's own: one Controller is not called concurrently.
+  auto buf = std::make_shared<std::vector<double>>();
+  return [policy, buf](const std::vector<float>& obs, int n, int, std::vector<float>* a) {
+    buf->resize(n);
+    policy->Query(obs.data(), static_cast<size_t>(n), buf->data());
+    a->resize(n);
+    for (int i = 0; i < n; ++i) (*a)[i] = static_cast<float>((*buf)[i]);
+  };
+}
+
+void CheckObservationOffsets(const std::vector<double>& policy_offsets_m, const EnvConfig& cfg,
+                             const std::string& policy_name, const std::string& config_name) {
+  const std::vector<double>& want = cfg.observation.offsets_m;
+  bool same = policy_offsets_m.size() == want.size();
+  for (size_t i = 0; same && i < want.size(); ++i)
+    same = std::abs(policy_offsets_m[i] - want[i]) < 1e-6;
+  if (!same)
+    throw InputError(policy_name + ": policy observation offsets (" +
+                     std::to_string(policy_offsets_m.size()) +
+                     " points) do not match observation.offsets_m of " + config_name);
+}
 
 std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,
                                                       const EnvConfig& cfg, int sweep_points) {

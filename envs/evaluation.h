@@ -32,12 +32,21 @@
 
 #include "envs/env_config.h"
 #include "envs/traffic_env.h"
+#include "src/control/buffer_policy.h"
 #include "src/control/controller.h"
 
 namespace vsl::envs {
 
 using Controller = std::function<void(const std::vector<float>& obs, int num_envs, int obs_dim,
                                       std::vector<float>* rho_b)>;
+
+// A learned policy as a Controller (rho_b = policy.Query(obs), batched over the envs).
+// The policy must outlive the Controller.
+Controller PolicyController(control::BufferPolicy* policy);
+// vsl::InputError "<policy_name>: policy observation offsets (N points) do not match
+// observation.offsets_m of <config_name>" unless the policy observes at cfg's offsets.
+void CheckObservationOffsets(const std::vector<double>& policy_offsets_m, const EnvConfig& cfg,
+                             const std::string& policy_name, const std::string& config_name);
 
 // kSweep -> the constants of the sweep over the action bounds; any other kind -> itself.
 std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,

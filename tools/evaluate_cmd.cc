@@ -176,11 +176,8 @@ int RunEvaluate(int argc, char** argv) {
   envs::EnvConfig env_cfg = envs::ParseEnvConfig(cfg.root());
   // observation.predictor: the TSE predictor is loaded here (LibTorch), never in envs/.
   if (env_cfg.observation.predictor != "none") {
-    try {
-      env_cfg.observation.predictor_impl = planner::LoadTsePredictor(env_cfg.observation.predictor);
-    } catch (const InputError& e) {
-      throw InputError(config_path + ": key 'observation.predictor': " + e.what());
-    }
+    env_cfg.observation.predictor_impl =
+        planner::LoadObservationPredictor(env_cfg.observation.predictor, config_path);
     std::fprintf(stderr, "vsl evaluate: observation.predictor %s\n",
                  env_cfg.observation.predictor_impl->Describe().c_str());
   }
@@ -235,14 +232,7 @@ int RunEvaluate(int argc, char** argv) {
   }
   if (policy) {
     planner::TorchPolicy::SetThreads(1);
-    const auto& pos = policy->obs_positions_m();
-    const auto& want = env_cfg.observation.offsets_m;
-    bool same = pos.size() == want.size();
-    for (size_t i = 0; same && i < pos.size(); ++i) same = std::abs(pos[i] - want[i]) < 1e-6;
-    if (!same)
-      throw InputError(policy_source + ": policy observation offsets (" +
-                       std::to_string(pos.size()) +
-                       " points) do not match observation.offsets_m of " + config_path);
+    envs::CheckObservationOffsets(policy->obs_positions_m(), env_cfg, policy_source, config_path);
   }
 
   io::CheckOutputPathWritable(out, "--out");
@@ -256,13 +246,7 @@ int RunEvaluate(int argc, char** argv) {
     }
   }
   if (policy) {
-    std::vector<double> buf;
-    envs::Controller ctl = [&](const std::vector<float>& obs, int n, int, std::vector<float>* a) {
-      buf.resize(n);
-      policy->Query(obs.data(), static_cast<size_t>(n), buf.data());
-      a->resize(n);
-      for (int i = 0; i < n; ++i) (*a)[i] = static_cast<float>(buf[i]);
-    };
+    const envs::Controller ctl = envs::PolicyController(policy.get());
     auto r = envs::RunEpisodes(env_cfg, "policy", &ctl, episodes, seed, threads, true);
     std::printf("%s\n", envs::FormatEvalLine(r).c_str());
     results.push_back(std::move(r));

@@ -18,7 +18,6 @@
 // is touched. Service (--watch): see src/planner/service.h; SIGINT/SIGTERM stop it with
 // exit 0.
 #include <CLI/CLI.hpp>
-#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -33,6 +32,7 @@
 #include "src/io/config.h"
 #include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
+#include "src/planner/one_shot.h"
 #include "src/planner/plan_output.h"
 #include "src/planner/policy.h"
 #include "src/planner/service.h"
@@ -103,13 +103,7 @@ int RunPlan(int argc, char** argv) {
     return 0;
   }
   const control::ControllerSpec controller =
-      control::ParseController(controller_name, "--controller");
-  if (controller.kind == control::ControllerKind::kNone ||
-      controller.kind == control::ControllerKind::kSweep)
-    throw InputError("--controller " + controller_name +
-                     ": vsl plan plans with policy, constant:<rho_b> or mpc");
-  if (controller.needs_policy() && policy_path.empty())
-    throw InputError("--policy is required (or --controller mpc | constant:<rho_b>)");
+      planner::ParsePlanController(controller_name, !policy_path.empty());
   if (config_path.empty()) throw InputError("--config is required");
   if (out_path.empty()) throw InputError("--out is required");
   if (tse_path.empty() && watch_dir.empty())
@@ -134,19 +128,12 @@ int RunPlan(int argc, char** argv) {
     predictor = planner::LoadTsePredictor(tse_predictor);
     std::fprintf(stderr, "vsl plan: TSE predictor %s\n", predictor->Describe().c_str());
   }
-  std::shared_ptr<control::BufferPolicy> policy;
-  if (controller.needs_policy()) {
-    planner::TorchPolicy::SetThreads(1);
-    policy = planner::TorchPolicy::Load(policy_path);
-  } else if (controller.kind == control::ControllerKind::kConstant) {
-    policy = std::make_shared<control::ConstantPolicy>(controller.rho_b);
-  }
+  const planner::PlannerSetup setup = planner::SetUpPlanner(opts, controller, policy_path);
+  const std::shared_ptr<control::BufferPolicy>& policy = setup.policy;
   if (!controller.needs_policy() && !policy_path.empty())
     std::fprintf(stderr, "vsl plan: --policy is not used with --controller %s\n",
                  controller.name.c_str());
-  if (policy) control::CheckPolicyCompatible(*policy, opts, policy->Describe());
-  control::ControlPipeline sp(opts, controller.target_mode(),
-                              policy ? policy->obs_positions_m() : std::vector<double>{});
+  control::ControlPipeline sp = planner::MakePlannerPipeline(opts, setup);
   if (policy) {
     std::fprintf(stderr, "vsl plan: policy %s\n", policy->Describe().c_str());
   } else {
@@ -177,24 +164,20 @@ int RunPlan(int argc, char** argv) {
     return 0;
   }
 
-  planner::TseReadResult tse = planner::ReadTseCsv(tse_path, opts);
+  planner::OneShotRequest request;
+  request.tse_path = tse_path;
+  request.pings_path = pings_path;
+  request.now = now_opt;
+  request.predictor = predictor;
+  request.predictor_name = "--tse-predictor " + tse_predictor;
+  request.tse_utc_offset_s = tse_utc_offset_s;
+  const planner::OneShotResult shot = planner::PlanOnce(sp, policy.get(), opts, request);
+  const planner::TseReadResult& tse = shot.tse;
   if (tse.ignored_outside > 0)
     std::fprintf(stderr, "vsl plan: %s: ignored %zu of %zu rows outside the corridor [%g, %g]\n",
                  tse_path.c_str(), tse.ignored_outside, tse.rows, opts.start_m, opts.end_m);
-  std::vector<planner::Ping> pings;
-  if (!pings_path.empty()) pings = planner::ReadPingsCsv(pings_path, opts);
-  const double now = now_opt ? *now_opt : planner::UnixNow();
-  control::CheckFresh(tse.snapshots.back(), now, opts.max_snapshot_age_s);
-  // Prediction before the design: the latest snapshot becomes its forecast; the earlier ones
-  // stay as measured for the bottleneck tracker's history.
-  if (predictor)
-    tse.snapshots.back() = planner::PredictSnapshot(*predictor, tse.snapshots, tse_utc_offset_s,
-                                                    "--tse-predictor " + tse_predictor);
-  for (std::size_t i = 0; i + 1 < tse.snapshots.size(); ++i) sp.AddHistory(tse.snapshots[i]);
-  const auto t0 = std::chrono::steady_clock::now();
-  const control::Plan plan = sp.Update(tse.snapshots.back(), pings, now, policy.get());
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const control::Plan& plan = shot.plan;
+  const double ms = shot.latency_ms;
   planner::WritePlanOutputs(plan, out_path, profile_path, cfg.ToToml());
   const auto& f = plan.fusion;
   if (!pings_path.empty())

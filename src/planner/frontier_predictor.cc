@@ -132,6 +132,16 @@ std::shared_ptr<tse::FramePredictor> LoadTsePredictor(const std::string& path) {
   return std::make_shared<tse::FramePredictor>(m, fill);
 }
 
+std::shared_ptr<tse::FramePredictor> LoadObservationPredictor(const std::string& predictor,
+                                                              const std::string& config_name) {
+  if (predictor == "none") return nullptr;
+  try {
+    return LoadTsePredictor(predictor);
+  } catch (const InputError& e) {
+    throw InputError(config_name + ": key 'observation.predictor': " + e.what());
+  }
+}
+
 TseSnapshot PredictSnapshot(const tse::SpeedPredictor& p, const std::vector<TseSnapshot>& history,
                             double utc_offset_s, const std::string& what) {
   if (history.empty()) throw InputError(what + ": no TSE snapshot to predict from");

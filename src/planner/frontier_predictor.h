@@ -53,6 +53,11 @@ class TorchFrontierModel : public tse::FrontierModel {
 // filling with the file's fill options. Sets LibTorch to one intra-op thread (the model is
 // small and queried once per update).
 std::shared_ptr<tse::FramePredictor> LoadTsePredictor(const std::string& path);
+// An env config's observation.predictor (`vsl evaluate`, the Python VecEnv): null for
+// "none", else LoadTsePredictor(predictor), its errors re-thrown as vsl::InputError
+// "<config_name>: key 'observation.predictor': <error>".
+std::shared_ptr<tse::FramePredictor> LoadObservationPredictor(const std::string& predictor,
+                                                              const std::string& config_name);
 
 // Forecast of the latest snapshot of a TSE history (oldest first, times strictly
 // increasing): the input row for the window's time t_k = t_latest - (H - 1 - k) step_s is
