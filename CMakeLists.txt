@@ -73,12 +73,48 @@ endif()
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # CRC-32 / inflate of policy archives (src/planner/policy_archive.h)
 
+# The Python module `import vsl` (python/, issue 30): a pybind11 module over the libraries.
+# On by default when pybind11 and the Python headers are found. Debian's interpreter is the
+# default (its python3-numpy and python3-torch match the LibTorch linked here), not whatever
+# python3 comes first on PATH; -DPython3_EXECUTABLE=... picks another one.
+if(VSL_TORCH)
+  if(EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python of the vsl module")
+  endif()
+  find_package(Python3 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+endif()
+# Not under the sanitizers: an instrumented module cannot load into an uninstrumented python.
+if(VSL_SANITIZE OR VSL_FUZZ)
+  set(VSL_PYTHON_DEFAULT OFF)
+elseif(VSL_TORCH AND Python3_FOUND AND pybind11_FOUND)
+  set(VSL_PYTHON_DEFAULT ON)
+else()
+  set(VSL_PYTHON_DEFAULT OFF)
+  message(STATUS "vsl: the Python module is off (needs VSL_TORCH, pybind11-dev, python3-dev)")
+endif()
+option(VSL_PYTHON "Build the Python module (python/, build/python/vsl*.so)" ${VSL_PYTHON_DEFAULT})
+if(VSL_PYTHON AND NOT (VSL_TORCH AND Python3_FOUND AND pybind11_FOUND))
+  message(FATAL_ERROR "VSL_PYTHON=ON needs VSL_TORCH=ON, pybind11-dev and python3-dev")
+endif()
+
+set(VSL_LIBRARY_FOR_PYTHON ${VSL_PYTHON})
+
 # One static library per directory of DESIGN.md section 2; every .cc in it belongs to it.
 function(vsl_library name dir)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${dir}/*.cc)
   add_library(${name} STATIC ${srcs} ${CMAKE_SOURCE_DIR}/cmake/empty.cc)
   target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
   target_compile_options(${name} PRIVATE ${VSL_WARNINGS})
+  # The Python module (python/) links these libraries into a shared object: position-
+  # independent code. No semantic interposition: a library's own calls still inline and
+  # bind directly, as in the executables (the module and `vsl` run the same code).
+  if(VSL_LIBRARY_FOR_PYTHON)
+    set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    target_compile_options(${name} PRIVATE -fno-semantic-interposition)
+  endif()
 endfunction()
 
 vsl_library(vsl_model src/model)
@@ -116,7 +152,9 @@ if(VSL_TORCH)
   vsl_library(vsl_planner src/planner)
   target_link_libraries(vsl_planner PUBLIC vsl_control vsl_design vsl_io vsl_tse "${TORCH_LIBRARIES}" ZLIB::ZLIB)
 
+  set(VSL_LIBRARY_FOR_PYTHON OFF)  # agents is not in the module: code as without it
   vsl_library(vsl_agents agents)
+  set(VSL_LIBRARY_FOR_PYTHON ${VSL_PYTHON})
   target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
 endif()
 
@@ -196,6 +234,10 @@ if(VSL_BUILD_TESTS AND VSL_TORCH)
                      --vsl $<TARGET_FILE:vsl> --timeout-s 300)
     set_tests_properties(PlannerServiceSoak PROPERTIES TIMEOUT 400 PASS_REGULAR_EXPRESSION "soak_ok=1")
   endif()
+endif()
+
+if(VSL_PYTHON)
+  add_subdirectory(python)
 endif()
 
 # libFuzzer targets (clang only): cmake -DCMAKE_CXX_COMPILER=clang++ -DVSL_FUZZ=ON; see

@@ -22,14 +22,16 @@ shift || true
 TARGETS=("$@")
 # libgloo-dev: Gloo's headers, which LibTorch's c10d headers include (distributed training,
 # agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (README recipes,
-# scripts/dist_recipes.sh).
+# scripts/dist_recipes.sh); pybind11-dev, python3-dev: the Python module (python/, CMake
+# option VSL_PYTHON), python3-pytest: its tests (ctest python_tests).
 PKGS=(build-essential cmake ninja-build pkg-config
       libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       libplplot-dev plplot-driver-cairo python3-torch python3-numpy coinor-libipopt-dev
       zlib1g-dev
       sumo
-      libgloo-dev openmpi-bin)
+      libgloo-dev openmpi-bin
+      pybind11-dev python3-dev python3-pytest)
 PKGS+=("${EXTRA_PKGS[@]}")
 missing=()
 for p in "${PKGS[@]}"; do
