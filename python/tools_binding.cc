@@ -1,7 +1,7 @@
 // vsl.analyze, vsl.plan, vsl.evaluate and vsl.Policy: the commands' library calls
 // (envs/corridor_analysis.h, src/closed_loop/microsim_analysis.h, src/planner/one_shot.h,
-// envs/evaluation.h, src/planner/policy.h) with Python values in and out. The long C++
-// work runs with the GIL released.
+// envs/evaluation.h, src/planner/policy.h, envs/env_bench.h) with Python values in and out. The
+// long C++ work runs with the GIL released.
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "envs/corridor_analysis.h"
+#include "envs/env_bench.h"
 #include "envs/evaluation.h"
 #include "python/bindings.h"
 #include "src/closed_loop/microsim_analysis.h"
@@ -220,6 +221,13 @@ py::array_t<double> QueryPolicy(
   return out;
 }
 
+double BenchEnv(const std::string& config, int num_envs, double seconds, int threads,
+                const py::dict& overrides) {
+  const io::Config cfg = LoadConfig(config, overrides);
+  py::gil_scoped_release release;
+  return envs::BenchEnvStepsPerSecond(cfg.root(), num_envs, seconds, threads);
+}
+
 }  // namespace
 
 void BindTools(py::module_& m) {
@@ -239,6 +247,9 @@ void BindTools(py::module_& m) {
         py::arg("overrides") = py::dict(), py::arg("threads") = 0, py::arg("sweep_points") = 7,
         "Headless episodes of `vsl evaluate` (episode k seeded seed + k): one dict per "
         "controller run (sweep: one per constant).");
+  m.def("bench_env", &BenchEnv, py::arg("config"), py::arg("num_envs") = 64,
+        py::arg("seconds") = 5.0, py::arg("threads") = 0, py::arg("overrides") = py::dict(),
+        "Env steps per second of `vsl bench env` (the C++ loop, no Python in it).");
   m.def("write_demo_policy", &planner::WriteSyntheticPolicy, py::arg("path"),
         py::arg("obs_positions_m"), py::arg("rho_b_min"), py::arg("rho_b_max"),
         "A synthetic TorchScript policy that honours the policy contract (smoke tests).");
