@@ -18,6 +18,9 @@ target_link_libraries(vsl_python PRIVATE vsl_envs vsl_planner vsl_closed_loop)
 # which --exclude-libs makes them. So the module runs the same object code as the `vsl`
 # binary (the throughput comparison compares like with like) and no library is rebuilt.
 target_link_options(vsl_python PRIVATE -Wl,--exclude-libs,ALL)
+# The pure-Python Stable Baselines 3 adapter, next to the module (one PYTHONPATH entry).
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/vsl_sb3.py ${CMAKE_BINARY_DIR}/python/vsl_sb3.py
+  COPYONLY)
 
 if(VSL_BUILD_TESTS)
   # The pytest suite (tests/python), against the module just built and the `vsl` binary.
