@@ -132,25 +132,26 @@ py::dict Plan(const std::string& config, const std::string& tse, const py::objec
   return d;
 }
 
-py::dict EvalToDict(const envs::EvalResult& r) {
+// The metrics an evaluation and each of its episodes share (envs/evaluation.h).
+template <class Metrics>
+py::dict MetricsToDict(const Metrics& m) {
   py::dict d;
+  d["throughput_veh_per_h"] = m.throughput_veh_per_h;
+  d["mean_speed_mps"] = m.mean_speed_mps;
+  d["speed_std_mps"] = m.speed_std_mps;
+  d["travel_time_h"] = m.travel_time_h;
+  d["queue_veh_h"] = m.queue_veh_h;
+  d["episode_return"] = m.episode_return;
+  return d;
+}
+
+py::dict EvalToDict(const envs::EvalResult& r) {
+  py::dict d = MetricsToDict(r);
   d["controller"] = r.controller;
-  d["throughput_veh_per_h"] = r.throughput_veh_per_h;
-  d["mean_speed_mps"] = r.mean_speed_mps;
-  d["speed_std_mps"] = r.speed_std_mps;
-  d["travel_time_h"] = r.travel_time_h;
-  d["queue_veh_h"] = r.queue_veh_h;
-  d["episode_return"] = r.episode_return;
   d["line"] = envs::FormatEvalLine(r);  // the line `vsl evaluate` prints
   py::list eps;
   for (const envs::EpisodeSummary& e : r.episodes) {
-    py::dict de;
-    de["throughput_veh_per_h"] = e.throughput_veh_per_h;
-    de["mean_speed_mps"] = e.mean_speed_mps;
-    de["speed_std_mps"] = e.speed_std_mps;
-    de["travel_time_h"] = e.travel_time_h;
-    de["queue_veh_h"] = e.queue_veh_h;
-    de["episode_return"] = e.episode_return;
+    py::dict de = MetricsToDict(e);
     de["discharged_veh"] = e.discharged_veh;
     eps.append(de);
   }

@@ -135,7 +135,7 @@ class PyVecEnv {
   py::array View(const void* p, const std::vector<py::ssize_t>& shape, const py::dtype& dt) {
     py::array view(dt, shape, p, py::cast(this, py::return_value_policy::reference));
     if (zero_copy_) {
-      py::detail::array_proxy(view.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+      view.attr("setflags")(py::arg("write") = false);
       return view;
     }
     return py::array::ensure(view.attr("copy")());
@@ -157,19 +157,23 @@ class PyVecEnv {
       info[key] = a;
       info[(std::string("_") + key).c_str()] = all_true;
     };
-    field("throughput_veh_per_h", [](const envs::EnvInfo& e) { return e.throughput_veh_per_h; });
-    field("mean_speed_mps", [](const envs::EnvInfo& e) { return e.mean_speed_mps; });
-    field("speed_std_mps", [](const envs::EnvInfo& e) { return e.speed_std_mps; });
-    field("travel_time_veh_h", [](const envs::EnvInfo& e) { return e.travel_time_veh_h; });
-    field("distance_veh_km", [](const envs::EnvInfo& e) { return e.distance_veh_km; });
-    field("queue_veh", [](const envs::EnvInfo& e) { return e.queue_veh; });
-    field("rho_b", [](const envs::EnvInfo& e) { return e.rho_b; });
-    field("episode_step", [](const envs::EnvInfo& e) { return e.episode_step; });
-    field("episode_return", [](const envs::EnvInfo& e) { return e.episode_return; });
-    field("bottleneck_found", [](const envs::EnvInfo& e) { return e.bottleneck_found; });
-    field("x_bn_m", [](const envs::EnvInfo& e) { return e.x_bn_m; });
-    field("buffer_length_m", [](const envs::EnvInfo& e) { return e.buffer_length_m; });
-    field("buffer_speed_mps", [](const envs::EnvInfo& e) { return e.buffer_speed_mps; });
+    using E = envs::EnvInfo;
+    static const std::pair<const char*, double E::*> kNumbers[] = {
+        {"throughput_veh_per_h", &E::throughput_veh_per_h},
+        {"mean_speed_mps", &E::mean_speed_mps},
+        {"speed_std_mps", &E::speed_std_mps},
+        {"travel_time_veh_h", &E::travel_time_veh_h},
+        {"distance_veh_km", &E::distance_veh_km},
+        {"queue_veh", &E::queue_veh},
+        {"rho_b", &E::rho_b},
+        {"episode_return", &E::episode_return},
+        {"x_bn_m", &E::x_bn_m},
+        {"buffer_length_m", &E::buffer_length_m},
+        {"buffer_speed_mps", &E::buffer_speed_mps}};
+    for (const auto& [key, member] : kNumbers)
+      field(key, [m = member](const E& e) { return e.*m; });
+    field("episode_step", [](const E& e) { return e.episode_step; });
+    field("bottleneck_found", [](const E& e) { return e.bottleneck_found; });
     bool any_done = false;
     for (int i = 0; i < n; ++i) any_done |= r.terminated[i] || r.truncated[i];
     if (!any_done) return info;
