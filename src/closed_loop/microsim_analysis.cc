@@ -5,8 +5,9 @@
 #include <optional>
 
 #include "src/control/control_options.h"
+// design::AnalyzeControllability comes with the control floor's report (closed_loop sees
+// control, not design: tests/tools/layering_test.cc).
 #include "src/control/controllability_report.h"
-#include "src/design/controllability.h"
 #include "src/microsim/scenario.h"
 #include "src/microsim/zone_law.h"
 
