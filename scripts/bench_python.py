@@ -6,12 +6,14 @@
 
 `vsl bench env` (reset with seed 0, uniformly random actions in the action bounds) runs
 before and after; in between, interleaved rounds of the same C++ loop in this process
-(vsl.bench_env), of vsl.VecEnv.step with the default arrays (one copy of obs, reward,
+(vsl.bench_env), of vsl.VecEnv.step (with the C++ bench's action sequence) with the
+default arrays (one copy of obs, reward,
 terminated, truncated per step) and with zero_copy=True (views of the env's buffers). The
 ratios are the medians of the per-round ratios, robust to a shared machine's drifting
 load. Prints key=value lines.
 """
 import argparse
+import math
 import subprocess
 import time
 
@@ -30,16 +32,57 @@ def bench_cpp(args):
     raise RuntimeError("vsl bench env printed no env_steps_per_s: " + out)
 
 
-def bench_python(args, zero_copy, seconds):
+def mt19937_64(seed):
+    """std::mt19937_64 (Matsumoto and Nishimura 2000, the 64-bit parameters of C++11)."""
+    n, m, mask = 312, 156, (1 << 64) - 1
+    lower = (1 << 31) - 1
+    upper = ~lower & mask
+    mt = [seed & mask]
+    for i in range(1, n):
+        mt.append((6364136223846793005 * (mt[-1] ^ (mt[-1] >> 62)) + i) & mask)
+    while True:
+        for i in range(n):
+            x = (mt[i] & upper) | (mt[(i + 1) % n] & lower)
+            mt[i] = mt[(i + m) % n] ^ (x >> 1) ^ (0xB5026F5AA96619E9 if x & 1 else 0)
+        for y in mt:
+            y ^= (y >> 29) & 0x5555555555555555
+            y ^= (y << 17) & 0x71D67FFFEDA60000
+            y ^= (y << 37) & 0xFFF7EEE000000000
+            yield (y ^ (y >> 43)) & mask
+
+
+def to_float32(y):
+    """A uint64 rounded once to the nearest float32 (ties to even), as C++ converts it."""
+    e = y.bit_length() - 24
+    if e <= 0:
+        return np.float32(y)
+    q, rem, half = y >> e, y & ((1 << e) - 1), 1 << (e - 1)
+    if rem > half or (rem == half and q & 1):
+        q += 1
+    return np.float32(math.ldexp(q, e))
+
+
+def bench_actions(lo, hi, count):
+    """The actions of `vsl bench env` (envs/env_bench.cc): std::uniform_real_distribution<
+    float>(lo, hi) on std::mt19937_64(12345), libstdc++'s generate_canonical in float."""
+    lo, hi = np.float32(lo), np.float32(hi)
+    two64, below1 = np.float32(2.0**64), np.nextafter(np.float32(1), np.float32(0))
+    gen = mt19937_64(12345)
+    out = np.empty(count, np.float32)
+    for k in range(count):
+        u = to_float32(next(gen)) / two64
+        out[k] = (below1 if u >= 1 else u) * (hi - lo) + lo
+    return out
+
+
+def bench_python(args, zero_copy, seconds, actions):
     env = vsl.VecEnv(args.config, args.envs, seed=0, zero_copy=zero_copy)
     env.reset(seed=0)
-    space = env.single_action_space
-    lo, hi = float(space.low[0]), float(space.high[0])
-    rng = np.random.default_rng(12345)
+    rows = actions.reshape(-1, args.envs)
     steps = 0
     t0 = time.perf_counter()
     while True:
-        env.step(rng.uniform(lo, hi, args.envs).astype(np.float32))
+        env.step(rows[steps % len(rows)])
         steps += 1
         elapsed = time.perf_counter() - t0
         if elapsed >= seconds:
@@ -54,6 +97,8 @@ def main():
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--rounds", type=int, default=15)
     p.add_argument("--round-seconds", type=float, default=1.0)
+    p.add_argument("--max-steps", type=int, default=2000,
+                   help="vector steps of generated actions per round (then they repeat)")
     args = p.parse_args()
     # `vsl bench env` itself, before and after (the reference figure, as the README has it).
     cli = [bench_cpp(args)]
@@ -61,11 +106,15 @@ def main():
     # envs::BenchEnvStepsPerSecond, what `vsl bench env` runs), VecEnv.step, and VecEnv.step
     # with zero_copy. On a shared machine the load drifts; rounds of a second or two see
     # about the same load, so the median of the per-round ratios is the robust figure.
+    # The Python loop steps with the same actions as the C++ one (the same traffic, the same
+    # work: the cost of a step depends on the buffer it designs), generated before timing.
+    space = vsl.VecEnv(args.config, 1).single_action_space
+    actions = bench_actions(space.low[0], space.high[0], args.envs * args.max_steps)
     cpp, copy, zero = [], [], []
     for _ in range(args.rounds):
         cpp.append(vsl.bench_env(args.config, args.envs, args.round_seconds))
-        copy.append(bench_python(args, zero_copy=False, seconds=args.round_seconds))
-        zero.append(bench_python(args, zero_copy=True, seconds=args.round_seconds))
+        copy.append(bench_python(args, False, args.round_seconds, actions))
+        zero.append(bench_python(args, True, args.round_seconds, actions))
     cli.append(bench_cpp(args))
     med = lambda xs: float(np.median(xs))
     runs = lambda xs: ",".join(f"{x:.6g}" for x in xs)
