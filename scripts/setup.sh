@@ -21,9 +21,9 @@ BUILD_DIR="${1:-build}"
 shift || true
 TARGETS=("$@")
 # libgloo-dev: Gloo's headers, which LibTorch's c10d headers include (distributed training,
-# agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (README recipes,
-# scripts/dist_recipes.sh); pybind11-dev, python3-dev: the Python module (python/, CMake
-# option VSL_PYTHON), python3-pytest: its tests (ctest python_tests).
+# agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (docs/distributed.md
+# recipes); pybind11-dev, python3-dev: the Python module (python/, CMake option VSL_PYTHON),
+# python3-pytest: its tests (ctest python_tests).
 PKGS=(build-essential cmake ninja-build pkg-config
       libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev

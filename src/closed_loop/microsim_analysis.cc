@@ -13,6 +13,67 @@
 
 namespace vsl::closed_loop {
 
+namespace {
+
+// The authors' zone law (zone_law.h, "idm_equilibrium"; issue 25), per lane: the static
+// flux curve q(k) = k c v_e(k) and its peak, the free state's capacity with the braking lag
+// (arrivals at the IDM's v0), the vehicle count above which the zone's flux falls as it
+// fills (the collapse threshold), the static fixed point of a zone fed by its own queue
+// (every vehicle at the IDM spacing of V_BN: k <- k_e(c v_e(k)) rises to the jam density,
+// flux 0; what it really discharges then is dynamic: [analysis] dropped_discharge_veh_per_s,
+// measured by `vsl calibrate`), and the buffer's bound against the baseline that no control
+// produces: with the peak demand at or below the free capacity `none` stays free (if
+// nothing perturbs it) and passes the demand, so no buffer gains; above it `none` collapses
+// to the dropped discharge and a meter that keeps the zone free passes at most
+// min(peak demand, free capacity).
+void AddIdmZone(const microsim::MicrosimOptions& sim, const design::ControllabilityInput& in,
+                double q_drop, io::KeyValueReport* out) {
+  const microsim::ZoneLaw& z = sim.zone;
+  const microsim::ZoneFluxPeak peak = z.FluxPeak();
+  out->Text("zone_law", "idm_equilibrium");
+  out->Number("zone_coefficient", z.coefficient);
+  out->Number("zone_forced_decel_mps2", z.forced_decel_mps2);
+  out->Number("zone_idm_desired_speed_mps", z.idm.desired_speed_mps);
+  out->Number("zone_jam_density_veh_per_km", 1e3 * z.idm.JamDensity());
+  for (double k = 0.0; k <= 1e3 * z.idm.JamDensity(); k += 5.0)
+    out->Row("zone_flux_table",
+             {io::ReportField::Number("zone_density_veh_per_km", k),
+              io::ReportField::Number("zone_limit_mps", z.SpeedLimitAt(k / 1e3)),
+              io::ReportField::Number("zone_flux_veh_per_h", 3600.0 * z.Flux(k / 1e3))});
+  out->Number("zone_flux_peak_veh_per_h", 3600.0 * peak.flux_veh_per_s);
+  out->Number("zone_flux_peak_density_veh_per_km", 1e3 * peak.density_veh_per_m);
+  out->Number("zone_flux_at_50_veh_per_km_veh_per_h", 3600.0 * z.Flux(0.05));
+  const double entry = z.idm.desired_speed_mps;
+  const double q_free = z.FreeCapacity(entry);
+  microsim::ZoneFreeState at_cap;
+  z.FreeState(q_free, entry, peak, &at_cap);
+  out->Number("zone_free_capacity_veh_per_h", 3600.0 * q_free);
+  out->Number("zone_free_speed_at_capacity_mps", at_cap.speed_mps);
+  out->Number("zone_free_vehicles_at_capacity", at_cap.vehicles);
+  out->Number("zone_braking_m_at_capacity", at_cap.braking_m);
+  const double n_collapse = peak.density_veh_per_m * z.length_m();
+  out->Number("zone_collapse_vehicles", n_collapse);
+  out->Number("zone_queue_fixed_point_density_veh_per_km", 1e3 * z.idm.JamDensity());
+  out->Integer("zone_queue_fixed_point_flux_veh_per_h", 0);
+  out->Number("zone_collapsed_discharge_veh_per_h", 3600.0 * q_drop);
+  double peak_demand = 0.0;
+  for (double t = 0.0; t <= sim.duration_s; t += 1.0)
+    peak_demand = std::max(peak_demand, in.demand(t));
+  out->Number("zone_peak_demand_veh_per_h", 3600.0 * peak_demand);
+  microsim::ZoneFreeState at_demand;
+  const bool free = z.FreeState(peak_demand / sim.lanes, entry, peak, &at_demand);
+  if (free) {
+    out->Number("zone_free_vehicles_at_peak_demand", at_demand.vehicles);
+    out->Number("zone_collapse_margin_vehicles", n_collapse - at_demand.vehicles);
+  }
+  out->Text("zone_none_state", free ? "free" : "collapses");
+  const double served = std::min(peak_demand, sim.lanes * q_free);
+  out->Number("zone_buffer_bound_pct", free ? 0.0 : 100.0 * (served / q_drop - 1.0), 4);
+  out->Number("zone_buffer_bound_if_collapsed_pct", 100.0 * (served / q_drop - 1.0), 4);
+}
+
+}  // namespace
+
 bool IsMicrosimConfig(const io::Config& cfg) {
   return !cfg.root().Has("road") && cfg.root().Has("corridor");
 }
@@ -60,6 +121,7 @@ io::KeyValueReport AnalyzeMicrosimCorridor(const io::Config& cfg, const std::str
     in.joining_veh_per_s = on_min;
   }
   in.demand = [&sim, ramps](double t) {
+    if (sim.demand.platoon) return sim.demand.PlatoonRate(t, sim.human.length_m);
     const double main = sim.demand.FlowAt(t) / 3600.0;
     if (!ramps) return main;
     return (1.0 - sim.ramps.off_share) * main + sim.ramps.OnFlowAt(sim.demand.times_s, t) / 3600.0;
@@ -102,15 +164,24 @@ io::KeyValueReport AnalyzeMicrosimCorridor(const io::Config& cfg, const std::str
     // platoon holds the zone broken down, and a broken-down zone passes at most its
     // dropped discharge: then no platoon meter gains throughput, whatever the bound above.
     const double v_p = sim.zone.PlatoonSpeed(design.law.jam_spacing_m, design.law.time_headway_s);
-    const bool locks = !(v_p > sim.zone.congested_speed_limit_mps);
+    // The authors' law has no congested limit: a platoon locks the zone where its density
+    // lies on the falling branch of the zone's flux (zone_law.h Congested).
+    const bool locks =
+        sim.zone.kind == microsim::ZoneLawKind::kIdmEquilibrium
+            ? sim.zone.Congested(microsim::ZoneLaw::PlatoonDensity(design.law.jam_spacing_m,
+                                                                   design.law.time_headway_s, v_p),
+                                 sim.zone.FluxPeak())
+            : !(v_p > sim.zone.congested_speed_limit_mps);
     out.Number("zone_platoon_density_at_limit_veh_per_m",
                microsim::ZoneLaw::PlatoonDensity(
                    design.law.jam_spacing_m, design.law.time_headway_s, sim.zone.speed_limit_mps));
-    out.Number("zone_onset_density_veh_per_m", sim.zone.onset_density_veh_per_m);
+    if (sim.zone.kind == microsim::ZoneLawKind::kPiecewiseLinear)
+      out.Number("zone_onset_density_veh_per_m", sim.zone.onset_density_veh_per_m);
     out.Number("zone_platoon_speed_mps", v_p);
     out.Integer("zone_platoon_locks", locks ? 1 : 0);
     if (locks) out.Integer("platoon_throughput_bound_pct", 0);
   }
+  if (sim.zone.kind == microsim::ZoneLawKind::kIdmEquilibrium) AddIdmZone(sim, in, q_drop, &out);
   control::AddVerdict(r, &out);
   return out;
 }

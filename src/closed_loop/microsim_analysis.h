@@ -8,7 +8,8 @@
 // and the on-ramp joins unmetered (controllability.h, step 4). It also reports what the
 // planner's own design meters (design_*): the design aims the mainline meter at
 // (1 - margin) q_cap and knows no ramps. One lane (the car-following law) adds whether a
-// platoon locks the zone (zone_platoon_*).
+// platoon locks the zone (zone_platoon_*); the authors' zone law ([zone] law =
+// "idm_equilibrium") adds its flux curve, free capacity and buffer bound (zone_*).
 #ifndef VSL_SRC_CLOSED_LOOP_MICROSIM_ANALYSIS_H_
 #define VSL_SRC_CLOSED_LOOP_MICROSIM_ANALYSIS_H_
 

@@ -15,7 +15,8 @@ def cli(binary, *args):
     return subprocess.run([binary, *args], capture_output=True, text=True)
 
 
-@pytest.mark.parametrize("config", ["default.toml", "onelane.toml", "microsim.toml"])
+@pytest.mark.parametrize("config", ["default.toml", "onelane.toml", "microsim.toml",
+                                    "microsim_paper.toml"])
 def test_analyze_is_the_command_output(vsl_binary, config):
     path = str(SOURCE_DIR / "configs" / config)
     r = vsl.analyze(path)
@@ -23,10 +24,9 @@ def test_analyze_is_the_command_output(vsl_binary, config):
     assert out.returncode == 0, out.stderr
     assert r["text"] == out.stdout
     for line in out.stdout.splitlines():
-        fields = dict(f.split("=", 1) for f in line.split(" "))
-        if len(fields) > 1:
-            continue  # rows: checked below
-        (key, text), = fields.items()
+        key, text = line.split("=", 1)
+        if not isinstance(r.get(key), (float, int, str, tuple)):
+            continue  # a row (meter_speed_mps=... meter_flow_veh_per_s=...): checked below
         v = r[key]
         # The dict holds the full doubles; the command prints them as %.6g or %.4g.
         if isinstance(v, float):
