@@ -4,9 +4,9 @@
 #   scripts/results.sh [--no-evaluate]        (VSL_BIN overrides build/vsl)
 # It runs
 #   - `vsl analyze` on every shipped config that `vsl analyze` reads (the env configs
-#     default.toml and onelane.toml, the microsim configs microsim.toml and
-#     microsim_4lane.toml; the scenario, planner and TSE configs are not corridors it
-#     bounds), a summary table and the full output of each;
+#     default.toml and onelane.toml, the microsim configs microsim.toml,
+#     microsim_4lane.toml and microsim_paper.toml; the scenario, planner and TSE configs
+#     are not corridors it bounds), a summary table and the full output of each;
 #   - `vsl evaluate` of the shipped policies on their held-out PDE episodes (seeds
 #     1000-1007, `--baseline none --baseline sweep`, as the main job), unless
 #     --no-evaluate: about half a minute each on 2 cores;
@@ -59,7 +59,7 @@ val() { awk -F= -v k="$2" '$1 == k { sub(/^[^=]*=/, ""); print; found = 1; exit 
   echo "|---|---|---|---|---|---|---|---|"
 } >"$block"
 
-analyze_configs="configs/default.toml configs/onelane.toml configs/microsim.toml configs/microsim_4lane.toml"
+analyze_configs="configs/default.toml configs/onelane.toml configs/microsim.toml configs/microsim_4lane.toml configs/microsim_paper.toml"
 for c in $analyze_configs; do
   out="$tmp/analyze_$(basename "$c" .toml).txt"
   if ! "$bin" analyze --config "$c" >"$out" 2>"$tmp/err.txt"; then
