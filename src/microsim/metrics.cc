@@ -15,13 +15,13 @@ std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m
                 "throughput_mid_veh_per_h=%.2f throughput_congested_veh_per_h=%.2f "
                 "zone_congested_share=%.4f throughput_interval_veh_per_h=%.2f "
                 "throughput_up_interval_veh_per_h=%.2f throughput_mid_interval_veh_per_h=%.2f "
-                "energy_model=%s",
+                "energy_model=%s insertion_wait_veh_h=%.3f total_time_veh_h=%.3f",
                 controller.c_str(), m.throughput_veh_per_h, m.mpg, m.fuel_gal, m.vmt_mi,
                 m.mean_speed_mph, m.speed_std_mph, m.throughput_up_veh_per_h,
                 m.throughput_mid_veh_per_h, m.throughput_congested_veh_per_h,
                 m.zone_congested_share, m.throughput_interval_veh_per_h,
                 m.throughput_up_interval_veh_per_h, m.throughput_mid_interval_veh_per_h,
-                EnergyModelName(m.energy_model));
+                EnergyModelName(m.energy_model), m.insertion_wait_veh_h, m.total_time_veh_h);
   return buf;
 }
 
@@ -101,6 +101,8 @@ RunMetrics MetricsAccumulator::Finish(double duration_s) const {
   }
   m.mpg = m.fuel_gal > 0.0 ? m.vmt_mi / m.fuel_gal : 0.0;
   m.vht_h = time_s_ / 3600.0;
+  m.insertion_wait_veh_h = insertion_wait_s_ / 3600.0;
+  m.total_time_veh_h = m.vht_h + m.insertion_wait_veh_h;
   m.mean_speed_mph = time_s_ > 0.0 ? distance_m_ / time_s_ / kMpsPerMph : 0.0;
   m.speed_std_mph =
       samples_ > 1 ? std::sqrt(m2_ / static_cast<double>(samples_)) / kMpsPerMph : 0.0;

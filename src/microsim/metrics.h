@@ -29,6 +29,11 @@
 //   fuel (PFM)   with output.energy_model = "pfm2019rav4" (energy_model.h) the fuel is the
 //                sum over vehicle-steps of that model's rate at the step's end speed and
 //                acceleration, in US gallons (the paper's MPG model);
+//   insertion wait
+//                the vehicle-hours that demand spent waiting to enter (SUMO's insertion
+//                backlog, Simulation::getPendingVehicles, summed over the steps times the
+//                step), and the total time = VHT + that wait: a controller that keeps
+//                traffic out does not look faster for it (issue 26);
 //   zone congested share
 //                the share of the congested window's steps in which the zone's law held
 //                the zone at its congested speed limit (zone_law.h: at or above full
@@ -70,6 +75,8 @@ struct RunMetrics {
   double throughput_up_interval_veh_per_h = 0.0;
   double throughput_mid_interval_veh_per_h = 0.0;
   EnergyModel energy_model = EnergyModel::kHbefa3;  // the model of fuel_gal and mpg
+  double insertion_wait_veh_h = 0.0;                // demand waiting to enter (header comment)
+  double total_time_veh_h = 0.0;                    // vht_h + insertion_wait_veh_h
   // Bookkeeping behind the rows.
   int64_t crossings = 0;  // vehicles past the zone end
   int64_t crossings_up = 0, crossings_mid = 0, crossings_congested = 0;
@@ -86,7 +93,8 @@ struct RunMetrics {
 //  throughput_mid_veh_per_h=<m> throughput_congested_veh_per_h=<c>
 //  zone_congested_share=<z> throughput_interval_veh_per_h=<i>
 //  throughput_up_interval_veh_per_h=<u> throughput_mid_interval_veh_per_h=<m>
-//  energy_model=<hbefa3|pfm2019rav4>" (one line; the first seven keys as before, the
+//  energy_model=<hbefa3|pfm2019rav4> insertion_wait_veh_h=<w> total_time_veh_h=<t>"
+//  (one line; the first seven keys as before, the
 // others appended in the order they were added).
 std::string FormatMetricsLine(const std::string& controller, const RunMetrics& m);
 
@@ -100,6 +108,10 @@ class MetricsAccumulator {
   // A vehicle passed `probe` in the step that ended at t_s (it was upstream at t_s - dt_s).
   void AddCrossing(Probe probe, double t_s, double dt_s);
   void SetEnergyModel(EnergyModel m) { energy_model_ = m; }
+  // `pending` vehicles waited to enter during a step of dt_s (SUMO's insertion backlog).
+  void AddInsertionWait(int64_t pending, double dt_s) {
+    insertion_wait_s_ += static_cast<double>(pending) * dt_s;
+  }
   // The zone's law over the step that starts at t_s: whether it imposed the congested
   // speed limit. Counted when t_s lies in the congested window.
   void AddZoneState(double t_s, bool at_congested_limit);
@@ -115,7 +127,7 @@ class MetricsAccumulator {
   int64_t samples_ = 0, crossings_ = 0, crossings_up_ = 0, crossings_mid_ = 0,
           crossings_window_ = 0, zone_window_steps_ = 0, zone_congested_steps_ = 0;
   double window_start_ = 0.0, window_end_ = 0.0;
-  double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0, pfm_gal_ = 0.0;
+  double distance_m_ = 0.0, time_s_ = 0.0, fuel_mg_ = 0.0, pfm_gal_ = 0.0, insertion_wait_s_ = 0.0;
   EnergyModel energy_model_ = EnergyModel::kHbefa3;
   // Per probe: the first time a crossing vehicle was downstream, the last time one was
   // upstream (crossing-interval throughput).

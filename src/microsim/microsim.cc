@@ -396,8 +396,10 @@ void Microsim::Step() {
   }
   counts_.running_end = libsumo::Vehicle::getIDCount();
   counts_.halted_end = halted;
+  // The insertion backlog: its wait every step (metrics.h), its size every interval.
+  const int64_t pending = static_cast<int64_t>(libsumo::Simulation::getPendingVehicles().size());
+  metrics_.AddInsertionWait(pending, dt_);
   if (Crosses(t, dt_, opts_.observation.interval_s) || done()) {
-    const int64_t pending = static_cast<int64_t>(libsumo::Simulation::getPendingVehicles().size());
     counts_.pending_max = std::max(counts_.pending_max, pending);
     counts_.pending_end = pending;
   }

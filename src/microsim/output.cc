@@ -46,6 +46,11 @@ const PaperRow kPaper[] = {
      &RunMetrics::throughput_up_interval_veh_per_h},
     {"throughput_mid_interval_veh_per_h", "zone middle, crossing interval", kNan, kNan,
      &RunMetrics::throughput_mid_interval_veh_per_h},
+    // Demand kept out counts (metrics.h): the insertion backlog's wait and the total time.
+    {"insertion_wait_veh_h", "insertion wait (veh h)", kNan, kNan,
+     &RunMetrics::insertion_wait_veh_h},
+    {"total_time_veh_h", "total time incl. wait (veh h)", kNan, kNan,
+     &RunMetrics::total_time_veh_h},
 };
 
 // The /metrics table of a run record: one row, one column per entry, in this order (new
@@ -149,6 +154,10 @@ const MetricColumn kMetricColumns[] = {
      &RunCounts::zone_forced_steps},
     {"zone_follow_steps", MetricColumn::kCountsCount, nullptr, nullptr, nullptr,
      &RunCounts::zone_follow_steps},
+    {"insertion_wait_veh_h", MetricColumn::kMetrics, &RunMetrics::insertion_wait_veh_h, nullptr,
+     nullptr, nullptr},
+    {"total_time_veh_h", MetricColumn::kMetrics, &RunMetrics::total_time_veh_h, nullptr, nullptr,
+     nullptr},
 };
 
 std::vector<double> MetricRow(const RunMetrics& m, const RunCounts& c, double wall_s,

@@ -55,11 +55,28 @@ TEST(MetricsTest, MachineReadableLine) {
             "throughput_up_veh_per_h=0.00 throughput_mid_veh_per_h=0.00 "
             "throughput_congested_veh_per_h=0.00 zone_congested_share=0.0000 "
             "throughput_interval_veh_per_h=0.00 throughput_up_interval_veh_per_h=0.00 "
-            "throughput_mid_interval_veh_per_h=0.00 energy_model=hbefa3");
+            "throughput_mid_interval_veh_per_h=0.00 energy_model=hbefa3 "
+            "insertion_wait_veh_h=0.000 total_time_veh_h=0.000");
   m.zone_congested_share = 0.25;
   EXPECT_THAT(FormatMetricsLine("none", m), ::testing::HasSubstr(" zone_congested_share=0.2500 "));
   m.energy_model = EnergyModel::kPfm2019Rav4;
-  EXPECT_THAT(FormatMetricsLine("none", m), ::testing::EndsWith(" energy_model=pfm2019rav4"));
+  EXPECT_THAT(FormatMetricsLine("none", m), ::testing::HasSubstr(" energy_model=pfm2019rav4 "));
+}
+
+TEST(MetricsTest, InsertionWaitCountsTheDemandKeptOut) {
+  // 2 vehicles on the road for 100 steps of 0.5 s (VHT 100 / 3600 h); a backlog of 10 for
+  // the first 60 steps, then 4: wait (10 x 60 + 4 x 40) x 0.5 s = 380 veh s.
+  MetricsAccumulator acc;
+  for (int k = 0; k < 100; ++k) {
+    acc.AddSample(20.0, 10.0, 0.5, 0.0);
+    acc.AddSample(20.0, 10.0, 0.5, 0.0);
+    acc.AddInsertionWait(k < 60 ? 10 : 4, 0.5);
+  }
+  const RunMetrics m = acc.Finish(50.0);
+  EXPECT_NEAR(m.insertion_wait_veh_h, 380.0 / 3600.0, 1e-12);
+  EXPECT_NEAR(m.total_time_veh_h, 100.0 / 3600.0 + 380.0 / 3600.0, 1e-12);
+  EXPECT_THAT(FormatMetricsLine("x", m),
+              ::testing::EndsWith(" insertion_wait_veh_h=0.106 total_time_veh_h=0.133"));
 }
 
 TEST(MetricsTest, CrossingIntervalThroughputByHand) {

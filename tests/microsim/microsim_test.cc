@@ -256,6 +256,31 @@ TEST_F(MicrosimTest, PlatoonDemandInsertsItsVehiclesAtItsHeadway) {
   EXPECT_EQ(m.crossings_up, 5);
 }
 
+TEST_F(MicrosimTest, InsertionBacklogWaitIsCounted) {
+  // One lane at 4000 veh/h for 2 minutes: more than SUMO can insert, so a backlog builds.
+  // Its wait is the integral of the backlog (metrics.h), at least the end backlog's share of
+  // the last step, and zero when the demand fits.
+  MicrosimOptions o = Short();
+  o.duration_s = 120.0;
+  o.demand.flow_veh_per_h = {4000.0};
+  o.demand.poisson = false;
+  {
+    Microsim sim(o, 1, dir_);  // libsumo: one simulation at a time
+    while (!sim.done()) sim.Step();
+    const RunMetrics m = sim.Metrics();
+    ASSERT_GT(sim.counts().pending_end, 10);
+    EXPECT_GT(m.insertion_wait_veh_h, sim.counts().pending_end * 0.5 / 3600.0);
+    // The backlog grows about linearly: its wait is below the end backlog times the run.
+    EXPECT_LT(m.insertion_wait_veh_h, sim.counts().pending_end * 120.0 / 3600.0);
+    EXPECT_NEAR(m.total_time_veh_h, m.vht_h + m.insertion_wait_veh_h, 1e-12);
+  }
+  MicrosimOptions light = Short();
+  light.duration_s = 120.0;
+  light.demand.flow_veh_per_h = {600.0};
+  light.demand.poisson = false;
+  EXPECT_EQ(Run(light, 1).insertion_wait_veh_h, 0.0);
+}
+
 TEST_F(MicrosimTest, SameSeedSameRunOtherSeedOtherRun) {
   const MicrosimOptions o = Short();
   const RunMetrics a = Run(o, 7), b = Run(o, 7), c = Run(o, 8);
