@@ -45,7 +45,7 @@ void AddIdmZone(const microsim::MicrosimOptions& sim, const design::Controllabil
   out->Number("zone_flux_peak_density_veh_per_km", 1e3 * peak.density_veh_per_m);
   out->Number("zone_flux_at_50_veh_per_km_veh_per_h", 3600.0 * z.Flux(0.05));
   const double entry = z.idm.desired_speed_mps;
-  const double q_free = z.FreeCapacity(entry);
+  const double q_free = z.FreeCapacity(entry, peak);
   microsim::ZoneFreeState at_cap;
   z.FreeState(q_free, entry, peak, &at_cap);
   out->Number("zone_free_capacity_veh_per_h", 3600.0 * q_free);

@@ -105,10 +105,6 @@ ZoneFluxPeak ZoneLaw::FluxPeak() const {
   return p;
 }
 
-bool ZoneLaw::FreeState(double q, double entry, ZoneFreeState* state) const {
-  return FreeState(q, entry, FluxPeak(), state);
-}
-
 bool ZoneLaw::FreeState(double q, double entry, const ZoneFluxPeak& peak,
                         ZoneFreeState* state) const {
   const double L = length_m(), b = forced_decel_mps2;
@@ -130,30 +126,24 @@ bool ZoneLaw::FreeState(double q, double entry, const ZoneFluxPeak& peak,
     return SpeedLimitAt(q * tau(v, &braking) / L) - v;
   };
   // V_BN(n / L) - V is positive for small V at low q; scan down from the top for the
-  // last sign change (the largest root).
+  // last sign change (the largest root), then bisect the scan cell it lies in.
   const double top = SpeedLimitAt(0.0);
   constexpr double kScan = 1e-2;
-  double hi = top, g_hi = gap(hi);
-  if (g_hi >= 0.0) {
-    hi = top;
-  } else {
-    bool found = false;
-    for (double v = top - kScan; v > kScan; v -= kScan) {
-      if (gap(v) >= 0.0) {
-        double lo = v;
-        for (int i = 0; i < 100; ++i) {
-          const double mid = 0.5 * (lo + hi);
-          if (gap(mid) >= 0.0)
-            lo = mid;
-          else
-            hi = mid;
-        }
-        hi = lo;
-        found = true;
-        break;
-      }
+  double hi = top;
+  if (gap(top) < 0.0) {
+    double v = top - kScan;
+    while (v > kScan && gap(v) < 0.0) v -= kScan;
+    if (!(v > kScan)) return false;
+    double lo = v;
+    hi = v + kScan;
+    for (int i = 0; i < 100; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      if (gap(mid) >= 0.0)
+        lo = mid;
+      else
+        hi = mid;
     }
-    if (!found) return false;
+    hi = lo;
   }
   double braking = 0.0;
   const double time_in_zone = tau(hi, &braking);
@@ -167,8 +157,7 @@ bool ZoneLaw::FreeState(double q, double entry, const ZoneFluxPeak& peak,
   return true;
 }
 
-double ZoneLaw::FreeCapacity(double entry) const {
-  const ZoneFluxPeak peak = FluxPeak();
+double ZoneLaw::FreeCapacity(double entry, const ZoneFluxPeak& peak) const {
   double lo = 0.0, hi = 10.0;  // veh/s per lane: far above any lane's capacity
   for (int i = 0; i < 100 && hi - lo > 1e-9; ++i) {
     const double mid = 0.5 * (lo + hi);

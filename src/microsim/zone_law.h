@@ -102,14 +102,13 @@ struct ZoneLaw {
   // the zone still on the rising branch of its flux (n / L at most FluxPeak's density: a
   // root beyond it is the congested branch, not a free zone); none (returns false) above
   // the free capacity. "idm_equilibrium" only.
-  bool FreeState(double q_veh_per_s, double entry_mps, ZoneFreeState* state) const;
-  // The same with FluxPeak() given (it costs a scan).
+  // `peak` is FluxPeak() (it costs a scan: compute it once).
   bool FreeState(double q_veh_per_s, double entry_mps, const ZoneFluxPeak& peak,
                  ZoneFreeState* state) const;
   // The largest q with a free state (bisection on q to 1e-9 veh/s): what the zone passes,
   // unbroken, from arrivals at entry_mps. With entry at v0 it lies above the static flux
   // peak (vehicles spend the braking stretch faster than V_BN).
-  double FreeCapacity(double entry_mps) const;
+  double FreeCapacity(double entry_mps, const ZoneFluxPeak& peak) const;
   // Whether the forced braking enforces V_BN (per vehicle) instead of a lane speed limit.
   bool PerVehicle() const { return kind == ZoneLawKind::kIdmEquilibrium; }
   // The speed of a compact platoon inside the zone (issue 16, one lane). A platoon at the

@@ -156,20 +156,21 @@ TEST(ZoneLawTest, FluxPeakMatchesADenseScanAndThePapersThroughputs) {
 
 TEST(ZoneLawTest, FreeStateHasTheBrakingLagAndACapacityAboveThePeak) {
   const ZoneLaw z = Authors();
+  const ZoneFluxPeak peak = z.FluxPeak();
   // Slow arrivals (at or below V): no braking lag, the free state is the static curve.
   ZoneFreeState s;
-  ASSERT_TRUE(z.FreeState(0.3, 0.0, &s));
+  ASSERT_TRUE(z.FreeState(0.3, 0.0, peak, &s));
   EXPECT_NEAR(s.vehicles / 600.0 * s.speed_mps, 0.3, 1e-6);  // q = k V
   EXPECT_NEAR(s.speed_mps, z.SpeedLimitAt(s.vehicles / 600.0), 2e-3);
-  EXPECT_NEAR(z.FreeCapacity(0.0), z.FluxPeak().flux_veh_per_s, 1e-4);
+  EXPECT_NEAR(z.FreeCapacity(0.0, peak), z.FluxPeak().flux_veh_per_s, 1e-4);
   // Arrivals at v0 brake (v0^2 - V^2) / (2 b) above V: the zone holds fewer vehicles, so the
   // free state carries more than the static peak (the issue's ~2050-2075 veh/h).
-  const double cap = z.FreeCapacity(33.0);
+  const double cap = z.FreeCapacity(33.0, peak);
   EXPECT_GT(cap, z.FluxPeak().flux_veh_per_s * 1.2);
-  ASSERT_TRUE(z.FreeState(0.9 * cap, 33.0, &s));
+  ASSERT_TRUE(z.FreeState(0.9 * cap, 33.0, peak, &s));
   EXPECT_NEAR(s.braking_m, std::min(600.0, (33.0 * 33.0 - s.speed_mps * s.speed_mps) / 2.0), 1e-6);
   EXPECT_NEAR(s.speed_mps, z.SpeedLimitAt(s.vehicles / 600.0), 2e-3);
-  EXPECT_FALSE(z.FreeState(1.01 * cap, 33.0, nullptr));
+  EXPECT_FALSE(z.FreeState(1.01 * cap, 33.0, peak, nullptr));
 }
 
 TEST(ZoneLawTest, IdmEquilibriumLawValidatesItsKeys) {
