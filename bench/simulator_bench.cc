@@ -32,7 +32,7 @@ void BM_Step(benchmark::State& state) {
     z.end_m = 2600;
     z.speed_limit_mps = 30;
     z.dynamic = true;
-    z.law = {0.05, 0.25, 10.0};
+    z.law = {0.05, 0.25, 10.0, {}, {}};
     spec.zones = {z};
   }
   const vsl::model::SolverKernels& kernels =

@@ -179,10 +179,7 @@ design::GreenshieldsFd EnvConfig::RoadFd() const {
 
 model::DynamicZoneLaw EnvConfig::ZoneLawAtSeverity(double severity) const {
   const model::ZoneSpec& z = road.zones[BottleneckZone()];
-  model::DynamicZoneLaw law = z.law;
-  law.congested_speed_limit_mps =
-      z.speed_limit_mps - severity * (z.speed_limit_mps - z.law.congested_speed_limit_mps);
-  return law;
+  return model::ScaleZoneDrop(z.law, z.speed_limit_mps, severity);
 }
 
 control::ControlOptions EnvConfig::PipelineOptions() const {
@@ -276,7 +273,7 @@ void EnvConfig::Validate() const {
     Bad("episode", "initial_density_max_veh_per_m", episode.initial_density_max_veh_per_m,
         "must be <= road.rho_max_veh_per_m = " + FormatValue(road.rho_max_veh_per_m));
   const model::ZoneSpec& zs = road.zones[z];
-  const double drop = zs.speed_limit_mps - zs.law.congested_speed_limit_mps;
+  const double drop = zs.speed_limit_mps - model::DynamicZoneMinSpeed(zs.law);
   if (!(zs.speed_limit_mps - episode.severity_max * drop > 0.0))
     Bad("episode", "severity_max", episode.severity_max,
         "would drive the zone's congested speed limit to <= 0 (speed drop " + FormatValue(drop) +

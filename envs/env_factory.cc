@@ -103,6 +103,12 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
   control::ParseControlOptions(root.config(), control::CorridorKeys::kForbidden, &c.pipeline,
                                /*validate=*/false);
   if (auto t = table("reward")) c.reward.scale = t->GetDouble("scale", c.reward.scale);
+  // [calibration] (`vsl calibrate --twin-out`, src/microsim/calibration_report.h): where a
+  // PDE twin came from. Read so that it travels with the config (a run's config.toml keeps
+  // it); the env uses none of it.
+  if (auto t = table("calibration"))
+    for (const char* k : {"run_records", "probe_records", "base_config", "world"})
+      if (t->Has(k)) t->GetString(k);
   if (auto t = table("av")) {
     c.av.penetration = t->GetDouble("penetration", c.av.penetration);
     c.av.alpha = t->GetDouble("alpha", c.av.alpha);

@@ -193,6 +193,23 @@ std::string Config::ToToml() const {
   return os.str();
 }
 
+std::string Config::TablesToToml(const std::vector<std::string>& tables,
+                                 const std::vector<std::string>& drop_keys) const {
+  std::ostringstream os;
+  for (const std::string& name : tables) {
+    const toml::table* t = impl_->table[name].as_table();
+    if (t == nullptr) continue;
+    toml::table copy = *t;
+    for (const std::string& d : drop_keys)
+      if (d.size() > name.size() + 1 && d.compare(0, name.size() + 1, name + ".") == 0)
+        copy.erase(d.substr(name.size() + 1));
+    toml::table one;
+    one.insert(name, std::move(copy));
+    os << toml::toml_formatter(one) << "\n\n";
+  }
+  return os.str();
+}
+
 std::string Config::WhereKey(const std::string& dotted) const {
   if (IsOverride(dotted)) return "--set";
   // Walk "a.b[2].c": tables, and entries of arrays of tables; remember the deepest line.

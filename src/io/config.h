@@ -81,6 +81,11 @@ class Config {
   }
   // Whole effective config (file + overrides) as TOML text, for HDF5 attributes and runs.
   std::string ToToml() const;
+  // The named top-level tables that exist, in the order given, as TOML text, each without
+  // the keys of drop_keys ("buffer.av_law"): `vsl calibrate --twin-out` assembles a config
+  // from tables of two others.
+  std::string TablesToToml(const std::vector<std::string>& tables,
+                           const std::vector<std::string>& drop_keys = {}) const;
   const std::string& source_name() const { return source_; }
   // Keys given via --set, recorded so errors can say so.
   bool IsOverride(const std::string& dotted) const { return overridden_.count(dotted) > 0; }

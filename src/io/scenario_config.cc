@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 #include "src/model/input_error.h"
 
@@ -28,6 +29,44 @@ void GetInterval(const ConfigTable& t, double length_m, double& start, double& e
            "value " + FormatValue(end) + " must be greater than start_m = " + FormatValue(start));
 }
 
+// The tabulated zone law (road.h DynamicZoneLaw): two arrays of equal length >= 2, the
+// densities strictly increasing in [0, rho_max], the speeds in (0, the zone's limit] (the
+// solver's CFL bound takes the zone's limit as its top speed).
+void ParseZoneTable(const ConfigTable& zone, double rho_max, double speed_limit_mps,
+                    model::DynamicZoneLaw* law) {
+  for (const char* k : {"table_density_veh_per_m", "table_speed_mps"})
+    if (!zone.Has(k))
+      zone.Fail(k,
+                "missing: a tabulated zone law needs both table_density_veh_per_m and "
+                "table_speed_mps");
+  const std::vector<double> k = zone.GetDoubleArray("table_density_veh_per_m");
+  const std::vector<double> v = zone.GetDoubleArray("table_speed_mps");
+  if (k.size() < 2)
+    zone.Fail("table_density_veh_per_m",
+              "has " + std::to_string(k.size()) + " point(s): a table needs at least 2");
+  if (v.size() != k.size())
+    zone.Fail("table_speed_mps", "has " + std::to_string(v.size()) +
+                                     " points, table_density_veh_per_m has " +
+                                     std::to_string(k.size()) + ": they must pair up");
+  for (size_t i = 0; i < k.size(); ++i) {
+    if (!(std::isfinite(k[i]) && k[i] >= 0.0 && k[i] <= rho_max))
+      zone.Fail("table_density_veh_per_m",
+                "element " + std::to_string(i) + " = " + FormatValue(k[i]) +
+                    " outside [0, road.rho_max_veh_per_m = " + FormatValue(rho_max) + "]");
+    if (i > 0 && !(k[i] > k[i - 1]))
+      zone.Fail("table_density_veh_per_m",
+                "element " + std::to_string(i) + " = " + FormatValue(k[i]) +
+                    " must be greater than element " + std::to_string(i - 1) + " = " +
+                    FormatValue(k[i - 1]) + " (densities strictly increasing)");
+    if (!(std::isfinite(v[i]) && v[i] > 0.0 && v[i] <= speed_limit_mps))
+      zone.Fail("table_speed_mps", "element " + std::to_string(i) + " = " + FormatValue(v[i]) +
+                                       " out of range (0, " + FormatValue(speed_limit_mps) +
+                                       "]: must be > 0 and at most the zone's speed_limit_mps");
+  }
+  law->table_density_veh_per_m = k;
+  law->table_speed_mps = v;
+}
+
 }  // namespace
 
 ConfigTable RequireTable(const ConfigTable& parent, const std::string& key) {
@@ -43,9 +82,21 @@ model::ZoneSpec ParseZone(const ConfigTable& zone, double length_m, double rho_m
   z.dynamic = zone.GetBool("dynamic", false);
   static const char* kLawKeys[] = {"onset_density_veh_per_m", "full_density_veh_per_m",
                                    "congested_speed_limit_mps"};
+  static const char* kTableKeys[] = {"table_density_veh_per_m", "table_speed_mps"};
   if (!z.dynamic) {
     for (const char* k : kLawKeys)
       if (zone.Has(k)) zone.Fail(k, "only allowed in a dynamic zone (dynamic = true)");
+    for (const char* k : kTableKeys)
+      if (zone.Has(k)) zone.Fail(k, "only allowed in a dynamic zone (dynamic = true)");
+    return z;
+  }
+  if (zone.Has("table_density_veh_per_m") || zone.Has("table_speed_mps")) {
+    ParseZoneTable(zone, rho_max, z.speed_limit_mps, &z.law);
+    for (const char* k : kLawKeys)
+      if (zone.Has(k))
+        zone.Fail(k,
+                  "not allowed beside table_density_veh_per_m / table_speed_mps (a "
+                  "tabulated law has no onset, full density or congested limit)");
     return z;
   }
   // Dynamic zone law (road.h DynamicZoneLaw): gamma_z = speed_limit up to onset, linear down

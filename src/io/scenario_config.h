@@ -37,7 +37,8 @@ ConfigTable RequireTable(const ConfigTable& parent, const std::string& key);
 
 // [road]: length_m, cells, rho_max_veh_per_m, speed_limit_mps, optional probes_m = [...]
 // and any number of [[road.zone]] (start_m, end_m, speed_limit_mps, dynamic; dynamic zones
-// also onset_density_veh_per_m, full_density_veh_per_m, congested_speed_limit_mps).
+// also onset_density_veh_per_m, full_density_veh_per_m, congested_speed_limit_mps, or instead
+// the tabulated law table_density_veh_per_m = [...], table_speed_mps = [...]).
 // Boundary kinds and cfl keep their RoadSpec defaults.
 model::RoadSpec ParseRoad(const ConfigTable& road);
 

@@ -15,7 +15,9 @@ bool Occupied(double density) { return std::isfinite(density) && density > 0.0; 
 }  // namespace
 
 void CalibrationOptions::Validate() const {
-  auto bad = [](const char* what) { throw std::invalid_argument(std::string("calibration: ") + what); };
+  auto bad = [](const char* what) {
+    throw std::invalid_argument(std::string("calibration: ") + what);
+  };
   if (!(skip_entrance_m >= 0.0)) bad("skip_entrance_m must be >= 0");
   if (!(zone_margin_m >= 0.0)) bad("zone_margin_m must be >= 0");
   if (!(congested_speed_fraction > 0.0 && congested_speed_fraction < 1.0))
@@ -80,6 +82,95 @@ FdFit FitGreenshields(const std::vector<double>& density, const std::vector<doub
   return f;
 }
 
+FdFit FitGreenshieldsAtJam(const std::vector<double>& density, const std::vector<double>& flow,
+                           double rho_max_veh_per_m) {
+  if (density.size() != flow.size())
+    throw std::invalid_argument("FitGreenshieldsAtJam: density and flow differ in size");
+  if (!(rho_max_veh_per_m > 0.0 && std::isfinite(rho_max_veh_per_m)))
+    throw std::invalid_argument("FitGreenshieldsAtJam: rho_max must be finite and > 0");
+  double sgq = 0.0, sgg = 0.0, sq = 0.0, sqq = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < density.size(); ++i) {
+    const double r = density[i], q = flow[i];
+    if (!(std::isfinite(r) && std::isfinite(q))) continue;
+    const double g = r * (1.0 - r / rho_max_veh_per_m);
+    sgq += g * q;
+    sgg += g * g;
+    sq += q;
+    sqq += q * q;
+    ++n;
+  }
+  if (n < 1 || !(sgg > 0.0)) throw std::invalid_argument("FitGreenshieldsAtJam: no occupied cell");
+  FdFit f;
+  f.gamma_mps = sgq / sgg;
+  if (!(f.gamma_mps > 0.0))
+    throw std::invalid_argument("FitGreenshieldsAtJam: gamma = " + std::to_string(f.gamma_mps) +
+                                " m/s is not > 0");
+  f.rho_max_veh_per_m = rho_max_veh_per_m;
+  f.cells = n;
+  double sse = 0.0;
+  for (std::size_t i = 0; i < density.size(); ++i) {
+    const double r = density[i], q = flow[i];
+    if (!(std::isfinite(r) && std::isfinite(q))) continue;
+    const double e = q - f.gamma_mps * r * (1.0 - r / rho_max_veh_per_m);
+    sse += e * e;
+  }
+  f.rmse_veh_per_s = std::sqrt(sse / static_cast<double>(n));
+  const double sst = sqq - sq * sq / static_cast<double>(n);
+  f.r2 = sst > 0.0 ? 1.0 - sse / sst : 1.0;
+  return f;
+}
+
+ZoneTable TabulateAuthorsZoneLaw(const ZoneLaw& law, double rho_max_veh_per_m,
+                                 double speed_limit_mps, int points) {
+  if (law.kind != ZoneLawKind::kIdmEquilibrium)
+    throw std::invalid_argument("TabulateAuthorsZoneLaw: the zone law is not idm_equilibrium");
+  if (points < 2) throw std::invalid_argument("TabulateAuthorsZoneLaw: points must be >= 2");
+  const double lanes = law.lanes;
+  const double jam = lanes * law.idm.JamDensity();
+  // gamma_z(rho) = V_BN(rho / lanes) / (1 - rho / rho_max), capped; at rho_max itself the
+  // limit c (s0 + l) / T when rho_max is the IDM jam density (else the cap).
+  auto gamma_z = [&](double r) {
+    const double room = 1.0 - r / rho_max_veh_per_m;
+    double g;
+    if (room > 0.0) {
+      g = law.SpeedLimitAt(r / lanes) / room;
+    } else if (std::fabs(rho_max_veh_per_m - jam) <= 1e-12 * jam) {
+      g = law.coefficient * (law.idm.min_gap_m + law.idm.length_m) / law.idm.time_headway_s;
+    } else {
+      g = speed_limit_mps;
+    }
+    return std::min(g, speed_limit_mps);
+  };
+  ZoneTable t;
+  for (int i = 0; i < points; ++i) {
+    const double r = i == points - 1 ? rho_max_veh_per_m : rho_max_veh_per_m * i / (points - 1);
+    const double g = gamma_z(r);
+    const double room = 1.0 - r / rho_max_veh_per_m;
+    if (room > 0.0 && law.SpeedLimitAt(r / lanes) / room > speed_limit_mps) ++t.capped_points;
+    t.density_veh_per_m.push_back(r);
+    t.speed_mps.push_back(g);
+  }
+  // The error of the tabulated law (linear interpolation, as model::DynamicZoneSpeed).
+  const int scan = 16 * (points - 1);
+  std::size_t seg = 0;
+  for (int i = 0; i <= scan; ++i) {
+    const double r = rho_max_veh_per_m * i / scan;
+    while (seg + 2 < t.density_veh_per_m.size() && r > t.density_veh_per_m[seg + 1]) ++seg;
+    const double k0 = t.density_veh_per_m[seg], k1 = t.density_veh_per_m[seg + 1];
+    const double s = std::clamp((r - k0) / (k1 - k0), 0.0, 1.0);
+    const double g = t.speed_mps[seg] + s * (t.speed_mps[seg + 1] - t.speed_mps[seg]);
+    const double pde = g * r * (1.0 - r / rho_max_veh_per_m);
+    const double sumo = r * law.SpeedLimitAt(r / lanes);
+    t.peak_flux_veh_per_s = std::max(t.peak_flux_veh_per_s, sumo);
+    if (std::fabs(pde - sumo) > t.max_flux_error_veh_per_s) {
+      t.max_flux_error_veh_per_s = std::fabs(pde - sumo);
+      t.max_error_density_veh_per_m = r;
+    }
+  }
+  return t;
+}
+
 ZoneFit FitZone(const std::vector<double>& discharge, const std::vector<double>& zone_speed,
                 double speed_limit_mps, const FdFit& fd, const CalibrationOptions& o) {
   if (discharge.size() != zone_speed.size())
@@ -124,8 +215,7 @@ ZoneFit FitZone(const std::vector<double>& discharge, const std::vector<double>&
   model::DynamicZoneLaw law;
   law.full_density_veh_per_m = 0.5 * rho_max;
   law.congested_speed_limit_mps =
-      z.congested_bins > 0 ? std::min(gamma, 4.0 * z.dropped_discharge_veh_per_s / rho_max)
-                           : gamma;
+      z.congested_bins > 0 ? std::min(gamma, 4.0 * z.dropped_discharge_veh_per_s / rho_max) : gamma;
   auto metered = [&](double onset) {
     law.onset_density_veh_per_m = onset;
     return model::ComputeDynamicZoneCapacity(law, gamma, rho_max).metered_capacity_veh_per_s;
@@ -238,8 +328,8 @@ void SelectFdCells(const CellGrid& edie, const MicrosimOptions& sim, const Calib
     for (std::size_t ix = 0; ix < nx; ++ix) {
       const double x = edie.x_m[ix];
       const bool up = x >= o.skip_entrance_m && x + 0.5 * dx <= sim.zone.start_m - o.zone_margin_m;
-      const bool down = x - 0.5 * dx >= sim.zone.end_m + o.zone_margin_m &&
-                        x + 0.5 * dx <= sim.length_m + 1e-9;
+      const bool down =
+          x - 0.5 * dx >= sim.zone.end_m + o.zone_margin_m && x + 0.5 * dx <= sim.length_m + 1e-9;
       if (!(up || down)) continue;
       const double k = edie.density_veh_per_m[it * nx + ix];
       if (!Occupied(k)) continue;
@@ -256,8 +346,7 @@ void ZoneSeriesFromCells(const CellGrid& edie, const MicrosimOptions& sim,
   std::size_t out = nx;
   for (std::size_t ix = 0; ix < nx; ++ix)
     if (std::fabs(edie.x_m[ix] - (sim.zone.end_m + 0.5 * dx)) < 0.25 * dx) out = ix;
-  if (out == nx)
-    throw std::invalid_argument("no Edie cell starts at the zone's downstream end");
+  if (out == nx) throw std::invalid_argument("no Edie cell starts at the zone's downstream end");
   discharge->assign(edie.nt(), nan);
   zone_speed->assign(edie.nt(), nan);
   for (std::size_t it = 0; it < edie.nt(); ++it) {
@@ -287,7 +376,7 @@ std::map<std::pair<int, double>, ProbeBin> ProbeBins(const std::vector<AvFrameCe
   const double dxi = sim.output.av_frame_dx_m, R = sim.output.av_frame_range_m;
   std::map<std::pair<int, double>, ProbeBin> bins;
   for (const AvFrameCell& c : cells) {
-    if (c.target_mps < 0.0) continue;  // not a probe AV
+    if (c.target_mps < 0.0) continue;                        // not a probe AV
     if (c.av_time_s < 0.5 * sim.output.edie_dt_s) continue;  // a fraction of a bin
     // The frame must stay clear of the zone (its own law) and of the ramps.
     if (!(c.av_x_m + R < sim.zone.start_m || c.av_x_m - R > sim.zone.end_m)) continue;
@@ -334,8 +423,8 @@ AlphaFit MeasureAlpha(const std::vector<AvFrameCell>& cells, const MicrosimOptio
     if (!(b->density_veh_per_m >= o.active_density_ratio * a->density_veh_per_m)) continue;
     const double w = a->av_speed_mps;
     if (!(w >= 0.0 && w < fd.gamma_mps)) continue;
-    const double f1 = fd.rho_max_veh_per_m * (fd.gamma_mps - w) * (fd.gamma_mps - w) /
-                      (4.0 * fd.gamma_mps);
+    const double f1 =
+        fd.rho_max_veh_per_m * (fd.gamma_mps - w) * (fd.gamma_mps - w) / (4.0 * fd.gamma_mps);
     by_target[a->target_mps].push_back(a->relative_flow_veh_per_s / f1);
   }
   AlphaFit f;

@@ -42,23 +42,17 @@
 #include <vector>
 
 #include "src/microsim/microsim.h"
+#include "src/microsim/output.h"
 #include "src/microsim/scenario.h"
+#include "src/microsim/zone_law.h"
 
 namespace vsl::microsim {
 
-// A grid of cells as /edie or /speed_map store them: centres and (t, x) row-major fields.
-struct CellGrid {
-  std::vector<double> x_m, t_s;
-  std::vector<double> density_veh_per_m, flow_veh_per_s, speed_mps;  // nt * nx (may be empty)
-  std::size_t nx() const { return x_m.size(); }
-  std::size_t nt() const { return t_s.size(); }
-};
-
 struct CalibrationOptions {
-  double skip_entrance_m = 1000.0;      // corridor cells nearer the entrance are left out
-  double zone_margin_m = 200.0;         // ... and cells this close to the zone
+  double skip_entrance_m = 1000.0;  // corridor cells nearer the entrance are left out
+  double zone_margin_m = 200.0;     // ... and cells this close to the zone
   double congested_speed_fraction = 0.5;
-  int capacity_window_bins = 5;         // 5 x 60 s: the maximum sustained flow
+  int capacity_window_bins = 5;  // 5 x 60 s: the maximum sustained flow
   double follow_speed_tolerance_mps = 0.5;
   double max_probe_speed_fraction = 0.6;  // AV law: probes slower than this x the limit
   double active_density_ratio = 1.5;
@@ -70,14 +64,44 @@ struct FdFit {
   double gamma_mps = 0.0;
   double rho_max_veh_per_m = 0.0;  // all lanes
   std::size_t cells = 0;
-  double rmse_veh_per_s = 0.0;     // of the flow
-  double r2 = 0.0;                 // of the flow
+  double rmse_veh_per_s = 0.0;  // of the flow
+  double r2 = 0.0;              // of the flow
   double capacity_veh_per_s() const { return gamma_mps * rho_max_veh_per_m / 4.0; }
 };
 // Least squares of q = a rho - c rho^2 (weights 1). std::invalid_argument when fewer than 3
 // cells or the fit is not a concave parabola with a > 0 and a jam density a / c within 10x
 // the densest cell (free-flow cells alone give c ~ 0: no jam density).
 FdFit FitGreenshields(const std::vector<double>& density, const std::vector<double>& flow);
+
+// The same parabola with its jam density fixed (the humans' IDM jam density lanes / (s0 + l)
+// for the authors' zone law, whose `none` runs are all free flow: their cells sit on one
+// point of the free branch and hold no information on rho_max): one-parameter least squares
+// gamma = sum q g / sum g^2, g = rho (1 - rho / rho_max). std::invalid_argument when fewer
+// than 1 cell, rho_max <= 0, or gamma <= 0.
+FdFit FitGreenshieldsAtJam(const std::vector<double>& density, const std::vector<double>& flow,
+                           double rho_max_veh_per_m);
+
+// The authors' zone law V_BN = c v_e(k) (zone_law.h "idm_equilibrium") as the PDE's
+// tabulated dynamic-zone law (src/model/road.h DynamicZoneLaw; docs/theory.md, "The authors'
+// zone law in the PDE"). The PDE's zone flux at a uniform density rho (all lanes) is
+// gamma_z rho (1 - rho / rho_max); it equals SUMO's static zone flux rho c v_e(rho / lanes)
+// when
+//   gamma_z(rho) = c v_e(rho / lanes) / (1 - rho / rho_max),
+// i.e. the PDE's speed gamma_z (1 - rho / rho_max) is V_BN itself. With rho_max the IDM jam
+// density lanes / (s0 + l) (FitGreenshieldsAtJam) gamma_z stays finite up to the jam: near
+// it s_e(v) - s0 = v T + O(v^delta), so gamma_z -> c (s0 + l) / T. The table holds `points`
+// densities evenly spaced on [0, rho_max] (the last point takes that limit), capped at
+// speed_limit_mps (the zone's limit, the solver's CFL bound).
+struct ZoneTable {
+  std::vector<double> density_veh_per_m, speed_mps;  // all lanes
+  int capped_points = 0;                             // points where the cap bit
+  // Over a scan 16 x finer than the table on [0, rho_max]: the largest |PDE flux - SUMO
+  // flux| (veh/s, all lanes) and its density; SUMO's static flux peak there.
+  double max_flux_error_veh_per_s = 0.0, max_error_density_veh_per_m = 0.0;
+  double peak_flux_veh_per_s = 0.0;
+};
+ZoneTable TabulateAuthorsZoneLaw(const ZoneLaw& law, double rho_max_veh_per_m,
+                                 double speed_limit_mps, int points = 121);
 
 struct ZoneFit {
   double capacity_veh_per_s = 0.0;           // measured
@@ -96,7 +120,7 @@ struct AvLawFit {
   double jam_spacing_m = 0.0;   // s0 + l
   double time_headway_s = 0.0;  // T
   std::size_t cells = 0;
-  double rmse_m = 0.0;          // of the spacing
+  double rmse_m = 0.0;                              // of the spacing
   double min_speed_mps = 0.0, max_speed_mps = 0.0;  // range of the AV speeds fitted
   // Passing flow behind an AV at w: w / (s0 + l + w T).
   double FlowBehind(double w) const { return w / (jam_spacing_m + w * time_headway_s); }

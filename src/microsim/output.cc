@@ -4,11 +4,15 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "src/io/atomic_file.h"
+#include "src/io/config.h"
 #include "src/io/hdf5_io.h"
 #include "src/io/plot.h"
+#include "src/microsim/scenario.h"
+#include "src/model/input_error.h"
 
 namespace vsl::microsim {
 namespace {
@@ -471,6 +475,107 @@ void WriteSummaryH5(const std::string& path, const std::vector<ControllerRuns>& 
   f.WriteStringAttr("/", "files", file_list);
   f.Close();
   out.Commit();
+}
+
+namespace {
+
+[[noreturn]] void BadRecord(const std::string& path, const std::string& field,
+                            const std::string& what) {
+  throw InputError(path + ": " + field + ": " + what);
+}
+
+std::vector<double> ReadRecord1D(const io::H5File& f, const std::string& path,
+                                 const std::string& name) {
+  if (!f.Exists(name)) BadRecord(path, name, "missing (not a `vsl microsim` run record?)");
+  const io::H5Dataset d = f.ReadDataset(name);
+  if (d.dims.size() != 1) BadRecord(path, name, "expected a 1-D dataset");
+  return d.data;
+}
+
+std::vector<double> ReadRecord2D(const io::H5File& f, const std::string& path,
+                                 const std::string& name, std::size_t rows, std::size_t cols) {
+  if (!f.Exists(name)) BadRecord(path, name, "missing (not a `vsl microsim` run record?)");
+  const io::H5Dataset d = f.ReadDataset(name);
+  if (d.dims.size() != 2 || d.dims[0] != rows || d.dims[1] != cols)
+    BadRecord(path, name,
+              "expected " + std::to_string(rows) + " x " + std::to_string(cols) + " (t_s x x_m)");
+  return d.data;
+}
+
+}  // namespace
+
+RunRecordCells ReadRunRecordCells(const std::string& path) {
+  RunRecordCells r;
+  r.path = path;
+  std::unique_ptr<io::H5File> f;
+  try {
+    f = std::make_unique<io::H5File>(io::H5File::Open(path));
+  } catch (const std::exception& e) {
+    throw InputError(path + ": cannot open as HDF5: " + e.what());
+  }
+  try {
+    r.config_toml = f->ReadStringAttr("/", "config");
+    r.controller = f->ReadStringAttr("/", "controller");
+  } catch (const std::exception&) {
+    BadRecord(path, "/ attributes config, controller",
+              "missing (not a `vsl microsim` run record?)");
+  }
+  try {
+    const io::Config c = io::Config::FromString(r.config_toml, path + " (attribute config)");
+    r.sim = ParseMicrosimOptions(c);
+  } catch (const InputError& e) {
+    BadRecord(path, "/ attribute config", e.what());
+  }
+  for (CellGrid* g : {&r.edie, &r.speed_map}) {
+    const std::string base = g == &r.edie ? "/edie" : "/speed_map";
+    g->x_m = ReadRecord1D(*f, path, base + "/x_m");
+    g->t_s = ReadRecord1D(*f, path, base + "/t_s");
+    g->speed_mps = ReadRecord2D(*f, path, base + "/speed_mps", g->nt(), g->nx());
+    if (g == &r.edie) {
+      g->density_veh_per_m = ReadRecord2D(*f, path, base + "/density_veh_per_m", g->nt(), g->nx());
+      g->flow_veh_per_s = ReadRecord2D(*f, path, base + "/flow_veh_per_s", g->nt(), g->nx());
+    }
+    if (g->nx() < 2 || g->nt() < 1) BadRecord(path, base + "/x_m", "needs at least 2 cells");
+  }
+  for (std::size_t i = 0; i < r.edie.density_veh_per_m.size(); ++i)
+    if (!(r.edie.density_veh_per_m[i] >= 0.0) || !std::isfinite(r.edie.flow_veh_per_s[i]))
+      BadRecord(path, "/edie/density_veh_per_m", "a cell is negative or not finite");
+  if (!r.probe()) return r;
+  if (!f->Exists("/av_frame")) BadRecord(path, "/av_frame", "missing in a probe run");
+  const io::H5Table t = f->ReadTable("/av_frame");
+  const char* need[] = {"av",
+                        "t_s",
+                        "xi_m",
+                        "av_x_m",
+                        "av_speed_mps",
+                        "av_time_s",
+                        "density_veh_per_m",
+                        "flow_veh_per_s",
+                        "relative_flow_veh_per_s",
+                        "target_mps"};
+  std::vector<std::size_t> col;
+  for (const char* n : need) {
+    std::size_t k = t.columns.size();
+    for (std::size_t i = 0; i < t.columns.size(); ++i)
+      if (t.columns[i] == n) k = i;
+    if (k == t.columns.size()) BadRecord(path, std::string("/av_frame column ") + n, "missing");
+    col.push_back(k);
+  }
+  for (const auto& row : t.rows) {
+    AvFrameCell c;
+    c.av = static_cast<int>(row[col[0]]);
+    c.t_s = row[col[1]];
+    c.xi_m = row[col[2]];
+    c.av_x_m = row[col[3]];
+    c.av_speed_mps = row[col[4]];
+    c.av_time_s = row[col[5]];
+    c.density_veh_per_m = row[col[6]];
+    c.flow_veh_per_s = row[col[7]];
+    c.relative_flow_veh_per_s = row[col[8]];
+    c.target_mps = row[col[9]];
+    r.frame.push_back(c);
+  }
+  return r;
 }
 
 }  // namespace vsl::microsim

@@ -101,6 +101,30 @@ std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows,
 void WriteSummaryH5(const std::string& path, const std::vector<ControllerRuns>& rows,
                     const std::vector<std::string>& files, const std::string& config_toml);
 
+// A grid of cells as /edie or /speed_map store them: centres and (t, x) row-major fields.
+struct CellGrid {
+  std::vector<double> x_m, t_s;
+  std::vector<double> density_veh_per_m, flow_veh_per_s, speed_mps;  // nt * nx (may be empty)
+  std::size_t nx() const { return x_m.size(); }
+  std::size_t nt() const { return t_s.size(); }
+};
+
+// What `vsl calibrate` reads back from one run record (WriteRunH5's layout): the config it
+// ran (text and parsed), the controller, /edie, /speed_map and, in a probe run
+// (av.probe_speeds_mps), /av_frame.
+struct RunRecordCells {
+  std::string path;
+  std::string config_toml;
+  MicrosimOptions sim;
+  std::string controller;
+  CellGrid edie, speed_map;
+  std::vector<AvFrameCell> frame;
+  bool probe() const { return !sim.av.probe_speeds_mps.empty(); }
+};
+// vsl::InputError "<path>: <field>: <what>" on a missing or unreadable file, dataset,
+// column or attribute, a grid of the wrong shape, a negative or non-finite Edie cell.
+RunRecordCells ReadRunRecordCells(const std::string& path);
+
 }  // namespace vsl::microsim
 
 #endif  // VSL_SRC_MICROSIM_OUTPUT_H_

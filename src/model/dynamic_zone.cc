@@ -4,18 +4,46 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <vector>
 
 #include "src/model/step_kernels.h"
 
 namespace vsl::model {
 
 double DynamicZoneSpeed(const DynamicZoneLaw& law, double speed_limit_mps, double rho_bar) {
+  if (law.tabulated()) {
+    const std::vector<double>& k = law.table_density_veh_per_m;
+    const std::vector<double>& v = law.table_speed_mps;
+    if (!(rho_bar > k.front())) return v.front();  // NaN too: the first point
+    if (rho_bar >= k.back()) return v.back();
+    // k[i - 1] < rho_bar <= k[i], i >= 1; at a table point the value is exact.
+    const std::size_t i =
+        static_cast<std::size_t>(std::lower_bound(k.begin(), k.end(), rho_bar) - k.begin());
+    if (rho_bar == k[i]) return v[i];
+    const double s = (rho_bar - k[i - 1]) / (k[i] - k[i - 1]);
+    return v[i - 1] + s * (v[i] - v[i - 1]);
+  }
   const double a = law.onset_density_veh_per_m;
   const double b = law.full_density_veh_per_m;
   if (rho_bar <= a) return speed_limit_mps;
   if (rho_bar >= b) return law.congested_speed_limit_mps;
   const double s = (rho_bar - a) / (b - a);
   return speed_limit_mps + s * (law.congested_speed_limit_mps - speed_limit_mps);
+}
+
+DynamicZoneLaw ScaleZoneDrop(const DynamicZoneLaw& law, double speed_limit_mps, double severity) {
+  DynamicZoneLaw out = law;
+  out.congested_speed_limit_mps =
+      speed_limit_mps - severity * (speed_limit_mps - law.congested_speed_limit_mps);
+  if (law.tabulated() && severity != 1.0)
+    for (double& v : out.table_speed_mps) v = speed_limit_mps - severity * (speed_limit_mps - v);
+  return out;
+}
+
+double DynamicZoneMinSpeed(const DynamicZoneLaw& law) {
+  if (!law.tabulated()) return law.congested_speed_limit_mps;
+  return *std::min_element(law.table_speed_mps.begin(), law.table_speed_mps.end());
 }
 
 DynamicZoneCapacity ComputeDynamicZoneCapacity(const DynamicZoneLaw& law, double speed_limit_mps,

@@ -12,8 +12,17 @@
 
 namespace vsl::model {
 
-// gamma_z(rho_bar) of DynamicZoneLaw.
+// gamma_z(rho_bar) of DynamicZoneLaw (piecewise linear or tabulated). Out of line, so
+// that every instruction-set path of the step kernels calls the same code (same bits).
 double DynamicZoneSpeed(const DynamicZoneLaw& law, double speed_limit_mps, double rho_bar);
+
+// The law with its speed drop below speed_limit scaled by `severity` (the env's and the TSE
+// days' per-episode draw): congested' = limit - severity (limit - congested), and so each
+// point of a table. severity 1 returns a table unchanged (its points stay exact).
+DynamicZoneLaw ScaleZoneDrop(const DynamicZoneLaw& law, double speed_limit_mps, double severity);
+
+// The law's lowest speed: congested_speed_limit, or the table's smallest speed.
+double DynamicZoneMinSpeed(const DynamicZoneLaw& law);
 
 struct DynamicZoneCapacity {
   double metered_capacity_veh_per_s = 0.0;      // max_rho gamma_z(rho) f(1, rho)

@@ -56,7 +56,30 @@ void RoadSpec::Validate() const {
       Fail(ZoneKey(i, "end_m"), z.end_m, "must be > start_m = " + FormatValue(z.start_m));
     }
     RequirePositive(ZoneKey(i, "speed_limit_mps"), z.speed_limit_mps);
-    if (z.dynamic) {
+    if (z.dynamic && z.law.tabulated()) {
+      const DynamicZoneLaw& l = z.law;
+      const std::vector<double>& k = l.table_density_veh_per_m;
+      const std::vector<double>& v = l.table_speed_mps;
+      if (k.size() < 2) Fail(ZoneKey(i, "table_density_veh_per_m"), k.size(), "points: need >= 2");
+      if (v.size() != k.size())
+        Fail(ZoneKey(i, "table_speed_mps"), v.size(),
+             "points: must be as many as table_density_veh_per_m (" + std::to_string(k.size()) +
+                 ")");
+      for (size_t p = 0; p < k.size(); ++p) {
+        const std::string kk =
+            ZoneKey(i, "table_density_veh_per_m") + "[" + std::to_string(p) + "]";
+        const std::string vk = ZoneKey(i, "table_speed_mps") + "[" + std::to_string(p) + "]";
+        RequireFinite(kk, k[p]);
+        if (k[p] < 0.0 || k[p] > rho_max_veh_per_m)
+          Fail(kk, k[p],
+               "must be in [0, road.rho_max_veh_per_m = " + FormatValue(rho_max_veh_per_m) + "]");
+        if (p > 0 && !(k[p] > k[p - 1])) Fail(kk, k[p], "must be > the point before it");
+        RequirePositive(vk, v[p]);
+        // The CFL bound (MaxSpeedBound) takes the zone's speed limit as the zone's top speed.
+        if (v[p] > z.speed_limit_mps)
+          Fail(vk, v[p], "must be <= speed_limit_mps = " + FormatValue(z.speed_limit_mps));
+      }
+    } else if (z.dynamic) {
       const DynamicZoneLaw& l = z.law;
       RequireFinite(ZoneKey(i, "onset_density_veh_per_m"), l.onset_density_veh_per_m);
       RequireFinite(ZoneKey(i, "full_density_veh_per_m"), l.full_density_veh_per_m);

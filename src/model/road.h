@@ -19,10 +19,18 @@ enum class DownstreamBoundary { kFree, kOpen };
 //   gamma_z(rho_bar) = speed_limit                         for rho_bar <= onset,
 //                    = linear down to congested_speed_limit at rho_bar = full,
 //                    = congested_speed_limit                for rho_bar >= full.
+// Or tabulated (issue 25: the authors' law V_BN = c v_e(k) as `vsl calibrate` writes it,
+// docs/theory.md "The authors' zone law in the PDE"): with table_density_veh_per_m
+// non-empty, gamma_z is the linear interpolation of the points (table_density[i],
+// table_speed[i]) (densities strictly increasing), held constant beyond the first and the
+// last point; the three numbers above are then unused.
 struct DynamicZoneLaw {
   double onset_density_veh_per_m = 0.0;
   double full_density_veh_per_m = 0.0;
   double congested_speed_limit_mps = 0.0;
+  std::vector<double> table_density_veh_per_m;
+  std::vector<double> table_speed_mps;
+  bool tabulated() const { return !table_density_veh_per_m.empty(); }
 };
 
 struct ZoneSpec {
@@ -62,8 +70,8 @@ struct RoadModel {
   DownstreamBoundary downstream = DownstreamBoundary::kFree;
   std::vector<double> gamma;  // static speed limit per cell (zones applied)
   struct DynamicZone {
-    int first_cell = 0;       // inclusive
-    int last_cell = 0;        // exclusive
+    int first_cell = 0;  // inclusive
+    int last_cell = 0;   // exclusive
     double speed_limit_mps = 0.0;
     DynamicZoneLaw law;
   };
@@ -87,16 +95,16 @@ struct AvState {
   AvLaw law = AvLaw::kAlpha;
   double jam_spacing_m = 7.0;   // s0 + vehicle length (kCarFollowing)
   double time_headway_s = 1.2;  // T (kCarFollowing)
-  bool on_road = true;   // false once it left at the downstream end
-  double speed_mps = 0.0;  // last speed used, dy/dt
+  bool on_road = true;          // false once it left at the downstream end
+  double speed_mps = 0.0;       // last speed used, dy/dt
   int64_t id = 0;
 };
 
 struct RoadData {
   double t = 0.0;
-  std::vector<double> rho;        // cell averages, veh/m
-  std::vector<double> gamma;      // current speed limit per cell (dynamic zones update it)
-  std::vector<AvState> avs;       // kept sorted by position is NOT required
+  std::vector<double> rho;    // cell averages, veh/m
+  std::vector<double> gamma;  // current speed limit per cell (dynamic zones update it)
+  std::vector<AvState> avs;   // kept sorted by position is NOT required
   // Target-speed profile for AVs, one value per cell (m/s); empty = no profile (AVs use
   // their own max_speed_mps). +inf = no target at that cell.
   std::vector<double> target_speed;
@@ -108,7 +116,7 @@ struct RoadData {
   double cum_demand_veh = 0.0;
   double cum_inflow_veh = 0.0;
   double cum_outflow_veh = 0.0;
-  std::vector<double> cum_probe_veh;  // per probe face
+  std::vector<double> cum_probe_veh;     // per probe face
   double total_travel_time_veh_s = 0.0;  // integral of rho dx dt
   double total_distance_veh_m = 0.0;     // integral of q dx dt
   int64_t steps = 0;

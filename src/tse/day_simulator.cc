@@ -6,6 +6,7 @@
 #include <random>
 #include <sstream>
 
+#include "src/model/dynamic_zone.h"
 #include "src/model/flux.h"
 #include "src/model/grid_util.h"
 #include "src/model/input_error.h"
@@ -173,8 +174,7 @@ DaySeries SimulateDraw(const DayBase& base, const DatasetOptions& o, const DayDr
     z.start_m += dr.zone_shift_m;
     z.end_m += dr.zone_shift_m;
     // envs/env_config.h ZoneLawAtSeverity: the speed drop of the zone law times severity.
-    z.law.congested_speed_limit_mps =
-        z.speed_limit_mps - dr.severity * (z.speed_limit_mps - z.law.congested_speed_limit_mps);
+    z.law = model::ScaleZoneDrop(z.law, z.speed_limit_mps, dr.severity);
   }
   const model::RoadModel m = model::BuildRoadModel(spec);
   model::RoadData d =

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/model/input_error.h"
@@ -258,6 +259,48 @@ INSTANTIATE_TEST_SUITE_P(
         RangeCase{"threads = 3", "threads = -1", "s.toml:52: key 'sim.threads'"},
         RangeCase{"inflow_veh_per_s = 0.5", "inflow_veh_per_s = -0.5",
                   "s.toml:35: key 'boundary.inflow_veh_per_s'"}));
+
+// The tabulated zone law (issue 25) in place of zone[0]'s piecewise-linear keys (lines 13-15).
+std::string TableZone(const std::string& keys) {
+  return Edit(
+      "onset_density_veh_per_m = 0.1\nfull_density_veh_per_m = 0.3\ncongested_speed_limit_mps = "
+      "8.0",
+      keys);
+}
+
+TEST(ScenarioConfigTest, TabulatedZoneLaw) {
+  const Scenario s = Parse(
+      TableZone("table_density_veh_per_m = [0.0, 0.1, 0.3]\ntable_speed_mps = [18.0, 10.0, 4.0]"));
+  const model::DynamicZoneLaw& law = s.road.zones[0].law;
+  ASSERT_TRUE(law.tabulated());
+  EXPECT_EQ(law.table_density_veh_per_m, (std::vector<double>{0.0, 0.1, 0.3}));
+  EXPECT_EQ(law.table_speed_mps, (std::vector<double>{18.0, 10.0, 4.0}));
+  const std::string k = "table_density_veh_per_m = [0.0, 0.1, 0.3]\n";
+  for (const auto& [keys, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"table_density_veh_per_m = [0.1]\ntable_speed_mps = [4.0]",
+            "s.toml:13: key 'road.zone[0].table_density_veh_per_m': has 1 point(s)"},
+           {k + "table_speed_mps = [18.0, 10.0]",
+            "s.toml:14: key 'road.zone[0].table_speed_mps': has 2 points"},
+           {"table_density_veh_per_m = [0.0, 0.2, 0.2]\ntable_speed_mps = [18.0, 10.0, 4.0]",
+            "s.toml:13: key 'road.zone[0].table_density_veh_per_m': element 2 = 0.2 must be "
+            "greater than element 1"},
+           {"table_density_veh_per_m = [0.0, 0.1, 0.5]\ntable_speed_mps = [18.0, 10.0, 4.0]",
+            "s.toml:13: key 'road.zone[0].table_density_veh_per_m': element 2 = 0.5 outside [0, "
+            "road.rho_max_veh_per_m = 0.4]"},
+           {k + "table_speed_mps = [25.0, 10.0, 4.0]",
+            "s.toml:14: key 'road.zone[0].table_speed_mps': element 0 = 25 out of range (0, 20]"},
+           {k + "table_speed_mps = [18.0, 10.0, 0.0]",
+            "s.toml:14: key 'road.zone[0].table_speed_mps': element 2 = 0 out of range"},
+           {k + "table_speed_mps = [18.0, 10.0, 4.0]\nonset_density_veh_per_m = 0.1",
+            "s.toml:15: key 'road.zone[0].onset_density_veh_per_m': not allowed beside"},
+           {"table_speed_mps = [18.0, 10.0, 4.0]",
+            "key 'road.zone[0].table_density_veh_per_m': missing"}})
+    EXPECT_THAT(ErrorOf(TableZone(keys)), HasSubstr(expect)) << keys;
+  EXPECT_THAT(ErrorOf(Edit("speed_limit_mps = 25.0",
+                           "speed_limit_mps = 25.0\ntable_speed_mps = [1.0, 2.0]")),
+              HasSubstr("s.toml:22: key 'road.zone[1].table_speed_mps': only allowed in a "
+                        "dynamic zone"));
+}
 
 TEST(ScenarioConfigTest, RangeErrorFromOverrideSaysSet) {
   EXPECT_THAT(ErrorOf(kBase, {"sim.cfl=2"}), HasSubstr("--set: key 'sim.cfl': value 2"));

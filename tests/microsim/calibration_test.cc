@@ -242,5 +242,64 @@ TEST(CalibrationTest, CountsStopAndGoCycles) {
   EXPECT_DOUBLE_EQ(w.cycles_per_location, 2.0);
 }
 
+TEST(CalibrationTest, FdAtAFixedJamDensityIsTheOneParameterLeastSquares) {
+  // Cells exactly on q = 30 rho (1 - rho / 0.2): gamma 30 to round-off, RMSE 0, R^2 1.
+  std::vector<double> k, q;
+  for (double r : {0.01, 0.012, 0.015, 0.02}) {
+    k.push_back(r);
+    q.push_back(30.0 * r * (1.0 - r / 0.2));
+  }
+  const FdFit f = FitGreenshieldsAtJam(k, q, 0.2);
+  EXPECT_NEAR(f.gamma_mps, 30.0, 1e-12);
+  EXPECT_EQ(f.rho_max_veh_per_m, 0.2);
+  EXPECT_EQ(f.cells, 4u);
+  EXPECT_NEAR(f.rmse_veh_per_s, 0.0, 1e-15);
+  // By hand, two cells off the curve: gamma = sum q g / sum g^2.
+  const std::vector<double> k2 = {0.1, 0.05}, q2 = {1.0, 1.0};
+  const double g1 = 0.1 * 0.5, g2 = 0.05 * 0.75;
+  EXPECT_DOUBLE_EQ(FitGreenshieldsAtJam(k2, q2, 0.2).gamma_mps, (g1 + g2) / (g1 * g1 + g2 * g2));
+  EXPECT_THROW(FitGreenshieldsAtJam({}, {}, 0.2), std::invalid_argument);
+  EXPECT_THROW(FitGreenshieldsAtJam(k, q, 0.0), std::invalid_argument);
+}
+
+TEST(CalibrationTest, TheAuthorsLawTabulatedForThePde) {
+  // The paper's zone (configs/microsim_paper.toml): c = 0.6, IDM v0 33, T 1, s0 2, l 4.
+  ZoneLaw law;
+  law.kind = ZoneLawKind::kIdmEquilibrium;
+  law.coefficient = 0.6;
+  law.idm = IdmEquilibrium{33.0, 1.0, 2.0, 4.0, 4.0};
+  const double jam = law.idm.JamDensity();
+  const ZoneTable t = TabulateAuthorsZoneLaw(law, jam, 33.0);
+  ASSERT_EQ(t.density_veh_per_m.size(), 121u);
+  EXPECT_EQ(t.capped_points, 0);
+  EXPECT_EQ(t.density_veh_per_m.back(), jam);
+  // At every point inside, the PDE's speed gamma_z (1 - rho / rho_max) is V_BN exactly (to
+  // the rounding of one division and one product), so its flux is SUMO's static flux.
+  for (std::size_t i = 0; i + 1 < t.density_veh_per_m.size(); ++i) {
+    const double r = t.density_veh_per_m[i];
+    EXPECT_NEAR(t.speed_mps[i] * (1.0 - r / jam), law.SpeedLimitAt(r), 1e-12) << i;
+  }
+  EXPECT_NEAR(t.speed_mps.front(), 0.6 * 33.0, 1e-12);
+  EXPECT_NEAR(t.speed_mps.back(), 0.6 * 6.0, 1e-12);  // c (s0 + l) / T
+  // The continuous limit: the last point inside is close to it.
+  EXPECT_NEAR(t.speed_mps[119], t.speed_mps[120], 0.05);
+  // The static peak (ZoneLaw::FluxPeak) and the interpolation's error against it.
+  EXPECT_NEAR(t.peak_flux_veh_per_s, law.FluxPeak().flux_veh_per_s, 1e-6);
+  EXPECT_LT(t.max_flux_error_veh_per_s, 0.002 * t.peak_flux_veh_per_s);
+  EXPECT_GT(t.max_flux_error_veh_per_s, 0.0);
+  // Through the PDE's own law function: the table points give the table speeds.
+  model::DynamicZoneLaw pde;
+  pde.table_density_veh_per_m = t.density_veh_per_m;
+  pde.table_speed_mps = t.speed_mps;
+  EXPECT_EQ(model::DynamicZoneSpeed(pde, 33.0, t.density_veh_per_m[40]), t.speed_mps[40]);
+  // A low cap bites: the capped points are counted and the table stays below the cap.
+  const ZoneTable capped = TabulateAuthorsZoneLaw(law, jam, 12.0);
+  EXPECT_GT(capped.capped_points, 0);
+  for (double v : capped.speed_mps) EXPECT_LE(v, 12.0);
+  ZoneLaw linear = law;
+  linear.kind = ZoneLawKind::kPiecewiseLinear;
+  EXPECT_THROW(TabulateAuthorsZoneLaw(linear, jam, 33.0), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace vsl::microsim

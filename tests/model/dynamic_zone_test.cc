@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <vector>
 
 #include "src/model/flux.h"
 #include "src/model/time_stepper.h"
@@ -12,7 +13,7 @@
 namespace vsl::model {
 namespace {
 
-const DynamicZoneLaw kLaw{0.05, 0.25, 10.0};
+const DynamicZoneLaw kLaw{0.05, 0.25, 10.0, {}, {}};
 
 TEST(DynamicZoneTest, LawIsPiecewiseLinear) {
   EXPECT_DOUBLE_EQ(DynamicZoneSpeed(kLaw, 30, 0.0), 30);
@@ -20,6 +21,64 @@ TEST(DynamicZoneTest, LawIsPiecewiseLinear) {
   EXPECT_DOUBLE_EQ(DynamicZoneSpeed(kLaw, 30, 0.15), 20);
   EXPECT_DOUBLE_EQ(DynamicZoneSpeed(kLaw, 30, 0.25), 10);
   EXPECT_DOUBLE_EQ(DynamicZoneSpeed(kLaw, 30, 0.4), 10);
+}
+
+TEST(DynamicZoneTest, TabulatedLawIsExactAtItsPointsAndLinearBetween) {
+  DynamicZoneLaw t;
+  t.table_density_veh_per_m = {0.0, 0.1, 0.3};
+  t.table_speed_mps = {20.0, 12.0, 4.0};
+  ASSERT_TRUE(t.tabulated());
+  // The zone's own limit plays no part in a table.
+  for (double limit : {30.0, 20.0}) {
+    EXPECT_EQ(DynamicZoneSpeed(t, limit, 0.0), 20.0);
+    EXPECT_EQ(DynamicZoneSpeed(t, limit, 0.1), 12.0);
+    EXPECT_EQ(DynamicZoneSpeed(t, limit, 0.3), 4.0);
+    EXPECT_DOUBLE_EQ(DynamicZoneSpeed(t, limit, 0.05), 16.0);
+    EXPECT_DOUBLE_EQ(DynamicZoneSpeed(t, limit, 0.2), 8.0);
+    EXPECT_DOUBLE_EQ(DynamicZoneSpeed(t, limit, 0.25), 6.0);
+    EXPECT_EQ(DynamicZoneSpeed(t, limit, 0.4), 4.0);    // flat beyond the last point
+    EXPECT_EQ(DynamicZoneSpeed(t, limit, -1.0), 20.0);  // and before the first
+  }
+  EXPECT_EQ(DynamicZoneMinSpeed(t), 4.0);
+  // Severity scales each point's drop below the limit; 1 leaves the table untouched.
+  const DynamicZoneLaw s = ScaleZoneDrop(t, 30.0, 0.5);
+  EXPECT_EQ(s.table_speed_mps, (std::vector<double>{25.0, 21.0, 17.0}));
+  EXPECT_EQ(ScaleZoneDrop(t, 30.0, 1.0).table_speed_mps, t.table_speed_mps);
+  // The piecewise-linear law keeps its formula, bit for bit.
+  EXPECT_EQ(ScaleZoneDrop(kLaw, 30.0, 1.1).congested_speed_limit_mps, 30.0 - 1.1 * (30.0 - 10.0));
+  EXPECT_EQ(DynamicZoneMinSpeed(kLaw), 10.0);
+  // Its capacity: the scan's maximum of gamma_z(rho) rho (1 - rho / rho_max).
+  const DynamicZoneCapacity c = ComputeDynamicZoneCapacity(t, 30.0, 0.6);
+  double best = 0;
+  for (int i = 0; i <= 600000; ++i) {
+    const double x = 0.6 * i / 600000;
+    best = std::max(best, DynamicZoneSpeed(t, 30, x) * x * (1 - x / 0.6));
+  }
+  EXPECT_NEAR(c.metered_capacity_veh_per_s, best, 1e-9);
+  EXPECT_DOUBLE_EQ(c.overloaded_discharge_veh_per_s, 4.0 * 0.15);
+}
+
+TEST(DynamicZoneTest, ZoneAtAGivenDensityGetsTheTablesSpeed) {
+  // A 1 km road at a uniform 0.15 veh/m with a tabulated zone on [400, 600] m: after one
+  // step the zone's cells carry the table's speed at 0.15 (12 - 0.05 / 0.2 x 8 = 10 m/s).
+  RoadSpec spec;
+  spec.length_m = 1000.0;
+  spec.cells = 10;
+  spec.rho_max_veh_per_m = 0.6;
+  spec.speed_limit_mps = 30.0;
+  ZoneSpec z;
+  z.start_m = 400.0;
+  z.end_m = 600.0;
+  z.speed_limit_mps = 30.0;
+  z.dynamic = true;
+  z.law.table_density_veh_per_m = {0.0, 0.1, 0.3};
+  z.law.table_speed_mps = {20.0, 12.0, 4.0};
+  spec.zones = {z};
+  const RoadModel m = BuildRoadModel(spec);
+  RoadData d = InitRoadData(m, std::vector<double>(m.cells, 0.15));
+  ApplyDynamicZones(m, d);
+  for (int j = 0; j < m.cells; ++j)
+    EXPECT_DOUBLE_EQ(d.gamma[j], j == 4 || j == 5 ? 10.0 : 30.0) << "cell " << j;
 }
 
 TEST(DynamicZoneTest, CapacityAndDischarge) {

@@ -22,7 +22,7 @@ RoadBatch MakeBatch(int n) {
     z.end_m = 2400;
     z.speed_limit_mps = 25;
     z.dynamic = i % 2 == 0;
-    z.law = {0.05, 0.25, 10};
+    z.law = {0.05, 0.25, 10, {}, {}};
     s.zones = {z};
     s.probes_m = {2400};
     models.push_back(BuildRoadModel(s));

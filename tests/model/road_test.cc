@@ -62,7 +62,7 @@ TEST(RoadTest, ValidateDynamicLaw) {
     return [=](RoadSpec& s) {
       ZoneSpec z = Zone(2000, 2600, 30);
       z.dynamic = true;
-      z.law = {onset, full, vc};
+      z.law = {onset, full, vc, {}, {}};
       s.zones = {z};
     };
   };
@@ -97,7 +97,7 @@ TEST(RoadTest, BuildDynamicZoneCells) {
   s.cells = 10;
   ZoneSpec z = Zone(20, 60, 30);
   z.dynamic = true;
-  z.law = {0.05, 0.25, 10};
+  z.law = {0.05, 0.25, 10, {}, {}};
   s.zones = {z, Zone(40, 50, 20)};  // a static zone overrides the dynamic one in cell 4
   const RoadModel m = BuildRoadModel(s);
   ASSERT_EQ(m.dynamic_zones.size(), 2u);

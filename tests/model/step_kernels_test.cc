@@ -70,7 +70,7 @@ struct Scenario {
 // 3 km with an inflow above capacity of the zone (a queue forms), a dynamic zone, a probe,
 // and AVs: two in one cell, one in the next, slow ones behind a target-speed profile, and
 // one near the end that leaves during the run.
-Scenario MakeScenario(int cells) {
+Scenario MakeScenario(int cells, bool tabulated = false) {
   RoadSpec spec;
   spec.length_m = 3000.0;
   spec.cells = cells;
@@ -82,7 +82,11 @@ Scenario MakeScenario(int cells) {
   zone.end_m = 2400.0;
   zone.speed_limit_mps = 30.0;
   zone.dynamic = true;
-  zone.law = {0.05, 0.25, 12.0};
+  zone.law = {0.05, 0.25, 12.0, {}, {}};
+  if (tabulated) {  // the authors' law as `vsl calibrate` tabulates it: falling, then flat
+    zone.law.table_density_veh_per_m = {0.0, 0.04, 0.1, 0.2, 0.3};
+    zone.law.table_speed_mps = {20.0, 17.5, 11.0, 6.0, 4.5};
+  }
   ZoneSpec slow{600.0, 900.0, 24.0, false, {}};
   spec.zones = {slow, zone};
   spec.probes_m = {2400.0};
@@ -145,6 +149,29 @@ TEST_P(StepKernelsScenarioTest, EveryPathGivesTheSameBits) {
     Workspace ws;
     for (int interval = 1; interval <= 20; ++interval)
       k.advance_to(s.model, d, 10.0 * interval, ws);
+    ExpectSameRoad(ref, d, IsaName(isa));
+  }
+}
+
+TEST_P(StepKernelsScenarioTest, TabulatedZoneGivesTheSameBitsOnEveryPath) {
+  const Scenario s = MakeScenario(GetParam(), /*tabulated=*/true);
+  const std::vector<Isa> paths = AvailableIsas();
+  RoadData ref = s.data;
+  Workspace ref_ws;
+  for (int interval = 1; interval <= 20; ++interval)
+    KernelsFor(paths.front()).advance_to(s.model, ref, 10.0 * interval, ref_ws);
+  // The zone's cells hold the table's speed at the zone's mean density (set before the last
+  // step, from the densities that step started from; recompute it from the law here).
+  const RoadModel::DynamicZone& z = s.model.dynamic_zones.front();
+  const double g = ref.gamma[z.first_cell];
+  EXPECT_GE(g, 4.5);
+  EXPECT_LE(g, 20.0);
+  for (int j = z.first_cell; j < z.last_cell; ++j) EXPECT_EQ(Bits(ref.gamma[j]), Bits(g));
+  for (Isa isa : paths) {
+    RoadData d = s.data;
+    Workspace ws;
+    for (int interval = 1; interval <= 20; ++interval)
+      KernelsFor(isa).advance_to(s.model, d, 10.0 * interval, ws);
     ExpectSameRoad(ref, d, IsaName(isa));
   }
 }

@@ -342,6 +342,97 @@ TEST_F(MicrosimCliTest, CalibrateFitsARunAndRejectsBadInput) {
   const Result n = RunVsl({"calibrate", "--out", out});
   EXPECT_EQ(n.code, 2) << n.output;
   EXPECT_THAT(n.output, HasSubstr("--microsim is required"));
+  // The count law's twin: the fitted piecewise-linear law, which `vsl analyze` reads.
+  const std::string base = std::string(VSL_SOURCE_DIR) + "/configs/default.toml";
+  const Result tw = RunVsl(
+      {"calibrate", "--microsim", P("run.h5"), "--twin-out", P("twin.toml"), "--twin-base", base});
+  ASSERT_EQ(tw.code, 0) << tw.output;
+  const std::string twin = vsl::testing::Slurp(P("twin.toml"));
+  EXPECT_THAT(twin, HasSubstr("# Run records (none runs: FD and zone): " + P("run.h5")));
+  EXPECT_THAT(twin, HasSubstr("congested_speed_limit_mps = "));
+  EXPECT_THAT(twin, HasSubstr("passing = false"));
+  const Result an = RunVsl({"analyze", "--config", P("twin.toml")});
+  ASSERT_EQ(an.code, 0) << an.output;
+  EXPECT_THAT(an.output, HasSubstr("metered_capacity_veh_per_s="));
+}
+
+// The paper's world (issue 25): calibrate -> the twin with the authors' law tabulated ->
+// `vsl analyze`; and the twin's bad input.
+TEST_F(MicrosimCliTest, CalibrateWritesThePaperWorldsTwin) {
+  const std::string paper = std::string(VSL_SOURCE_DIR) + "/configs/microsim_paper.toml";
+  const std::string base = std::string(VSL_SOURCE_DIR) + "/configs/default.toml";
+  const std::vector<std::string> shorten = {
+      "--set", "corridor.length_m=3000", "--set", "zone.start_m=2000",
+      "--set", "zone.end_m=2600",        "--set", "planner.end_m=3000",
+      "--set", "sim.duration_s=300",     "--set", "bottleneck.known_m=[2000.0]"};
+  auto micro = [&](std::vector<std::string> extra, const std::string& out) {
+    std::vector<std::string> a = {"microsim", "--config", paper, "--controller", "none"};
+    a.insert(a.end(), shorten.begin(), shorten.end());
+    a.insert(a.end(), extra.begin(), extra.end());
+    for (const char* x : {"--no-figures", "--quiet", "--out"}) a.push_back(x);
+    a.push_back(out);
+    return RunVsl(a);
+  };
+  const Result m = micro({}, P("run.h5"));
+  ASSERT_EQ(m.code, 0) << m.output;
+  const Result c = RunVsl(
+      {"calibrate", "--microsim", P("run.h5"), "--twin-out", P("twin.toml"), "--twin-base", base});
+  ASSERT_EQ(c.code, 0) << c.output;
+  const vsl::io::Config t = vsl::io::Config::LoadFile(P("twin.toml"));
+  const auto road = t.root().GetTable("road");
+  // The jam density is the humans' IDM's, 1 / (s0 + l) = 1 / 6 veh/m, to the bit.
+  EXPECT_EQ(road->GetDouble("rho_max_veh_per_m"), 1.0 / 6.0);
+  EXPECT_EQ(road->GetDouble("length_m"), 3000.0);
+  EXPECT_EQ(t.root().GetTable("calibration")->GetString("run_records"), P("run.h5"));
+  EXPECT_EQ(t.root().GetTable("calibration")->GetString("base_config"), base);
+  const auto zones = road->GetTableArray("zone");
+  ASSERT_EQ(zones.size(), 1u);
+  const std::vector<double> k = zones[0].GetDoubleArray("table_density_veh_per_m");
+  const std::vector<double> v = zones[0].GetDoubleArray("table_speed_mps");
+  ASSERT_EQ(k.size(), 121u);
+  ASSERT_EQ(v.size(), 121u);
+  EXPECT_EQ(k.front(), 0.0);
+  EXPECT_EQ(k.back(), 1.0 / 6.0);
+  EXPECT_NEAR(v.front(), 0.6 * 33.0, 1e-12);      // c v0
+  EXPECT_NEAR(v.back(), 0.6 * 6.0 / 1.0, 1e-12);  // c (s0 + l) / T
+  EXPECT_EQ(zones[0].GetDouble("start_m"), 2000.0);
+  EXPECT_EQ(t.root().GetTable("av")->GetString("law"), "car_following");
+  EXPECT_EQ(t.root().GetTable("demand")->GetDoubleArray("inflow_veh_per_s"),
+            (std::vector<double>{1492.0 / 3600.0}));
+  const Result an = RunVsl({"analyze", "--config", P("twin.toml")});
+  ASSERT_EQ(an.code, 0) << an.output;
+  EXPECT_THAT(an.output, HasSubstr("metered_capacity_veh_per_s="));
+
+  // Bad input: exit 2 naming the flag, file or key; nothing written.
+  const std::string out = P("no.toml");
+  const Result a = RunVsl({"calibrate", "--microsim", P("run.h5"), "--twin-out", out});
+  EXPECT_EQ(a.code, 2) << a.output;
+  EXPECT_THAT(a.output, HasSubstr("--twin-out needs --twin-base"));
+  const Result b = RunVsl({"calibrate", "--microsim", P("run.h5"), "--twin-base", base});
+  EXPECT_EQ(b.code, 2) << b.output;
+  EXPECT_THAT(b.output, HasSubstr("--twin-base needs --twin-out"));
+  const Result d = RunVsl({"calibrate", "--microsim", P("run.h5"), "--twin-out", out, "--twin-base",
+                           P("missing.toml")});
+  EXPECT_EQ(d.code, 2) << d.output;
+  EXPECT_THAT(d.output, HasSubstr("missing.toml"));
+  {
+    std::ofstream f(P("thin.toml"));
+    f << "[observation]\n[control]\n[agent]\n[reward]\n";
+  }
+  const Result e = RunVsl({"calibrate", "--microsim", P("run.h5"), "--out", P("fit.toml"),
+                           "--twin-out", out, "--twin-base", P("thin.toml")});
+  EXPECT_EQ(e.code, 2) << e.output;
+  EXPECT_THAT(e.output, HasSubstr("thin.toml: missing table [train]"));
+  EXPECT_FALSE(fs::exists(P("fit.toml")));  // neither output when one fails
+  const Result pl = micro({"--set", "demand.mode=platoon", "--set", "demand.platoon_vehicles=20",
+                           "--set", "sim.duration_s=300"},
+                          P("platoon.h5"));
+  ASSERT_EQ(pl.code, 0) << pl.output;
+  const Result f =
+      RunVsl({"calibrate", "--microsim", P("platoon.h5"), "--twin-out", out, "--twin-base", base});
+  EXPECT_EQ(f.code, 2) << f.output;
+  EXPECT_THAT(f.output, HasSubstr("demand.mode"));
+  EXPECT_FALSE(fs::exists(out));
 }
 
 }  // namespace
