@@ -46,10 +46,10 @@ int RunCalibrate(int argc, char** argv) {
     return app.exit(err) == 0 ? 0 : 2;
   }
   if (inputs.empty()) throw InputError("--microsim is required (a `vsl microsim` run record)");
-  if (out_path.empty() && twin_path.empty()) throw InputError("--out or --twin-out is required");
   if (twin_path.empty() != twin_base.empty())
     throw InputError(twin_path.empty() ? "--twin-base needs --twin-out"
                                        : "--twin-out needs --twin-base (an env config)");
+  if (out_path.empty() && twin_path.empty()) throw InputError("--out or --twin-out is required");
   try {
     o.Validate();
   } catch (const std::invalid_argument& e) {

@@ -42,7 +42,7 @@ std::string F(double v, const char* fmt = "%.6g") {
 // Full precision (round trip): the twin's numbers are read back by the env.
 std::string R(double v) { return F(v, "%.17g"); }
 
-std::string Array(const std::vector<double>& v, int per_line = 6) {
+std::string Array(const std::vector<double>& v, int per_line = 4) {
   std::string s = "[";
   for (std::size_t i = 0; i < v.size(); ++i) {
     if (i > 0) s += ",";
@@ -297,9 +297,9 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
   t << "base_config = \"" << base_name << "\"\n";
   // [road] and [[road.zone]].
   t << "\n# Greenshields FD over " << fd.cells << " Edie cells (RMSE "
-    << F(fd.rmse_veh_per_s * vph, "%.1f") << " veh/h, R^2 " << F(fd.r2, "%.3f") << ")"
-    << (c.tabulated ? "; rho_max fixed at the humans' IDM jam density lanes / (s0 + l)" : "")
-    << "; capacity " << F(fd.capacity_veh_per_s() * vph, "%.0f") << " veh/h, all lanes.\n"
+    << F(fd.rmse_veh_per_s * vph, "%.1f") << " veh/h, R^2 " << F(fd.r2, "%.3f") << "), all lanes"
+    << (c.tabulated ? ";\n# rho_max fixed at the humans' IDM jam density lanes / (s0 + l)" : "")
+    << "; capacity " << F(fd.capacity_veh_per_s() * vph, "%.0f") << " veh/h.\n"
     << "[road]\n"
     << "length_m = " << R(sim.length_m) << "\n"
     << "cells = " << cells << "\n"
@@ -312,14 +312,14 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     << "dynamic = true\n";
   if (c.tabulated) {
     const ZoneTable& z = c.table;
-    t << "# The authors' law V_BN = c v_e(k) (c = " << F(sim.zone.coefficient)
-      << "), tabulated: gamma_z(rho) = V_BN(rho / lanes) / (1 - rho / rho_max), so that the\n"
-      << "# zone's speed at its mean density is V_BN and its flux rho V_BN (docs/theory.md, \"The\n"
-      << "# authors' zone law in the PDE\"). " << z.density_veh_per_m.size()
-      << " points; largest flux error of the interpolation "
+    t << "# The authors' law V_BN = c v_e(k) (c = " << F(sim.zone.coefficient) << "), tabulated:\n"
+      << "#   gamma_z(rho) = V_BN(rho / lanes) / (1 - rho / rho_max),\n"
+      << "# so that the zone's speed at its mean density is V_BN and its flux rho V_BN\n"
+      << "# (docs/theory.md, \"The authors' zone law in the PDE\"). " << z.density_veh_per_m.size()
+      << " points; the largest\n# flux error of the interpolation is "
       << F(z.max_flux_error_veh_per_s * vph, "%.3g") << " veh/h at "
       << F(z.max_error_density_veh_per_m * 1000.0, "%.1f") << " veh/km (static peak "
-      << F(z.peak_flux_veh_per_s * vph, "%.1f") << " veh/h); " << z.capped_points
+      << F(z.peak_flux_veh_per_s * vph, "%.1f") << " veh/h);\n# " << z.capped_points
       << " point(s) capped at the zone's limit.\n"
       << "table_density_veh_per_m = " << Array(z.density_veh_per_m) << "\n"
       << "table_speed_mps = " << Array(z.speed_mps) << "\n\n";
@@ -327,7 +327,7 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     const ZoneFit& z = c.zone;
     t << "# Fitted piecewise-linear law: measured capacity "
       << F(z.capacity_veh_per_s * vph, "%.0f") << " veh/h, dropped discharge "
-      << F(z.dropped_discharge_veh_per_s * vph, "%.0f") << " veh/h; on this FD the law meters "
+      << F(z.dropped_discharge_veh_per_s * vph, "%.0f") << " veh/h;\n# on this FD the law meters "
       << F(z.law_metered_capacity_veh_per_s * vph, "%.0f") << " veh/h and discharges "
       << F(z.law_overloaded_discharge_veh_per_s * vph, "%.0f") << " veh/h overloaded.\n"
       << "onset_density_veh_per_m = " << R(z.onset_density_veh_per_m) << "\n"
@@ -343,8 +343,8 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     inflow.push_back(qh / vph);
   }
   t << "# The world's demand (demand.flow_veh_per_h / 3600"
-    << (sim.ramps.enabled ? ", plus the on-ramp's ramps.on_flow_veh_per_h, which joins at the "
-                            "zone's start: the PDE road has one entrance"
+    << (sim.ramps.enabled ? ",\n# plus the on-ramp's ramps.on_flow_veh_per_h, which joins at the "
+                            "zone's start: the PDE road\n# has one entrance"
                           : "")
     << "); no per-episode draw: the world has none.\n"
     << "[demand]\n"
@@ -383,7 +383,8 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
       T = wb->GetDouble("time_headway_s");
       from = "the world's planner, [buffer] jam_spacing_m and time_headway_s";
     }
-    t << "# One lane: nobody passes an AV; its platoon flows at w / (s + w T) (" << from << ").\n"
+    t << "# One lane: nobody passes an AV; its platoon flows at w / (s + w T)\n# (" << from
+      << ").\n"
       << "law = \"car_following\"\npassing = false\n"
       << "jam_spacing_m = " << R(s) << "\n"
       << "time_headway_s = " << R(T) << "\n\n";

@@ -298,7 +298,7 @@ TEST(ScenarioConfigTest, TabulatedZoneLaw) {
     EXPECT_THAT(ErrorOf(TableZone(keys)), HasSubstr(expect)) << keys;
   EXPECT_THAT(ErrorOf(Edit("speed_limit_mps = 25.0",
                            "speed_limit_mps = 25.0\ntable_speed_mps = [1.0, 2.0]")),
-              HasSubstr("s.toml:22: key 'road.zone[1].table_speed_mps': only allowed in a "
+              HasSubstr("s.toml:21: key 'road.zone[1].table_speed_mps': only allowed in a "
                         "dynamic zone"));
 }
 
