@@ -78,12 +78,17 @@ void LayoutAvs(const AvLog& log, EpisodeFields* f) {
 
 Controller PolicyController(control::BufferPolicy* policy) {
   // The buffer is the controller's own: one Controller is not called concurrently.
+  // Query maps "off" to rho_b = 0 (RhoBOfAction), which the env would clip to its lowest
+  // action, the tightest buffer: an "off" goes to the env as the range's top (in the band),
+  // which the env maps to "off" itself.
   auto buf = std::make_shared<std::vector<double>>();
   return [policy, buf](const std::vector<float>& obs, int n, int, std::vector<float>* a) {
     buf->resize(n);
     policy->Query(obs.data(), static_cast<size_t>(n), buf->data());
     a->resize(n);
-    for (int i = 0; i < n; ++i) (*a)[i] = static_cast<float>((*buf)[i]);
+    const bool band = policy->rho_b_off_above().has_value();
+    for (int i = 0; i < n; ++i)
+      (*a)[i] = static_cast<float>(band && (*buf)[i] == 0.0 ? policy->rho_b_max() : (*buf)[i]);
   };
 }
 

@@ -5,7 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
 
+#include "src/control/buffer_policy.h"
 #include "src/model/input_error.h"
 #include "tests/envs/test_config.h"
 
@@ -108,6 +112,34 @@ TEST(Evaluation, PolicyControllerIsCalledWithObservations) {
   EXPECT_EQ(calls, 5);
   EXPECT_EQ(r.controller, "policy");
   EXPECT_EQ(r.episodes.size(), 3u);
+}
+
+// A policy whose every output is "off" (rho_b_off_above set; Query gives 0).
+class OffPolicy : public control::BufferPolicy {
+ public:
+  const std::vector<double>& obs_positions_m() const override { return offsets_; }
+  double rho_b_min() const override { return 0.15; }
+  double rho_b_max() const override { return 0.32; }
+  std::optional<double> rho_b_off_above() const override { return 0.30; }
+  void Query(const float*, std::size_t batch, double* rho_b) override {
+    for (std::size_t i = 0; i < batch; ++i) rho_b[i] = 0.0;
+  }
+  std::string Describe() const override { return "off"; }
+
+ private:
+  std::vector<double> offsets_ = {0.0};
+};
+
+TEST(Evaluation, PolicyControllerHandsOffToTheEnvAsOff) {
+  // "Off" reaches the env as the range's top, which it maps to no buffer, not as 0, which
+  // the env would clip to rho_b_min, its tightest buffer.
+  OffPolicy p;
+  const Controller ctl = PolicyController(&p);
+  std::vector<float> a;
+  ctl(std::vector<float>(2, 20.0f), 2, 1, &a);
+  ASSERT_EQ(a.size(), 2u);
+  for (float x : a) EXPECT_EQ(x, 0.32f);
+  EXPECT_EQ(control::RhoBOfAction(a[0], p.rho_b_off_above()), 0.0);
 }
 
 }  // namespace
