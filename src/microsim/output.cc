@@ -367,13 +367,11 @@ void WriteRunFigures(const std::string& prefix, const RunRecord& r) {
   io::HeatmapOptions h;
   char title[256];
   const RunMetrics& m = r.metrics;
-  // The zone-end throughput as the paper's table has it (crossing interval, metrics.h),
-  // the count over the run beside it.
+  // The zone-end throughput as the paper's table has it (crossing interval, metrics.h).
   std::snprintf(title, sizeof title,
-                "%s, seed %lld: %.0f veh/h (crossing interval; count %.0f), %.2f mpg, std %.2f "
-                "mph (AVs in black)",
+                "%s, seed %lld: %.0f veh/h (crossing interval), %.2f mpg, std %.2f mph",
                 r.controller.c_str(), static_cast<long long>(r.seed),
-                m.throughput_interval_veh_per_h, m.throughput_veh_per_h, m.mpg, m.speed_std_mph);
+                m.throughput_interval_veh_per_h, m.mpg, m.speed_std_mph);
   h.title = title;
   h.value_max = std::max(1.0, r.speed_limit_mps);
   h.width_px = 1200;
