@@ -139,7 +139,12 @@ INSTANTIATE_TEST_SUITE_P(
         std::make_pair("mpc.d_max_m=0", "mpc.d_max_m"),
         std::make_pair("smoothing.window_m=0", "smoothing.window_m"),
         std::make_pair("smoothing.kernel=box", "smoothing.kernel"),
-        std::make_pair("reward.scale=0", "reward.scale")));
+        std::make_pair("reward.scale=0", "reward.scale"),
+        // [calibration] (vsl calibrate --twin-out): strings, no other keys.
+        std::make_pair("calibration.run_records=5", "calibration.run_records"),
+        std::make_pair("calibration.source=x", "calibration.source"),
+        // A tabulated zone law beside the piecewise-linear keys of configs/default.toml.
+        std::make_pair("road.zone[0].table_speed_mps=[20.0, 10.0]", "road.zone[0]")));
 
 TEST(EnvFactory, ErrorsCarryFileAndLine) {
   try {
