@@ -5,7 +5,8 @@ project(vsl VERSION 0.1.0 LANGUAGES CXX)
 # Layout and dependency direction: ../shared/DESIGN.md section 2 (README "Layout").
 #   tools -> agents -> envs -> src/control -> src/design -> src/model
 #   tools -> src/planner -> src/control;  tools -> src/closed_loop -> src/{control,microsim}
-#   src/io and src/tse below the control floor; nothing imports upward.
+#   src/io and src/tse below the control floor; src/util (errors, random, atomic files) under
+#   all of them; nothing imports upward.
 # Only src/planner, agents and tools see LibTorch; -DVSL_TORCH=OFF builds everything else.
 
 set(CMAKE_CXX_STANDARD 17)
@@ -117,18 +118,21 @@ function(vsl_library name dir)
   endif()
 endfunction()
 
+# The utility floor (src/util): errors, random draws, atomic output files; below everything.
+vsl_library(vsl_util src/util)
+
 vsl_library(vsl_model src/model)
 # The kernels' square roots (shock states) vectorize only without errno: sqrt of a
 # negative number would set it. The results are the same IEEE square roots either way.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/model/step_kernels.cc PROPERTIES
   COMPILE_OPTIONS -fno-math-errno)
-target_link_libraries(vsl_model PUBLIC TBB::tbb)
+target_link_libraries(vsl_model PUBLIC vsl_util TBB::tbb)
 
 vsl_library(vsl_design src/design)
 target_link_libraries(vsl_design PUBLIC vsl_model)
 
 vsl_library(vsl_io src/io)
-target_link_libraries(vsl_io PUBLIC vsl_model PkgConfig::TOMLPP nlohmann_json::nlohmann_json
+target_link_libraries(vsl_io PUBLIC vsl_util vsl_model PkgConfig::TOMLPP nlohmann_json::nlohmann_json
   ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} PkgConfig::PLPLOT)
 target_include_directories(vsl_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
@@ -199,6 +203,7 @@ if(VSL_BUILD_TESTS)
   # Torch-free tests: also built and run under ASan + UBSan by the CI sanitizer job
   # (-DVSL_TORCH=OFF; scripts/test.sh --sanitize-core). A new torch-free module adds its
   # line here; one that needs LibTorch goes in the if(VSL_TORCH) block below.
+  vsl_tests(util_tests util vsl_util)
   vsl_tests(model_tests model vsl_model)
   vsl_tests(design_tests design vsl_design)
   vsl_tests(tse_tests tse vsl_tse)

@@ -7,7 +7,7 @@
 #include <mutex>
 #include <sstream>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 
-#include "src/io/atomic_file.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {
@@ -58,7 +58,7 @@ std::string SerializeCheckpoint(const PolicyArch& arch, const ActorCriticImpl& p
 void WriteCheckpoint(const std::string& path, const PolicyArch& arch,
                      const ActorCriticImpl& policy, const torch::optim::Optimizer* optimizer,
                      const TrainingState& state) {
-  io::WriteFileAtomic(path, SerializeCheckpoint(arch, policy, optimizer, state));
+  util::WriteFileAtomic(path, SerializeCheckpoint(arch, policy, optimizer, state));
 }
 
 CheckpointReader::CheckpointReader(const std::string& path)

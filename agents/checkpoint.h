@@ -65,7 +65,7 @@ struct TrainingState {
   std::string config_text;
 };
 
-// Serializes a checkpoint to bytes (the trainer writes them with io::WriteFileAtomic, so a
+// Serializes a checkpoint to bytes (the trainer writes them with util::WriteFileAtomic, so a
 // checkpoint and best.pt can share one serialization).
 std::string SerializeCheckpoint(const PolicyArch& arch, const ActorCriticImpl& policy,
                                 const torch::optim::Optimizer* optimizer,

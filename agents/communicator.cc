@@ -17,7 +17,7 @@
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {

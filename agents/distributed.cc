@@ -15,7 +15,7 @@
 #include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 extern char** environ;
 

@@ -8,9 +8,9 @@
 #include "agents/policy.h"
 #include "agents/run_dir.h"
 #include "envs/env_config.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {
@@ -79,7 +79,7 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
   m.eval();
   std::ostringstream os(std::ios::binary);
   m.save(os);
-  io::WriteFileAtomic(out_path, os.str());
+  util::WriteFileAtomic(out_path, os.str());
 }
 
 std::string ResolveCheckpointPath(const std::string& path) {

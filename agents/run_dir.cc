@@ -7,8 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/io/atomic_file.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace fs = std::filesystem;
@@ -40,10 +40,10 @@ void TruncateCsv(const std::string& path, const std::string& header, int64_t las
       }
     }
   }
-  io::WriteFileAtomic(path, out);
+  util::WriteFileAtomic(path, out);
 }
 
-// "<name>.tmp.<pid>" of io::AtomicOutput, left by a process killed mid-write.
+// "<name>.tmp.<pid>" of util::AtomicOutput, left by a process killed mid-write.
 bool IsStaleTemporary(const std::string& name) {
   const size_t k = name.rfind(".tmp.");
   return k != std::string::npos && k > 0 && AllDigits(name.substr(k + 5));
@@ -110,9 +110,9 @@ void RunDirectory::CreateNew(const std::string& config_text, const std::string& 
   fs::create_directories(dir_, ec);
   if (ec || !fs::is_directory(dir_))
     throw InputError("key '" + key_ + "': cannot create '" + dir_ + "': " + ec.message());
-  io::WriteFileAtomic(Path("config.toml"), config_text);
-  io::WriteFileAtomic(Path("metrics.csv"), metrics_header);
-  io::WriteFileAtomic(Path("eval.csv"), eval_header);
+  util::WriteFileAtomic(Path("config.toml"), config_text);
+  util::WriteFileAtomic(Path("metrics.csv"), metrics_header);
+  util::WriteFileAtomic(Path("eval.csv"), eval_header);
 }
 
 std::string RunDirectory::LatestForResume() const {
@@ -134,7 +134,7 @@ void RunDirectory::PrepareResume(const std::string& metrics_header, const std::s
 std::string RunDirectory::WriteCheckpoint(int64_t n, const std::string& bytes, int keep) const {
   const std::string path = Path("ckpt_" + std::to_string(n) + ".pt");
   if (!writer_) return path;
-  io::WriteFileAtomic(path, bytes);
+  util::WriteFileAtomic(path, bytes);
   const auto ckpts = ListCheckpoints(dir_);
   std::error_code ec;
   for (size_t k = 0; k + static_cast<size_t>(keep) < ckpts.size(); ++k)
@@ -143,7 +143,7 @@ std::string RunDirectory::WriteCheckpoint(int64_t n, const std::string& bytes, i
 }
 
 void RunDirectory::WriteBest(const std::string& bytes) const {
-  if (writer_) io::WriteFileAtomic(Path("best.pt"), bytes);
+  if (writer_) util::WriteFileAtomic(Path("best.pt"), bytes);
 }
 
 void RunDirectory::OpenCsv() {

@@ -6,7 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "src/model/random.h"
+#include "src/util/random.h"
 
 namespace vsl::agents {
 
@@ -25,7 +25,7 @@ ToyTrackingVecEnv::ToyTrackingVecEnv(const ToyEnvOptions& options) : options_(op
 }
 
 double ToyTrackingVecEnv::Uniform(int i) {
-  // A SplitMix64 generator (src/model/random.h): one 64-bit word of state per env.
+  // A SplitMix64 generator (src/util/random.h): one 64-bit word of state per env.
   const uint64_t z = SplitMix64(rng_[i]);
   rng_[i] += 0x9E3779B97F4A7C15ull;
   return Unit(z);

@@ -25,8 +25,8 @@
 #include "agents/ppo.h"
 #include "agents/rollout_buffer.h"
 #include "agents/run_dir.h"
-#include "src/model/input_error.h"
-#include "src/model/random.h"
+#include "src/util/input_error.h"
+#include "src/util/random.h"
 
 namespace vsl::agents {
 

@@ -1,6 +1,6 @@
 #include "agents/tse_checkpoint.h"
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {

@@ -8,8 +8,8 @@
 
 #include "agents/tse_checkpoint.h"
 #include "agents/tse_model.h"
-#include "src/io/atomic_file.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {
@@ -143,7 +143,7 @@ void ExportTsePredictor(const std::string& checkpoint_path, const std::string& o
   m.eval();
   std::ostringstream os(std::ios::binary);
   m.save(os);
-  io::WriteFileAtomic(out_path, os.str());
+  util::WriteFileAtomic(out_path, os.str());
 }
 
 }  // namespace vsl::agents

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {

@@ -14,10 +14,10 @@
 #include "agents/run_dir.h"
 #include "agents/tse_checkpoint.h"
 #include "agents/tse_model.h"
-#include "src/model/input_error.h"
-#include "src/model/random.h"
 #include "src/tse/evaluation.h"
 #include "src/tse/predictor.h"
+#include "src/util/input_error.h"
+#include "src/util/random.h"
 
 namespace vsl::agents {
 namespace {

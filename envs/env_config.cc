@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "src/model/dynamic_zone.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::envs {
 namespace {

@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "src/control/control_options.h"
-#include "src/model/input_error.h"
 #include "src/model/road.h"
 #include "src/tse/predictor.h"
+#include "src/util/input_error.h"
 
 namespace vsl::envs {
 

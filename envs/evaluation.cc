@@ -10,10 +10,10 @@
 #include <sstream>
 
 #include "envs/traffic_env.h"
-#include "src/io/atomic_file.h"
 #include "src/io/hdf5_io.h"
 #include "src/model/flux.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::envs {
 namespace {
@@ -209,7 +209,7 @@ std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const control::Control
 
 void WriteEvaluationH5(const std::string& path, const std::vector<EvalResult>& results,
                        const std::string& config_toml, const std::string& policy_source) {
-  io::AtomicOutput guard(path);
+  util::AtomicOutput guard(path);
   io::H5File f = io::H5File::Create(guard.temp_path());
   io::WriteRootAttributes(f, config_toml);
   io::H5Table table;

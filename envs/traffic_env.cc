@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "src/model/flux.h"
-#include "src/model/random.h"
+#include "src/util/random.h"
 
 namespace vsl::envs {
 namespace {

@@ -10,8 +10,8 @@
 
 #include "envs/env_factory.h"
 #include "python/bindings.h"
-#include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
+#include "src/util/input_error.h"
 
 namespace py = pybind11;
 

@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/io/hdf5_io.h"
 #include "src/microsim/calibration.h"
 #include "src/microsim/scenario.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -184,7 +184,7 @@ int RunCalibrate(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     throw InputError(std::string("--skip-entrance-m / --zone-margin-m: ") + e.what());
   }
-  io::CheckOutputPathWritable(out_path, "--out");
+  util::CheckOutputPathWritable(out_path, "--out");
   std::vector<Run> runs;
   for (const std::string& p : inputs) {
     runs.push_back(Load(p));
@@ -353,7 +353,7 @@ int RunCalibrate(int argc, char** argv) {
     << F(o.wave_high_fraction * sim.speed_limit_mps, "%.0f") << " m/s):\n"
     << waves.str();
   const std::string text = t.str();
-  io::WriteFileAtomic(out_path, text);
+  util::WriteFileAtomic(out_path, text);
   std::printf("%s", text.c_str());
   return 0;
 }

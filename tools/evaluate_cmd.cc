@@ -21,13 +21,13 @@
 #include "envs/env_factory.h"
 #include "envs/evaluation.h"
 #include "src/control/controller.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/io/csv.h"
 #include "src/io/plot.h"
-#include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -237,7 +237,7 @@ int RunEvaluate(int argc, char** argv) {
     envs::CheckObservationOffsets(policy->obs_positions_m(), env_cfg, policy_source, config_path);
   }
 
-  io::CheckOutputPathWritable(out, "--out");
+  util::CheckOutputPathWritable(out, "--out");
   std::vector<envs::EvalResult> results;
   for (const auto& spec : specs) {
     auto rs = envs::RunBaseline(env_cfg, spec, sweep_points, episodes, seed, threads, true);

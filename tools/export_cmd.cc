@@ -7,7 +7,7 @@
 #include <string>
 
 #include "agents/export.h"
-#include "src/io/atomic_file.h"
+#include "src/util/atomic_file.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -24,7 +24,7 @@ int RunExport(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   const std::string ckpt = agents::ResolveCheckpointPath(checkpoint);
-  io::CheckOutputPathWritable(out, "--out");
+  util::CheckOutputPathWritable(out, "--out");
   const agents::ExportInput input =
       agents::LoadExportInput(ckpt, std::string("vsl ") + VSL_VERSION + " export " + ckpt);
   agents::TorchScriptExporter().Export(input, out);

@@ -4,7 +4,7 @@
 #include <exception>
 #include <string>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace {

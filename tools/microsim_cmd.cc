@@ -25,11 +25,11 @@
 #include "src/closed_loop/microsim_loop.h"
 #include "src/closed_loop/process_pool.h"
 #include "src/control/controller.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/microsim/output.h"
-#include "src/model/input_error.h"
 #include "src/planner/policy.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -182,7 +182,7 @@ int RunMicrosim(int argc, char** argv) {
   }
   // Every controller's policy is checked against the corridor before anything runs.
   for (const auto& c : controllers) closed_loop::PolicyFor(setup, c, learned);
-  io::CheckOutputPathWritable(out_path, "--out");
+  util::CheckOutputPathWritable(out_path, "--out");
   const std::string stem = Stem(out_path);
 
   // One run: in this process.

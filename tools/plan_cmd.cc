@@ -33,15 +33,15 @@
 
 #include "src/control/controller.h"
 #include "src/control/pipeline.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/one_shot.h"
 #include "src/planner/plan_output.h"
 #include "src/planner/policy.h"
 #include "src/planner/service.h"
 #include "src/planner/tse_io.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -104,7 +104,7 @@ int RunPlan(int argc, char** argv) {
   if (!demo_policy.empty()) {
     std::vector<double> off;
     for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
-    io::CheckOutputPathWritable(demo_policy, "--write-demo-policy");
+    util::CheckOutputPathWritable(demo_policy, "--write-demo-policy");
     planner::WriteSyntheticPolicy(demo_policy, off, 0.05, 0.3);
     return 0;
   }
@@ -121,10 +121,10 @@ int RunPlan(int argc, char** argv) {
   io::Config cfg = io::Config::LoadFile(config_path, sets);
   const control::ControlOptions opts = control::ParseControlOptions(cfg);
   cfg.CheckAllKeysUsed();
-  io::CheckOutputPathWritable(out_path, "--out");
+  util::CheckOutputPathWritable(out_path, "--out");
   if (!profile_path.empty()) {
     planner::ProfileFormatFor(profile_path, "--out-profile");
-    io::CheckOutputPathWritable(profile_path, "--out-profile");
+    util::CheckOutputPathWritable(profile_path, "--out-profile");
   }
 
   std::shared_ptr<tse::FramePredictor> predictor;

@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/io/hdf5_io.h"
 #include "src/io/scenario_config.h"
@@ -22,6 +21,7 @@
 #include "src/model/moving_bottleneck.h"
 #include "src/model/road.h"
 #include "src/model/time_stepper.h"
+#include "src/util/atomic_file.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -67,7 +67,7 @@ int RunSimulate(int argc, char** argv) {
   io::Config cfg = io::Config::LoadFile(config_path, sets);
   const io::Scenario sc = io::ParseScenario(cfg.root());
   cfg.CheckAllKeysUsed();
-  io::CheckOutputPathWritable(out_path, "--out");
+  util::CheckOutputPathWritable(out_path, "--out");
   const model::RoadModel m = model::BuildRoadModel(sc.road);
   model::RoadData d = model::InitRoadData(m, sc.initial_density);
   d.avs = sc.avs;
@@ -92,7 +92,7 @@ int RunSimulate(int argc, char** argv) {
   }
 
   {
-    io::AtomicOutput out(out_path);
+    util::AtomicOutput out(out_path);
     io::H5File f = io::H5File::Create(out.temp_path());
     io::WriteRootAttributes(f, cfg.ToToml());
     io::WriteFieldRecord(f, "/", rec);

@@ -14,7 +14,7 @@
 #include "agents/trainer.h"
 #include "envs/env_factory.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {

@@ -25,15 +25,15 @@
 #include "agents/tse_trainer.h"
 #include "envs/env_factory.h"
 #include "envs/tse_days.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
 #include "src/tse/dataset.h"
 #include "src/tse/day_simulator.h"
 #include "src/tse/evaluation.h"
 #include "src/tse/tse_config.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -86,7 +86,7 @@ int Dataset(const std::string& config_path, const std::vector<std::string>& sets
     throw InputError(config_path + ": key 'tse.data.step_s': " + FormatValue(tc.data.step_s) +
                      " must equal control.interval_s = " + FormatValue(env.control.interval_s) +
                      " of " + tc.env_config + " (the environment measures once per interval)");
-  io::CheckOutputPathWritable(out, "--out");
+  util::CheckOutputPathWritable(out, "--out");
   tse::DayBase base;
   base.road = env.road;
   base.bottleneck_zone = env.BottleneckZone();
@@ -236,7 +236,7 @@ int RunTse(int argc, char** argv) {
     return r.exit_code;
   }
   if (ex->parsed()) {
-    io::CheckOutputPathWritable(out, "--out");
+    util::CheckOutputPathWritable(out, "--out");
     agents::ExportTsePredictor(agents::ResolveTseCheckpoint(checkpoint), out, "vsl tse export");
     std::printf("vsl tse export: wrote %s\n", out.c_str());
     return 0;

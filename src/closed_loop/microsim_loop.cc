@@ -6,7 +6,7 @@
 
 #include "src/control/pipeline.h"
 #include "src/microsim/microsim.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::closed_loop {
 

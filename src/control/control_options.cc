@@ -6,7 +6,7 @@
 
 #include "src/io/csv.h"
 #include "src/io/scenario_config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 namespace {

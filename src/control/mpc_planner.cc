@@ -10,7 +10,7 @@
 #include <limits>
 #include <sstream>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 namespace {

@@ -5,7 +5,7 @@
 #include <limits>
 
 #include "src/design/kernel_smoothing.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 

@@ -2,7 +2,7 @@
 
 #include <sstream>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 

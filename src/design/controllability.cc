@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "src/model/flux.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::design {
 namespace {

@@ -111,7 +111,7 @@ decltype(auto) WithKeyLocations(const Config& config, F&& f);
 
 }  // namespace vsl::io
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::io {
 

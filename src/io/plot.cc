@@ -9,8 +9,8 @@
 #include <limits>
 #include <stdexcept>
 
-#include "src/io/atomic_file.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::io {
 namespace {
@@ -75,7 +75,7 @@ void WriteHeatmapPng(const std::string& path, const HeatmapOptions& opt,
   std::vector<const PLFLT*> rows(nx);
   for (int i = 0; i < nx; ++i) rows[i] = &buf[static_cast<size_t>(i) * ny];
 
-  AtomicOutput out(path);
+  util::AtomicOutput out(path);
   BeginPage(out.temp_path(), opt.width_px, opt.height_px);
   SpeedColourMap();
   plcol0(1);
@@ -135,7 +135,7 @@ void WriteLinePlotPng(const std::string& path, const LinePlotOptions& opt,
   if (!(xmax > xmin)) xmax = xmin + 1;
   if (!(ymax > ymin)) ymax = ymin + 1;
   const double pad = 0.05 * (ymax - ymin);
-  AtomicOutput out(path);
+  util::AtomicOutput out(path);
   BeginPage(out.temp_path(), opt.width_px, opt.height_px);
   // Distinct colours for up to 6 series (PLplot cmap0 indices set here).
   const int rgb[6][3] = {{31, 119, 180}, {214, 39, 40},   {44, 160, 44},
@@ -194,7 +194,7 @@ void WriteScatterPng(const std::string& path, const ScatterOptions& opt,
   ymin = std::min(0.0, ymin);
   if (!(xmax > xmin)) xmax = xmin + 1.0;
   if (!(ymax > ymin)) ymax = ymin + 1.0;
-  AtomicOutput out(path);
+  util::AtomicOutput out(path);
   BeginPage(out.temp_path(), opt.width_px, opt.height_px);
   SpeedColourMap();
   plcol0(1);

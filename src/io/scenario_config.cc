@@ -4,7 +4,7 @@
 #include <limits>
 #include <sstream>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::io {
 namespace {

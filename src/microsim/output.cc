@@ -6,9 +6,9 @@
 #include <limits>
 #include <stdexcept>
 
-#include "src/io/atomic_file.h"
 #include "src/io/hdf5_io.h"
 #include "src/io/plot.h"
+#include "src/util/atomic_file.h"
 
 namespace vsl::microsim {
 namespace {
@@ -239,7 +239,7 @@ RunRecord MakeRunRecord(const Microsim& sim, const std::string& controller, int6
 }
 
 void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& config_toml) {
-  io::AtomicOutput out(path);
+  util::AtomicOutput out(path);
   io::H5File f = io::H5File::Create(out.temp_path());
   io::WriteRootAttributes(f, config_toml);
   f.WriteStringAttr("/", "controller", r.controller);
@@ -450,7 +450,7 @@ std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows,
 
 void WriteSummaryH5(const std::string& path, const std::vector<ControllerRuns>& rows,
                     const std::vector<std::string>& files, const std::string& config_toml) {
-  io::AtomicOutput out(path);
+  util::AtomicOutput out(path);
   io::H5File f = io::H5File::Create(out.temp_path());
   io::WriteRootAttributes(f, config_toml);
   std::string names, file_list;

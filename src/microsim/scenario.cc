@@ -14,7 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 extern char** environ;
 

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "src/model/dynamic_zone.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 

@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "src/model/input_error.h"
 #include "src/model/isa.h"
 #include "src/model/road_batch.h"
 #include "src/model/step_kernels.h"
+#include "src/util/input_error.h"
 
 namespace vsl::model {
 namespace {

@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "src/model/input_error.h"
 #include "src/model/step_kernels.h"
+#include "src/util/input_error.h"
 
 namespace vsl::model {
 namespace {

@@ -8,8 +8,8 @@
 #include <sstream>
 
 #include "src/design/profile.h"
-#include "src/model/input_error.h"
 #include "src/planner/torchscript_contract.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

@@ -6,10 +6,10 @@
 #include <utility>
 
 #include "src/control/tse.h"
-#include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
 #include "src/planner/service.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 

@@ -11,9 +11,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/io/atomic_file.h"
 #include "src/io/hdf5_io.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {
@@ -236,9 +236,9 @@ void WritePlanProfileHdf5(const Plan& plan, const std::string& path,
 
 void WritePlanOutputs(const Plan& plan, const std::string& json_path,
                       const std::string& profile_path, const std::string& config_toml) {
-  io::AtomicOutput json(json_path);
+  util::AtomicOutput json(json_path);
   WriteText(json.temp_path(), PlanToJson(plan));
-  std::optional<io::AtomicOutput> prof;
+  std::optional<util::AtomicOutput> prof;
   if (!profile_path.empty()) {
     const ProfileFormat fmt = ProfileFormatFor(profile_path, "--out-profile");
     prof.emplace(profile_path);

@@ -7,7 +7,7 @@
 //     decimal ("1700000000.0").
 //   - the stage profile (--out-profile): every stage per lane and grid position plus the
 //     bottleneck report, as HDF5 (.h5/.hdf5) or CSV (.csv), chosen by extension.
-// Every file is written through io::AtomicOutput: a failure leaves the previous file (if
+// Every file is written through util::AtomicOutput: a failure leaves the previous file (if
 // any) byte-identical and no temporary behind.
 #ifndef VSL_SRC_PLANNER_PLAN_OUTPUT_H_
 #define VSL_SRC_PLANNER_PLAN_OUTPUT_H_

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "src/io/atomic_file.h"
-#include "src/model/input_error.h"
 #include "src/planner/torchscript_contract.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {
@@ -140,7 +140,7 @@ def forward(self, obs: Tensor) -> Tensor:
     slope = (self.rho_b_min - self.rho_b_max) / 30.0
     return torch.clamp(self.rho_b_max + slope * mean, self.rho_b_min, self.rho_b_max)
 )JIT");
-  io::AtomicOutput out(path);
+  util::AtomicOutput out(path);
   try {
     m.save(out.temp_path());
   } catch (const std::exception& e) {

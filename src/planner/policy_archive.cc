@@ -11,7 +11,7 @@
 
 #include <vector>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

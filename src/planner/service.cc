@@ -8,9 +8,9 @@
 #include <thread>
 #include <vector>
 
-#include "src/model/input_error.h"
 #include "src/planner/plan_output.h"
 #include "src/planner/tse_io.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "src/model/input_error.h"
 #include "src/planner/policy_archive.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 

@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "src/io/csv.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

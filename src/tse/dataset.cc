@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <sstream>
 
-#include "src/io/atomic_file.h"
 #include "src/io/hdf5_io.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 #ifndef VSL_VERSION
 #define VSL_VERSION "unknown"
@@ -229,7 +229,7 @@ void WriteTseDataset(const std::string& path, const TseDataset& d) {
   d.Validate(path);
   // Through io::H5File: the file is built in memory and written in one checked write, so a
   // full disk is an error, not a crash inside HDF5 1.10 (src/io/hdf5_io.h).
-  io::AtomicOutput out(path);
+  util::AtomicOutput out(path);
   io::H5File f = io::H5File::Create(out.temp_path());
   const size_t n = d.samples(), s = d.segments(), h = static_cast<size_t>(d.history_steps);
   f.WriteDataset1D("/segment_position_m", d.segment_position_m, "m");

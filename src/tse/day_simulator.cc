@@ -8,9 +8,9 @@
 
 #include "src/model/flux.h"
 #include "src/model/grid_util.h"
-#include "src/model/input_error.h"
-#include "src/model/random.h"
 #include "src/model/time_stepper.h"
+#include "src/util/input_error.h"
+#include "src/util/random.h"
 
 namespace vsl::tse {
 namespace {

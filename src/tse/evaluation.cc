@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "src/model/input_error.h"
 #include "src/tse/frontier_tracking.h"
+#include "src/util/input_error.h"
 
 namespace vsl::tse {
 

@@ -3,9 +3,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "src/model/input_error.h"
 #include "src/tse/dataset.h"
 #include "src/tse/frontier_tracking.h"
+#include "src/util/input_error.h"
 
 namespace vsl::tse {
 namespace {

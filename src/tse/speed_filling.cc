@@ -5,8 +5,8 @@
 #include <sstream>
 #include <vector>
 
-#include "src/model/input_error.h"
 #include "src/tse/frontier_tracking.h"
+#include "src/util/input_error.h"
 
 namespace vsl::tse {
 namespace {

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {

@@ -16,7 +16,7 @@
 #include <utility>
 #include <vector>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/agents/dist_test_util.h"
 
 namespace vsl::agents {

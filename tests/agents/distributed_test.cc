@@ -9,7 +9,7 @@
 #include <string>
 
 #include "agents/checkpoint.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/agents/dist_test_util.h"
 
 namespace vsl::agents {

@@ -12,7 +12,7 @@
 
 #include "agents/checkpoint.h"
 #include "agents/policy.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {

@@ -18,7 +18,7 @@
 #include "agents/run_dir.h"
 #include "agents/toy_env.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/agents/dist_test_util.h"
 
 namespace vsl::agents {

@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::closed_loop {
 namespace {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "src/control/pipeline.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::closed_loop {
 namespace {

@@ -8,7 +8,7 @@
 
 #include "src/control/controller.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::closed_loop {
 namespace {

@@ -10,7 +10,7 @@
 #include <optional>
 
 #include "src/control/control_options.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 namespace {

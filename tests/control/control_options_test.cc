@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/control/test_planner.h"
 
 namespace vsl::control {

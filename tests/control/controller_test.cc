@@ -3,7 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 namespace {

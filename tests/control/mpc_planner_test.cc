@@ -10,7 +10,7 @@
 
 #include "src/control/control_options.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/control/test_planner.h"
 
 namespace vsl::control {

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "src/design/kernel_smoothing.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/control/test_planner.h"
 
 namespace vsl::control {

@@ -11,7 +11,7 @@
 #include "src/control/control_options.h"
 #include "src/control/pipeline.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::control {
 

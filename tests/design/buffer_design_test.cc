@@ -8,7 +8,7 @@
 #include "src/design/controllability.h"
 #include "src/design/kernel_smoothing.h"
 #include "src/design/profile.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::design {
 namespace {

@@ -8,7 +8,7 @@
 #include <tuple>
 
 #include "src/model/flux.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::design {
 namespace {

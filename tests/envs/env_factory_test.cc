@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/envs/test_config.h"
 
 namespace vsl::envs {

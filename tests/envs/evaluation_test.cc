@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/envs/test_config.h"
 
 namespace vsl::envs {

@@ -5,7 +5,7 @@
 #include "envs/env_factory.h"
 #include "src/control/control_options.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace vsl::fuzz {

@@ -7,8 +7,8 @@
 #include "src/control/control_options.h"
 #include "src/control/pipeline.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
 #include "src/planner/tse_io.h"
+#include "src/util/input_error.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace vsl::fuzz {

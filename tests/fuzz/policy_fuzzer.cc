@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <string>
 
-#include "src/model/input_error.h"
 #include "src/planner/policy.h"
+#include "src/util/input_error.h"
 #include "tests/fuzz/fuzz_targets.h"
 
 namespace vsl::fuzz {

@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/io/atomic_file.h"
+#include "src/util/atomic_file.h"
 
 namespace vsl::io {
 namespace {
@@ -146,7 +146,7 @@ TEST(Hdf5IoTest, FieldRecordLayoutInGroupsAndRoot) {
 
   const std::string path = TempName("fields.h5");
   {
-    AtomicOutput out(path);
+    util::AtomicOutput out(path);
     H5File f = H5File::Create(out.temp_path());
     WriteRootAttributes(f, "[sim]\nt_final_s = 1.5\n");
     WriteFieldRecord(f, "/", r);
@@ -189,7 +189,7 @@ TEST(Hdf5IoTest, FailedWriteLeavesNoFile) {
   const std::string path = TempName("failed.h5");
   std::string temp;
   try {
-    AtomicOutput out(path);
+    util::AtomicOutput out(path);
     temp = out.temp_path();
     H5File f = H5File::Create(out.temp_path());
     f.WriteDataset1D("/x", {1.0}, "m");

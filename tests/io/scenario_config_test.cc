@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::io {
 namespace {

@@ -14,7 +14,7 @@
 #include "src/io/config.h"
 #include "src/io/hdf5_io.h"
 #include "src/microsim/output.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 namespace {

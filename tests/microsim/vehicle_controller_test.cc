@@ -11,7 +11,7 @@
 #include <functional>
 #include <limits>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 namespace {

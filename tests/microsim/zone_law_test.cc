@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 namespace {

@@ -7,7 +7,7 @@
 #include <functional>
 #include <string>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::model {
 namespace {

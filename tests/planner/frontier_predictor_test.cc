@@ -9,9 +9,9 @@
 
 #include "agents/tse_export.h"
 #include "agents/tse_trainer.h"
-#include "src/model/input_error.h"
 #include "src/planner/policy.h"
 #include "src/tse/dataset.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "src/io/hdf5_io.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

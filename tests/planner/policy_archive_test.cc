@@ -9,8 +9,8 @@
 #include <iterator>
 #include <string>
 
-#include "src/model/input_error.h"
 #include "src/planner/policy.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

@@ -14,7 +14,7 @@
 
 #include "src/control/control_options.h"
 #include "src/control/pipeline.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

@@ -6,7 +6,7 @@
 #include <string>
 
 #include "src/control/control_options.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::planner {
 namespace {

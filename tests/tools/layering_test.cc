@@ -17,16 +17,21 @@ namespace fs = std::filesystem;
 // Room -> the rooms it may include (itself always). Mirrors the README's table.
 const std::map<std::string, std::set<std::string>>& Allowed() {
   static const std::map<std::string, std::set<std::string>> kAllowed = {
-      {"src/model", {}},
-      {"src/io", {"src/model"}},
-      {"src/design", {"src/model"}},
-      {"src/control", {"src/design", "src/io", "src/model"}},
-      {"src/tse", {"src/design", "src/io", "src/model"}},
-      {"src/microsim", {"src/io", "src/model"}},
-      {"envs", {"src/control", "src/design", "src/io", "src/model", "src/tse"}},
-      {"src/closed_loop", {"src/control", "src/microsim", "src/io", "src/model"}},
-      {"src/planner", {"src/control", "src/design", "src/io", "src/model", "src/tse"}},
-      {"agents", {"envs", "src/io", "src/model", "src/tse"}},
+      {"src/util", {}},
+      {"src/model", {"src/util"}},
+      {"src/io", {"src/model", "src/util"}},
+      {"src/design", {"src/model", "src/util"}},
+      {"src/control", {"src/design", "src/io", "src/model", "src/util"}},
+      {"src/tse", {"src/design", "src/io", "src/model", "src/util"}},
+      {"src/microsim", {"src/io", "src/model", "src/util"}},
+      {"envs", {"src/control", "src/design", "src/io", "src/model", "src/tse", "src/util"}},
+      {"src/closed_loop", {"src/control", "src/microsim", "src/io", "src/model", "src/util"}},
+      {"src/planner", {"src/control", "src/design", "src/io", "src/model", "src/tse", "src/util"}},
+      {"agents", {"envs", "src/io", "src/model", "src/tse", "src/util"}},
+      // The Python module: every library room but agents (the trainer is not in it).
+      {"python",
+       {"envs", "src/closed_loop", "src/control", "src/design", "src/io", "src/microsim",
+        "src/model", "src/planner", "src/tse", "src/util"}},
   };
   return kAllowed;
 }
@@ -73,6 +78,7 @@ TEST(Layering, NoRoomIncludesAHigherOrASiblingRoom) {
 TEST(Layering, RoomOfNamesTheRoom) {
   EXPECT_EQ(RoomOf("src/control/pipeline.h"), "src/control");
   EXPECT_EQ(RoomOf("envs/traffic_env.h"), "envs");
+  EXPECT_EQ(RoomOf("src/util/input_error.h"), "src/util");
   EXPECT_EQ(RoomOf("gtest/gtest.h"), "gtest");
   EXPECT_EQ(RoomOf("vector"), "");
 }

@@ -7,7 +7,7 @@
 
 #include <filesystem>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::tse {
 namespace {

@@ -5,8 +5,8 @@
 #include <gtest/gtest.h>
 
 #include "src/io/config.h"
-#include "src/model/input_error.h"
 #include "src/tse/tse_config.h"
+#include "src/util/input_error.h"
 
 namespace vsl::tse {
 namespace {

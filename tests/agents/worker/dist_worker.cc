@@ -20,7 +20,7 @@
 
 #include "agents/distributed.h"
 #include "agents/trainer.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/agents/dist_test_util.h"
 
 namespace {

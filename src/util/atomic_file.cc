@@ -1,4 +1,4 @@
-#include "src/io/atomic_file.h"
+#include "src/util/atomic_file.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -11,9 +11,9 @@
 #include <stdexcept>
 #include <utility>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
-namespace vsl::io {
+namespace vsl::util {
 namespace {
 
 std::string DirectoryOf(const std::string& path) {
@@ -97,4 +97,4 @@ void CheckOutputPathWritable(const std::string& path, const std::string& what) {
     throw InputError(what + " '" + path + "': directory '" + dir + "' is not writable");
 }
 
-}  // namespace vsl::io
+}  // namespace vsl::util

@@ -1,4 +1,4 @@
-#include "src/io/atomic_file.h"
+#include "src/util/atomic_file.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -10,9 +10,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
-namespace vsl::io {
+namespace vsl::util {
 namespace {
 
 bool Exists(const std::string& p) {
@@ -117,4 +117,4 @@ TEST(AtomicFileTest, CheckOutputPathWritable) {
 }
 
 }  // namespace
-}  // namespace vsl::io
+}  // namespace vsl::util
