@@ -158,6 +158,9 @@ if(VSL_TORCH)
 
   set(VSL_LIBRARY_FOR_PYTHON OFF)  # agents is not in the module: code as without it
   vsl_library(vsl_agents agents)
+  # The TSE trainer family (agents/tse/: model, options, trainer, checkpoint, export).
+  file(GLOB VSL_AGENTS_TSE_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/agents/tse/*.cc)
+  target_sources(vsl_agents PRIVATE ${VSL_AGENTS_TSE_SRCS})
   set(VSL_LIBRARY_FOR_PYTHON ${VSL_PYTHON})
   target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
 endif()
@@ -216,6 +219,8 @@ endif()
 if(VSL_BUILD_TESTS AND VSL_TORCH)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
+  file(GLOB VSL_AGENTS_TSE_TEST_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/agents/tse/*.cc)
+  target_sources(agents_tests PRIVATE ${VSL_AGENTS_TSE_TEST_SRCS})
   # One rank of a distributed toy run: the multi-process tests of tests/agents start it.
   add_executable(agents_dist_worker ${CMAKE_SOURCE_DIR}/tests/agents/worker/dist_worker.cc)
   target_link_libraries(agents_dist_worker PRIVATE vsl_agents)

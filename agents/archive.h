@@ -1,5 +1,5 @@
 // The one reader / writer of the trainers' checkpoint files (agents/checkpoint.h for the
-// policy, agents/tse_checkpoint.h for the TSE predictor): a torch::serialize archive whose
+// policy, agents/tse/checkpoint.h for the TSE predictor): a torch::serialize archive whose
 // first entry names the format and its version, then typed entries. The writer serializes to
 // bytes (the run directory writes them atomically, agents/run_dir.h); the reader opens a file
 // or bytes (a checkpoint broadcast by rank 0, agents/distributed.h) and turns every missing,

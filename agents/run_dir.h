@@ -1,5 +1,5 @@
 // The run directory of both trainers (`vsl train`, agents/trainer.h; `vsl tse train`,
-// agents/tse_trainer.h): config.toml, metrics.csv, eval.csv, ckpt_<n>.pt (the newest
+// agents/tse/trainer.h): config.toml, metrics.csv, eval.csv, ckpt_<n>.pt (the newest
 // `keep` kept) and best.pt. Every file is written atomically (src/util/atomic_file.h), CSV rows
 // are appended and flushed one by one, and a row cut short by a crash is dropped on resume.
 //

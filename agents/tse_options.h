@@ -1,83 +1,8 @@
-// Options of the TSE frontier predictor (agents/tse_model.h) and of its training
-// (agents/tse_trainer.h); every key is documented here and in configs/tse.toml. No
-// LibTorch in this header.
-//
-// [tse.model]                          (TseModelOptions)
-//   d_model = 32                       embedding width D (divisible by heads)
-//   heads = 4                          attention heads
-//   layers = 2                         encoder layers
-//   ffn_dim = 64                       position-wise feed-forward width
-//   dropout = 0.1                      dropout after the embedding and every sub-layer
-//   neighbor_segments = 1              the embedding of segment j sees segments j-k..j+k
-//   threshold = 0.5                    probability above which a segment is a frontier
-//
-// [tse.train]                          (TseTrainOptions)
-//   epochs = 20                        passes over the training windows
-//   batch_size = 64                    windows per Adam step
-//   learning_rate = 0.001              peak learning rate (after the warm-up)
-//   warmup_steps = 200                 linear warm-up from learning_rate / warmup_steps
-//   lr_schedule = "inverse_sqrt"       then: "inverse_sqrt" (Vaswani et al. 2017 eq. 3:
-//                                      lr * sqrt(warmup / step)), "cosine" (to
-//                                      lr_final_fraction * lr at the last step), "constant"
-//   lr_final_fraction = 0.05           cosine only
-//   adam_beta1 = 0.9, adam_beta2 = 0.98, adam_eps = 1e-9   (Vaswani et al. 2017, 5.3)
-//   weight_decay = 0.0                 Adam L2 penalty
-//   pos_weight = 1.0                   BCE weight of the positive (frontier) class
-//   max_grad_norm = 1.0                global gradient-norm clip (0 = off)
-//   val_fraction = 0.2                 share of days held out for validation (0 < f < 1)
-//   seed = 1                           weights, shuffling, dropout
-//   threads = 1                        torch intra-op threads (exact resume needs the same)
-//   checkpoint_every_epochs = 5        ckpt_<epoch>.pt (and always at the end / on a stop)
-//   keep_checkpoints = 3               newest periodic checkpoints kept (best.pt is extra)
-// [tse.output] run_dir = "checkpoints/runs/tse"
-//
-#ifndef VSL_AGENTS_TSE_OPTIONS_H_
-#define VSL_AGENTS_TSE_OPTIONS_H_
+// Forwarding header (issue 28): the TSE trainer family lives in agents/tse/ now. Kept for
+// one merge so that new includes of this path still compile; to be removed afterwards.
+#ifndef VSL_AGENTS_TSE_OPTIONS_FORWARD_H_
+#define VSL_AGENTS_TSE_OPTIONS_FORWARD_H_
 
-#include <cstdint>
-#include <optional>
-#include <string>
+#include "agents/tse/options.h"
 
-#include "src/io/config.h"
-
-namespace vsl::agents {
-
-struct TseModelOptions {
-  int d_model = 32;
-  int heads = 4;
-  int layers = 2;
-  int ffn_dim = 64;
-  double dropout = 0.1;
-  int neighbor_segments = 1;
-  double threshold = 0.5;
-  void Validate() const;  // vsl::InputError naming tse.model.<key>
-  // tse: the [tse] table (its [tse.model] sub-table; absent -> defaults).
-  static TseModelOptions FromConfig(const std::optional<io::ConfigTable>& tse);
-};
-
-struct TseTrainOptions {
-  int epochs = 20;
-  int batch_size = 64;
-  double learning_rate = 1e-3;
-  int warmup_steps = 200;
-  std::string lr_schedule = "inverse_sqrt";
-  double lr_final_fraction = 0.05;
-  double adam_beta1 = 0.9, adam_beta2 = 0.98, adam_eps = 1e-9;
-  double weight_decay = 0.0;
-  double pos_weight = 1.0;
-  double max_grad_norm = 1.0;
-  double val_fraction = 0.2;
-  uint64_t seed = 1;
-  int threads = 1;
-  int checkpoint_every_epochs = 5;
-  int keep_checkpoints = 3;
-  void Validate() const;  // vsl::InputError naming tse.train.<key>
-  static TseTrainOptions FromConfig(const std::optional<io::ConfigTable>& tse);
-};
-
-// Learning rate at Adam step `step` (1-based) of `total_steps` (see [tse.train] above).
-double TseLearningRate(const TseTrainOptions& o, int64_t step, int64_t total_steps);
-
-}  // namespace vsl::agents
-
-#endif  // VSL_AGENTS_TSE_OPTIONS_H_
+#endif  // VSL_AGENTS_TSE_OPTIONS_FORWARD_H_

@@ -4,9 +4,9 @@
 //       simulated mornings of the PDE model on the road of tse.env_config (src/tse/
 //       day_simulator.h), windowed into the layout of src/tse/dataset.h;
 //   vsl tse train --config configs/tse.toml --data D.h5 [--set k=v] | --resume RUN_DIR
-//       trains the frontier Transformer (agents/tse_model.h, agents/tse_trainer.h);
+//       trains the frontier Transformer (agents/tse/model.h, agents/tse/trainer.h);
 //   vsl tse export --checkpoint RUN_DIR|C.pt --out predictor.pt
-//       writes the TorchScript predictor (agents/tse_export.h: contract attributes);
+//       writes the TorchScript predictor (agents/tse/export.h: contract attributes);
 //   vsl tse eval --data D.h5 [--predictor P.pt] [--config configs/tse.toml]
 //       precision / recall / F1 of the frontier vector and speed MAE of the filled profile
 //       on held-out days: persistence, constant velocity and the predictor.
@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
-#include "agents/tse_export.h"
-#include "agents/tse_trainer.h"
+#include "agents/tse/export.h"
+#include "agents/tse/trainer.h"
 #include "envs/env_factory.h"
 #include "envs/tse_days.h"
 #include "src/io/config.h"

@@ -1,4 +1,4 @@
-// Loader of the exported TSE frontier predictor (agents/tse_export.h fixes the file
+// Loader of the exported TSE frontier predictor (agents/tse/export.h fixes the file
 // contract) and its use on the planner's TSE history. This header stays free of LibTorch.
 //
 // Contract checks of TorchFrontierModel::Load (each failure is a vsl::InputError naming the

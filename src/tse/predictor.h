@@ -11,7 +11,7 @@
 //                   (speed_filling.h) of the newest snapshot;
 //   PersistencePredictor, ConstantVelocityPredictor: the two baselines as SpeedPredictors.
 //
-// Contract (the exported file's attributes, agents/tse_export.h): segment_position_m (the
+// Contract (the exported file's attributes, agents/tse/export.h): segment_position_m (the
 // segment centres the model was trained on), history_steps H, step_s, horizon_s (the data
 // latency it undoes), threshold (probability -> frontier flag), congested_speed_mps and
 // min_speed_drop_mps (the PeMS thresholds of its labels; speed filling finds the current

@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "agents/tse_export.h"
-#include "agents/tse_trainer.h"
+#include "agents/tse/export.h"
+#include "agents/tse/trainer.h"
 #include "src/planner/policy.h"
 #include "src/tse/dataset.h"
 #include "src/util/input_error.h"

@@ -1,4 +1,4 @@
-#include "agents/tse_export.h"
+#include "agents/tse/export.h"
 
 #include <torch/script.h>
 
@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <sstream>
 
-#include "agents/tse_checkpoint.h"
-#include "agents/tse_model.h"
+#include "agents/tse/checkpoint.h"
+#include "agents/tse/model.h"
 #include "src/util/atomic_file.h"
 #include "src/util/input_error.h"
 

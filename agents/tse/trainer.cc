@@ -1,4 +1,4 @@
-#include "agents/tse_trainer.h"
+#include "agents/tse/trainer.h"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
@@ -12,8 +12,8 @@
 
 #include "agents/archive.h"
 #include "agents/run_dir.h"
-#include "agents/tse_checkpoint.h"
-#include "agents/tse_model.h"
+#include "agents/tse/checkpoint.h"
+#include "agents/tse/model.h"
 #include "src/tse/evaluation.h"
 #include "src/tse/predictor.h"
 #include "src/util/input_error.h"

@@ -1,5 +1,7 @@
 // The TSE frontier Transformer: shapes, checkpoint round trip, exact resume, export
 // (C++ torch::jit::load and /usr/bin/python3 torch), learning a moving frontier.
+#include "agents/tse/model.h"
+
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>
@@ -11,10 +13,9 @@
 #include <sstream>
 
 #include "agents/trainer.h"
-#include "agents/tse_checkpoint.h"
-#include "agents/tse_export.h"
-#include "agents/tse_model.h"
-#include "agents/tse_trainer.h"
+#include "agents/tse/checkpoint.h"
+#include "agents/tse/export.h"
+#include "agents/tse/trainer.h"
 #include "src/tse/dataset.h"
 #include "src/util/input_error.h"
 

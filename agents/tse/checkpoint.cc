@@ -1,4 +1,4 @@
-#include "agents/tse_checkpoint.h"
+#include "agents/tse/checkpoint.h"
 
 #include "src/util/input_error.h"
 

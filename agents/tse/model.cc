@@ -1,4 +1,4 @@
-#include "agents/tse_model.h"
+#include "agents/tse/model.h"
 
 #include <cmath>
 

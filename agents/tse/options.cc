@@ -1,4 +1,4 @@
-#include "agents/tse_options.h"
+#include "agents/tse/options.h"
 
 #include <algorithm>
 #include <cmath>
