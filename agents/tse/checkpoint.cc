@@ -6,73 +6,56 @@ namespace vsl::agents {
 namespace {
 constexpr const char* kFormatKey = "vsl_tse_checkpoint_format";
 constexpr const char* kKind = "TSE checkpoint";
+
+// The checkpoint's entries after the sub-archives, once for both directions
+// (agents/archive.h: ArchiveOut writes them, ArchiveIn reads them).
+template <class Io, class Arch, class Contract, class State>
+void Entries(Io& io, Arch& arch, Contract& c, State& st) {
+  io.Int("arch_d_model", arch.d_model);
+  io.Int("arch_heads", arch.heads);
+  io.Int("arch_layers", arch.layers);
+  io.Int("arch_ffn_dim", arch.ffn_dim);
+  io.Double("arch_dropout", arch.dropout);
+  io.Int("arch_neighbor_segments", arch.neighbor_segments);
+  io.Double("arch_threshold", arch.threshold);
+  io.Doubles("contract_segment_position_m", c.segment_position_m);
+  io.Int("contract_history_steps", c.history_steps);
+  io.Double("contract_step_s", c.step_s);
+  io.Double("contract_horizon_s", c.horizon_s);
+  io.Double("contract_congested_speed_mps", c.congested_speed_mps);
+  io.Double("contract_min_speed_drop_mps", c.min_speed_drop_mps);
+  io.Double("contract_fill_max_match_distance_m", c.fill.max_match_distance_m);
+  io.Double("contract_fill_new_frontier_speed_mps", c.fill.new_frontier_speed_mps);
+  // Optional (absent in the first checkpoints): "hold", the default.
+  int64_t dissolve = 0;
+  if constexpr (!Io::kReading) dissolve = c.fill.vanish == tse::VanishMode::kDissolve ? 1 : 0;
+  io.OptionalInt("contract_fill_vanish", dissolve);
+  if constexpr (Io::kReading)
+    c.fill.vanish = dissolve == 1 ? tse::VanishMode::kDissolve : tse::VanishMode::kHold;
+  io.Int("epoch", st.epoch);
+  io.Int("step", st.step);
+  io.Double("best_f1", st.best_f1);
+  io.Int("best_epoch", st.best_epoch);
+  io.Double("wall_s", st.wall_s);
+  io.OptionalTensor("shuffle_rng_state", st.shuffle_rng_state);
+  io.OptionalTensor("default_rng_state", st.default_rng_state);
+  io.String("config", st.config_text);
+}
+
 }  // namespace
 
 std::string SerializeTseCheckpoint(const TseModelOptions& arch, const TseContract& c,
                                    const FrontierTransformerImpl& model,
                                    const torch::optim::Optimizer* optimizer,
                                    const TseCheckpointState& st) {
-  ArchiveWriter a(kFormatKey, kTseCheckpointFormat);
-  a.Module("model", model);
-  if (optimizer) a.Optimizer("optimizer", *optimizer);
-  a.Int("arch_d_model", arch.d_model);
-  a.Int("arch_heads", arch.heads);
-  a.Int("arch_layers", arch.layers);
-  a.Int("arch_ffn_dim", arch.ffn_dim);
-  a.Double("arch_dropout", arch.dropout);
-  a.Int("arch_neighbor_segments", arch.neighbor_segments);
-  a.Double("arch_threshold", arch.threshold);
-  a.Doubles("contract_segment_position_m", c.segment_position_m);
-  a.Int("contract_history_steps", c.history_steps);
-  a.Double("contract_step_s", c.step_s);
-  a.Double("contract_horizon_s", c.horizon_s);
-  a.Double("contract_congested_speed_mps", c.congested_speed_mps);
-  a.Double("contract_min_speed_drop_mps", c.min_speed_drop_mps);
-  a.Double("contract_fill_max_match_distance_m", c.fill.max_match_distance_m);
-  a.Double("contract_fill_new_frontier_speed_mps", c.fill.new_frontier_speed_mps);
-  a.Int("contract_fill_vanish", c.fill.vanish == tse::VanishMode::kDissolve ? 1 : 0);
-  a.Int("epoch", st.epoch);
-  a.Int("step", st.step);
-  a.Double("best_f1", st.best_f1);
-  a.Int("best_epoch", st.best_epoch);
-  a.Double("wall_s", st.wall_s);
-  a.Tensor("shuffle_rng_state", st.shuffle_rng_state);
-  a.Tensor("default_rng_state", st.default_rng_state);
-  a.String("config", st.config_text);
-  return a.Serialize();
+  return SerializeTrainerState(kFormatKey, kTseCheckpointFormat, model, optimizer,
+                               [&](ArchiveOut& out) { Entries(out, arch, c, st); });
 }
 
 TseCheckpointReader::TseCheckpointReader(const std::string& path)
     : archive_(ArchiveReader::FromFile(path, kKind, kFormatKey, kTseCheckpointFormat)) {
-  ArchiveReader& a = archive_;
-  arch_.d_model = static_cast<int>(a.Int("arch_d_model"));
-  arch_.heads = static_cast<int>(a.Int("arch_heads"));
-  arch_.layers = static_cast<int>(a.Int("arch_layers"));
-  arch_.ffn_dim = static_cast<int>(a.Int("arch_ffn_dim"));
-  arch_.dropout = a.Double("arch_dropout");
-  arch_.neighbor_segments = static_cast<int>(a.Int("arch_neighbor_segments"));
-  arch_.threshold = a.Double("arch_threshold");
-  contract_.segment_position_m = a.Doubles("contract_segment_position_m");
-  contract_.history_steps = static_cast<int>(a.Int("contract_history_steps"));
-  contract_.step_s = a.Double("contract_step_s");
-  contract_.horizon_s = a.Double("contract_horizon_s");
-  contract_.congested_speed_mps = a.Double("contract_congested_speed_mps");
-  contract_.min_speed_drop_mps = a.Double("contract_min_speed_drop_mps");
-  contract_.fill.max_match_distance_m = a.Double("contract_fill_max_match_distance_m");
-  contract_.fill.new_frontier_speed_mps = a.Double("contract_fill_new_frontier_speed_mps");
-  // Optional (absent in the first checkpoints): "hold", the default.
-  int64_t vanish = 0;
-  contract_.fill.vanish = a.TryInt("contract_fill_vanish", &vanish) && vanish == 1
-                              ? tse::VanishMode::kDissolve
-                              : tse::VanishMode::kHold;
-  state_.epoch = a.Int("epoch");
-  state_.step = a.Int("step");
-  state_.best_f1 = a.Double("best_f1");
-  state_.best_epoch = a.Int("best_epoch");
-  state_.wall_s = a.Double("wall_s");
-  a.TryTensor("shuffle_rng_state", &state_.shuffle_rng_state);
-  a.TryTensor("default_rng_state", &state_.default_rng_state);
-  state_.config_text = a.String("config");
+  ArchiveIn in(archive_);
+  Entries(in, arch_, contract_, state_);
   try {
     arch_.Validate();
   } catch (const InputError& e) {

@@ -1,14 +1,22 @@
-// Checkpoint round trip (weights, normalizer, Adam state, RNG states, counters) and errors.
+// Checkpoint round trip (weights, normalizer, Adam state, RNG states, counters) and errors;
+// a run directory written by the serialiser before issue 28 (tests/agents/data/) still
+// loads, re-serialises to the same bytes, and resumes to the same run as its straight twin.
 #include "agents/checkpoint.h"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <sstream>
 
+#include "agents/toy_env.h"
+#include "agents/trainer.h"
 #include "src/util/input_error.h"
+#include "tests/agents/dist_test_util.h"
 
 namespace vsl::agents {
 namespace {
@@ -107,6 +115,55 @@ TEST(Checkpoint, MissingOrForeignFilesAreInputErrors) {
   a.save_to(path);
   EXPECT_THROW(CheckpointReader{path}, InputError);
   fs::remove(path);
+}
+
+// Written by the serialiser of e8a7d84 (before the one entry list of agents/archive.h) with
+// the trainer test's toy setup: policy_straight (8 updates), policy_split (stopped after
+// update 3) and ckpt_3 of the split run re-serialised without its optimizer.
+const std::string kOld = std::string(VSL_SOURCE_DIR) + "/tests/agents/data/";
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(Checkpoint, TodaysFormatReserializesToTheSameBytes) {
+  CheckpointReader r(kOld + "policy_split/ckpt_3.pt");
+  EXPECT_EQ(r.state().update, 3);
+  ActorCritic p = r.MakePolicy();
+  EXPECT_EQ(SerializeCheckpoint(r.arch(), *p, nullptr, r.state()),
+            ReadBytes(kOld + "policy_ckpt_3_no_optimizer.pt"));
+}
+
+TEST(Checkpoint, TodaysRunResumesToTheStraightRun) {
+  const fs::path dir = fs::temp_directory_path() / ("vsl_ckpt_old_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::copy(kOld + "policy_split", dir, fs::copy_options::recursive);
+  TrainSetup s = testing::ToyWorkerSetup(dir.string(), "ppo", 4, 8, 1, 30.0);
+  s.train.keep_checkpoints = 2;
+  s.train.eval_episodes = 2;
+  ToyEnvOptions eo;
+  eo.max_episode_steps = 5;
+  eo.terminate_prob = 0.1;
+  Trainer t(s, [eo](int n, uint64_t, int) {
+    ToyEnvOptions e = eo;
+    e.num_envs = n;
+    return std::make_unique<ToyTrackingVecEnv>(e);
+  });
+  ASSERT_EQ(t.Run(true).status, TrainStatus::kCompleted);
+  CheckpointReader a(kOld + "policy_straight/ckpt_8.pt"), b((dir / "ckpt_8.pt").string());
+  ActorCritic pa = a.MakePolicy(), pb = b.MakePolicy();
+  for (const auto& kv : pa->named_parameters())
+    EXPECT_TRUE(torch::equal(kv.value(), pb->named_parameters()[kv.key()])) << kv.key();
+  EXPECT_EQ(a.state().steps, b.state().steps);
+  EXPECT_EQ(a.state().obs, b.state().obs);
+  EXPECT_EQ(a.state().env_states, b.state().env_states);
+  EXPECT_EQ(a.state().recent_returns, b.state().recent_returns);
+  EXPECT_TRUE(torch::equal(a.state().sample_rng_state, b.state().sample_rng_state));
+  EXPECT_EQ(ReadBytes(kOld + "policy_straight/eval.csv"), ReadBytes((dir / "eval.csv").string()));
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -178,6 +178,41 @@ TEST(TseTrainer, ExactResume) {
   fs::remove_all(b);
 }
 
+// A run written by the serialiser of e8a7d84 (tests/agents/tse/data/): tse_split stopped after
+// epoch 1, its ckpt_1 re-serialised without the optimizer, tse_straight's ckpt_3.
+const std::string kOld = std::string(VSL_SOURCE_DIR) + "/tests/agents/tse/data/";
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(TseCheckpoint, TodaysFormatReserializesAndResumesExactly) {
+  {
+    TseCheckpointReader r(kOld + "tse_split/ckpt_1.pt");
+    EXPECT_EQ(r.state().epoch, 1);
+    FrontierTransformer m = r.MakeModel();
+    EXPECT_EQ(SerializeTseCheckpoint(r.arch(), r.contract(), *m, nullptr, r.state()),
+              ReadBytes(kOld + "tse_ckpt_1_no_optimizer.pt"));
+  }
+  const std::string dir = TempDir("old_format");
+  fs::copy(kOld + "tse_split", dir, fs::copy_options::recursive);
+  {
+    TseTrainer t(MakeSetup(dir, 3), MovingDays(8));
+    ASSERT_EQ(t.Run(true).epochs, 3);
+  }
+  TseCheckpointReader ra(kOld + "tse_straight/ckpt_3.pt");
+  TseCheckpointReader rb((fs::path(dir) / "ckpt_3.pt").string());
+  FrontierTransformer ma = ra.MakeModel(), mb = rb.MakeModel();
+  for (const auto& kv : ma->named_parameters())
+    EXPECT_TRUE(torch::equal(kv.value(), mb->named_parameters()[kv.key()])) << kv.key();
+  EXPECT_EQ(ra.state().step, rb.state().step);
+  EXPECT_EQ(MetricsWithoutTimes(kOld + "tse_straight"), MetricsWithoutTimes(dir));
+  fs::remove_all(dir);
+}
+
 std::string PythonWithTorch() {
   for (const char* py : {"/usr/bin/python3", "python3"}) {
     const std::string cmd = std::string(py) + " -c 'import torch' >/dev/null 2>&1";
