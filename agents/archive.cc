@@ -3,6 +3,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <mutex>
 #include <sstream>
@@ -125,7 +126,9 @@ c10::IValue ArchiveReader::Value(const std::string& key) {
   c10::IValue v;
   try {
     a_.read(key, v);
-  } catch (const c10::Error&) {
+  } catch (const std::exception&) {
+    // A missing attribute is torch::jit::ObjectAttributeError (a std::runtime_error, not a
+    // c10::Error): both are this file's fault, an InputError naming the entry.
     Fail(key, "is missing or malformed");
   }
   return v;
@@ -153,7 +156,7 @@ torch::Tensor ArchiveReader::Tensor(const std::string& key) {
   torch::Tensor t;
   try {
     a_.read(key, t);
-  } catch (const c10::Error&) {
+  } catch (const std::exception&) {  // as in Value()
     Fail(key, "is missing or malformed");
   }
   if (!t.defined()) Fail(key, "is missing or malformed");

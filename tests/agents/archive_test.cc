@@ -1,6 +1,7 @@
 // The one entry list of a checkpoint (agents/archive.h): every field kind written by
 // ArchiveOut comes back through ArchiveIn, optional entries keep their defaults when absent,
-// and the same state serialises to the same bytes.
+// the same state serialises to the same bytes, and a missing required entry is an InputError
+// naming the file and the key.
 #include "agents/archive.h"
 
 #include <gtest/gtest.h>
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {
@@ -95,6 +97,27 @@ TEST(Archive, OptionalEntriesKeepTheirDefaults) {
   EXPECT_EQ(s.optional_count, 5);
   EXPECT_FALSE(s.t.defined());
   EXPECT_EQ(s.small, 1);
+}
+
+// A missing required entry (torch throws ObjectAttributeError, not c10::Error) is the
+// documented InputError naming the file, the kind and the key, for values and tensors.
+TEST(Archive, MissingRequiredEntriesAreNamed) {
+  ArchiveWriter w("test_format", 1);
+  w.Int("small", 1);
+  ArchiveReader r =
+      ArchiveReader::FromBytes(w.Serialize(), "old.pt", "test file", "test_format", 1);
+  for (const char* key : {"big", "xs"}) {
+    try {
+      if (std::string(key) == "big")
+        r.Int(key);
+      else
+        r.Doubles(key);
+      ADD_FAILURE() << key << ": no error";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()),
+                std::string("old.pt: test file entry '") + key + "' is missing or malformed");
+    }
+  }
 }
 
 }  // namespace
