@@ -119,17 +119,7 @@ int RunBench(int argc, char** argv) {
   const unsigned hw = std::thread::hardware_concurrency();
   if (tr->parsed()) return BenchTrain(train_config, train_sets, train_updates, hw);
   if (s->parsed()) {
-    const model::SimBenchResult r = model::BenchSimulator(sim);
-    std::printf("cell_updates_per_s=%.6g\n", r.cell_updates_per_s);
-    std::printf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s);
-    std::printf("isa=%s\n", r.isa.c_str());
-    std::printf("bare_isa=%s\n", r.bare_isa.c_str());
-    std::printf(
-        "# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
-        "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
-        sim.envs, sim.cells, sim.avs, sim.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
-        r.bare_isa.c_str(), r.bare_cell_updates_per_s,
-        r.cell_updates_per_s / r.bare_cell_updates_per_s);
+    std::printf("%s", model::FormatSimBench(sim, model::BenchSimulator(sim), hw).c_str());
     return 0;
   }
   if (e->parsed()) {
@@ -145,26 +135,7 @@ int RunBench(int argc, char** argv) {
     const control::TargetMode mode =
         control::ParseController(plan_controller, "--controller").target_mode();
     const planner::PlannerBenchResult r = planner::RunPlannerBench(plan_config, plan_seconds, mode);
-    std::printf("plan_update_ms=%.6g\n", r.update_ms);
-    if (mode == control::TargetMode::kMpc) {
-      std::printf("mpc_solve_ms_per_update=%.6g\n", r.mpc_solve_ms_per_update);
-      std::printf("mpc_solves_per_update=%.6g\n", r.mpc_solves_per_update);
-      std::printf("mpc_solve_ms_per_solve=%.6g\n", r.mpc_solve_ms_per_solve);
-      std::printf("mpc_iterations_per_solve=%.6g\n", r.mpc_iterations_per_solve);
-      std::printf("mpc_steps=%zu\n", r.mpc_steps);
-      std::printf("mpc_status=%s\n", r.mpc_status.c_str());
-      std::printf("mpc_fallbacks=%ld\n", r.mpc_fallbacks);
-      std::printf(
-          "# planner (mpc): %s, %ld updates (15 km, 3 lanes, fusion): %.3f ms per update, "
-          "of which QP solve %.3f ms (%.3g solves of %.3f ms, %.3g Ipopt iterations, "
-          "%zu time steps; lanes with the same smoothed profile share one)\n",
-          plan_config.c_str(), r.updates, r.update_ms, r.mpc_solve_ms_per_update,
-          r.mpc_solves_per_update, r.mpc_solve_ms_per_solve, r.mpc_iterations_per_solve,
-          r.mpc_steps);
-      return 0;
-    }
-    std::printf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n",
-                r.update_ms);
+    std::printf("%s", planner::FormatPlannerBench(plan_config, mode, r).c_str());
     return 0;
   }
   return 2;

@@ -36,6 +36,7 @@
 #include "src/io/config.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/one_shot.h"
+#include "src/planner/plan_log.h"
 #include "src/planner/plan_output.h"
 #include "src/planner/policy.h"
 #include "src/planner/service.h"
@@ -50,13 +51,8 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void PlanStopHandler(int) { g_stop = 1; }
 
-}  // namespace
-
-int RunPlan(int argc, char** argv) {
-  CLI::App app{
-      "Runtime speed planner: INRIX-like TSE (+ vehicle pings) in, CIRCLES "
-      "speed_planner.json out",
-      "vsl plan"};
+// The command line of `vsl plan` (the header comment).
+struct PlanArgs {
   std::string policy_path, tse_path, pings_path, config_path, out_path, profile_path, watch_dir;
   std::vector<std::string> sets;
   std::optional<double> now_opt;
@@ -65,163 +61,134 @@ int RunPlan(int argc, char** argv) {
   bool once = false;
   std::string demo_policy;
   std::string controller_name = "policy";
-  app.add_option("--controller", controller_name,
+  std::string tse_predictor;
+  double tse_utc_offset_s = 0.0;
+};
+
+void AddPlanOptions(CLI::App& app, PlanArgs& a) {
+  app.add_option("--controller", a.controller_name,
                  "policy: buffer design with the policy's rho_b (default); constant:<rho_b>: "
                  "with a constant rho_b; constant:off: no buffer; mpc: the optimal (ETA + QP) "
                  "planner's target");
-  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); required with policy");
-  auto* tse_opt = app.add_option("--tse", tse_path, "segment speeds time_s,position_m,speed_mps");
-  app.add_option("--pings", pings_path,
+  app.add_option("--policy", a.policy_path,
+                 "TorchScript policy (vsl export); required with policy");
+  auto* tse_opt = app.add_option("--tse", a.tse_path, "segment speeds time_s,position_m,speed_mps");
+  app.add_option("--pings", a.pings_path,
                  "vehicle pings vehicle_id,time_s,position_m,lane,speed_mps (fusion)");
-  app.add_option("--config", config_path, "planner config (TOML); required");
-  app.add_option("--out", out_path, "speed_planner.json (replaced atomically); required");
-  app.add_option("--write-demo-policy", demo_policy,
+  app.add_option("--config", a.config_path, "planner config (TOML); required");
+  app.add_option("--out", a.out_path, "speed_planner.json (replaced atomically); required");
+  app.add_option("--write-demo-policy", a.demo_policy,
                  "write a synthetic TorchScript policy that honours the policy contract "
                  "(11 obs points -2000..500 m, rho_b in [0.05, 0.3]) for smoke tests, and exit");
-  app.add_option("--out-profile", profile_path, "every stage per lane: .h5 or .csv");
-  app.add_option("--set", sets, "dotted.key=value config override");
-  app.add_option("--now", now_opt, "plan time, Unix s (default: wall clock)");
-  std::string tse_predictor;
-  double tse_utc_offset_s = 0.0;
-  app.add_option("--tse-predictor", tse_predictor,
+  app.add_option("--out-profile", a.profile_path, "every stage per lane: .h5 or .csv");
+  app.add_option("--set", a.sets, "dotted.key=value config override");
+  app.add_option("--now", a.now_opt, "plan time, Unix s (default: wall clock)");
+  app.add_option("--tse-predictor", a.tse_predictor,
                  "TSE predictor (vsl tse export): the latest snapshot is replaced by its forecast "
                  "horizon_s ahead before the design (paper, Prediction Module)");
-  app.add_option("--tse-utc-offset-s", tse_utc_offset_s,
+  app.add_option("--tse-utc-offset-s", a.tse_utc_offset_s,
                  "local time - UTC (s) for the predictor's time-of-day input (default 0)");
   auto* watch_opt =
-      app.add_option("--watch", watch_dir, "service mode: re-plan on new TSE files in DIR");
-  app.add_option("--poll-s", poll_s, "service mode: poll interval (s)")
+      app.add_option("--watch", a.watch_dir, "service mode: re-plan on new TSE files in DIR");
+  app.add_option("--poll-s", a.poll_s, "service mode: poll interval (s)")
       ->check(CLI::Range(0.001, 3600.0));
-  app.add_option("--max-plans", max_plans, "service mode: stop after N plans (0 = never)")
+  app.add_option("--max-plans", a.max_plans, "service mode: stop after N plans (0 = never)")
       ->check(CLI::NonNegativeNumber);
-  app.add_flag("--once", once, "service mode: one pass over DIR, then exit");
+  app.add_flag("--once", a.once, "service mode: one pass over DIR, then exit");
   tse_opt->excludes(watch_opt);
+}
+
+// --watch: the service until SIGINT / SIGTERM (or --once / --max-plans).
+void RunWatch(const PlanArgs& a, control::ControlPipeline& sp, control::BufferPolicy* policy,
+              const std::string& config_toml) {
+  planner::ServiceOptions so;
+  so.watch_dir = a.watch_dir;
+  so.pings_path = a.pings_path;
+  so.out_json = a.out_path;
+  so.out_profile = a.profile_path;
+  so.config_toml = config_toml;
+  so.poll_s = a.poll_s;
+  so.max_plans = a.max_plans;
+  so.once = a.once;
+  so.fixed_now = a.now_opt;
+  struct sigaction sa {};
+  sa.sa_handler = PlanStopHandler;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  planner::RunPlannerService(sp, policy, so, &g_stop, stderr);
+}
+
+}  // namespace
+
+int RunPlan(int argc, char** argv) {
+  CLI::App app{
+      "Runtime speed planner: INRIX-like TSE (+ vehicle pings) in, CIRCLES "
+      "speed_planner.json out",
+      "vsl plan"};
+  PlanArgs a;
+  AddPlanOptions(app, a);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
     return app.exit(err) == 0 ? 0 : 2;
   }
-  if (!demo_policy.empty()) {
+  if (!a.demo_policy.empty()) {
     std::vector<double> off;
     for (int i = 0; i <= 10; ++i) off.push_back(-2000.0 + 250.0 * i);
-    util::CheckOutputPathWritable(demo_policy, "--write-demo-policy");
-    planner::WriteSyntheticPolicy(demo_policy, off, 0.05, 0.3);
+    util::CheckOutputPathWritable(a.demo_policy, "--write-demo-policy");
+    planner::WriteSyntheticPolicy(a.demo_policy, off, 0.05, 0.3);
     return 0;
   }
   const control::ControllerSpec controller =
-      planner::ParsePlanController(controller_name, !policy_path.empty());
-  if (config_path.empty()) throw InputError("--config is required");
-  if (out_path.empty()) throw InputError("--out is required");
-  if (tse_path.empty() && watch_dir.empty())
+      planner::ParsePlanController(a.controller_name, !a.policy_path.empty());
+  if (a.config_path.empty()) throw InputError("--config is required");
+  if (a.out_path.empty()) throw InputError("--out is required");
+  if (a.tse_path.empty() && a.watch_dir.empty())
     throw InputError("one of --tse FILE or --watch DIR is required");
-  if (watch_dir.empty() && (once || max_plans > 0))
+  if (a.watch_dir.empty() && (a.once || a.max_plans > 0))
     throw InputError("--once and --max-plans only apply with --watch");
-  if (now_opt && !std::isfinite(*now_opt)) throw InputError("--now must be finite");
+  if (a.now_opt && !std::isfinite(*a.now_opt)) throw InputError("--now must be finite");
 
-  io::Config cfg = io::Config::LoadFile(config_path, sets);
+  io::Config cfg = io::Config::LoadFile(a.config_path, a.sets);
   const control::ControlOptions opts = control::ParseControlOptions(cfg);
   cfg.CheckAllKeysUsed();
-  util::CheckOutputPathWritable(out_path, "--out");
-  if (!profile_path.empty()) {
-    planner::ProfileFormatFor(profile_path, "--out-profile");
-    util::CheckOutputPathWritable(profile_path, "--out-profile");
+  util::CheckOutputPathWritable(a.out_path, "--out");
+  if (!a.profile_path.empty()) {
+    planner::ProfileFormatFor(a.profile_path, "--out-profile");
+    util::CheckOutputPathWritable(a.profile_path, "--out-profile");
   }
 
   std::shared_ptr<tse::FramePredictor> predictor;
-  if (!tse_predictor.empty()) {
-    if (!watch_dir.empty()) throw InputError("--tse-predictor is not supported with --watch yet");
-    if (!std::isfinite(tse_utc_offset_s)) throw InputError("--tse-utc-offset-s must be finite");
-    predictor = planner::LoadTsePredictor(tse_predictor);
+  if (!a.tse_predictor.empty()) {
+    if (!a.watch_dir.empty()) throw InputError("--tse-predictor is not supported with --watch yet");
+    if (!std::isfinite(a.tse_utc_offset_s)) throw InputError("--tse-utc-offset-s must be finite");
+    predictor = planner::LoadTsePredictor(a.tse_predictor);
     std::fprintf(stderr, "vsl plan: TSE predictor %s\n", predictor->Describe().c_str());
   }
-  const planner::PlannerSetup setup = planner::SetUpPlanner(opts, controller, policy_path);
+  const planner::PlannerSetup setup = planner::SetUpPlanner(opts, controller, a.policy_path);
   const std::shared_ptr<control::BufferPolicy>& policy = setup.policy;
-  if (!controller.needs_policy() && !policy_path.empty())
+  if (!controller.needs_policy() && !a.policy_path.empty())
     std::fprintf(stderr, "vsl plan: --policy is not used with --controller %s\n",
                  controller.name.c_str());
   control::ControlPipeline sp = planner::MakePlannerPipeline(opts, setup);
-  if (policy) {
-    std::fprintf(stderr, "vsl plan: policy %s\n", policy->Describe().c_str());
-  } else {
-    const control::MpcOptions& m = opts.mpc;
-    std::fprintf(stderr,
-                 "vsl plan: planner mpc (Ipopt QP): d_max %g m, speeds [%g, %g] m/s, horizon "
-                 "%g m, time step %g s\n",
-                 m.d_max_m, m.v_min_mps, m.v_max_mps, m.horizon_m, m.time_step_s);
-  }
-
-  if (!watch_dir.empty()) {
-    planner::ServiceOptions so;
-    so.watch_dir = watch_dir;
-    so.pings_path = pings_path;
-    so.out_json = out_path;
-    so.out_profile = profile_path;
-    so.config_toml = cfg.ToToml();
-    so.poll_s = poll_s;
-    so.max_plans = max_plans;
-    so.once = once;
-    so.fixed_now = now_opt;
-    struct sigaction sa {};
-    sa.sa_handler = PlanStopHandler;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
-    planner::RunPlannerService(sp, policy.get(), so, &g_stop, stderr);
+  std::fprintf(stderr, "%s", planner::PlannerLogLine(policy.get(), opts).c_str());
+  if (!a.watch_dir.empty()) {
+    RunWatch(a, sp, policy.get(), cfg.ToToml());
     return 0;
   }
 
   planner::OneShotRequest request;
-  request.tse_path = tse_path;
-  request.pings_path = pings_path;
-  request.now = now_opt;
+  request.tse_path = a.tse_path;
+  request.pings_path = a.pings_path;
+  request.now = a.now_opt;
   request.predictor = predictor;
-  request.predictor_name = "--tse-predictor " + tse_predictor;
-  request.tse_utc_offset_s = tse_utc_offset_s;
+  request.predictor_name = "--tse-predictor " + a.tse_predictor;
+  request.tse_utc_offset_s = a.tse_utc_offset_s;
   const planner::OneShotResult shot = planner::PlanOnce(sp, policy.get(), opts, request);
-  const planner::TseReadResult& tse = shot.tse;
-  if (tse.ignored_outside > 0)
-    std::fprintf(stderr, "vsl plan: %s: ignored %zu of %zu rows outside the corridor [%g, %g]\n",
-                 tse_path.c_str(), tse.ignored_outside, tse.rows, opts.start_m, opts.end_m);
-  const control::Plan& plan = shot.plan;
-  const double ms = shot.latency_ms;
-  planner::WritePlanOutputs(plan, out_path, profile_path, cfg.ToToml());
-  const auto& f = plan.fusion;
-  if (!pings_path.empty())
-    std::fprintf(stderr,
-                 "vsl plan: pings: %zu used (%zu vehicles), ignored %zu outside the window, "
-                 "%zu outside the corridor, %zu on unknown lanes\n",
-                 f.pings_used, f.vehicles, f.pings_outside_window, f.pings_outside_corridor,
-                 f.pings_unknown_lane);
-  for (const auto& l : plan.lanes) {
-    if (l.mpc) {
-      if (l.mpc_reused_from_lane >= 0)
-        std::fprintf(stderr, "vsl plan: lane %d: mpc plan of lane %d (same smoothed profile)\n",
-                     l.lane_num, l.mpc_reused_from_lane);
-      else
-        std::fprintf(stderr, "vsl plan: lane %d: mpc %s (%.3f ms)\n", l.lane_num,
-                     l.mpc->message.c_str(), l.mpc->solve_ms);
-      continue;
-    }
-    for (const control::Site& site : l.sites) {
-      // The guard's decision (issue 26), only where it is on: the log reads as before.
-      std::string guard;
-      if (plan.guard)
-        guard = std::string(", guard_open=") + (site.guard_open ? "1" : "0") + " (rate bound " +
-                FormatValue(plan.guard->rate_gain_veh_per_s) + " veh/s" +
-                (plan.guard->platoon_locks ? ", platoon lock" : "") + ")";
-      std::fprintf(stderr,
-                   "vsl plan: lane %d: %s bottleneck at %.1f m, rho_b %.4g veh/m, "
-                   "%s, buffer [%.1f, %.1f] m, deceleration from %.1f m%s\n",
-                   l.lane_num, site.known ? "known" : "standing", site.x_m, site.rho_b_veh_per_m,
-                   design::DesignStatusName(site.design.status), site.design.buffer_start_m,
-                   site.design.x_bn_m, site.design.decel_start_m, guard.c_str());
-    }
-  }
-  std::fprintf(stderr,
-               "vsl plan: wrote %s (%zu snapshots, %zu lanes x %zu points) policy_queries=%zu "
-               "latency_ms=%.3f\n",
-               out_path.c_str(), tse.snapshots.size(), plan.lanes.size(), plan.grid_x.size(),
-               plan.policy_queries, ms);
+  std::fprintf(stderr, "%s", planner::TseReadLog(shot.tse, opts, a.tse_path).c_str());
+  planner::WritePlanOutputs(shot.plan, a.out_path, a.profile_path, cfg.ToToml());
+  std::fprintf(stderr, "%s", planner::OneShotLog(shot, a.pings_path, a.out_path).c_str());
   return 0;
 }
 

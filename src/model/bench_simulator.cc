@@ -16,6 +16,7 @@
 #include "src/model/road_batch.h"
 #include "src/model/step_kernels.h"
 #include "src/util/input_error.h"
+#include "src/util/str_printf.h"
 
 namespace vsl::model {
 namespace {
@@ -164,6 +165,19 @@ SimBenchResult BenchSimulator(const SimBenchOptions& o) {
   res.cell_updates_per_s = res.cell_updates / full_s;
   res.bare_cell_updates_per_s = res.bare_cell_updates / bare_s;
   return res;
+}
+
+std::string FormatSimBench(const SimBenchOptions& o, const SimBenchResult& r, unsigned hw) {
+  return util::StrPrintf("cell_updates_per_s=%.6g\n", r.cell_updates_per_s) +
+         util::StrPrintf("bare_cell_updates_per_s=%.6g\n", r.bare_cell_updates_per_s) +
+         util::StrPrintf("isa=%s\n", r.isa.c_str()) +
+         util::StrPrintf("bare_isa=%s\n", r.bare_isa.c_str()) +
+         util::StrPrintf(
+             "# simulator: %d roads x %d cells, %d AVs/road, %.0f s simulated, %u hw threads, "
+             "%s path: %.3g cell updates/s (bare Godunov loop, %s path, %.3g; ratio %.2f)\n",
+             o.envs, o.cells, o.avs, o.seconds, hw, r.isa.c_str(), r.cell_updates_per_s,
+             r.bare_isa.c_str(), r.bare_cell_updates_per_s,
+             r.cell_updates_per_s / r.bare_cell_updates_per_s);
 }
 
 }  // namespace vsl::model

@@ -38,6 +38,11 @@ struct SimBenchResult {
 
 SimBenchResult BenchSimulator(const SimBenchOptions& options);
 
+// `vsl bench simulator`'s report: the key=value lines (cell_updates_per_s=,
+// bare_cell_updates_per_s=, isa=, bare_isa=) and one "# simulator: ..." line with the
+// workload and hw_threads (the machine context).
+std::string FormatSimBench(const SimBenchOptions& o, const SimBenchResult& r, unsigned hw_threads);
+
 }  // namespace vsl::model
 
 #endif  // VSL_SRC_MODEL_BENCH_SIMULATOR_H_

@@ -9,6 +9,7 @@
 
 #include "src/io/config.h"
 #include "src/planner/policy.h"
+#include "src/util/str_printf.h"
 
 namespace vsl::planner {
 
@@ -128,6 +129,29 @@ PlannerBenchResult RunPlannerBench(const std::string& config_path, double second
     }
   }
   return r;
+}
+
+std::string FormatPlannerBench(const std::string& config_path, control::TargetMode mode,
+                               const PlannerBenchResult& r) {
+  using util::StrPrintf;
+  std::string s = StrPrintf("plan_update_ms=%.6g\n", r.update_ms);
+  if (mode != control::TargetMode::kMpc)
+    return s + StrPrintf("# planner: one update (15 km, 100 m grid, 3 lanes, fusion): %.3f ms\n",
+                         r.update_ms);
+  s += StrPrintf("mpc_solve_ms_per_update=%.6g\n", r.mpc_solve_ms_per_update);
+  s += StrPrintf("mpc_solves_per_update=%.6g\n", r.mpc_solves_per_update);
+  s += StrPrintf("mpc_solve_ms_per_solve=%.6g\n", r.mpc_solve_ms_per_solve);
+  s += StrPrintf("mpc_iterations_per_solve=%.6g\n", r.mpc_iterations_per_solve);
+  s += StrPrintf("mpc_steps=%zu\n", r.mpc_steps);
+  s += StrPrintf("mpc_status=%s\n", r.mpc_status.c_str());
+  s += StrPrintf("mpc_fallbacks=%ld\n", r.mpc_fallbacks);
+  s += StrPrintf(
+      "# planner (mpc): %s, %ld updates (15 km, 3 lanes, fusion): %.3f ms per update, "
+      "of which QP solve %.3f ms (%.3g solves of %.3f ms, %.3g Ipopt iterations, "
+      "%zu time steps; lanes with the same smoothed profile share one)\n",
+      config_path.c_str(), r.updates, r.update_ms, r.mpc_solve_ms_per_update,
+      r.mpc_solves_per_update, r.mpc_solve_ms_per_solve, r.mpc_iterations_per_solve, r.mpc_steps);
+  return s;
 }
 
 }  // namespace vsl::planner

@@ -68,6 +68,11 @@ struct PlannerBenchResult {
 PlannerBenchResult RunPlannerBench(const std::string& config_path, double seconds,
                                    control::TargetMode mode);
 
+// `vsl bench planner`'s report: plan_update_ms= (with kMpc also the mpc_*= lines) and one
+// "# planner ..." line naming config_path and the workload.
+std::string FormatPlannerBench(const std::string& config_path, control::TargetMode mode,
+                               const PlannerBenchResult& r);
+
 }  // namespace vsl::planner
 
 #endif  // VSL_SRC_PLANNER_PLANNER_BENCH_H_

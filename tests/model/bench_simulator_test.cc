@@ -37,5 +37,25 @@ TEST(BenchSimulatorTest, RejectsBadOptions) {
   EXPECT_THROW(BenchSimulator(o), InputError);
 }
 
+TEST(BenchSimulatorTest, FormatsTheReport) {
+  SimBenchOptions o;
+  o.envs = 2;
+  o.cells = 10;
+  o.avs = 1;
+  o.seconds = 30;
+  SimBenchResult r;
+  r.cell_updates_per_s = 2e8;
+  r.bare_cell_updates_per_s = 4e8;
+  r.isa = "avx2";
+  r.bare_isa = "avx512";
+  EXPECT_EQ(FormatSimBench(o, r, 2),
+            "cell_updates_per_s=2e+08\n"
+            "bare_cell_updates_per_s=4e+08\n"
+            "isa=avx2\n"
+            "bare_isa=avx512\n"
+            "# simulator: 2 roads x 10 cells, 1 AVs/road, 30 s simulated, 2 hw threads, avx2 "
+            "path: 2e+08 cell updates/s (bare Godunov loop, avx512 path, 4e+08; ratio 0.50)\n");
+}
+
 }  // namespace
 }  // namespace vsl::model
