@@ -39,6 +39,7 @@
 #include <string>
 
 #include "src/io/config.h"
+#include "src/io/config_fields.h"
 
 namespace vsl::agents {
 
@@ -53,6 +54,20 @@ struct TseModelOptions {
   void Validate() const;  // vsl::InputError naming tse.model.<key>
   // tse: the [tse] table (its [tse.model] sub-table; absent -> defaults).
   static TseModelOptions FromConfig(const std::optional<io::ConfigTable>& tse);
+
+  // [tse.model]'s keys, bound to the fields with their bounds (src/io/config_fields.h).
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("d_model", o.d_model, io::InRange(1, 1024));
+    f("heads", o.heads);
+    f.Check("heads", o.heads >= 1 && o.d_model % o.heads == 0,
+            "must be >= 1 and divide tse.model.d_model");
+    f("layers", o.layers, io::InRange(0, 16));
+    f("ffn_dim", o.ffn_dim, io::InRange(1, 8192));
+    f("dropout", o.dropout, io::LiesIn('[', 0, 1, ')'));
+    f("neighbor_segments", o.neighbor_segments, io::InRange(0, 8));
+    f("threshold", o.threshold, io::LiesIn('(', 0, 1, ')'));
+  }
 };
 
 struct TseTrainOptions {
@@ -73,6 +88,32 @@ struct TseTrainOptions {
   int keep_checkpoints = 3;
   void Validate() const;  // vsl::InputError naming tse.train.<key>
   static TseTrainOptions FromConfig(const std::optional<io::ConfigTable>& tse);
+
+  // [tse.train]'s keys, bound to the fields with their bounds (src/io/config_fields.h).
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("epochs", o.epochs, io::InRange(1, 100000));
+    f("batch_size", o.batch_size, io::InRange(1, 65536));
+    f("learning_rate", o.learning_rate, io::FiniteAbove(0));
+    f("warmup_steps", o.warmup_steps, io::AtLeast(0));
+    f("lr_schedule", o.lr_schedule);
+    f.Check(
+        "lr_schedule",
+        o.lr_schedule == "inverse_sqrt" || o.lr_schedule == "cosine" || o.lr_schedule == "constant",
+        "must be \"inverse_sqrt\", \"cosine\" or \"constant\", got \"" + o.lr_schedule + "\"");
+    f("lr_final_fraction", o.lr_final_fraction, io::LiesIn('[', 0, 1, ']'));
+    f("adam_beta1", o.adam_beta1, io::LiesIn('[', 0, 1, ')'));
+    f("adam_beta2", o.adam_beta2, io::LiesIn('[', 0, 1, ')'));
+    f("adam_eps", o.adam_eps, io::Above(0));
+    f("weight_decay", o.weight_decay, io::AtLeast(0));
+    f("pos_weight", o.pos_weight, io::Above(0));
+    f("max_grad_norm", o.max_grad_norm, io::AtLeast(0));
+    f("val_fraction", o.val_fraction, io::LiesIn('(', 0, 1, ')'));
+    f("seed", o.seed);  // >= 0, refused when read (the field is unsigned)
+    f("threads", o.threads, io::InRange(1, 256));
+    f("checkpoint_every_epochs", o.checkpoint_every_epochs, io::AtLeast(0));
+    f("keep_checkpoints", o.keep_checkpoints, io::AtLeast(1));
+  }
 };
 
 // Learning rate at Adam step `step` (1-based) of `total_steps` (see [tse.train] above).
