@@ -5,7 +5,8 @@ project(vsl VERSION 0.1.0 LANGUAGES CXX)
 # Layout and dependency direction: ../shared/DESIGN.md section 2 (README "Layout").
 #   tools -> agents -> envs -> src/control -> src/design -> src/model
 #   tools -> src/planner -> src/control;  tools -> src/closed_loop -> src/{control,microsim}
-#   src/io and src/tse below the control floor; nothing imports upward.
+#   src/io and src/tse below the control floor; src/util (errors, random, atomic files) under
+#   all of them; nothing imports upward.
 # Only src/planner, agents and tools see LibTorch; -DVSL_TORCH=OFF builds everything else.
 
 set(CMAKE_CXX_STANDARD 17)
@@ -117,18 +118,21 @@ function(vsl_library name dir)
   endif()
 endfunction()
 
+# The utility floor (src/util): errors, random draws, atomic output files; below everything.
+vsl_library(vsl_util src/util)
+
 vsl_library(vsl_model src/model)
 # The kernels' square roots (shock states) vectorize only without errno: sqrt of a
 # negative number would set it. The results are the same IEEE square roots either way.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/model/step_kernels.cc PROPERTIES
   COMPILE_OPTIONS -fno-math-errno)
-target_link_libraries(vsl_model PUBLIC TBB::tbb)
+target_link_libraries(vsl_model PUBLIC vsl_util TBB::tbb)
 
 vsl_library(vsl_design src/design)
 target_link_libraries(vsl_design PUBLIC vsl_model)
 
 vsl_library(vsl_io src/io)
-target_link_libraries(vsl_io PUBLIC vsl_model PkgConfig::TOMLPP nlohmann_json::nlohmann_json
+target_link_libraries(vsl_io PUBLIC vsl_util vsl_model PkgConfig::TOMLPP nlohmann_json::nlohmann_json
   ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} PkgConfig::PLPLOT)
 target_include_directories(vsl_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(vsl_io PUBLIC VSL_VERSION="${PROJECT_VERSION}")
@@ -154,6 +158,9 @@ if(VSL_TORCH)
 
   set(VSL_LIBRARY_FOR_PYTHON OFF)  # agents is not in the module: code as without it
   vsl_library(vsl_agents agents)
+  # The TSE trainer family (agents/tse/: model, options, trainer, checkpoint, export).
+  file(GLOB VSL_AGENTS_TSE_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/agents/tse/*.cc)
+  target_sources(vsl_agents PRIVATE ${VSL_AGENTS_TSE_SRCS})
   set(VSL_LIBRARY_FOR_PYTHON ${VSL_PYTHON})
   target_link_libraries(vsl_agents PUBLIC vsl_envs vsl_io "${TORCH_LIBRARIES}")
 endif()
@@ -199,6 +206,7 @@ if(VSL_BUILD_TESTS)
   # Torch-free tests: also built and run under ASan + UBSan by the CI sanitizer job
   # (-DVSL_TORCH=OFF; scripts/test.sh --sanitize-core). A new torch-free module adds its
   # line here; one that needs LibTorch goes in the if(VSL_TORCH) block below.
+  vsl_tests(util_tests util vsl_util)
   vsl_tests(model_tests model vsl_model)
   vsl_tests(design_tests design vsl_design)
   vsl_tests(tse_tests tse vsl_tse)
@@ -211,6 +219,8 @@ endif()
 if(VSL_BUILD_TESTS AND VSL_TORCH)
   vsl_tests(planner_tests planner vsl_planner vsl_agents)
   vsl_tests(agents_tests agents vsl_agents)
+  file(GLOB VSL_AGENTS_TSE_TEST_SRCS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/agents/tse/*.cc)
+  target_sources(agents_tests PRIVATE ${VSL_AGENTS_TSE_TEST_SRCS})
   # One rank of a distributed toy run: the multi-process tests of tests/agents start it.
   add_executable(agents_dist_worker ${CMAKE_SOURCE_DIR}/tests/agents/worker/dist_worker.cc)
   target_link_libraries(agents_dist_worker PRIVATE vsl_agents)

@@ -16,10 +16,10 @@
 #include <vector>
 
 #include "envs/env_factory.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/microsim/calibration_report.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -55,8 +55,8 @@ int RunCalibrate(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     throw InputError(std::string("--skip-entrance-m / --zone-margin-m: ") + e.what());
   }
-  if (!out_path.empty()) io::CheckOutputPathWritable(out_path, "--out");
-  if (!twin_path.empty()) io::CheckOutputPathWritable(twin_path, "--twin-out");
+  if (!out_path.empty()) util::CheckOutputPathWritable(out_path, "--out");
+  if (!twin_path.empty()) util::CheckOutputPathWritable(twin_path, "--twin-out");
   std::vector<microsim::RunRecordCells> runs;
   for (const std::string& p : inputs) runs.push_back(microsim::ReadRunRecordCells(p));
   const microsim::Calibration cal = microsim::Calibrate(runs, o);
@@ -69,8 +69,8 @@ int RunCalibrate(int argc, char** argv) {
     const io::Config check = io::Config::FromString(twin, twin_path + " (the twin)");
     envs::ParseEnvConfig(check.root());
   }
-  if (!out_path.empty()) io::WriteFileAtomic(out_path, text);
-  if (!twin_path.empty()) io::WriteFileAtomic(twin_path, twin);
+  if (!out_path.empty()) util::WriteFileAtomic(out_path, text);
+  if (!twin_path.empty()) util::WriteFileAtomic(twin_path, twin);
   std::printf("%s", text.c_str());
   return 0;
 }

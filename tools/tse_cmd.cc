@@ -4,9 +4,9 @@
 //       simulated mornings of the PDE model on the road of tse.env_config (src/tse/
 //       day_simulator.h), windowed into the layout of src/tse/dataset.h;
 //   vsl tse train --config configs/tse.toml --data D.h5 [--set k=v] | --resume RUN_DIR
-//       trains the frontier Transformer (agents/tse_model.h, agents/tse_trainer.h);
+//       trains the frontier Transformer (agents/tse/model.h, agents/tse/trainer.h);
 //   vsl tse export --checkpoint RUN_DIR|C.pt --out predictor.pt
-//       writes the TorchScript predictor (agents/tse_export.h: contract attributes);
+//       writes the TorchScript predictor (agents/tse/export.h: contract attributes);
 //   vsl tse eval --data D.h5 [--predictor P.pt] [--config configs/tse.toml]
 //       precision / recall / F1 of the frontier vector and speed MAE of the filled profile
 //       on held-out days: persistence, constant velocity and the predictor.
@@ -21,19 +21,19 @@
 #include <string>
 #include <vector>
 
-#include "agents/tse_export.h"
-#include "agents/tse_trainer.h"
+#include "agents/tse/export.h"
+#include "agents/tse/trainer.h"
 #include "envs/env_factory.h"
 #include "envs/tse_days.h"
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
-#include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
 #include "src/tse/dataset.h"
 #include "src/tse/day_simulator.h"
 #include "src/tse/evaluation.h"
 #include "src/tse/tse_config.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -86,7 +86,7 @@ int Dataset(const std::string& config_path, const std::vector<std::string>& sets
     throw InputError(config_path + ": key 'tse.data.step_s': " + FormatValue(tc.data.step_s) +
                      " must equal control.interval_s = " + FormatValue(env.control.interval_s) +
                      " of " + tc.env_config + " (the environment measures once per interval)");
-  io::CheckOutputPathWritable(out, "--out");
+  util::CheckOutputPathWritable(out, "--out");
   tse::DayBase base;
   base.road = env.road;
   base.bottleneck_zone = env.BottleneckZone();
@@ -236,7 +236,7 @@ int RunTse(int argc, char** argv) {
     return r.exit_code;
   }
   if (ex->parsed()) {
-    io::CheckOutputPathWritable(out, "--out");
+    util::CheckOutputPathWritable(out, "--out");
     agents::ExportTsePredictor(agents::ResolveTseCheckpoint(checkpoint), out, "vsl tse export");
     std::printf("vsl tse export: wrote %s\n", out.c_str());
     return 0;

@@ -5,7 +5,7 @@
 #include <sstream>
 #include <vector>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::io {
 namespace {

@@ -7,7 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 namespace {

@@ -7,12 +7,12 @@
 #include <memory>
 #include <stdexcept>
 
-#include "src/io/atomic_file.h"
 #include "src/io/config.h"
 #include "src/io/hdf5_io.h"
 #include "src/io/plot.h"
 #include "src/microsim/scenario.h"
-#include "src/model/input_error.h"
+#include "src/util/atomic_file.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 namespace {
@@ -243,7 +243,7 @@ RunRecord MakeRunRecord(const Microsim& sim, const std::string& controller, int6
 }
 
 void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& config_toml) {
-  io::AtomicOutput out(path);
+  util::AtomicOutput out(path);
   io::H5File f = io::H5File::Create(out.temp_path());
   io::WriteRootAttributes(f, config_toml);
   f.WriteStringAttr("/", "controller", r.controller);
@@ -455,7 +455,7 @@ std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows,
 
 void WriteSummaryH5(const std::string& path, const std::vector<ControllerRuns>& rows,
                     const std::vector<std::string>& files, const std::string& config_toml) {
-  io::AtomicOutput out(path);
+  util::AtomicOutput out(path);
   io::H5File f = io::H5File::Create(out.temp_path());
   io::WriteRootAttributes(f, config_toml);
   std::string names, file_list;

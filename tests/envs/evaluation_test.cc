@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "src/control/buffer_policy.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 #include "tests/envs/test_config.h"
 
 namespace vsl::envs {

@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::io {
 namespace {

@@ -10,7 +10,7 @@
 
 #include "src/io/config.h"
 #include "src/microsim/scenario.h"
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::microsim {
 namespace {

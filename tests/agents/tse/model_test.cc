@@ -1,5 +1,7 @@
 // The TSE frontier Transformer: shapes, checkpoint round trip, exact resume, export
 // (C++ torch::jit::load and /usr/bin/python3 torch), learning a moving frontier.
+#include "agents/tse/model.h"
+
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <torch/torch.h>
@@ -11,12 +13,11 @@
 #include <sstream>
 
 #include "agents/trainer.h"
-#include "agents/tse_checkpoint.h"
-#include "agents/tse_export.h"
-#include "agents/tse_model.h"
-#include "agents/tse_trainer.h"
-#include "src/model/input_error.h"
+#include "agents/tse/checkpoint.h"
+#include "agents/tse/export.h"
+#include "agents/tse/trainer.h"
 #include "src/tse/dataset.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {
@@ -175,6 +176,41 @@ TEST(TseTrainer, ExactResume) {
   EXPECT_THROW(again.Run(false), InputError);
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+// A run written by the serialiser of e8a7d84 (tests/agents/tse/data/): tse_split stopped after
+// epoch 1, its ckpt_1 re-serialised without the optimizer, tse_straight's ckpt_3.
+const std::string kOld = std::string(VSL_SOURCE_DIR) + "/tests/agents/tse/data/";
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(TseCheckpoint, TodaysFormatReserializesAndResumesExactly) {
+  {
+    TseCheckpointReader r(kOld + "tse_split/ckpt_1.pt");
+    EXPECT_EQ(r.state().epoch, 1);
+    FrontierTransformer m = r.MakeModel();
+    EXPECT_EQ(SerializeTseCheckpoint(r.arch(), r.contract(), *m, nullptr, r.state()),
+              ReadBytes(kOld + "tse_ckpt_1_no_optimizer.pt"));
+  }
+  const std::string dir = TempDir("old_format");
+  fs::copy(kOld + "tse_split", dir, fs::copy_options::recursive);
+  {
+    TseTrainer t(MakeSetup(dir, 3), MovingDays(8));
+    ASSERT_EQ(t.Run(true).epochs, 3);
+  }
+  TseCheckpointReader ra(kOld + "tse_straight/ckpt_3.pt");
+  TseCheckpointReader rb((fs::path(dir) / "ckpt_3.pt").string());
+  FrontierTransformer ma = ra.MakeModel(), mb = rb.MakeModel();
+  for (const auto& kv : ma->named_parameters())
+    EXPECT_TRUE(torch::equal(kv.value(), mb->named_parameters()[kv.key()])) << kv.key();
+  EXPECT_EQ(ra.state().step, rb.state().step);
+  EXPECT_EQ(MetricsWithoutTimes(kOld + "tse_straight"), MetricsWithoutTimes(dir));
+  fs::remove_all(dir);
 }
 
 std::string PythonWithTorch() {

@@ -1,8 +1,8 @@
-#include "agents/tse_model.h"
+#include "agents/tse/model.h"
 
 #include <cmath>
 
-#include "src/model/input_error.h"
+#include "src/util/input_error.h"
 
 namespace vsl::agents {
 namespace {
