@@ -43,11 +43,14 @@ std::string ForwardSource(const ActorCriticImpl& p) {
 void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_path) {
   if (!in.policy) throw std::invalid_argument("TorchScriptExporter: no policy");
   const ActorCriticImpl& p = *in.policy;
-  if (static_cast<int>(in.obs_positions_m.size()) != p.obs_dim())
-    throw InputError("export: obs_positions_m has " + std::to_string(in.obs_positions_m.size()) +
-                     " entries, the policy takes " + std::to_string(p.obs_dim()));
-  if (!(in.rho_b_max > in.rho_b_min))
-    throw InputError("export: rho_b_max must be > rho_b_min");
+  const int n = static_cast<int>(in.obs_positions_m.size()) * (in.obs_density ? 2 : 1);
+  if (in.obs_snapshots < 1 || in.obs_actions < 0 ||
+      in.obs_snapshots * n + in.obs_actions != p.obs_dim())
+    throw InputError("export: obs_positions_m has " + std::to_string(n) + " entries with " +
+                     std::to_string(in.obs_snapshots) + " snapshots and " +
+                     std::to_string(in.obs_actions) + " actions of memory, the policy takes " +
+                     std::to_string(p.obs_dim()));
+  if (!(in.rho_b_max > in.rho_b_min)) throw InputError("export: rho_b_max must be > rho_b_min");
   if (in.rho_b_off_above &&
       !(*in.rho_b_off_above >= in.rho_b_min && *in.rho_b_off_above < in.rho_b_max))
     throw InputError("export: rho_b_off_above must lie in [rho_b_min, rho_b_max)");
@@ -62,8 +65,8 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
   m.register_parameter("mean_head_bias", Frozen(p.mean_head()->bias), false);
   m.register_buffer("obs_mean", Frozen(p.obs_rms()->mean_f32()));
   m.register_buffer("obs_std", Frozen(p.obs_rms()->std_f32()));
-  torch::Tensor positions = torch::empty({static_cast<int64_t>(in.obs_positions_m.size())},
-                                         torch::kFloat64);
+  torch::Tensor positions =
+      torch::empty({static_cast<int64_t>(in.obs_positions_m.size())}, torch::kFloat64);
   std::copy(in.obs_positions_m.begin(), in.obs_positions_m.end(), positions.data_ptr<double>());
   m.register_attribute("format_version", c10::IntType::get(), c10::IValue(kPolicyFormatVersion));
   m.register_attribute("obs_positions_m", c10::TensorType::get(), positions);
@@ -72,6 +75,19 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
   if (in.rho_b_off_above)
     m.register_attribute("rho_b_off_above", c10::FloatType::get(),
                          c10::IValue(*in.rho_b_off_above));
+  if (in.obs_density)  // absent without the density channel: old archives
+    m.register_attribute("obs_density", c10::IntType::get(), c10::IValue(int64_t{1}));
+  if (in.obs_snapshots > 1 || in.obs_actions > 0) {  // absent without memory: old archives
+    m.register_attribute("obs_snapshots", c10::IntType::get(),
+                         c10::IValue(static_cast<int64_t>(in.obs_snapshots)));
+    m.register_attribute("obs_actions", c10::IntType::get(),
+                         c10::IValue(static_cast<int64_t>(in.obs_actions)));
+    m.register_attribute(
+        "obs_layout", c10::StringType::get(),
+        c10::IValue(std::string("[obs_t, obs_t-1, ..., obs_t-K+1 (each at obs_positions_m; "
+                                "speeds, then densities with obs_density), "
+                                "rho_b_t-1, ..., rho_b_t-A]")));
+  }
   m.register_attribute("obs_clip", c10::FloatType::get(), c10::IValue(p.options().obs_clip));
   m.register_attribute("config", c10::StringType::get(), c10::IValue(in.config));
   m.register_attribute("created_by", c10::StringType::get(), c10::IValue(in.created_by));
@@ -97,6 +113,11 @@ ExportInput LoadExportInput(const std::string& checkpoint_path, const std::strin
   in.created_by = created_by;
   // "Off" (issue 26): the training config's [action] says whether the range includes it.
   const io::Config cfg = io::Config::FromString(in.config, checkpoint_path + ": config");
+  if (auto o = cfg.root().GetTable("observation")) {
+    in.obs_snapshots = o->GetInt32("memory_snapshots", 1);
+    in.obs_actions = o->GetInt32("memory_actions", 0);
+    in.obs_density = o->GetBool("density_channel", false);
+  }
   if (auto a = cfg.root().GetTable("action")) {
     const double band = a->GetDouble("off_band_veh_per_m", 0.0);
     if (band > 0.0) {

@@ -13,7 +13,13 @@
 //       obs_clip (float), config (str, the training config), created_by (str), and
 //       rho_b_off_above (float, only when the action range includes "off", issue 26: the
 //       training config's [action] rho_b_max_veh_per_m with off_band_veh_per_m > 0; outputs
-//       above it mean no buffer, src/control/buffer_policy.h RhoBOfAction).
+//       above it mean no buffer, src/control/buffer_policy.h RhoBOfAction); with
+//       observation memory (issue 27, the training config's [observation]
+//       memory_snapshots > 1 or memory_actions > 0) also obs_snapshots, obs_actions (int)
+//       and obs_layout (str): obs_dim = obs_snapshots * len(obs_positions_m) + obs_actions,
+//       the row of src/control/observation_memory.h. Absent: one snapshot, no actions.
+//       With the density channel ([observation] density_channel) obs_density (int 1): each
+//       row is the speeds, then the densities, at obs_positions_m (twice as wide).
 // The file is written atomically (temporary + rename).
 #ifndef VSL_AGENTS_EXPORT_H_
 #define VSL_AGENTS_EXPORT_H_
@@ -35,6 +41,8 @@ struct ExportInput {
   std::vector<double> obs_positions_m;      // size obs_dim
   double rho_b_min = 0.0, rho_b_max = 0.0;  // action bounds, veh/m
   std::optional<double> rho_b_off_above;    // set when the range includes "off"
+  int obs_snapshots = 1, obs_actions = 0;   // observation memory (control::MemoryLayout)
+  bool obs_density = false;                 // rows hold the densities after the speeds
   std::string config;                       // training config (TOML)
   std::string created_by;
 };

@@ -125,6 +125,11 @@ void ObservationOptions::Validate() const {
   if (!(day_start_s >= 0.0 && day_start_s < 86400.0))
     Bad("observation", "day_start_s", day_start_s, "must lie in [0, 86400) s");
   if (predictor.empty()) throw KeyError("observation.predictor", "must be \"none\" or a file path");
+  memory.Validate("observation");
+  if (!(std::isfinite(gap_noise_rel) && gap_noise_rel >= 0.0 && gap_noise_rel <= 1.0))
+    Bad("observation", "gap_noise_rel", gap_noise_rel, "must lie in [0, 1]");
+  if (density_channel && !pings)
+    Bad("observation", "density_channel", 1.0, "needs observation.pings = true (gaps are pings)");
 }
 
 std::optional<double> ActionOptions::OffAbove() const {
@@ -204,6 +209,8 @@ control::ControlOptions EnvConfig::PipelineOptions() const {
             .metered_capacity_veh_per_s;
   }
   if (o.guard.enabled) o.guard.site = SiteInput();
+  // The density channel (issue 27): the env's AVs report gaps, the pipeline fuses them.
+  if (observation.density_channel) o.density_channel = true;
   return o;
 }
 

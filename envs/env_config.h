@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "src/control/buffer_policy.h"
 #include "src/control/control_options.h"
 #include "src/model/input_error.h"
 #include "src/model/road.h"
@@ -107,6 +108,19 @@ struct ObservationOptions {
   // planner.fusion_window_s. Fresh: pings carry no latency, as in the field.
   bool pings = true;
   DensitySource density_source = DensitySource::kFd;
+  // Observation memory (issue 27; src/control/observation_memory.h): the policy's row is the
+  // last memory_snapshots observations and the last memory_actions rho_b, stacked. 1 and 0
+  // (the defaults): the observation itself, bit for bit as before.
+  control::MemoryLayout memory;
+  // The density channel (issue 27; src/control/fusion.h): every AV's ping carries the space
+  // gap to its leader that the local density implies, planner.lanes_per_profile / k -
+  // planner.vehicle_length_m with k = rho(cell of the AV) (1 + gap_noise_rel * N(0, 1))
+  // (gap_noise_rel stands for the spread of one gap around the local mean spacing), no gap
+  // beyond planner.max_gap_m (no leader in radar range); the pipeline fuses them
+  // (planner.density_channel on) and the observation row is the speeds, then the densities
+  // at the same offsets (pipeline.h ObserveDensityAt). false (default): as before.
+  bool density_channel = false;
+  double gap_noise_rel = 0.3;
   void Validate() const;
 };
 

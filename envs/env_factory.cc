@@ -77,6 +77,10 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
     o.density_source = Word(*t, "density_source", "fd", {"fd", "model"}) == "model"
                            ? DensitySource::kModel
                            : DensitySource::kFd;
+    o.memory.snapshots = t->GetInt32("memory_snapshots", o.memory.snapshots);
+    o.memory.actions = t->GetInt32("memory_actions", o.memory.actions);
+    o.density_channel = t->GetBool("density_channel", o.density_channel);
+    o.gap_noise_rel = t->GetDouble("gap_noise_rel", o.gap_noise_rel);
   }
   if (auto t = table("action")) {
     c.action.rho_b_min_veh_per_m =

@@ -99,6 +99,23 @@ void CheckObservationOffsets(const std::vector<double>& policy_offsets_m, const 
                      " points) do not match observation.offsets_m of " + config_name);
 }
 
+void CheckObservationLayout(const control::BufferPolicy& policy, const EnvConfig& cfg,
+                            const std::string& policy_name, const std::string& config_name) {
+  if (policy.observes_density() != cfg.observation.density_channel)
+    throw InputError(policy_name + ": the policy " +
+                     (policy.observes_density() ? "observes" : "does not observe") +
+                     " the density channel, observation.density_channel of " + config_name +
+                     " is " + (cfg.observation.density_channel ? "true" : "false"));
+  const control::MemoryLayout policy_memory = policy.memory();
+  const control::MemoryLayout& want = cfg.observation.memory;
+  if (policy_memory != want) {
+    const std::size_t n = cfg.observation.offsets_m.size();
+    throw InputError(policy_name + ": policy observation memory (" + policy_memory.Describe(n) +
+                     ") does not match observation.memory_snapshots / memory_actions of " +
+                     config_name + " (" + want.Describe(n) + ")");
+  }
+}
+
 std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,
                                                       const EnvConfig& cfg, int sweep_points) {
   if (spec.off() && !cfg.action.OffAbove())
@@ -278,6 +295,129 @@ BaselineGain MeasureBaselineGain(const EnvConfig& cfg, int sweep_points, int epi
   g.throughput_gain_pct = 100.0 * (b.throughput_veh_per_h / g.none.throughput_veh_per_h - 1.0);
   g.speed_std_change_pct = 100.0 * (b.speed_std_mps / g.none.speed_std_mps - 1.0);
   return g;
+}
+
+namespace {
+
+bool IsSweepConstant(const std::string& name) {
+  return name.rfind("constant:", 0) == 0 && name != control::kConstantOffName;
+}
+
+const EvalResult* Best(const std::vector<EvalResult>& rs) {
+  const EvalResult* b = nullptr;
+  for (const EvalResult& r : rs)
+    if (IsSweepConstant(r.controller) && (!b || r.throughput_veh_per_h > b->throughput_veh_per_h))
+      b = &r;
+  return b;
+}
+
+std::string Pct(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.4f", v);
+  return buf;
+}
+
+}  // namespace
+
+EvaluationSummary SummarizeEvaluation(const std::vector<EvalResult>& results,
+                                      const std::vector<EvalResult>& train_sweep,
+                                      uint64_t train_seed, int train_episodes) {
+  EvaluationSummary s;
+  for (const EvalResult& r : results) {
+    if (r.controller == "none") s.none = &r;
+    if (r.controller == control::kConstantOffName) s.off = &r;
+    if (r.controller == "policy") s.policy = &r;
+  }
+  s.best_in_sample = Best(results);
+  if (const EvalResult* t = Best(train_sweep)) {
+    s.train_pick_name = t->controller;
+    s.train_pick_train_throughput_veh_per_h = t->throughput_veh_per_h;
+    s.train_seed = train_seed;
+    s.train_episodes = train_episodes;
+    for (const EvalResult& r : results)
+      if (r.controller == t->controller) s.train_pick = &r;
+  }
+  return s;
+}
+
+std::vector<std::string> FormatSummaryLines(const EvaluationSummary& s) {
+  std::vector<std::string> out;
+  char buf[512];
+  auto rel = [](const EvalResult* a, const EvalResult* b, bool metric_std) {
+    return 100.0 * (metric_std ? a->speed_std_mps / b->speed_std_mps - 1.0
+                               : a->throughput_veh_per_h / b->throughput_veh_per_h - 1.0);
+  };
+  if (s.none && s.best_in_sample) {
+    std::snprintf(buf, sizeof(buf),
+                  "# best constant %s: throughput %+.2f%% vs none, speed std %+.2f%%",
+                  s.best_in_sample->controller.c_str(), rel(s.best_in_sample, s.none, false),
+                  rel(s.best_in_sample, s.none, true));
+    out.push_back(buf);
+  }
+  if (!s.train_pick_name.empty()) {
+    std::snprintf(buf, sizeof(buf),
+                  "# constant picked on training seeds %llu..%llu (%d episodes): %s (%.6g veh/h "
+                  "there)",
+                  static_cast<unsigned long long>(s.train_seed),
+                  static_cast<unsigned long long>(s.train_seed + s.train_episodes - 1),
+                  s.train_episodes, s.train_pick_name.c_str(),
+                  s.train_pick_train_throughput_veh_per_h);
+    std::string line = buf;
+    if (s.train_pick && s.none) {
+      std::snprintf(buf, sizeof(buf), "; held out: throughput %.6g veh/h, %+.2f%% vs none",
+                    s.train_pick->throughput_veh_per_h, rel(s.train_pick, s.none, false));
+      line += buf;
+    }
+    out.push_back(line);
+  }
+  if (s.none && s.off) {
+    std::snprintf(buf, sizeof(buf), "# constant:off: throughput %+.2f%% vs none, speed std %+.2f%%",
+                  rel(s.off, s.none, false), rel(s.off, s.none, true));
+    out.push_back(buf);
+  }
+  if (s.policy && s.none) {
+    std::snprintf(buf, sizeof(buf), "# policy: throughput %+.2f%% vs none",
+                  rel(s.policy, s.none, false));
+    std::string line = buf;
+    if (s.best_in_sample) {
+      std::snprintf(
+          buf, sizeof(buf), ", %.2f%% of the best constant",
+          100.0 * s.policy->throughput_veh_per_h / s.best_in_sample->throughput_veh_per_h);
+      line += buf;
+    }
+    if (s.train_pick) {
+      std::snprintf(buf, sizeof(buf), ", %.2f%% of the constant picked on training seeds",
+                    100.0 * s.policy->throughput_veh_per_h / s.train_pick->throughput_veh_per_h);
+      line += buf;
+    }
+    out.push_back(line);
+  }
+  return out;
+}
+
+std::string FormatSummaryCsv(const std::vector<EvalResult>& results,
+                             const std::vector<EvalResult>& train_sweep,
+                             const EvaluationSummary& s) {
+  std::ostringstream os;
+  os << "controller,throughput_veh_per_h,mean_speed_mps,speed_std_mps,travel_time_h,"
+        "throughput_vs_none_pct,pct_of_best_constant_in_sample,"
+        "pct_of_constant_picked_on_training_seeds,picked_on_training\n";
+  for (const EvalResult& r : results) {
+    os << r.controller << ',' << Fmt(r.throughput_veh_per_h) << ',' << Fmt(r.mean_speed_mps) << ','
+       << Fmt(r.speed_std_mps) << ',' << Fmt(r.travel_time_h) << ',';
+    if (s.none) os << Pct(100.0 * (r.throughput_veh_per_h / s.none->throughput_veh_per_h - 1.0));
+    os << ',';
+    if (s.best_in_sample)
+      os << Pct(100.0 * r.throughput_veh_per_h / s.best_in_sample->throughput_veh_per_h);
+    os << ',';
+    if (s.train_pick)
+      os << Pct(100.0 * r.throughput_veh_per_h / s.train_pick->throughput_veh_per_h);
+    os << ',' << (r.controller == s.train_pick_name ? 1 : 0) << '\n';
+  }
+  for (const EvalResult& r : train_sweep)
+    os << "train:" << r.controller << ',' << Fmt(r.throughput_veh_per_h) << ",,,,,,,"
+       << (r.controller == s.train_pick_name ? 1 : 0) << '\n';
+  return os.str();
 }
 
 }  // namespace vsl::envs

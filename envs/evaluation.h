@@ -48,6 +48,12 @@ Controller PolicyController(control::BufferPolicy* policy);
 void CheckObservationOffsets(const std::vector<double>& policy_offsets_m, const EnvConfig& cfg,
                              const std::string& policy_name, const std::string& config_name);
 
+// vsl::InputError "<policy_name>: policy observation memory (...) does not match
+// observation.memory_snapshots / memory_actions of <config_name>" unless they agree, and
+// the same for the density channel (observes_density vs observation.density_channel).
+void CheckObservationLayout(const control::BufferPolicy& policy, const EnvConfig& cfg,
+                            const std::string& policy_name, const std::string& config_name);
+
 // kSweep -> the constants of the sweep over the action bounds; any other kind -> itself.
 std::vector<control::ControllerSpec> ExpandController(const control::ControllerSpec& spec,
                                                       const EnvConfig& cfg, int sweep_points);
@@ -126,6 +132,39 @@ struct BaselineGain {
 };
 BaselineGain MeasureBaselineGain(const EnvConfig& cfg, int sweep_points, int episodes,
                                  uint64_t seed, int threads);
+
+// The summary `vsl evaluate` prints under its table (issue 27 item 4, a fair baseline).
+// The best constant of a sweep picked and scored on the same episodes is a best-of-N pick
+// on those episodes ("in-sample": an upper bound on what any constant chosen beforehand
+// reaches there). The fair one is picked on training seeds (a sweep on other episodes,
+// the ones the trainer's envs use: seed train.seed + k) and scored on the held-out ones.
+struct EvaluationSummary {
+  const EvalResult* none = nullptr;
+  const EvalResult* best_in_sample = nullptr;  // highest held-out throughput of the sweep
+  const EvalResult* train_pick = nullptr;      // held-out result of the training-seed pick
+  const EvalResult* off = nullptr;             // constant:off (issue 26), reported beside
+  const EvalResult* policy = nullptr;
+  // The training-seed sweep (empty: not run): its pick and its throughput there.
+  std::string train_pick_name;
+  double train_pick_train_throughput_veh_per_h = 0.0;
+  uint64_t train_seed = 0;
+  int train_episodes = 0;
+};
+// results: the held-out evaluation (none, the sweep, ..., policy); train_sweep: the sweep's
+// constants on the training seeds (may be empty). The pointers point into results.
+EvaluationSummary SummarizeEvaluation(const std::vector<EvalResult>& results,
+                                      const std::vector<EvalResult>& train_sweep,
+                                      uint64_t train_seed, int train_episodes);
+// The "# ..." lines under the table (each without its newline).
+std::vector<std::string> FormatSummaryLines(const EvaluationSummary& s);
+// One CSV row per held-out controller: controller, the four metrics, and the throughput
+// relative to none, to the in-sample best constant and to the training-seed pick (%; empty
+// where that baseline was not run): throughput_vs_none_pct, pct_of_best_constant_in_sample,
+// pct_of_constant_picked_on_training_seeds; then one row per training-seed constant
+// (controller "train:constant:<rho_b>", only the throughput column and picked_on_training).
+std::string FormatSummaryCsv(const std::vector<EvalResult>& results,
+                             const std::vector<EvalResult>& train_sweep,
+                             const EvaluationSummary& s);
 
 }  // namespace vsl::envs
 

@@ -10,6 +10,7 @@
 
 #include "src/model/flux.h"
 #include "src/model/random.h"
+#include "src/model/segment_measurement.h"
 
 namespace vsl::envs {
 namespace {
@@ -29,7 +30,8 @@ constexpr char kMagic[] = "VSLTENV2";
 EnvSpec MakeSpec(const EnvConfig& cfg) {
   cfg.Validate();
   EnvSpec s;
-  s.obs_dim = static_cast<int>(cfg.observation.offsets_m.size());
+  const size_t row = cfg.observation.offsets_m.size() * (cfg.observation.density_channel ? 2 : 1);
+  s.obs_dim = static_cast<int>(cfg.observation.memory.Dim(row));
   s.obs_positions_m = cfg.observation.offsets_m;
   s.action_low = cfg.action.rho_b_min_veh_per_m;
   s.action_high = cfg.action.High();  // rho_b_max (+ the "off" band, issue 26)
@@ -51,7 +53,8 @@ void ReadRng(std::istream& is, std::mt19937_64* g) {
   if (!s) throw std::runtime_error("LoadState: corrupt RNG state");
 }
 
-void WritePings(std::ostream& os, const std::vector<control::Ping>& pings) {
+// gaps: the density channel's gap_m too (absent without it: the old layout).
+void WritePings(std::ostream& os, const std::vector<control::Ping>& pings, bool gaps) {
   state_io::Write<uint64_t>(os, pings.size());
   for (const control::Ping& p : pings) {
     state_io::WriteString(os, p.vehicle_id);
@@ -59,9 +62,10 @@ void WritePings(std::ostream& os, const std::vector<control::Ping>& pings) {
     state_io::Write(os, p.position_m);
     state_io::Write<int32_t>(os, p.lane);
     state_io::Write(os, p.speed_mps);
+    if (gaps) state_io::Write(os, p.gap_m);
   }
 }
-void ReadPings(std::istream& is, std::vector<control::Ping>* pings) {
+void ReadPings(std::istream& is, std::vector<control::Ping>* pings, bool gaps) {
   const uint64_t n = state_io::Read<uint64_t>(is);
   if (n > (uint64_t{1} << 24)) throw std::runtime_error("LoadState: corrupt ping buffer");
   pings->resize(n);
@@ -71,6 +75,7 @@ void ReadPings(std::istream& is, std::vector<control::Ping>* pings) {
     p.position_m = state_io::Read<double>(is);
     p.lane = state_io::Read<int32_t>(is);
     p.speed_mps = state_io::Read<double>(is);
+    if (gaps) p.gap_m = state_io::Read<double>(is);
   }
 }
 
@@ -196,6 +201,9 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     e.snap.position_m = seg_x_;
     e.snap.speed_mps.resize(seg_x_.size());
     e.snap.source = "env TSE snapshot";
+    // The ring holds whole rows: the speeds, and the densities with the density channel.
+    e.memory =
+        control::ObservationMemory(ob.memory, ob.offsets_m.size() * (ob.density_channel ? 2 : 1));
     if (predictor_) {
       e.predicted.resize(seg_x_.size());
       e.predict_rows.resize(static_cast<size_t>(history_len_));
@@ -255,27 +263,13 @@ model::RoadSpec TrafficVecEnv::EpisodeSpec(double severity) const {
 void TrafficVecEnv::Measure(Env& e) {
   const model::RoadModel& m = e.model;
   const model::RoadData& d = e.data;
-  const bool space_mean = cfg_.observation.segment_speed == SegmentSpeed::kSpaceMean;
-  const double noise = cfg_.observation.noise_std_mps;
-  const double vmax = pipe_opts_.max_speed_mps;
-  const int ns = static_cast<int>(seg_x_.size());
-  for (int k = 0; k < ns; ++k) {
-    double sq = 0.0, sr = 0.0, sv = 0.0, sg = 0.0;
-    for (int p = seg_bins_.start[k]; p < seg_bins_.start[k + 1]; ++p) {
-      const int j = seg_bins_.cell[p];
-      const double w = seg_bins_.weight[p];
-      const double v = model::Speed(d.gamma[j], m.rho_max, d.rho[j]);
-      sq += w * d.rho[j] * v;
-      sr += w * d.rho[j];
-      sv += w * v;
-      sg += w * d.gamma[j];
-    }
-    // Space-mean speed q / rho; an empty segment reads its free-flow speed.
-    double v = space_mean ? (sr > 1e-12 ? sq / sr : sg) : sv;
-    // Noise, clipped to what the planner accepts as a speed reading.
-    if (noise > 0.0) v = std::clamp(v + noise * StandardNormal(e.noise_rng), 0.0, vmax);
-    e.seg[k] = v;
-  }
+  // The one segment measurement and noise rule (src/model/segment_measurement.h): noisy
+  // speeds clipped to what the planner accepts as a speed reading.
+  model::SegmentMeasurement sm;
+  sm.space_mean = cfg_.observation.segment_speed == SegmentSpeed::kSpaceMean;
+  sm.noise_std_mps = cfg_.observation.noise_std_mps;
+  sm.max_speed_mps = pipe_opts_.max_speed_mps;
+  model::MeasureSegments(m, d, seg_bins_, sm, e.noise_rng, e.seg.data());
   e.history_head = (e.history_head + 1) % static_cast<int>(e.history.size());
   e.history[e.history_head] = e.seg;
   Predict(e);
@@ -294,7 +288,21 @@ void TrafficVecEnv::RecordPings(Env& e) {
     p.position_m = a.position_m;
     p.lane = lane;
     p.speed_mps = std::min(a.speed_mps, pipe_opts_.max_speed_mps);
+    if (cfg_.observation.density_channel) p.gap_m = SimulatedGap(e, a.position_m);
   }
+}
+
+double TrafficVecEnv::SimulatedGap(Env& e, double x) {
+  // The local density at the AV (its cell), with the spread of one gap around it; the gap
+  // that spacing implies (control::DensityOfGap inverted, so the planner reads k back).
+  const model::RoadModel& m = e.model;
+  const int j = std::clamp(static_cast<int>(x / m.dx), 0, m.cells - 1);
+  const double noise = cfg_.observation.gap_noise_rel;
+  double k = e.data.rho[j];
+  if (noise > 0.0) k *= 1.0 + noise * StandardNormal(e.noise_rng);
+  const double gap = pipe_opts_.lanes_per_profile / std::max(k, 1e-9) - pipe_opts_.vehicle_length_m;
+  if (!(gap <= pipe_opts_.max_gap_m)) return std::numeric_limits<double>::quiet_NaN();
+  return std::max(0.0, gap);
 }
 
 void TrafficVecEnv::Observe(Env& e, float* obs) {
@@ -315,15 +323,32 @@ void TrafficVecEnv::Observe(Env& e, float* obs) {
   }
   e.pipeline.SaveState(&e.before);
   e.pipeline.Observe(e.snap, e.pings, now, &e.plan, density);
-  if (obs == nullptr) return;
+  if (obs == nullptr) return;  // LoadState's replay: the memory was restored as saved
   const control::LanePlan& L = e.plan.lanes.front();
   const size_t dim = cfg_.observation.offsets_m.size();
+  // With memory the plain row goes into the ring and obs is the stacked row (the planner's
+  // control::MemoryPolicy builds the same row from the same values).
+  const bool memory = cfg_.observation.memory.on();
+  const bool with_density = cfg_.observation.density_channel;
+  if (memory) e.obs_row.resize(with_density ? 2 * dim : dim);
+  float* row = memory ? e.obs_row.data() : obs;
   if (!L.sites.empty()) {
-    for (size_t k = 0; k < dim; ++k) obs[k] = static_cast<float>(L.sites.back().obs_mps[k]);
+    const control::Site& site = L.sites.back();
+    for (size_t k = 0; k < dim; ++k) row[k] = static_cast<float>(site.obs_mps[k]);
+    if (with_density)
+      for (size_t k = 0; k < dim; ++k) row[dim + k] = static_cast<float>(site.obs_density[k]);
   } else {
     e.rho_rows.resize(dim);
     e.pipeline.ObserveAt(0, obs_anchor_m_, e.rho_rows.data());
-    for (size_t k = 0; k < dim; ++k) obs[k] = static_cast<float>(e.rho_rows[k]);
+    for (size_t k = 0; k < dim; ++k) row[k] = static_cast<float>(e.rho_rows[k]);
+    if (with_density) {
+      e.pipeline.ObserveDensityAt(L, obs_anchor_m_, e.rho_rows.data());
+      for (size_t k = 0; k < dim; ++k) row[dim + k] = static_cast<float>(e.rho_rows[k]);
+    }
+  }
+  if (memory) {
+    e.memory.PushSnapshot(row);
+    e.memory.Write(obs);
   }
 }
 
@@ -391,6 +416,7 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
   e.history.assign(latency_steps_ + history_len_, std::vector<double>(seg_x_.size(), 0.0));
   e.history_head = 0;
   e.pipeline.Reset();
+  e.memory.Reset();
   e.pings.clear();
   Measure(e);
   for (auto& h : e.history) h = e.history[e.history_head];
@@ -415,6 +441,7 @@ void TrafficVecEnv::StepEnv(int i, double action, float* obs, float* reward, boo
   const double rho_b = control::RhoBOfAction(action, cfg_.action.OffAbove());
   e.rho_rows.assign(plan.sites(), rho_b);
   e.pipeline.Design(e.rho_rows.data(), e.rho_rows.size(), &plan);
+  e.memory.PushAction(rho_b);  // a_{t-1} of the next observation
   const control::LanePlan& lane = plan.lanes.front();
   e.design = lane.design;
   const bool guard_open = lane.guard_open;  // the plan is observed again below
@@ -536,10 +563,15 @@ std::string TrafficVecEnv::SaveState() const {
     for (const auto& h : e.history) WriteVec(os, h);
     Write<int32_t>(os, e.history_head);
     WritePipelineState(os, e.before);
-    WritePings(os, e.pings);
+    WritePings(os, e.pings, cfg_.observation.density_channel);
     Write(os, e.design);
     WriteVec(os, e.applied_target);
     WriteVec(os, e.applied_headway);
+    if (cfg_.observation.memory.on()) {  // absent without memory: the old layout
+      WriteVec(os, e.memory.snapshots());
+      WriteVec(os, e.memory.actions());
+      Write<uint8_t>(os, e.memory.empty() ? 0 : 1);
+    }
   }
   return os.str();
 }
@@ -596,10 +628,21 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
     if (e.history_head < 0 || e.history_head >= static_cast<int>(nh))
       throw std::runtime_error("LoadState: corrupt history head");
     ReadPipelineState(is, &e.before);
-    ReadPings(is, &e.pings);
+    ReadPings(is, &e.pings, cfg_.observation.density_channel);
     e.design = Read<design::DesignSummary>(is);
     ReadVec(is, &e.applied_target);
     ReadVec(is, &e.applied_headway);
+    if (cfg_.observation.memory.on()) {
+      std::vector<float> snaps, acts;
+      ReadVec(is, &snaps);
+      ReadVec(is, &acts);
+      const bool seen = Read<uint8_t>(is) != 0;
+      try {
+        e.memory.Restore(snaps, acts, seen);
+      } catch (const std::invalid_argument&) {
+        throw std::runtime_error("LoadState: corrupt observation memory");
+      }
+    }
     e.ws = model::Workspace{};
     // Replay the last Observe from the tracker state before it: the same plan as saved.
     try {

@@ -56,6 +56,7 @@
 
 #include "envs/env_config.h"
 #include "envs/vec_env_base.h"
+#include "src/control/observation_memory.h"
 #include "src/control/pipeline.h"
 #include "src/design/buffer_design.h"
 #include "src/model/grid_util.h"
@@ -144,6 +145,7 @@ class TrafficVecEnv : public VecEnvBase {
     control::ControlPipeline pipeline;
     control::ControlPipeline::State before;  // tracker state before the last Observe
     std::vector<control::Ping> pings;        // the last fusion window's pings
+    control::ObservationMemory memory;       // observation.memory (empty layout: unused)
     // Derived (recomputed by LoadState's replay of Observe).
     control::Plan plan;
     control::TseSnapshot snap;
@@ -152,15 +154,17 @@ class TrafficVecEnv : public VecEnvBase {
     std::vector<int> applied_headway;
     // Scratch.
     std::vector<double> seg, grid_rho, rho_rows;
+    std::vector<float> obs_row;               // the plain observation (with memory)
     std::vector<double> predicted;            // TSE forecast (observation.predictor)
     std::vector<const double*> predict_rows;  // its input rows, oldest first
     explicit Env(control::ControlPipeline p) : pipeline(std::move(p)) {}
   };
 
   model::RoadSpec EpisodeSpec(double severity) const;
-  void Measure(Env& e);              // measured snapshot -> history
-  void Observe(Env& e, float* obs);  // the pipeline's Observe and the agent's obs
-  void RecordPings(Env& e);          // every AV on the road, at the current time
+  void Measure(Env& e);                   // measured snapshot -> history
+  void Observe(Env& e, float* obs);       // the pipeline's Observe and the agent's obs
+  void RecordPings(Env& e);               // every AV on the road, at the current time
+  double SimulatedGap(Env& e, double x);  // the density channel's gap of an AV at x
   void InsertAvs(Env& e, double admitted, double substep_s, double target0);
   int LatencySlot(const Env& e) const;
   // The segment speeds the env acts on: the delayed snapshot or its forecast.

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -167,6 +168,18 @@ int RunEvaluate(int argc, char** argv) {
   app.add_option("--figures", figures_dir, "directory for PNG figures (default: next to --out)");
   app.add_option("--run-dir", run_dir, "training run directory for the learning curve");
   app.add_flag("--no-figures", no_figures, "skip the PNG figures");
+  std::optional<uint64_t> train_seed;
+  int train_episodes = 0;
+  std::string summary_csv;
+  app.add_option("--train-seed", train_seed,
+                 "with sweep: also pick the constant on the training seeds train_seed + k "
+                 "(default train.seed of the config, else 1) and score the pick held out");
+  app.add_option("--train-episodes", train_episodes,
+                 "episodes of that pick (default --episodes; 0 with --train-seed unset: as "
+                 "--episodes)")
+      ->check(CLI::Range(0, 4096));
+  app.add_option("--summary-csv", summary_csv,
+                 "the summary table (relative throughputs, both constant picks) as CSV");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
@@ -189,6 +202,13 @@ int RunEvaluate(int argc, char** argv) {
   }
   if (sweep_points == 0) sweep_points = cfg_sweep;
   if (sweep_points < 2) throw InputError("--sweep-points: must be >= 2");
+  // The trainer's envs are seeded train.seed + k: the fair constant is picked there.
+  if (!train_seed) {
+    train_seed = 1;
+    if (auto tr = cfg.root().GetTable("train"))
+      if (tr->Has("seed")) train_seed = static_cast<uint64_t>(tr->GetInt("seed"));
+  }
+  if (train_episodes == 0) train_episodes = episodes;
   cfg.IgnoreTables({"train", "agent", "output"});
   cfg.CheckAllKeysUsed();
 
@@ -235,11 +255,16 @@ int RunEvaluate(int argc, char** argv) {
   if (policy) {
     planner::TorchPolicy::SetThreads(1);
     envs::CheckObservationOffsets(policy->obs_positions_m(), env_cfg, policy_source, config_path);
+    envs::CheckObservationLayout(*policy, env_cfg, policy_source, config_path);
   }
 
   io::CheckOutputPathWritable(out, "--out");
-  std::vector<envs::EvalResult> results;
+  if (!summary_csv.empty()) io::CheckOutputPathWritable(summary_csv, "--summary-csv");
+  std::vector<envs::EvalResult> results, train_sweep;
   for (const auto& spec : specs) {
+    if (spec.kind == control::ControllerKind::kSweep)
+      train_sweep = envs::RunBaseline(env_cfg, spec, sweep_points, train_episodes, *train_seed,
+                                      threads, false);
     auto rs = envs::RunBaseline(env_cfg, spec, sweep_points, episodes, seed, threads, true);
     for (auto& r : rs) {
       std::printf("%s\n", envs::FormatEvalLine(r).c_str());
@@ -254,39 +279,13 @@ int RunEvaluate(int argc, char** argv) {
     results.push_back(std::move(r));
   }
 
-  // Summary vs `none` and the best constant, when both were run.
-  const envs::EvalResult* none = nullptr;
-  const envs::EvalResult* best_const = nullptr;
-  const envs::EvalResult* pol = nullptr;
-  const envs::EvalResult* off = nullptr;  // constant:off (issue 26), reported beside
-  for (const auto& r : results) {
-    if (r.controller == "none") none = &r;
-    if (r.controller == control::kConstantOffName) {
-      off = &r;
-      continue;
-    }
-    if (r.controller.rfind("constant:", 0) == 0 &&
-        (!best_const || r.throughput_veh_per_h > best_const->throughput_veh_per_h))
-      best_const = &r;
-    if (r.controller == "policy") pol = &r;
-  }
-  if (none && best_const)
-    std::printf("# best constant %s: throughput %+.2f%% vs none, speed std %+.2f%%\n",
-                best_const->controller.c_str(),
-                100.0 * (best_const->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
-                100.0 * (best_const->speed_std_mps / none->speed_std_mps - 1.0));
-  if (none && off)
-    std::printf("# constant:off: throughput %+.2f%% vs none, speed std %+.2f%%\n",
-                100.0 * (off->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
-                100.0 * (off->speed_std_mps / none->speed_std_mps - 1.0));
-  if (pol && none) {
-    std::printf("# policy: throughput %+.2f%% vs none",
-                100.0 * (pol->throughput_veh_per_h / none->throughput_veh_per_h - 1.0));
-    if (best_const)
-      std::printf(", %.2f%% of the best constant",
-                  100.0 * pol->throughput_veh_per_h / best_const->throughput_veh_per_h);
-    std::printf("\n");
-  }
+  // Summary vs `none`, the best constant (in-sample) and the training-seed pick.
+  const envs::EvaluationSummary summary =
+      envs::SummarizeEvaluation(results, train_sweep, *train_seed, train_episodes);
+  for (const std::string& line : envs::FormatSummaryLines(summary))
+    std::printf("%s\n", line.c_str());
+  if (!summary_csv.empty())
+    io::WriteFileAtomic(summary_csv, envs::FormatSummaryCsv(results, train_sweep, summary));
 
   envs::WriteEvaluationH5(out, results, cfg.ToToml(), policy_source);
 

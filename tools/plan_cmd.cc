@@ -88,6 +88,10 @@ int RunPlan(int argc, char** argv) {
                  "horizon_s ahead before the design (paper, Prediction Module)");
   app.add_option("--tse-utc-offset-s", tse_utc_offset_s,
                  "local time - UTC (s) for the predictor's time-of-day input (default 0)");
+  std::string memory_state;
+  app.add_option("--memory-state", memory_state,
+                 "a policy with observation memory: its memory, kept across runs (read if "
+                 "present, replaced atomically after each plan)");
   auto* watch_opt =
       app.add_option("--watch", watch_dir, "service mode: re-plan on new TSE files in DIR");
   app.add_option("--poll-s", poll_s, "service mode: poll interval (s)")
@@ -161,6 +165,7 @@ int RunPlan(int argc, char** argv) {
     so.max_plans = max_plans;
     so.once = once;
     so.fixed_now = now_opt;
+    so.memory_state = memory_state;
     struct sigaction sa {};
     sa.sa_handler = PlanStopHandler;
     sigemptyset(&sa.sa_mask);
@@ -177,6 +182,7 @@ int RunPlan(int argc, char** argv) {
   request.predictor = predictor;
   request.predictor_name = "--tse-predictor " + tse_predictor;
   request.tse_utc_offset_s = tse_utc_offset_s;
+  request.memory_state = memory_state;
   const planner::OneShotResult shot = planner::PlanOnce(sp, policy.get(), opts, request);
   const planner::TseReadResult& tse = shot.tse;
   if (tse.ignored_outside > 0)
@@ -184,6 +190,8 @@ int RunPlan(int argc, char** argv) {
                  tse_path.c_str(), tse.ignored_outside, tse.rows, opts.start_m, opts.end_m);
   const control::Plan& plan = shot.plan;
   const double ms = shot.latency_ms;
+  if (!plan.policy_note.empty())
+    std::fprintf(stderr, "vsl plan: warning: %s\n", plan.policy_note.c_str());
   planner::WritePlanOutputs(plan, out_path, profile_path, cfg.ToToml());
   const auto& f = plan.fusion;
   if (!pings_path.empty())

@@ -4,6 +4,7 @@
 #include <limits>
 #include <vector>
 
+#include "src/control/observation_memory.h"
 #include "src/control/pipeline.h"
 #include "src/microsim/microsim.h"
 #include "src/model/input_error.h"
@@ -32,7 +33,8 @@ std::shared_ptr<control::BufferPolicy> PolicyFor(const LoopSetup& s,
   std::shared_ptr<control::BufferPolicy> p;
   if (c.kind == control::ControllerKind::kPolicy) {
     if (!learned) throw InputError("controller policy: no policy given (--policy)");
-    p = std::move(learned);
+    // A policy with observation memory gets a fresh memory for each run (issue 27).
+    p = control::WithMemory(std::move(learned));
   } else if (c.kind == control::ControllerKind::kConstant) {
     p = std::make_shared<control::ConstantPolicy>(c.rho_b);
   } else {
@@ -72,7 +74,8 @@ microsim::RunRecord RunClosedLoop(const LoopSetup& s, const control::ControllerS
     sim.SegmentSpeeds(t_data, &snap.position_m, &snap.speed_mps);
     pings.clear();
     for (const auto& p : sim.Pings(now - s.plan.fusion_window_s, now))
-      pings.push_back({p.vehicle_id, p.time_s, p.position_m, s.plan.lane_nums[0], p.speed_mps});
+      pings.push_back(
+          {p.vehicle_id, p.time_s, p.position_m, s.plan.lane_nums[0], p.speed_mps, p.gap_m});
     pipe->Update(snap, pings, now, policy.get(), &plan);
     const control::LanePlan& L = plan.lanes[0];
     microsim::TargetProfile tp;

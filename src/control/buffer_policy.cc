@@ -53,6 +53,10 @@ void CheckPolicyCompatible(const BufferPolicy& policy, const ControlOptions& opt
                          "] = " + FormatValue(off[i - 1]) + " and [" + std::to_string(i) +
                          "] = " + FormatValue(off[i]));
   }
+  if (policy.observes_density() && !opts.density_channel)
+    Mismatch(name,
+             "the policy observes the density channel (obs_density): set "
+             "planner.density_channel = true (and pings with gap_m)");
   const double lo = policy.rho_b_min(), hi = policy.rho_b_max();
   const bool constant_off = lo == 0.0 && hi == 0.0;  // constant:off
   if (!constant_off && !(std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && lo <= hi))

@@ -31,6 +31,25 @@ namespace vsl::control {
 
 struct ControlOptions;
 
+// The layout of the rows a policy with observation memory takes (issue 27;
+// observation_memory.h has the row layout and the ring).
+struct MemoryLayout {
+  int snapshots = 1;  // K >= 1 (observation.memory_snapshots)
+  int actions = 0;    // A >= 0 (observation.memory_actions)
+  bool on() const { return snapshots > 1 || actions > 0; }
+  std::size_t Dim(std::size_t n) const {
+    return static_cast<std::size_t>(snapshots) * n + static_cast<std::size_t>(actions);
+  }
+  // vsl::KeyError naming <prefix>.memory_snapshots / memory_actions (1..64, 0..64).
+  void Validate(const std::string& prefix) const;
+  // "stacked K=3 x 13 obs + 2 actions" (for reports and the archive's obs_layout).
+  std::string Describe(std::size_t n) const;
+  bool operator==(const MemoryLayout& o) const {
+    return snapshots == o.snapshots && actions == o.actions;
+  }
+  bool operator!=(const MemoryLayout& o) const { return !(*this == o); }
+};
+
 // The rho_b an action designs with: 0 ("off") when off_above is set and action > *off_above
 // in float32 (the actions' type: float(rho_b_max) itself still buffers), the action itself
 // otherwise (header comment).
@@ -52,6 +71,26 @@ class BufferPolicy {
   virtual void Query(const float* obs, std::size_t batch, double* rho_b) = 0;
   // A short description for logs ("policy.pt (format 1, 12 obs, created_by ...)").
   virtual std::string Describe() const = 0;
+  // Observation memory (observation_memory.h): the layout of the rows Query takes,
+  // input_dim() = memory().Dim(obs_positions_m().size()) values each. Memoryless (the
+  // default): the plain observation rows. The pipeline queries with plain rows only, so a
+  // policy with memory reaches it wrapped in a MemoryPolicy (control::WithMemory).
+  virtual MemoryLayout memory() const { return {}; }
+  // The density channel (issue 27): each observation row is the speeds at obs_positions_m,
+  // then the densities there (veh/m, pipeline.h ObserveDensityAt); false: speeds only.
+  virtual bool observes_density() const { return false; }
+  std::size_t row_width() const { return obs_positions_m().size() * (observes_density() ? 2 : 1); }
+  std::size_t input_dim() const { return memory().Dim(row_width()); }
+  // Stateful policies (MemoryPolicy): ControlPipeline::Update calls this before its query
+  // with the update's time, the planner's staleness and the lane index of each row of the
+  // query (a lane's rows run upstream to downstream: its last row is its primary site); a
+  // non-empty result is a warning for the log (the memory was reinitialised). ResetMemory
+  // forgets all state.
+  virtual std::string BeginUpdate(double /*now*/, double /*max_age_s*/,
+                                  const std::vector<std::size_t>& /*row_lane*/) {
+    return {};
+  }
+  virtual void ResetMemory() {}
 };
 
 // Throws vsl::InputError naming the offending offset when the policy's observation points
@@ -95,6 +134,13 @@ class ScaledPolicy : public BufferPolicy {
   std::optional<double> rho_b_off_above() const override;
   void Query(const float* obs, std::size_t batch, double* rho_b) override;
   std::string Describe() const override;
+  MemoryLayout memory() const override { return inner_->memory(); }
+  bool observes_density() const override { return inner_->observes_density(); }
+  std::string BeginUpdate(double now, double max_age_s,
+                          const std::vector<std::size_t>& row_lane) override {
+    return inner_->BeginUpdate(now, max_age_s, row_lane);
+  }
+  void ResetMemory() override { inner_->ResetMemory(); }
 
  private:
   std::shared_ptr<BufferPolicy> inner_;

@@ -92,6 +92,10 @@ void ParsePlannerTable(const io::ConfigTable& p, CorridorKeys corridor, ControlO
   o->fusion_window_s = p.GetDouble("fusion_window_s", o->fusion_window_s);
   o->max_snapshot_age_s = p.GetDouble("max_snapshot_age_s", o->max_snapshot_age_s);
   o->max_speed_mps = p.GetDouble("max_speed_mps", o->max_speed_mps);
+  o->max_gap_m = p.GetDouble("max_gap_m", o->max_gap_m);
+  o->density_channel = p.GetBool("density_channel", o->density_channel);
+  o->vehicle_length_m = p.GetDouble("vehicle_length_m", o->vehicle_length_m);
+  o->lanes_per_profile = p.GetDouble("lanes_per_profile", o->lanes_per_profile);
 }
 
 }  // namespace
@@ -137,6 +141,11 @@ void ControlOptions::Validate() const {
   if (!(std::isfinite(max_snapshot_age_s) && max_snapshot_age_s >= 0.0))
     FailOption(p, "max_snapshot_age_s", max_snapshot_age_s, "finite and >= 0 (0 disables)");
   if (!Positive(max_speed_mps)) FailOption(p, "max_speed_mps", max_speed_mps, "finite and > 0");
+  if (!Positive(max_gap_m)) FailOption(p, "max_gap_m", max_gap_m, "finite and > 0");
+  if (!Positive(vehicle_length_m) || vehicle_length_m > 30.0)
+    FailOption(p, "vehicle_length_m", vehicle_length_m, "finite, > 0 and <= 30");
+  if (!Positive(lanes_per_profile) || lanes_per_profile > 16.0)
+    FailOption(p, "lanes_per_profile", lanes_per_profile, "finite, > 0 and <= 16");
   smoothing.Validate("smoothing");
   design.Validate("buffer");
   bottleneck.Validate("bottleneck");

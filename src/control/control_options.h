@@ -8,7 +8,8 @@
 //   [planner]    corridor and input handling: start_m, end_m, grid_step_m, lanes,
 //                lane_nums (the corridor keys; in an env config the corridor is the road
 //                and these keys are errors), fusion_cell_m, fusion_window_s,
-//                max_snapshot_age_s, max_speed_mps
+//                max_snapshot_age_s, max_speed_mps, max_gap_m, density_channel,
+//                vehicle_length_m, lanes_per_profile
 //   [smoothing]  design::KernelOptions: kernel, window_m, sigma_m
 //   [fd]         design::GreenshieldsFd of the density estimate: gamma_mps,
 //                rho_max_veh_per_m, or calibration_csv (+ calibration_fit) to fit it
@@ -99,6 +100,18 @@ struct ControlOptions {
   double max_snapshot_age_s = 300.0;
   // Speeds above this (m/s) in the TSE or the pings are rejected as absurd.
   double max_speed_mps = 60.0;
+  // The density channel (issue 27; fusion.h): pings may carry the AV's space gap to its
+  // leader (m, bumper to bumper, its ACC radar). Gaps above max_gap_m are absurd (a radar
+  // reads ~150-250 m; a vehicle without a leader in range reports none) and rejected.
+  double max_gap_m = 300.0;
+  // density_channel: the design density (and, for a policy that observes it, the density
+  // row) is the density the gaps imply where AVs drove in the fusion window,
+  // lanes_per_profile / (gap + vehicle_length_m) (one lane's spacing times the lanes one
+  // profile aggregates: the env's lane-aggregate corridor has 4, a planner lane 1), and
+  // the FD of the fused speed elsewhere. false (default): the FD everywhere, as before.
+  bool density_channel = false;
+  double vehicle_length_m = 5.0;
+  double lanes_per_profile = 1.0;
 
   design::KernelOptions smoothing;
   design::DesignOptions design;  // design.fd is the FD of the density estimate

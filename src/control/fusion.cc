@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "src/control/control_options.h"
@@ -21,7 +22,21 @@ uint64_t Fnv1a(const std::string& s) {
   return h;
 }
 
+std::size_t FusionCells(const ControlOptions& opts) {
+  return std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::ceil(opts.length_m() / opts.fusion_cell_m - 1e-9)));
+}
+
 }  // namespace
+
+double DensityOfGap(const ControlOptions& opts, double gap_m) {
+  return opts.lanes_per_profile / (gap_m + opts.vehicle_length_m);
+}
+
+std::size_t FusionCellOf(const ControlOptions& opts, double x) {
+  const double k = std::floor((x - opts.start_m) / opts.fusion_cell_m);
+  return std::min(FusionCells(opts) - 1, static_cast<std::size_t>(std::max(0.0, k)));
+}
 
 FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& segment,
                       const std::vector<Ping>& pings, double now, std::vector<FusedLane>* lanes,
@@ -32,12 +47,9 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   const std::size_t nl = opts.lane_nums.size();
   lanes->resize(nl);
   const double c = opts.fusion_cell_m;
-  const std::size_t ncells =
-      std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(opts.length_m() / c - 1e-9)));
-  auto cell_of = [&](double x) {
-    const double k = std::floor((x - opts.start_m) / c);
-    return std::min(ncells - 1, static_cast<std::size_t>(std::max(0.0, k)));
-  };
+  const std::size_t ncells = FusionCells(opts);
+  auto cell_of = [&](double x) { return FusionCellOf(opts, x); };
+  const bool gaps = opts.density_channel;
   auto cell_lo = [&](std::size_t k) { return opts.start_m + c * static_cast<double>(k); };
   auto cell_hi = [&](std::size_t k) {
     return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
@@ -81,6 +93,10 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     }
     FusionScratch::Group& q = groups[slots[slot] - 1];
     q.s += p.speed_mps;
+    if (gaps && std::isfinite(p.gap_m)) {
+      q.ks += DensityOfGap(opts, p.gap_m);
+      ++q.kn;
+    }
     q.lo = std::min(q.lo, p.position_m);
     q.hi = std::max(q.hi, p.position_m);
     ++q.n;
@@ -89,8 +105,7 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   // compare only breaks a hash tie (a collision).
   std::vector<FusionScratch::Key>& order = sc.order;
   order.resize(groups.size());
-  for (std::size_t k = 0; k < order.size(); ++k)
-    order[k] = {groups[k].lane, groups[k].id_hash, k};
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
   std::sort(order.begin(), order.end(),
             [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
               if (a.lane != b.lane) return a.lane < b.lane;
@@ -101,8 +116,14 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
 
   std::vector<double>& sum = sc.sum;
   std::vector<double>& count = sc.count;
+  std::vector<double>& ksum = sc.ksum;
+  std::vector<double>& kcount = sc.kcount;
   sum.resize(ncells);
   count.resize(ncells);
+  if (gaps) {
+    ksum.resize(ncells);
+    kcount.resize(ncells);
+  }
   std::size_t g = 0;
   for (std::size_t li = 0; li < nl; ++li) {
     FusedLane& lane = (*lanes)[li];
@@ -110,16 +131,33 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     lane.cells_overridden = 0;
     std::fill(sum.begin(), sum.end(), 0.0);
     std::fill(count.begin(), count.end(), 0.0);
+    if (gaps) {
+      std::fill(ksum.begin(), ksum.end(), 0.0);
+      std::fill(kcount.begin(), kcount.end(), 0.0);
+    }
     for (; g < order.size() && order[g].lane == li; ++g) {
       const FusionScratch::Group& q = groups[order[g].group];
       const double u = q.s / static_cast<double>(q.n);
+      const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
       for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
         sum[k] += u;
         count[k] += 1.0;
+        if (q.kn > 0) {
+          ksum[k] += kq;
+          kcount[k] += 1.0;
+        }
       }
       ++lane.vehicles;
     }
     st.vehicles += lane.vehicles;
+    if (gaps) {
+      lane.cell_density.resize(ncells);
+      for (std::size_t k = 0; k < ncells; ++k)
+        lane.cell_density[k] =
+            kcount[k] > 0.0 ? ksum[k] / kcount[k] : std::numeric_limits<double>::quiet_NaN();
+    } else {
+      lane.cell_density.clear();
+    }
 
     const std::vector<double>& sx = segment.x();
     const std::vector<double>& sv = segment.v();

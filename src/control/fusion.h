@@ -18,6 +18,14 @@
 // (a, v_seg(a)), (centre of each covered cell, its u), (b, v_seg(b)): outside the runs it
 // coincides with the segment estimate exactly, at covered cell centres it equals the
 // observations, and the change happens within half a cell of each run end.
+//
+// The density channel (issue 27, planner.density_channel): a ping with a space gap g to
+// its leader implies the local density k = lanes_per_profile / (g + vehicle_length_m)
+// (one lane's spacing is g plus the leader's length; the profile aggregates
+// lanes_per_profile lanes). A group's k is the mean over its pings with a gap, and covers
+// the same cells as its speed; a cell covered by several such groups takes their mean.
+// FusedLane::cell_density holds it per fusion cell (NaN where no AV with a gap drove),
+// only with density_channel on; the pipeline takes the FD of the fused speed elsewhere.
 #ifndef VSL_SRC_CONTROL_FUSION_H_
 #define VSL_SRC_CONTROL_FUSION_H_
 
@@ -42,6 +50,7 @@ struct FusionStats {
 
 struct FusedLane {
   std::vector<double> x, v;          // knots of the fused profile
+  std::vector<double> cell_density;  // veh/m per fusion cell, NaN: no gap (density channel)
   std::size_t vehicles = 0;          // groups in this lane
   std::size_t cells_overridden = 0;  // covered cells in this lane
 };
@@ -54,6 +63,8 @@ struct FusionScratch {
     std::size_t lane, first_ping, n;
     uint64_t id_hash;
     double s, lo, hi;
+    double ks = 0.0;     // sum of the densities its gaps imply
+    std::size_t kn = 0;  // pings with a gap
   };
   // Sort key of a group, held inline so that the sort does not chase indices.
   struct Key {
@@ -64,8 +75,13 @@ struct FusionScratch {
   std::vector<Group> groups;
   std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
   std::vector<Key> order;          // groups sorted by (lane, hash, id)
-  std::vector<double> sum, count;
+  std::vector<double> sum, count, ksum, kcount;
 };
+
+// The density a space gap implies (header): lanes_per_profile / (gap_m + vehicle_length_m).
+double DensityOfGap(const ControlOptions& opts, double gap_m);
+// The fusion cell holding x (the cells of FuseLanes: fusion_cell_m from start_m).
+std::size_t FusionCellOf(const ControlOptions& opts, double x);
 
 // Fuses the pings into one profile per lane (lanes in the order of opts.lane_nums).
 // segment: the segment profile of the snapshot (knots inside the corridor). Reuses the

@@ -143,6 +143,24 @@ void ControlPipeline::ObserveAt(std::size_t li, double x_bn, double* obs) const 
   }
 }
 
+void ControlPipeline::ObserveDensityAt(const LanePlan& lane, double x_bn, double* rho) const {
+  const std::vector<double>& d = lane.density_veh_per_m;
+  const std::size_t n = grid_.size();
+  for (std::size_t j = 0; j < obs_positions_.size(); ++j) {
+    const double x = std::clamp(x_bn + obs_positions_[j], opts_.start_m, opts_.end_m);
+    if (n == 1) {
+      rho[j] = d[0];
+      continue;
+    }
+    // Linear on the grid (the grid is strictly increasing, start_m .. end_m).
+    std::size_t k =
+        static_cast<std::size_t>(std::upper_bound(grid_.begin(), grid_.end(), x) - grid_.begin());
+    k = std::clamp<std::size_t>(k, 1, n - 1);
+    const double w = (x - grid_[k - 1]) / (grid_[k] - grid_[k - 1]);
+    rho[j] = (1.0 - w) * d[k - 1] + w * d[k];
+  }
+}
+
 // Step 5a for one lane: known sites, then identified standing bottlenecks away from them.
 void ControlPipeline::Sites(LanePlan* L, std::size_t li) {
   const LocateOptions& loc = opts_.locate;
@@ -156,10 +174,12 @@ void ControlPipeline::Sites(LanePlan* L, std::size_t li) {
     s.design = design::DesignSummary{};
     s.guard_open = true;
     s.obs_mps.resize(obs_positions_.size());
+    s.obs_density.resize(obs_positions_.size());
     s.obs_outside_corridor = 0;
     for (double off : obs_positions_)
       if (x + off < opts_.start_m || x + off > opts_.end_m) ++s.obs_outside_corridor;
     ObserveAt(li, x, s.obs_mps.data());
+    ObserveDensityAt(*L, x, s.obs_density.data());
   };
   // Known heads inside the corridor (one outside it cannot be designed on this grid).
   for (double x : loc.known_m)
@@ -225,6 +245,12 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
         std::copy(density->begin(), density->end(), L.density_veh_per_m.begin());
       } else {
         opts_.design.fd.DensityFromSpeed(L.fused_mps.data(), n, L.density_veh_per_m.data());
+        // The density channel (fusion.h): the gaps' density where AVs drove.
+        if (!F.cell_density.empty())
+          for (std::size_t i = 0; i < n; ++i) {
+            const double k = F.cell_density[FusionCellOf(opts_, grid_[i])];
+            if (std::isfinite(k)) L.density_veh_per_m[i] = k;
+          }
       }
       const design::SpeedProfile& idp =
           opts_.locate.identify_on == IdentifyOn::kFused ? prof : segment_;
@@ -262,13 +288,18 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
   ++updates_;
 }
 
-void ControlPipeline::SiteObservations(const Plan& plan, std::vector<float>* obs) const {
-  const std::size_t dim = obs_positions_.size();
+void ControlPipeline::SiteObservations(const Plan& plan, std::vector<float>* obs,
+                                       bool with_density) const {
+  const std::size_t n = obs_positions_.size();
+  const std::size_t dim = with_density ? 2 * n : n;
   obs->resize(plan.sites() * dim);
   std::size_t r = 0;
   for (const LanePlan& L : plan.lanes)
     for (const Site& s : L.sites) {
-      for (std::size_t j = 0; j < dim; ++j) (*obs)[r * dim + j] = static_cast<float>(s.obs_mps[j]);
+      float* row = obs->data() + r * dim;
+      for (std::size_t j = 0; j < n; ++j) row[j] = static_cast<float>(s.obs_mps[j]);
+      if (with_density)
+        for (std::size_t j = 0; j < n; ++j) row[n + j] = static_cast<float>(s.obs_density[j]);
       ++r;
     }
 }
@@ -345,12 +376,22 @@ void ControlPipeline::Update(const TseSnapshot& latest, const std::vector<Ping>&
   // The policy may throw on a bad output: the trackers must not keep this update then.
   const State before = state();
   Observe(latest, pings, now, out);
+  out->policy_note.clear();
   try {
     const std::size_t rows = out->sites();
     rho_rows_.assign(rows, 0.0);
     if (mode_ == TargetMode::kDesign && rows > 0) {
       if (policy == nullptr) throw std::logic_error("control pipeline: no policy");
-      SiteObservations(*out, &obs_rows_);
+      const bool with_density = policy->observes_density();
+      if (policy->input_dim() != obs_positions_.size() * (with_density ? 2 : 1))
+        throw std::logic_error(
+            "control pipeline: a policy with observation memory is queried "
+            "through control::WithMemory");
+      row_lane_.clear();
+      for (std::size_t li = 0; li < out->lanes.size(); ++li)
+        row_lane_.insert(row_lane_.end(), out->lanes[li].sites.size(), li);
+      out->policy_note = policy->BeginUpdate(now, opts_.max_snapshot_age_s, row_lane_);
+      SiteObservations(*out, &obs_rows_, with_density);
       policy->Query(obs_rows_.data(), rows, rho_rows_.data());
       out->policy_queries = 1;
     }

@@ -8,7 +8,9 @@
 //   2. fusion: pings of the window overwrite sub-segments per lane (fusion.h);
 //   3. kernel smoothing of each lane's fused profile on the planner grid
 //      (design::SmoothSpeed, eq. desire_kernel / desire);
-//   4. density on the grid: rho~ = fd.Density(fused speed) (design::GreenshieldsFd), or a
+//   4. density on the grid: rho~ = fd.Density(fused speed) (design::GreenshieldsFd; with
+//      planner.density_channel, the density the AVs' gaps imply where they drove, fusion.h),
+//      or a
 //      density the caller supplies (the env's oracle option, observation.density_source =
 //      "model": the simulator's own cells; no deployment has it);
 //   5a. sites: where a buffer is designed (control_options.h LocateOptions): every known
@@ -77,6 +79,7 @@ struct Site {
   double x_m = 0.0;                      // bottleneck head x_bn
   bool known = false;                    // from bottleneck.known_m (else identified)
   std::vector<double> obs_mps;           // smoothed speed at x_m + obs_positions_m
+  std::vector<double> obs_density;       // the lane's density there (ObserveDensityAt)
   std::size_t obs_outside_corridor = 0;  // obs points clamped to the corridor edge
   double rho_b_veh_per_m = 0.0;          // the rho_b designed with (after Design)
   design::DesignSummary design;          // its design (after Design)
@@ -119,6 +122,9 @@ struct Plan {
   // The guard's bound of the sites (every site shares it); nullopt without the guard.
   std::optional<design::SiteBound> guard;
   double mpc_solve_ms = 0.0;  // their total wall time
+  // A stateful policy's warning of this update (BufferPolicy::BeginUpdate: its memory was
+  // reinitialised after a gap); empty otherwise.
+  std::string policy_note;
   // (lane, site) rows of the policy query, in lane then site order.
   std::size_t sites() const;
 };
@@ -153,8 +159,12 @@ class ControlPipeline {
               BufferPolicy* policy);
 
   // The policy observation rows of *plan's sites (lane then site order), float32 as the
-  // policy takes them.
-  void SiteObservations(const Plan& plan, std::vector<float>* obs) const;
+  // policy takes them: the speeds, and with with_density then the densities (a policy that
+  // observes the density channel, BufferPolicy::observes_density).
+  void SiteObservations(const Plan& plan, std::vector<float>* obs, bool with_density = false) const;
+  // The lane's density estimate (LanePlan::density_veh_per_m, linear on the grid) at
+  // x_bn + obs_positions_m, clamped to the corridor (obs_positions().size() values).
+  void ObserveDensityAt(const LanePlan& lane, double x_bn, double* rho) const;
   // The observation at an arbitrary head x_bn in lane li of the last Observe (the env's
   // observation when no site exists; obs_positions().size() values).
   void ObserveAt(std::size_t li, double x_bn, double* obs) const;
@@ -213,6 +223,7 @@ class ControlPipeline {
   std::vector<int> site_headway_;
   std::vector<float> obs_rows_;
   std::vector<double> rho_rows_;
+  std::vector<std::size_t> row_lane_;  // lane of each policy row (BeginUpdate)
 };
 
 }  // namespace vsl::control

@@ -5,6 +5,7 @@
 #ifndef VSL_SRC_CONTROL_TSE_H_
 #define VSL_SRC_CONTROL_TSE_H_
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ struct Ping {
   double position_m = 0.0;
   int lane = 0;
   double speed_mps = 0.0;
+  // Space gap to the leader (m, bumper to bumper, the AV's radar; issue 27's density
+  // channel); NaN: not reported (older ping files, no leader in radar range).
+  double gap_m = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Staleness: throws vsl::InputError naming snapshot.source, column time_s, the age and

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include "src/model/input_error.h"
 
@@ -69,20 +70,25 @@ std::string Join(const std::vector<std::string>& v) {
 
 }  // namespace
 
-CsvDocument CsvDocument::Load(const std::string& path,
-                              const std::vector<std::string>& columns) {
+CsvDocument CsvDocument::Load(const std::string& path, const std::vector<std::string>& columns,
+                              const std::vector<std::string>& optional_columns) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open for reading");
   std::stringstream ss;
   ss << f.rdbuf();
   if (f.bad()) throw InputError(path + ": read error");
-  return Parse(ss.str(), path, columns);
+  return Parse(ss.str(), path, columns, optional_columns);
 }
 
 CsvDocument CsvDocument::Parse(const std::string& text, const std::string& source_name,
-                               const std::vector<std::string>& columns) {
+                               const std::vector<std::string>& required,
+                               const std::vector<std::string>& optional_columns) {
   CsvDocument d;
   d.source_ = source_name;
+  // Required columns first, then the optional ones (caller's indices).
+  std::vector<std::string> columns = required;
+  columns.insert(columns.end(), optional_columns.begin(), optional_columns.end());
+  const std::size_t n_required = required.size();
   d.columns_ = columns;
   bool have_header = false;
   std::size_t line_no = 0;
@@ -119,11 +125,14 @@ CsvDocument CsvDocument::Parse(const std::string& text, const std::string& sourc
           d.file_index_[c] = k;
         }
       }
-      for (std::size_t c = 0; c < columns.size() && problem.empty(); ++c)
-        if (!seen[c]) problem = "missing column '" + columns[c] + "'";
+      for (std::size_t c = 0; c < columns.size() && problem.empty(); ++c) {
+        if (seen[c]) continue;
+        if (c < n_required) problem = "missing column '" + columns[c] + "'";
+        d.file_index_[c] = kAbsent;
+      }
       if (!problem.empty())
-        throw InputError(where + ": header: " + problem + " (expected columns " +
-                         Join(columns) + ", got " + Join(fields) + ")");
+        throw InputError(where + ": header: " + problem + " (expected columns " + Join(columns) +
+                         ", got " + Join(fields) + ")");
       continue;
     }
     if (fields.size() != d.width_) {
@@ -140,7 +149,10 @@ CsvDocument CsvDocument::Parse(const std::string& text, const std::string& sourc
   return d;
 }
 
+bool CsvDocument::Has(std::size_t c) const { return file_index_[c] != kAbsent; }
+
 const std::string& CsvDocument::String(std::size_t r, std::size_t c) const {
+  if (!Has(c)) throw std::logic_error("csv: column '" + columns_[c] + "' is absent");
   return cells_[r * width_ + file_index_[c]];
 }
 

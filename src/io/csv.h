@@ -23,10 +23,15 @@ class CsvDocument {
   // Reads path; the header must hold exactly `columns` (any order). An unreadable file,
   // an empty file (no header), a wrong header or a row with the wrong number of fields
   // throws vsl::InputError. A header without data rows is valid (rows() == 0).
-  static CsvDocument Load(const std::string& path, const std::vector<std::string>& columns);
+  // optional_columns may be absent from the header (old files); their index c follows the
+  // required columns (columns.size() + k), and Has(c) says whether the file has them.
+  static CsvDocument Load(const std::string& path, const std::vector<std::string>& columns,
+                          const std::vector<std::string>& optional_columns = {});
   // Same on text; source_name stands for the file name in messages.
   static CsvDocument Parse(const std::string& text, const std::string& source_name,
-                           const std::vector<std::string>& columns);
+                           const std::vector<std::string>& columns,
+                           const std::vector<std::string>& optional_columns = {});
+  bool Has(std::size_t c) const;
 
   std::size_t rows() const { return line_.size(); }
   const std::string& source_name() const { return source_; }
@@ -45,7 +50,8 @@ class CsvDocument {
 
  private:
   std::string source_;
-  std::vector<std::string> columns_;     // expected names, caller's order
+  std::vector<std::string> columns_;  // expected names, caller's order
+  static constexpr std::size_t kAbsent = static_cast<std::size_t>(-1);
   std::vector<std::size_t> file_index_;  // columns_[c] is field file_index_[c] of a row
   std::size_t width_ = 0;                // fields per row
   std::vector<std::string> cells_;       // rows() x width_, file order

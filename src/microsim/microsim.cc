@@ -377,7 +377,13 @@ void Microsim::Step() {
     segments_.Add(t_mid, x_mid, dist, dt_, v.is_av);
     step_samples_.push_back({x_mid, dist, v.is_av ? v.av_index : -1});
     if (v.is_av) {
-      if (ping) pings_.push_back({id, t, x, speed});
+      if (ping) {
+        AvPing& p = pings_.emplace_back(AvPing{id, t, x, speed});
+        // The radar: getLeader measures from the front bumper + minGap to the leader's back.
+        const std::pair<std::string, double> lead = libsumo::Vehicle::getLeader(id, kRadarRangeM);
+        if (!lead.first.empty() && lead.second + opts_.human.min_gap_m <= kRadarRangeM)
+          p.gap_m = std::max(0.0, lead.second + opts_.human.min_gap_m);
+      }
       if (frame)
         av_samples_.push_back({static_cast<uint32_t>(av_frame_t_.size() - 1),
                                static_cast<uint32_t>(v.av_index), x, speed});

@@ -70,6 +70,7 @@
 #define VSL_SRC_MICROSIM_MICROSIM_H_
 
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <string>
 #include <unordered_map>
@@ -101,7 +102,11 @@ struct AvPing {
   double time_s = 0.0;
   double position_m = 0.0;
   double speed_mps = 0.0;
+  // The AV radar's space gap to its leader (m, bumper to bumper, libsumo getLeader within
+  // kRadarRangeM; issue 27's density channel); NaN: no leader in range.
+  double gap_m = std::numeric_limits<double>::quiet_NaN();
 };
+inline constexpr double kRadarRangeM = 250.0;  // an ACC radar's range (~150-250 m)
 
 // The zone law over time: one sample per step, before the step.
 struct ZoneSeries {

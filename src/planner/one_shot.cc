@@ -3,9 +3,14 @@
 #include "src/planner/one_shot.h"
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <utility>
 
+#include "src/control/observation_memory.h"
 #include "src/control/tse.h"
+#include "src/io/atomic_file.h"
 #include "src/model/input_error.h"
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
@@ -40,6 +45,9 @@ PlannerSetup SetUpPlanner(const control::ControlOptions& opts,
   } else if (controller.kind == control::ControllerKind::kConstant) {
     s.policy = std::make_shared<control::ConstantPolicy>(controller.rho_b);
   }
+  // A policy with observation memory (issue 27) plans through its memory: the pipeline
+  // hands it plain rows.
+  s.policy = control::WithMemory(std::move(s.policy));
   if (s.policy) control::CheckPolicyCompatible(*s.policy, opts, s.policy->Describe());
   return s;
 }
@@ -49,6 +57,22 @@ control::ControlPipeline MakePlannerPipeline(const control::ControlOptions& opts
   return control::ControlPipeline(
       opts, setup.controller.target_mode(),
       setup.policy ? setup.policy->obs_positions_m() : std::vector<double>{});
+}
+
+void LoadPolicyMemory(control::BufferPolicy* policy, const std::string& path) {
+  auto* m = dynamic_cast<control::MemoryPolicy*>(policy);
+  if (m == nullptr || path.empty() || !std::filesystem::exists(path)) return;
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in) throw InputError("--memory-state " + path + ": cannot read");
+  m->LoadState(text.str(), "--memory-state " + path);
+}
+
+void SavePolicyMemory(const control::BufferPolicy* policy, const std::string& path) {
+  const auto* m = dynamic_cast<const control::MemoryPolicy*>(policy);
+  if (m == nullptr || path.empty()) return;
+  io::WriteFileAtomic(path, m->SaveState());
 }
 
 OneShotResult PlanOnce(control::ControlPipeline& pipeline, control::BufferPolicy* policy,
@@ -67,10 +91,12 @@ OneShotResult PlanOnce(control::ControlPipeline& pipeline, control::BufferPolicy
                                              request.tse_utc_offset_s, request.predictor_name);
   for (std::size_t i = 0; i + 1 < r.tse.snapshots.size(); ++i)
     pipeline.AddHistory(r.tse.snapshots[i]);
+  LoadPolicyMemory(policy, request.memory_state);
   const auto t0 = std::chrono::steady_clock::now();
   r.plan = pipeline.Update(r.tse.snapshots.back(), pings, r.now, policy);
   r.latency_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  SavePolicyMemory(policy, request.memory_state);
   return r;
 }
 

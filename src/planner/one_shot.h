@@ -37,6 +37,16 @@ PlannerSetup SetUpPlanner(const control::ControlOptions& opts,
 control::ControlPipeline MakePlannerPipeline(const control::ControlOptions& opts,
                                              const PlannerSetup& setup);
 
+// The memory of a policy with observation memory (control::MemoryPolicy, issue 27) across
+// processes: `vsl plan --memory-state FILE` loads it before the update (when FILE exists)
+// and writes it atomically after a successful one, so consecutive one-shot plans and a
+// restarted service continue the same memory; BeginUpdate reinitialises it (the plan's
+// policy_note says so) when the saved update is older than planner.max_snapshot_age_s.
+// No-ops for a policy without memory or an empty path. Load: vsl::InputError naming the
+// file when it is not a state of this policy.
+void LoadPolicyMemory(control::BufferPolicy* policy, const std::string& path);
+void SavePolicyMemory(const control::BufferPolicy* policy, const std::string& path);
+
 struct OneShotRequest {
   std::string tse_path;
   std::string pings_path;     // empty: no pings
@@ -45,6 +55,7 @@ struct OneShotRequest {
   std::shared_ptr<tse::FramePredictor> predictor;
   std::string predictor_name;  // for its messages ("--tse-predictor P.pt")
   double tse_utc_offset_s = 0.0;
+  std::string memory_state;  // --memory-state FILE (LoadPolicyMemory); empty: none
 };
 
 struct OneShotResult {

@@ -30,8 +30,9 @@ std::vector<double> Forward(torch::jit::Module& m, const float* obs, std::size_t
     out = m.forward({in});
   } catch (const std::exception& e) {
     Mismatch(path, "forward(obs[" + std::to_string(batch) + ", " + std::to_string(dim) +
-                       "]) failed (obs dim mismatch? obs_dim must equal the " +
-                       std::to_string(dim) + " obs_positions_m): " + FirstLine(e.what()));
+                       "]) failed (obs dim mismatch? obs_dim must equal " + std::to_string(dim) +
+                       ", obs_positions_m times obs_snapshots plus " +
+                       "obs_actions): " + FirstLine(e.what()));
   }
   if (!out.isTensor()) Mismatch(path, "forward must return a Tensor");
   torch::Tensor t = out.toTensor();
@@ -80,13 +81,24 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
              FormatValue(*p->off_above_) + " with [" + FormatValue(p->rho_b_min_) + ", " +
              FormatValue(p->rho_b_max_) + "]");
   }
+  // Observation memory (issue 27): absent in archives without it (one snapshot, no actions).
+  if (c.Has("obs_snapshots") || c.Has("obs_actions")) {
+    p->memory_.snapshots = static_cast<int>(c.Int("obs_snapshots"));
+    p->memory_.actions = static_cast<int>(c.Int("obs_actions"));
+    try {
+      p->memory_.Validate("obs");
+    } catch (const KeyError& e) {
+      c.Fail(e.what());
+    }
+  }
+  if (c.Has("obs_density")) p->density_ = c.Int("obs_density") != 0;
   p->config_ = c.String("config");
   p->created_by_ = c.String("created_by");
   p->impl_->module = c.module();
   torch::jit::Module& m = p->impl_->module;
 
-  // Probe: uniform 0, 10 and 30 m/s at every observation point.
-  const std::size_t dim = p->obs_positions_m_.size();
+  // Probe: uniform 0, 10 and 30 m/s at every observation point (and every memory slot).
+  const std::size_t dim = p->input_dim();
   std::vector<float> probe(3 * dim);
   const float speeds[3] = {0.0f, 10.0f, 30.0f};
   for (std::size_t b = 0; b < 3; ++b)
@@ -102,8 +114,7 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
 
 void TorchPolicy::Query(const float* obs, std::size_t batch, double* rho_b) {
   ++queries_;
-  const std::vector<double> out =
-      Forward(impl_->module, obs, batch, obs_positions_m_.size(), path_);
+  const std::vector<double> out = Forward(impl_->module, obs, batch, input_dim(), path_);
   control::CheckPolicyOutputs(out.data(), batch, rho_b_min_, rho_b_max_, path_);
   for (std::size_t i = 0; i < batch; ++i) rho_b[i] = control::RhoBOfAction(out[i], off_above_);
 }
@@ -116,12 +127,15 @@ std::string TorchPolicy::Describe() const {
      << " obs points " << obs_positions_m_.front() << ".." << obs_positions_m_.back()
      << " m, rho_b in [" << rho_b_min_ << ", " << rho_b_max_ << "] veh/m";
   if (off_above_) os << ", off above " << *off_above_ << " veh/m";
+  if (density_) os << ", speeds and densities";
+  if (memory_.on()) os << ", " << memory_.Describe(row_width());
   os << ", created_by '" << created_by_ << "')";
   return os.str();
 }
 
 void WriteSyntheticPolicy(const std::string& path, const std::vector<double>& obs_positions_m,
-                          double rho_b_min, double rho_b_max, std::optional<double> off_above) {
+                          double rho_b_min, double rho_b_max, std::optional<double> off_above,
+                          control::MemoryLayout memory) {
   torch::jit::Module m("SyntheticBufferPolicy");
   m.register_attribute("format_version", c10::IntType::get(),
                        c10::IValue(static_cast<int64_t>(kPolicyFormatVersion)));
@@ -131,6 +145,12 @@ void WriteSyntheticPolicy(const std::string& path, const std::vector<double>& ob
   m.register_attribute("rho_b_max", c10::FloatType::get(), c10::IValue(rho_b_max));
   if (off_above)
     m.register_attribute("rho_b_off_above", c10::FloatType::get(), c10::IValue(*off_above));
+  if (memory.on()) {
+    m.register_attribute("obs_snapshots", c10::IntType::get(),
+                         c10::IValue(static_cast<int64_t>(memory.snapshots)));
+    m.register_attribute("obs_actions", c10::IntType::get(),
+                         c10::IValue(static_cast<int64_t>(memory.actions)));
+  }
   m.register_attribute("config", c10::StringType::get(), c10::IValue(std::string("")));
   m.register_attribute("created_by", c10::StringType::get(),
                        c10::IValue(std::string("vsl planner synthetic policy")));

@@ -16,6 +16,12 @@
 //   - rho_b_off_above (optional, issue 26): a finite float in [rho_b_min, rho_b_max) when
 //     the action range includes "off" (outputs above it: no buffer, control::RhoBOfAction);
 //     absent in archives made before it, which mean "no off";
+//   - obs_snapshots, obs_actions (optional, issue 27): ints, 1..64 and 0..64, the
+//     observation memory (src/control/observation_memory.h); Query then takes rows of
+//     obs_snapshots * len(obs_positions_m) + obs_actions values, and the pipeline reaches it
+//     through control::WithMemory; absent: one snapshot, no actions (every older archive);
+//   - obs_density (optional, issue 27): an int, 1 when each row holds the densities after
+//     the speeds (the density channel; the planner then needs planner.density_channel);
 //   - config, created_by are strings (kept for the report);
 //   - probe: forward(obs[3, obs_dim]) with uniform speeds 0, 10 and 30 m/s at every
 //     observation point must succeed (obs_dim = number of obs_positions_m: a network
@@ -50,6 +56,10 @@ class TorchPolicy : public control::BufferPolicy {
   double rho_b_min() const override { return rho_b_min_; }
   double rho_b_max() const override { return rho_b_max_; }
   std::optional<double> rho_b_off_above() const override { return off_above_; }
+  // obs_snapshots / obs_actions of the archive (absent: memoryless).
+  control::MemoryLayout memory() const override { return memory_; }
+  // obs_density of the archive (absent: speeds only).
+  bool observes_density() const override { return density_; }
   void Query(const float* obs, std::size_t batch, double* rho_b) override;
   std::string Describe() const override;
 
@@ -68,6 +78,8 @@ class TorchPolicy : public control::BufferPolicy {
   std::vector<double> obs_positions_m_;
   double rho_b_min_ = 0.0, rho_b_max_ = 0.0;
   std::optional<double> off_above_;
+  control::MemoryLayout memory_;
+  bool density_ = false;
   std::string config_, created_by_;
   std::size_t queries_ = 0;
 };
@@ -75,10 +87,12 @@ class TorchPolicy : public control::BufferPolicy {
 // A small TorchScript policy that honours the file contract, for benchmarks and smoke
 // tests when no trained policy is at hand: rho_b = clamp(a + b * mean(obs), lo, hi)
 // with a = hi, b = (lo - hi) / 30 (slower traffic -> lower buffer density). Saved to path.
-// off_above set: the archive's rho_b_off_above (its range includes "off").
+// off_above set: the archive's rho_b_off_above (its range includes "off"). memory on: the
+// archive's obs_snapshots / obs_actions, and the mean runs over the whole stacked row.
 void WriteSyntheticPolicy(const std::string& path, const std::vector<double>& obs_positions_m,
                           double rho_b_min, double rho_b_max,
-                          std::optional<double> off_above = std::nullopt);
+                          std::optional<double> off_above = std::nullopt,
+                          control::MemoryLayout memory = {});
 
 }  // namespace vsl::planner
 

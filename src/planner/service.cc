@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "src/model/input_error.h"
+#include "src/planner/one_shot.h"
 #include "src/planner/plan_output.h"
 #include "src/planner/tse_io.h"
 
@@ -51,6 +52,7 @@ ServiceStats RunPlannerService(control::ControlPipeline& planner, control::Buffe
   const control::ControlOptions& popts = planner.options();
   std::fprintf(log, "vsl plan: watching %s (poll %.3g s)\n", o.watch_dir.c_str(), o.poll_s);
   std::fflush(log);
+  LoadPolicyMemory(policy, o.memory_state);
   auto stopped = [&] { return stop != nullptr && *stop != 0; };
   while (!stopped()) {
     // A directory read that races with renames into DIR may miss an entry and still return
@@ -125,7 +127,11 @@ ServiceStats RunPlannerService(control::ControlPipeline& planner, control::Buffe
         const control::Plan plan = planner.Update(snaps.back(), pings, now, policy);
         const auto t2 = Clock::now();
         WritePlanOutputs(plan, o.out_json, o.out_profile, o.config_toml);
+        SavePolicyMemory(policy, o.memory_state);
         const auto t3 = Clock::now();
+        if (!plan.policy_note.empty())
+          std::fprintf(log, "vsl plan: %s: warning: %s\n", p.name.c_str(),
+                       plan.policy_note.c_str());
         ++st.plans;
         std::size_t standing = 0, sites = 0;
         std::string mpc;    // mpc controller: each lane's status, e.g. " mpc=solved,solved,..."

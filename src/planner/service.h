@@ -41,6 +41,11 @@ struct ServiceOptions {
   long max_plans = 0;  // 0: unlimited
   bool once = false;
   std::optional<double> fixed_now;  // plan time for every update (tests); else wall clock
+  // A policy with observation memory (issue 27): its memory is kept between updates, loaded
+  // from this file at start and written after every plan (one_shot.h LoadPolicyMemory);
+  // empty: kept in memory only. A gap longer than planner.max_snapshot_age_s between
+  // updates reinitialises it, logged.
+  std::string memory_state;
 };
 
 struct ServiceStats {

@@ -78,7 +78,8 @@ TseReadResult FromDocument(const io::CsvDocument& d, const control::ControlOptio
 }
 
 std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const control::ControlOptions& opts) {
-  enum { kId, kTime, kPos, kLane, kSpeed };
+  enum { kId, kTime, kPos, kLane, kSpeed, kGap };
+  const bool gaps = d.Has(kGap);
   std::vector<Ping> out;
   out.reserve(d.rows());
   for (std::size_t r = 0; r < d.rows(); ++r) {
@@ -91,6 +92,17 @@ std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const control::Con
     if (lane < 0 || lane > 1000000) d.Fail(r, kLane, "lane " + FormatValue(lane) + " out of range");
     p.lane = static_cast<int>(lane);
     p.speed_mps = Speed(d, r, kSpeed, opts);
+    // The density channel's gap (optional column; an empty cell: no leader in range).
+    if (gaps && !d.String(r, kGap).empty()) {
+      const double g = d.Double(r, kGap);
+      if (!std::isfinite(g)) d.Fail(r, kGap, "gap " + d.String(r, kGap) + " is not finite");
+      if (g < 0.0) d.Fail(r, kGap, "gap " + FormatValue(g) + " m is negative");
+      if (g > opts.max_gap_m)
+        d.Fail(r, kGap,
+               "gap " + FormatValue(g) + " m exceeds planner.max_gap_m = " +
+                   FormatValue(opts.max_gap_m) + " (leave the cell empty for no leader)");
+      p.gap_m = g;
+    }
     out.push_back(std::move(p));
   }
   return out;
@@ -117,11 +129,12 @@ TseReadResult ParseTseCsv(const std::string& text, const std::string& source_nam
 }
 
 std::vector<Ping> ReadPingsCsv(const std::string& path, const control::ControlOptions& opts) {
-  return PingsFromDocument(io::CsvDocument::Load(path, PingColumns()), opts);
+  return PingsFromDocument(io::CsvDocument::Load(path, PingColumns(), {"gap_m"}), opts);
 }
 std::vector<Ping> ParsePingsCsv(const std::string& text, const std::string& source_name,
                                 const control::ControlOptions& opts) {
-  return PingsFromDocument(io::CsvDocument::Parse(text, source_name, PingColumns()), opts);
+  return PingsFromDocument(io::CsvDocument::Parse(text, source_name, PingColumns(), {"gap_m"}),
+                           opts);
 }
 
 }  // namespace vsl::planner

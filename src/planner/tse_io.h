@@ -33,9 +33,12 @@ TseReadResult ReadTseCsv(const std::string& path, const control::ControlOptions&
 TseReadResult ParseTseCsv(const std::string& text, const std::string& source_name,
                           const control::ControlOptions& opts);
 
-// Reads `vehicle_id,time_s,position_m,lane,speed_mps`. vehicle_id non-empty; time and
-// position finite; lane an integer; speed finite in [0, max_speed_mps]. A header without
-// rows is valid (no pings). Corridor, lane and time-window filtering is the planner's job.
+// Reads `vehicle_id,time_s,position_m,lane,speed_mps[,gap_m]`. vehicle_id non-empty; time and
+// position finite; lane an integer; speed finite in [0, max_speed_mps]; gap_m (optional
+// column, issue 27's density channel: the space gap to the leader, m) empty (no leader in
+// range) or finite in [0, planner.max_gap_m]. Files without the column load as before
+// (no gaps). A header without rows is valid (no pings). Corridor, lane and time-window
+// filtering is the planner's job.
 std::vector<Ping> ReadPingsCsv(const std::string& path, const control::ControlOptions& opts);
 std::vector<Ping> ParsePingsCsv(const std::string& text, const std::string& source_name,
                                 const control::ControlOptions& opts);

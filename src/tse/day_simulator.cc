@@ -10,6 +10,7 @@
 #include "src/model/grid_util.h"
 #include "src/model/input_error.h"
 #include "src/model/random.h"
+#include "src/model/segment_measurement.h"
 #include "src/model/time_stepper.h"
 
 namespace vsl::tse {
@@ -191,22 +192,15 @@ DaySeries SimulateDraw(const DayBase& base, const DatasetOptions& o, const DayDr
   DaySeries out;
   out.day = day;
   out.time_of_day0_s = base.day_start_s;
+  // The one segment measurement and noise rule (src/model/segment_measurement.h).
+  model::SegmentMeasurement sm;
+  sm.space_mean = base.space_mean;
+  sm.noise_std_mps = o.noise_std_mps;
+  sm.max_speed_mps = base.max_speed_mps;
+  std::vector<double> seg(ns);
   auto measure = [&] {
-    for (std::size_t k = 0; k < ns; ++k) {
-      double sq = 0.0, sr = 0.0, sv = 0.0, sg = 0.0;
-      for (int p = bins.start[k]; p < bins.start[k + 1]; ++p) {
-        const int j = bins.cell[p];
-        const double w = bins.weight[p];
-        const double v = model::Speed(d.gamma[j], m.rho_max, d.rho[j]);
-        sq += w * d.rho[j] * v;
-        sr += w * d.rho[j];
-        sv += w * v;
-        sg += w * d.gamma[j];
-      }
-      double v = base.space_mean ? (sr > 1e-12 ? sq / sr : sg) : sv;
-      if (o.noise_std_mps > 0.0) v = std::max(0.0, v + o.noise_std_mps * StandardNormal(noise));
-      out.speed_mps.push_back(v);
-    }
+    model::MeasureSegments(m, d, bins, sm, noise, seg.data());
+    out.speed_mps.insert(out.speed_mps.end(), seg.begin(), seg.end());
   };
   measure();
   const int64_t frames = static_cast<int64_t>(std::floor(base.duration_s / o.step_s + 1e-9));

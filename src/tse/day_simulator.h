@@ -51,14 +51,17 @@ struct DemandCurve {
 
 // What the generator takes from the environment config (tools/tse_cmd.cc fills it).
 struct DayBase {
-  model::RoadSpec road;              // upstream must be an inflow boundary
-  int bottleneck_zone = -1;          // index of the dynamic zone in road.zones
+  model::RoadSpec road;      // upstream must be an inflow boundary
+  int bottleneck_zone = -1;  // index of the dynamic zone in road.zones
   DemandCurve demand;
-  double duration_s = 5400.0;        // one morning
-  double substep_s = 15.0;           // demand / event update period
-  double segment_length_m = 400.0;   // INRIX-like segments: edges 0, L, 2L, ..., length
-  bool space_mean = true;            // false: mean of cell speeds (observation.segment_speed)
-  double day_start_s = 23400.0;      // time of day of t = 0 (observation.day_start_s)
+  double duration_s = 5400.0;       // one morning
+  double substep_s = 15.0;          // demand / event update period
+  double segment_length_m = 400.0;  // INRIX-like segments: edges 0, L, 2L, ..., length
+  bool space_mean = true;           // false: mean of cell speeds (observation.segment_speed)
+  double day_start_s = 23400.0;     // time of day of t = 0 (observation.day_start_s)
+  // Noisy speeds are clipped to [0, max_speed_mps] (src/model/segment_measurement.h, the
+  // env's rule; the planner's default planner.max_speed_mps).
+  double max_speed_mps = 60.0;
   design::FrontierOptions frontier;  // the PeMS thresholds of the labels
 };
 
@@ -135,9 +138,8 @@ using EnvDaysFn = std::function<std::vector<DaySeries>(const std::vector<int32_t
 // days mornings, windowed (AppendDaySamples) into one dataset in day order: PDE mornings
 // (SimulateDay, seed + k) and, where IsEnvDay, environment mornings from env_days (required
 // when env_days_fraction > 0).
-TseDataset GenerateDataset(const DayBase& base, const DatasetOptions& opts, uint64_t seed,
-                           int days, const std::string& config_text,
-                           const EnvDaysFn& env_days = nullptr);
+TseDataset GenerateDataset(const DayBase& base, const DatasetOptions& opts, uint64_t seed, int days,
+                           const std::string& config_text, const EnvDaysFn& env_days = nullptr);
 
 }  // namespace vsl::tse
 

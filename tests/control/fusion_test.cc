@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -162,7 +163,6 @@ TEST(FusionTest, VehicleChangingLanesContributesToEachLane) {
   EXPECT_EQ(lanes[2].vehicles, 1u);
 }
 
-
 // The cell means add the vehicles' speeds in a fixed group order (lane, id hash, id), not in
 // the order vehicles first appear: reversing the vehicles and interleaving their pings
 // gives the same bits. Many overlapping vehicles, so that a cell sums dozens of speeds
@@ -194,6 +194,41 @@ TEST(FusionTest, ResultDoesNotDependOnTheOrderOfVehicles) {
   std::vector<FusedLane> c;
   FuseLanes(Corridor(), seg, blocked, kNow, &c, &scratch);
   for (std::size_t l = 0; l < a.size(); ++l) EXPECT_EQ(a[l].v, c[l].v);
+}
+
+// Issue 27, the density channel: a gap ping fuses into the density it implies over the
+// cells its vehicle drove; cells without AVs have none (NaN: the pipeline takes the FD).
+TEST(FusionTest, GapPingsFuseIntoTheDensityTheyImply) {
+  ControlOptions o = Corridor();
+  o.density_channel = true;
+  o.vehicle_length_m = 5.0;
+  o.lanes_per_profile = 1.0;
+  std::vector<Ping> pings = Drive("av1", 1, 1000.0, 1900.0, 15.0, kNow);
+  for (std::size_t k = 0; k < pings.size(); ++k) pings[k].gap_m = k % 2 == 0 ? 20.0 : 30.0;
+  // A second vehicle over part of the same stretch, without a leader in range.
+  const std::vector<Ping> other = Drive("av2", 1, 1500.0, 2500.0, 15.0, kNow);
+  pings.insert(pings.end(), other.begin(), other.end());
+  std::vector<FusedLane> lanes;
+  FuseLanes(o, Segments(), pings, kNow, &lanes);
+  ASSERT_EQ(lanes[0].cell_density.size(), 300u);
+  // The mean of the implied densities 1 / (20 + 5) and 1 / (30 + 5), on av1's cells only.
+  const double k = 0.5 * (1.0 / 25.0 + 1.0 / 35.0);
+  for (std::size_t c = 0; c < 300; ++c) {
+    const double x = 50.0 * c + 25.0;
+    if (x > 1000.0 && x < 1900.0) {
+      EXPECT_DOUBLE_EQ(lanes[0].cell_density[c], k) << c;
+    } else if (x < 950.0 || x > 1950.0) {
+      EXPECT_TRUE(std::isnan(lanes[0].cell_density[c])) << c;
+    }
+  }
+  for (std::size_t c = 0; c < 300; ++c) EXPECT_TRUE(std::isnan(lanes[1].cell_density[c]));
+  EXPECT_DOUBLE_EQ(DensityOfGap(o, 20.0), 0.04);
+  // Off (the default): no density per cell, and the speeds are the same.
+  std::vector<FusedLane> off;
+  FuseLanes(Corridor(), Segments(), pings, kNow, &off);
+  EXPECT_TRUE(off[0].cell_density.empty());
+  EXPECT_EQ(off[0].x, lanes[0].x);
+  EXPECT_EQ(off[0].v, lanes[0].v);
 }
 
 }  // namespace

@@ -623,5 +623,57 @@ TEST(GuardKeys, ParseAndBadInputNameTheKeyAndLine) {
               HasSubstr("p.toml:9: key 'guard.enable': unknown key"));
 }
 
+// Issue 27, the density channel: where an AV with a gap drove, the design density is the
+// density its gaps imply (and a policy that observes densities gets it); segments without
+// AVs fall back to the FD of the fused speed, exactly as without the channel.
+TEST(DensityChannel, GapsWhereAvsDroveAndTheFdElsewhere) {
+  ControlOptions o = Corridor();
+  o.lane_nums = {1};
+  o.density_channel = true;
+  o.vehicle_length_m = 5.0;
+  std::vector<Ping> pings;
+  for (int k = 0; k < 30; ++k) {
+    Ping p;
+    p.vehicle_id = "av";
+    p.lane = 1;
+    p.time_s = kT0 - 58.0 + 2.0 * k;
+    p.position_m = 3000.0 + 20.0 * k;  // 3000 .. 3580 m
+    p.speed_mps = 10.0;
+    p.gap_m = 45.0;  // 1 / (45 + 5) = 0.02 veh/m, far below the FD's density at 10 m/s
+    pings.push_back(p);
+  }
+  const TseSnapshot snap = Snapshot(kT0, 0, 0);
+  ControlOptions plain = o;
+  plain.density_channel = false;
+  ControlPipeline with(o, TargetMode::kDesign, {-500.0, 0.0});
+  ControlPipeline without(plain, TargetMode::kDesign, {-500.0, 0.0});
+  Plan a, b;
+  with.Observe(snap, pings, kT0, &a);
+  without.Observe(snap, pings, kT0, &b);
+  const LanePlan& L = a.lanes[0];
+  const LanePlan& F = b.lanes[0];
+  int gap_points = 0;
+  for (std::size_t i = 0; i < a.grid_x.size(); ++i) {
+    const double x = a.grid_x[i];
+    if (x >= 3000.0 && x < 3600.0) {
+      EXPECT_DOUBLE_EQ(L.density_veh_per_m[i], 0.02) << x;
+      ++gap_points;
+    } else if (x < 2950.0 || x > 3650.0) {
+      EXPECT_EQ(L.density_veh_per_m[i], F.density_veh_per_m[i]) << x;  // the FD, bit for bit
+    }
+  }
+  EXPECT_EQ(gap_points, 6);
+  EXPECT_EQ(L.fused_mps, F.fused_mps);       // the speeds are the channel's other half, untouched
+  EXPECT_GT(F.density_veh_per_m[32], 0.04);  // the FD at 10 m/s reads far more there
+  // The density row of an observation: the densities at the offsets, linear on the grid.
+  double rho[2];
+  with.ObserveDensityAt(L, 3500.0, rho);
+  EXPECT_DOUBLE_EQ(rho[0], 0.02);
+  EXPECT_DOUBLE_EQ(rho[1], 0.02);
+  with.ObserveDensityAt(L, 5050.0, rho);  // 4550 m and 5050 m: the FD, between grid points
+  EXPECT_DOUBLE_EQ(rho[0], 0.5 * (F.density_veh_per_m[45] + F.density_veh_per_m[46]));
+  EXPECT_DOUBLE_EQ(rho[1], 0.5 * (F.density_veh_per_m[50] + F.density_veh_per_m[51]));
+}
+
 }  // namespace
 }  // namespace vsl::control

@@ -15,6 +15,7 @@
 #include "envs/traffic_env.h"
 #include "src/control/buffer_policy.h"
 #include "src/control/control_options.h"
+#include "src/control/observation_memory.h"
 #include "src/control/pipeline.h"
 #include "src/io/config.h"
 #include "tests/envs/test_config.h"
@@ -162,6 +163,126 @@ TEST(Parity, OneLaneTrainingEnvEqualsTheMicrosimPlannerBitForBit) {
            (cfg.action.rho_b_max_veh_per_m - cfg.action.rho_b_min_veh_per_m) * (k % 5 + 0.5) / 5.0;
   });
   EXPECT_GT(buffered, 5);
+}
+
+// Issue 27: with observation memory the env's stacked observation is the row the planner's
+// MemoryPolicy builds from the same observations and the same designed rho_b, update after
+// update, and the targets stay bit for bit.
+class StackedAction : public control::BufferPolicy {
+ public:
+  StackedAction(control::MemoryLayout l, std::vector<double> obs, bool density = false)
+      : layout_(l), obs_(std::move(obs)), density_(density) {}
+  bool observes_density() const override { return density_; }
+  const std::vector<double>& obs_positions_m() const override { return obs_; }
+  double rho_b_min() const override { return 0.15; }
+  double rho_b_max() const override { return 0.3; }
+  control::MemoryLayout memory() const override { return layout_; }
+  void Query(const float* obs, std::size_t batch, double* rho_b) override {
+    rows.assign(obs, obs + batch * input_dim());
+    for (std::size_t i = 0; i < batch; ++i) rho_b[i] = action;
+  }
+  std::string Describe() const override { return "stacked action"; }
+  double action = 0.2;
+  std::vector<float> rows;
+
+ private:
+  control::MemoryLayout layout_;
+  std::vector<double> obs_;
+  bool density_;
+};
+
+// The env with memory (and the density channel) against the planner; returns the env's
+// last observation row.
+std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
+                                      const control::MemoryLayout& layout, bool density) {
+  const EnvConfig cfg = testing::LoadEnvConfig(sets);
+  EXPECT_EQ(cfg.observation.memory, layout);
+  EXPECT_EQ(cfg.observation.density_channel, density);
+  TrafficVecEnv env(cfg, 1, 1);
+  env.SetAutoreset(false);
+  const std::size_t n = cfg.observation.offsets_m.size() * (density ? 2 : 1);
+  EXPECT_EQ(env.spec().obs_dim, static_cast<int>(layout.Dim(n)));
+  // The deployed planner's config with the env's density-channel keys.
+  control::ControlOptions po = PlannerDefault();
+  const control::ControlOptions eo = cfg.PipelineOptions();
+  po.density_channel = eo.density_channel;
+  po.lanes_per_profile = eo.lanes_per_profile;
+  po.vehicle_length_m = eo.vehicle_length_m;
+  po.max_gap_m = eo.max_gap_m;
+  control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
+  auto inner = std::make_shared<StackedAction>(layout, cfg.observation.offsets_m, density);
+  std::shared_ptr<control::BufferPolicy> policy = control::WithMemory(inner);
+  std::vector<float> obs;
+  env.Reset(7, &obs);
+  StepResult step;
+  int compared = 0, buffered = 0, multi = 0;
+  for (int k = 0; k < 60; ++k) {  // of the 70 intervals: the episode goes on after
+    const double action = static_cast<float>(0.15 + 0.01 * (k % 15));
+    inner->action = action;
+    const control::Plan plan =
+        planner.Update(env.last_snapshot(0), env.last_pings(0), env.road_data(0).t, policy.get());
+    const control::LanePlan& L = plan.lanes[0];
+    EXPECT_FALSE(L.sites.empty()) << "step " << k;  // the known head: a row every update
+    // The primary site's row (the lane's last; the env observes its primary site).
+    EXPECT_EQ(inner->rows.size(), obs.size() * L.sites.size());
+    const std::vector<float> primary(inner->rows.end() - static_cast<std::ptrdiff_t>(obs.size()),
+                                     inner->rows.end());
+    EXPECT_EQ(primary, obs) << "step " << k;
+    if (primary != obs) return obs;
+    ++compared;
+    multi += L.sites.size() > 1 ? 1 : 0;
+    env.Step({static_cast<float>(action)}, &step);
+    obs = step.obs;
+    EXPECT_EQ(env.applied_target(0), L.target_mps) << "step " << k;
+    if (env.applied_target(0) != L.target_mps) return obs;
+    buffered += L.design.has_buffer() ? 1 : 0;
+  }
+  EXPECT_EQ(compared, 60);
+  EXPECT_GT(buffered, 5);
+  EXPECT_GT(multi, 0);  // an identified site beside the known one: the ring followed the primary
+  // Not vacuous: the last row holds different snapshots and the last actions.
+  EXPECT_NE(std::vector<float>(obs.begin(), obs.begin() + n),
+            std::vector<float>(obs.begin() + n, obs.begin() + 2 * n));
+  const std::size_t a0 = static_cast<std::size_t>(layout.snapshots) * n;
+  EXPECT_EQ(obs[a0], static_cast<float>(0.15 + 0.01 * (59 % 15)));
+  if (layout.actions > 1) {
+    EXPECT_EQ(obs[a0 + 1], static_cast<float>(0.15 + 0.01 * (58 % 15)));
+  }
+  if (density) {
+    // The gaps, not the FD, made some of the design densities.
+    const control::LanePlan& L = env.plan(0).lanes[0];
+    const std::vector<double> fd = eo.design.fd.DensityFromSpeed(L.fused_mps);
+    int from_gaps = 0;
+    for (std::size_t i = 0; i < fd.size(); ++i) from_gaps += L.density_veh_per_m[i] != fd[i];
+    EXPECT_GT(from_gaps, 5);
+  }
+  // Save / load keeps the memory: the restored env's next observation is the original's.
+  const std::string bytes = env.SaveState();
+  TrafficVecEnv copy(cfg, 1, 1);
+  copy.SetAutoreset(false);
+  std::vector<float> o2;
+  copy.Reset(99, &o2);
+  copy.LoadState(bytes);
+  StepResult s1, s2;
+  env.Step({0.2f}, &s1);
+  copy.Step({0.2f}, &s2);
+  EXPECT_EQ(s1.obs, s2.obs);
+  return obs;
+}
+
+TEST(Parity, ObservationMemoryRowsOfTheEnvEqualThePlannersBitForBit) {
+  ExpectMemoryParity(
+      {"episode.duration_s=4200", "observation.memory_snapshots=3", "observation.memory_actions=2"},
+      {3, 2}, false);
+}
+
+// The density channel and memory on: the env's AVs report the gaps of their local density,
+// the planner fuses the same pings into the same design densities and the same rows.
+TEST(Parity, DensityChannelAndMemoryKeepTheEnvAndThePlannerBitForBit) {
+  ExpectMemoryParity(
+      {"episode.duration_s=4200", "observation.memory_snapshots=2", "observation.memory_actions=1",
+       "observation.density_channel=true", "planner.lanes_per_profile=4.0"},
+      {2, 1}, true);
 }
 
 TEST(Parity, KnownBottleneckLaysABufferBeforeBreakdown) {

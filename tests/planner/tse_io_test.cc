@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
+#include <vector>
 
 #include "src/control/control_options.h"
 #include "src/model/input_error.h"
@@ -125,6 +127,41 @@ TEST(TseIoTest, PingsAreCheckedCellByCell) {
   EXPECT_THAT(err(",100,1500,2,20\n"), HasSubstr("column 'vehicle_id': empty vehicle id"));
   EXPECT_THAT(err("av1,100,1500,2,99\n"), HasSubstr("column 'speed_mps': speed 99 m/s exceeds"));
   EXPECT_THAT(err("av1,nan,1500,2,9\n"), HasSubstr("column 'time_s': value nan is not finite"));
+}
+
+// Issue 27: pings may carry the AV's space gap to its leader (the density channel). Old
+// files without the column load with no gaps; an empty cell is "no leader in range"; a
+// negative, non-finite or absurd gap is refused naming row and column.
+TEST(TseIoTest, GapColumnIsOptionalAndCheckedCellByCell) {
+  const std::string h = "vehicle_id,time_s,position_m,lane,speed_mps,gap_m\n";
+  const std::vector<Ping> p =
+      ParsePingsCsv(h + "av1,100,1500,2,20.5,35.5\nav2,101,1600,3,0,\n", "p.csv", Opts());
+  ASSERT_EQ(p.size(), 2u);
+  EXPECT_DOUBLE_EQ(p[0].gap_m, 35.5);
+  EXPECT_TRUE(std::isnan(p[1].gap_m));
+  // Any column order; without the column, no gaps.
+  const std::vector<Ping> q = ParsePingsCsv(
+      "gap_m,vehicle_id,time_s,position_m,lane,speed_mps\n12,a,1,1500,1,3\n", "p.csv", Opts());
+  EXPECT_DOUBLE_EQ(q[0].gap_m, 12.0);
+  const std::vector<Ping> old = ParsePingsCsv(
+      "vehicle_id,time_s,position_m,lane,speed_mps\nav1,100,1500,2,20.5\n", "p.csv", Opts());
+  EXPECT_TRUE(std::isnan(old[0].gap_m));
+  auto err = [&](const std::string& rows) {
+    try {
+      ParsePingsCsv(h + rows, "p.csv", Opts());
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(err("av1,100,1500,2,20,1\nav1,102,1560,2,20,-3\n"),
+              HasSubstr("p.csv:3: row 2, column 'gap_m': gap -3 m is negative"));
+  EXPECT_THAT(err("av1,100,1500,2,20,nan\n"),
+              HasSubstr("row 1, column 'gap_m': gap nan is not finite"));
+  EXPECT_THAT(err("av1,100,1500,2,20,inf\n"), HasSubstr("column 'gap_m': gap inf is not finite"));
+  EXPECT_THAT(err("av1,100,1500,2,20,5000\n"),
+              HasSubstr("row 1, column 'gap_m': gap 5000 m exceeds planner.max_gap_m = 300"));
+  EXPECT_THAT(err("av1,100,1500,2,20,ten\n"), HasSubstr("column 'gap_m': not a number"));
 }
 
 }  // namespace

@@ -121,6 +121,14 @@ TEST_F(TseCliTest, BadPredictorFilesExit2NamingFileAndField) {
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("observation.predictor"));
   EXPECT_FALSE(fs::exists(P("e.h5")));
+  // A missing predictor file (issue 27): exit 2 naming the key and the file.
+  r = RunVsl({"evaluate", "--config", kDefault, "--set", "observation.latency_s=180", "--set",
+              "observation.predictor=\"" + P("absent.pt") + "\"", "--episodes", "1", "--out",
+              P("e.h5"), "--no-figures"});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("key 'observation.predictor'"));
+  EXPECT_THAT(r.output, HasSubstr(P("absent.pt")));
+  EXPECT_FALSE(fs::exists(P("e.h5")));
 }
 
 TEST_F(TseCliTest, EvaluateWithThePredictorInTheLoop) {
