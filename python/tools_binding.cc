@@ -251,11 +251,16 @@ void BindTools(py::module_& m) {
   m.def("bench_env", &BenchEnv, py::arg("config"), py::arg("num_envs") = 64,
         py::arg("seconds") = 5.0, py::arg("threads") = 0, py::arg("overrides") = py::dict(),
         "Env steps per second of `vsl bench env` (the C++ loop, no Python in it).");
-  m.def("write_demo_policy", &planner::WriteSyntheticPolicy, py::arg("path"),
-        py::arg("obs_positions_m"), py::arg("rho_b_min"), py::arg("rho_b_max"),
-        py::arg("off_above") = py::none(),
-        "A synthetic TorchScript policy that honours the policy contract (smoke tests); "
-        "off_above: its action range includes \"off\" above this rho_b (issue 26).");
+  m.def(
+      "write_demo_policy",
+      [](const std::string& path, const std::vector<double>& obs_positions_m, double rho_b_min,
+         double rho_b_max, std::optional<double> off_above) {
+        planner::WriteSyntheticPolicy(path, obs_positions_m, rho_b_min, rho_b_max, off_above);
+      },
+      py::arg("path"), py::arg("obs_positions_m"), py::arg("rho_b_min"), py::arg("rho_b_max"),
+      py::arg("off_above") = py::none(),
+      "A synthetic TorchScript policy that honours the policy contract (smoke tests); "
+      "off_above: its action range includes \"off\" above this rho_b (issue 26).");
   py::class_<planner::TorchPolicy, PolicyPtr>(
       m, "Policy", "A TorchScript policy exported by `vsl export`, checked against its contract.")
       .def(py::init([](const std::string& path) {

@@ -32,7 +32,7 @@ def main(argv):
     for a in argv[2:]:
         if "=" not in a:
             raise SystemExit(f"{a}: expected LABEL=RUN_DIR")
-        label, run = a.split("=", 1)
+        label, run = a.rsplit("=", 1)
         x, y, key = read_curve(run)
         runs.append((label, run, x, y, key))
     labels = []

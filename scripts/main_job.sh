@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job (README): install what is needed, build the `vsl` binary, train the default
 # policy on configs/default.toml, export it as TorchScript, and evaluate it against the
-# baselines (no control, and a sweep of constant rho_b), printing the table.
+# baselines (no control, and a sweep of constant rho_b, also picked on the training seeds and
+# scored held out), printing the table (and evaluation_summary.csv).
 #   scripts/main_job.sh [--set dotted.key=value ...]   (overrides go to `vsl train`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +17,8 @@ trained=$(date +%s)
 build/vsl export --checkpoint "$RUN_DIR" --out "$RUN_DIR/policy.pt"
 build/vsl evaluate --config "$CONFIG" --policy "$RUN_DIR/policy.pt" --run-dir "$RUN_DIR" \
   --baseline none --baseline sweep --episodes 8 --seed 1000 \
-  --out "$RUN_DIR/evaluation.h5" --figures "$RUN_DIR/figures"
+  --out "$RUN_DIR/evaluation.h5" --figures "$RUN_DIR/figures" \
+  --summary-csv "$RUN_DIR/evaluation_summary.csv"
 end=$(date +%s)
 echo "# run directory: $RUN_DIR (policy.pt, evaluation.h5, figures/)"
 echo "# main job: training $((trained - start)) s, export + evaluation $((end - trained)) s"

@@ -7,7 +7,6 @@
 #include <vector>
 
 #include "src/control/fusion.h"
-#include "src/design/profile.h"
 #include "src/microsim/microsim.h"
 
 namespace vsl::closed_loop {

@@ -11,7 +11,8 @@
 //   fd    the planner FD's density of the interval's fresh segment speed at the cell centre
 //         (Microsim::SegmentSpeeds, no latency: the comparison is of the estimators).
 // "Free" cells are those whose Edie speed is at least free_speed_fraction of the corridor
-// speed limit: the flat part of the free branch.
+// speed limit: the flat part of the free branch. (tests/closed_loop/density_channel_test.cc
+// prints the report of configs/microsim.toml, seed 7.)
 #ifndef VSL_SRC_CLOSED_LOOP_DENSITY_CHANNEL_H_
 #define VSL_SRC_CLOSED_LOOP_DENSITY_CHANNEL_H_
 

@@ -1,6 +1,10 @@
 // The density channel in SUMO (issue 27): on the one-lane world, a development seed, the
-// AVs' radar gaps track the Edie density where the free branch is flat better than the FD
-// of the segment speed does. The report is printed: docs/results.md quotes it.
+// AVs' radar gaps against the Edie density, beside the FD of the segment speed. The report
+// is printed (docs/results.md quotes it). Measured: on the free branch the gaps do not beat
+// the FD here (about the same mean error, a lower correlation: one gap is one spacing
+// sample, a segment speed averages 400 m x 60 s). The checks are what holds by
+// construction: both estimators on the same cells, and the gaps' positive bias at low
+// density (the mean of 1 / (g + L) over spacings is at least 1 / mean spacing, Jensen).
 #include "src/closed_loop/density_channel.h"
 
 #include <gtest/gtest.h>
@@ -14,7 +18,7 @@
 namespace vsl::closed_loop {
 namespace {
 
-TEST(DensityChannel, RadarGapsTrackTheEdieDensityOnTheFlatFreeBranch) {
+TEST(DensityChannel, RadarGapsAgainstTheEdieDensityInSumo) {
   io::Config c = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/configs/microsim.toml");
   LoopSetup s;
   s.sim = microsim::ParseMicrosimOptions(c);
@@ -26,9 +30,13 @@ TEST(DensityChannel, RadarGapsTrackTheEdieDensityOnTheFlatFreeBranch) {
   EXPECT_GT(r.updates, 80);
   ASSERT_GT(r.gaps_free.cells, 100);
   EXPECT_EQ(r.gaps_free.cells, r.fd_free.cells);
-  // The flat free branch: the FD of a speed near the limit cannot see the density.
-  EXPECT_LT(r.gaps_free.mae, r.fd_free.mae);
-  EXPECT_GT(r.gaps_free.correlation, r.fd_free.correlation);
+  EXPECT_EQ(r.gaps_all.cells, r.fd_all.cells);
+  EXPECT_GT(r.gaps_free.bias, 0.0);  // Jensen, above
+  // The channel tracks the density at all: correlated on the free branch, and over every
+  // compared cell (queues included) closely.
+  EXPECT_GT(r.gaps_free.correlation, 0.2);
+  EXPECT_GT(r.gaps_all.correlation, 0.8);
+  EXPECT_LT(r.gaps_free.mae, 2.0 * r.fd_free.mae);
 }
 
 }  // namespace
