@@ -24,7 +24,10 @@
 //     now = t[, the model's cell densities on the grid with observation.density_source =
 //     "model"]); obs = the primary site's observation (the smoothed fused speed at x_bn +
 //     observation.offsets_m), or, with no site, the same at the first known head or the
-//     zone's upstream end. Units: m/s.
+//     zone's upstream end. Units: m/s. With observation.density_channel the AVs' pings
+//     carry the gap of their cell's density (SimulatedGap) and the row is the speeds, then
+//     the densities at the same offsets (veh/m); with observation memory the obs is the
+//     stacked row of src/control/observation_memory.h (the ring follows the primary site).
 //  4. reward = vehicles through the probe at the zone's downstream end during the
 //     interval, in veh/h, times reward.scale.
 //

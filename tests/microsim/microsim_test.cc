@@ -468,10 +468,20 @@ TEST_F(MicrosimTest, SegmentSpeedsAndPingsForThePlanner) {
   EXPECT_DOUBLE_EQ(v[5], 30.0);  // nobody reached 2500 m in the first minute: free flow
   EXPECT_THROW(sim.SegmentSpeeds(180.0, &x, &v), std::invalid_argument);  // not elapsed
   const auto pings = sim.Pings(60.0, 120.0);
+  int with_gap = 0;
   for (const auto& p : pings) {
     EXPECT_GT(p.time_s, 60.0);
     EXPECT_LE(p.time_s, 120.0);
     EXPECT_NEAR(std::fmod(p.time_s, 2.0), 0.0, 1e-9);
+    // The AV radar (issue 27): a bumper-to-bumper gap within range, or none.
+    if (std::isfinite(p.gap_m)) {
+      ++with_gap;
+      EXPECT_GE(p.gap_m, 0.0);
+      EXPECT_LE(p.gap_m, kRadarRangeM);
+    }
+  }
+  if (!pings.empty()) {
+    EXPECT_GT(with_gap, 0);
   }
 }
 
