@@ -86,44 +86,6 @@ std::vector<control::ControllerSpec> ParseEvalBaselines(std::vector<std::string>
   return specs;
 }
 
-std::string FormatEvalComparison(const std::vector<EvalResult>& results) {
-  const EvalResult* none = nullptr;
-  const EvalResult* best_const = nullptr;
-  const EvalResult* pol = nullptr;
-  const EvalResult* off = nullptr;  // constant:off (issue 26), reported beside
-  for (const auto& r : results) {
-    if (r.controller == "none") none = &r;
-    if (r.controller == control::kConstantOffName) {
-      off = &r;
-      continue;
-    }
-    if (r.controller.rfind("constant:", 0) == 0 &&
-        (!best_const || r.throughput_veh_per_h > best_const->throughput_veh_per_h))
-      best_const = &r;
-    if (r.controller == "policy") pol = &r;
-  }
-  std::string s;
-  if (none && best_const)
-    s += util::StrPrintf(
-        "# best constant %s: throughput %+.2f%% vs none, speed std %+.2f%%\n",
-        best_const->controller.c_str(),
-        100.0 * (best_const->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
-        100.0 * (best_const->speed_std_mps / none->speed_std_mps - 1.0));
-  if (none && off)
-    s += util::StrPrintf("# constant:off: throughput %+.2f%% vs none, speed std %+.2f%%\n",
-                         100.0 * (off->throughput_veh_per_h / none->throughput_veh_per_h - 1.0),
-                         100.0 * (off->speed_std_mps / none->speed_std_mps - 1.0));
-  if (pol && none) {
-    s += util::StrPrintf("# policy: throughput %+.2f%% vs none",
-                         100.0 * (pol->throughput_veh_per_h / none->throughput_veh_per_h - 1.0));
-    if (best_const)
-      s += util::StrPrintf(", %.2f%% of the best constant",
-                           100.0 * pol->throughput_veh_per_h / best_const->throughput_veh_per_h);
-    s += "\n";
-  }
-  return s;
-}
-
 int WriteEvaluationFigures(const std::vector<EvalResult>& results, double vmax,
                            const std::string& dir_name, const std::string& stem,
                            const std::string& run_dir) {

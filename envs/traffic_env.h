@@ -24,7 +24,10 @@
 //     now = t[, the model's cell densities on the grid with observation.density_source =
 //     "model"]); obs = the primary site's observation (the smoothed fused speed at x_bn +
 //     observation.offsets_m), or, with no site, the same at the first known head or the
-//     zone's upstream end. Units: m/s.
+//     zone's upstream end. Units: m/s. With observation.density_channel the AVs' pings
+//     carry the gap of their cell's density (SimulatedGap) and the row is the speeds, then
+//     the densities at the same offsets (veh/m); with observation memory the obs is the
+//     stacked row of src/control/observation_memory.h (the ring follows the primary site).
 //  4. reward = vehicles through the probe at the zone's downstream end during the
 //     interval, in veh/h, times reward.scale.
 //
@@ -56,6 +59,7 @@
 
 #include "envs/env_config.h"
 #include "envs/vec_env_base.h"
+#include "src/control/observation_memory.h"
 #include "src/control/pipeline.h"
 #include "src/design/buffer_design.h"
 #include "src/model/grid_util.h"
@@ -144,6 +148,7 @@ class TrafficVecEnv : public VecEnvBase {
     control::ControlPipeline pipeline;
     control::ControlPipeline::State before;  // tracker state before the last Observe
     std::vector<control::Ping> pings;        // the last fusion window's pings
+    control::ObservationMemory memory;       // observation.memory (empty layout: unused)
     // Derived (recomputed by LoadState's replay of Observe).
     control::Plan plan;
     control::TseSnapshot snap;
@@ -152,15 +157,17 @@ class TrafficVecEnv : public VecEnvBase {
     std::vector<int> applied_headway;
     // Scratch.
     std::vector<double> seg, grid_rho, rho_rows;
+    std::vector<float> obs_row;               // the plain observation (with memory)
     std::vector<double> predicted;            // TSE forecast (observation.predictor)
     std::vector<const double*> predict_rows;  // its input rows, oldest first
     explicit Env(control::ControlPipeline p) : pipeline(std::move(p)) {}
   };
 
   model::RoadSpec EpisodeSpec(double severity) const;
-  void Measure(Env& e);              // measured snapshot -> history
-  void Observe(Env& e, float* obs);  // the pipeline's Observe and the agent's obs
-  void RecordPings(Env& e);          // every AV on the road, at the current time
+  void Measure(Env& e);                   // measured snapshot -> history
+  void Observe(Env& e, float* obs);       // the pipeline's Observe and the agent's obs
+  void RecordPings(Env& e);               // every AV on the road, at the current time
+  double SimulatedGap(Env& e, double x);  // the density channel's gap of an AV at x
   void InsertAvs(Env& e, double admitted, double substep_s, double target0);
   int LatencySlot(const Env& e) const;
   // The segment speeds the env acts on: the delayed snapshot or its forecast.

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,18 @@ int RunEvaluate(int argc, char** argv) {
   app.add_option("--figures", figures_dir, "directory for PNG figures (default: next to --out)");
   app.add_option("--run-dir", run_dir, "training run directory for the learning curve");
   app.add_flag("--no-figures", no_figures, "skip the PNG figures");
+  std::optional<uint64_t> train_seed;
+  int train_episodes = 0;
+  std::string summary_csv;
+  app.add_option("--train-seed", train_seed,
+                 "with sweep: also pick the constant on the training seeds train_seed + k "
+                 "(default train.seed of the config, else 1) and score the pick held out");
+  app.add_option("--train-episodes", train_episodes,
+                 "episodes of that pick (default --episodes; 0 with --train-seed unset: as "
+                 "--episodes)")
+      ->check(CLI::Range(0, 4096));
+  app.add_option("--summary-csv", summary_csv,
+                 "the summary table (relative throughputs, both constant picks) as CSV");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
@@ -100,6 +113,13 @@ int RunEvaluate(int argc, char** argv) {
                  env_cfg.observation.predictor_impl->Describe().c_str());
   }
   sweep_points = envs::ReadSweepPoints(cfg, sweep_points);
+  // The trainer's envs are seeded train.seed + k: the fair constant is picked there.
+  if (!train_seed) {
+    train_seed = 1;
+    if (auto tr = cfg.root().GetTable("train"))
+      if (tr->Has("seed")) train_seed = static_cast<uint64_t>(tr->GetInt("seed"));
+  }
+  if (train_episodes == 0) train_episodes = episodes;
   cfg.IgnoreTables({"train", "agent", "output"});
   cfg.CheckAllKeysUsed();
   // Controllers (the registry, src/control/controller.h): baselines first, then the policy.
@@ -111,11 +131,16 @@ int RunEvaluate(int argc, char** argv) {
   if (policy) {
     planner::TorchPolicy::SetThreads(1);
     envs::CheckObservationOffsets(policy->obs_positions_m(), env_cfg, policy_source, config_path);
+    envs::CheckObservationLayout(*policy, env_cfg, policy_source, config_path);
   }
 
   util::CheckOutputPathWritable(out, "--out");
-  std::vector<envs::EvalResult> results;
+  if (!summary_csv.empty()) util::CheckOutputPathWritable(summary_csv, "--summary-csv");
+  std::vector<envs::EvalResult> results, train_sweep;
   for (const auto& spec : specs) {
+    if (spec.kind == control::ControllerKind::kSweep)
+      train_sweep = envs::RunBaseline(env_cfg, spec, sweep_points, train_episodes, *train_seed,
+                                      threads, false);
     auto rs = envs::RunBaseline(env_cfg, spec, sweep_points, episodes, seed, threads, true);
     for (auto& r : rs) {
       std::printf("%s\n", envs::FormatEvalLine(r).c_str());
@@ -129,7 +154,13 @@ int RunEvaluate(int argc, char** argv) {
     std::printf("%s\n", envs::FormatEvalLine(r).c_str());
     results.push_back(std::move(r));
   }
-  std::printf("%s", envs::FormatEvalComparison(results).c_str());
+  // Summary vs `none`, the best constant (in-sample) and the training-seed pick.
+  const envs::EvaluationSummary summary =
+      envs::SummarizeEvaluation(results, train_sweep, *train_seed, train_episodes);
+  for (const std::string& line : envs::FormatSummaryLines(summary))
+    std::printf("%s\n", line.c_str());
+  if (!summary_csv.empty())
+    util::WriteFileAtomic(summary_csv, envs::FormatSummaryCsv(results, train_sweep, summary));
   envs::WriteEvaluationH5(out, results, cfg.ToToml(), policy_source);
   if (!no_figures) {
     fs::path dir = figures_dir.empty() ? fs::path(out).parent_path() : fs::path(figures_dir);

@@ -63,6 +63,7 @@ struct PlanArgs {
   std::string controller_name = "policy";
   std::string tse_predictor;
   double tse_utc_offset_s = 0.0;
+  std::string memory_state;
 };
 
 void AddPlanOptions(CLI::App& app, PlanArgs& a) {
@@ -88,6 +89,9 @@ void AddPlanOptions(CLI::App& app, PlanArgs& a) {
                  "horizon_s ahead before the design (paper, Prediction Module)");
   app.add_option("--tse-utc-offset-s", a.tse_utc_offset_s,
                  "local time - UTC (s) for the predictor's time-of-day input (default 0)");
+  app.add_option("--memory-state", a.memory_state,
+                 "a policy with observation memory: its memory, kept across runs (read if "
+                 "present, replaced atomically after each plan)");
   auto* watch_opt =
       app.add_option("--watch", a.watch_dir, "service mode: re-plan on new TSE files in DIR");
   app.add_option("--poll-s", a.poll_s, "service mode: poll interval (s)")
@@ -111,6 +115,7 @@ void RunWatch(const PlanArgs& a, control::ControlPipeline& sp, control::BufferPo
   so.max_plans = a.max_plans;
   so.once = a.once;
   so.fixed_now = a.now_opt;
+  so.memory_state = a.memory_state;
   struct sigaction sa {};
   sa.sa_handler = PlanStopHandler;
   sigemptyset(&sa.sa_mask);
@@ -185,8 +190,11 @@ int RunPlan(int argc, char** argv) {
   request.predictor = predictor;
   request.predictor_name = "--tse-predictor " + a.tse_predictor;
   request.tse_utc_offset_s = a.tse_utc_offset_s;
+  request.memory_state = a.memory_state;
   const planner::OneShotResult shot = planner::PlanOnce(sp, policy.get(), opts, request);
   std::fprintf(stderr, "%s", planner::TseReadLog(shot.tse, opts, a.tse_path).c_str());
+  if (!shot.plan.policy_note.empty())
+    std::fprintf(stderr, "vsl plan: warning: %s\n", shot.plan.policy_note.c_str());
   planner::WritePlanOutputs(shot.plan, a.out_path, a.profile_path, cfg.ToToml());
   std::fprintf(stderr, "%s", planner::OneShotLog(shot, a.pings_path, a.out_path).c_str());
   return 0;

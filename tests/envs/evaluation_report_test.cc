@@ -65,19 +65,6 @@ EvalResult Result(const std::string& name, double q, double std_mps) {
   return r;
 }
 
-TEST(EvaluationReport, ComparisonLines) {
-  const std::vector<EvalResult> rs = {Result("none", 1000, 2), Result("constant:0.15", 1010, 1),
-                                      Result("constant:0.2", 1020, 3),
-                                      Result("constant:off", 990, 2.5), Result("policy", 1030, 1)};
-  EXPECT_EQ(FormatEvalComparison(rs),
-            "# best constant constant:0.2: throughput +2.00% vs none, speed std +50.00%\n"
-            "# constant:off: throughput -1.00% vs none, speed std +25.00%\n"
-            "# policy: throughput +3.00% vs none, 100.98% of the best constant\n");
-  EXPECT_EQ(FormatEvalComparison({Result("policy", 1, 1)}), "");
-  EXPECT_EQ(FormatEvalComparison({Result("none", 1000, 2), Result("policy", 1100, 1)}),
-            "# policy: throughput +10.00% vs none\n");
-}
-
 TEST(EvaluationReport, FiguresOfRecordedEpisodes) {
   const fs::path dir =
       fs::temp_directory_path() / ("vsl_eval_report_" + std::to_string(::getpid())) / "figs";
