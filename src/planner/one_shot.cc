@@ -13,6 +13,7 @@
 #include "src/planner/frontier_predictor.h"
 #include "src/planner/policy.h"
 #include "src/planner/service.h"
+#include "src/util/atomic_file.h"
 #include "src/util/input_error.h"
 
 namespace vsl::planner {

@@ -140,43 +140,44 @@ TEST(Evaluation, PolicyControllerHandsOffToTheEnvAsOff) {
   ASSERT_EQ(a.size(), 2u);
   for (float x : a) EXPECT_EQ(x, 0.32f);
   EXPECT_EQ(control::RhoBOfAction(a[0], p.rho_b_off_above()), 0.0);
-  // Issue 27, a fair baseline: the constant picked on the training seeds is scored on the
-  // held-out episodes beside the in-sample best (which picks and scores on the same ones).
-  TEST(Evaluation, SummaryReportsTheInSampleAndTheTrainingSeedPick) {
-    auto result = [](const std::string& name, double q) {
-      EvalResult r;
-      r.controller = name;
-      r.throughput_veh_per_h = q;
-      r.speed_std_mps = 4.0;
-      return r;
-    };
-    const std::vector<EvalResult> held = {result("none", 5000.0), result("constant:0.2", 5100.0),
-                                          result("constant:0.25", 5150.0),
-                                          result("constant:off", 5200.0), result("policy", 5175.0)};
-    const std::vector<EvalResult> train = {result("constant:0.2", 5300.0),
-                                           result("constant:0.25", 5250.0)};
-    const EvaluationSummary s = SummarizeEvaluation(held, train, 1, 8);
-    ASSERT_NE(s.best_in_sample, nullptr);
-    EXPECT_EQ(s.best_in_sample->controller, "constant:0.25");  // "off" is not a candidate
-    ASSERT_NE(s.train_pick, nullptr);
-    EXPECT_EQ(s.train_pick->controller, "constant:0.2");
-    EXPECT_EQ(s.train_pick_train_throughput_veh_per_h, 5300.0);
-    const std::vector<std::string> lines = FormatSummaryLines(s);
-    ASSERT_EQ(lines.size(), 4u);
-    EXPECT_EQ(lines[0],
-              "# best constant constant:0.25: throughput +3.00% vs none, speed std +0.00%");
-    EXPECT_EQ(lines[1],
-              "# constant picked on training seeds 1..8 (8 episodes): constant:0.2 (5300 veh/h "
-              "there); held out: throughput 5100 veh/h, +2.00% vs none");
-    EXPECT_EQ(lines[3],
-              "# policy: throughput +3.50% vs none, 100.49% of the best constant, 101.47% of the "
-              "constant picked on training seeds");
-    const std::string csv = FormatSummaryCsv(held, train, s);
-    EXPECT_NE(csv.find("policy,5175,0,4,0,3.5000,100.4854,101.4706,0\n"), std::string::npos) << csv;
-    EXPECT_NE(csv.find("train:constant:0.2,5300,,,,,,,1\n"), std::string::npos) << csv;
-    // Without a training sweep: the in-sample lines only, as before.
-    EXPECT_EQ(FormatSummaryLines(SummarizeEvaluation(held, {}, 1, 8)).size(), 3u);
-  }
+}
+
+// Issue 27, a fair baseline: the constant picked on the training seeds is scored on the
+// held-out episodes beside the in-sample best (which picks and scores on the same ones).
+TEST(Evaluation, SummaryReportsTheInSampleAndTheTrainingSeedPick) {
+  auto result = [](const std::string& name, double q) {
+    EvalResult r;
+    r.controller = name;
+    r.throughput_veh_per_h = q;
+    r.speed_std_mps = 4.0;
+    return r;
+  };
+  const std::vector<EvalResult> held = {result("none", 5000.0), result("constant:0.2", 5100.0),
+                                        result("constant:0.25", 5150.0),
+                                        result("constant:off", 5200.0), result("policy", 5175.0)};
+  const std::vector<EvalResult> train = {result("constant:0.2", 5300.0),
+                                         result("constant:0.25", 5250.0)};
+  const EvaluationSummary s = SummarizeEvaluation(held, train, 1, 8);
+  ASSERT_NE(s.best_in_sample, nullptr);
+  EXPECT_EQ(s.best_in_sample->controller, "constant:0.25");  // "off" is not a candidate
+  ASSERT_NE(s.train_pick, nullptr);
+  EXPECT_EQ(s.train_pick->controller, "constant:0.2");
+  EXPECT_EQ(s.train_pick_train_throughput_veh_per_h, 5300.0);
+  const std::vector<std::string> lines = FormatSummaryLines(s);
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[0], "# best constant constant:0.25: throughput +3.00% vs none, speed std +0.00%");
+  EXPECT_EQ(lines[1],
+            "# constant picked on training seeds 1..8 (8 episodes): constant:0.2 (5300 veh/h "
+            "there); held out: throughput 5100 veh/h, +2.00% vs none");
+  EXPECT_EQ(lines[3],
+            "# policy: throughput +3.50% vs none, 100.49% of the best constant, 101.47% of the "
+            "constant picked on training seeds");
+  const std::string csv = FormatSummaryCsv(held, train, s);
+  EXPECT_NE(csv.find("policy,5175,0,4,0,3.5000,100.4854,101.4706,0\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("train:constant:0.2,5300,,,,,,,1\n"), std::string::npos) << csv;
+  // Without a training sweep: the in-sample lines only, as before.
+  EXPECT_EQ(FormatSummaryLines(SummarizeEvaluation(held, {}, 1, 8)).size(), 3u);
+}
 
 }  // namespace
 }  // namespace vsl::envs
