@@ -85,6 +85,7 @@ Microsim::Microsim(const MicrosimOptions& opts, int64_t seed, const std::string&
   opts_.zone.idm = HumanEquilibrium(opts_);
   opts_.Validate();
   dt_ = opts_.step_length_s;
+  lower_layer_ = GapOpenerLowerLayer(opts_.av_controller);
   const OutputOptions& out = opts_.output;
   const double L = opts_.length_m, T = opts_.duration_s;
   edie_ = EdieGrid(0.0, L, out.edie_dx_m, 0.0, T, out.edie_dt_s);
@@ -196,7 +197,9 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
     }
     return;
   }
-  // follower_stopper: a next-speed command every step while controlled.
+  // follower_stopper / gap_opener: a next-speed command every step while controlled.
+  const bool opener = c.mode == AvControlMode::kGapOpener;
+  if (!controlled) v.gap_opener.initialised = false;
   if (!controlled) {
     if (v.driven) {
       libsumo::Vehicle::setSpeed(id, -1.0);  // back to the vType's car following
@@ -222,6 +225,7 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
         libsumo::Vehicle::getFollowSpeed(id, v.speed, leader.second, in.leader_speed_mps,
                                          libsumo::Vehicle::getDecel(leader.first), leader.first);
     if (v_safe < v.speed - opts_.human.decel_mps2 * dt_ - 1e-9) {
+      if (opener) GapOpenerDesiredSpeed(c.gap_opener, in, dt_, &v.gap_opener);  // keep its memory
       if (v.driven) libsumo::Vehicle::setSpeed(id, -1.0);
       v.driven = false;
       v.command = -1.0;
@@ -230,7 +234,9 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
       return;
     }
   }
-  const double next = NextSpeed(c, in, opts_.human.accel_mps2, opts_.human.decel_mps2, dt_);
+  if (opener) in.target_mps = GapOpenerDesiredSpeed(c.gap_opener, in, dt_, &v.gap_opener);
+  const double next =
+      NextSpeed(opener ? lower_layer_ : c, in, opts_.human.accel_mps2, opts_.human.decel_mps2, dt_);
   libsumo::Vehicle::setSpeed(id, next);
   v.command = next;
   v.driven = true;
@@ -239,7 +245,8 @@ void Microsim::ControlOne(const std::string& id, Vehicle& v, bool controlled, do
 
 void Microsim::ControlAvs() {
   const bool probe = !opts_.av.probe_speeds_mps.empty();
-  const bool every_step = opts_.av_controller.mode == AvControlMode::kFollowerStopper;
+  const bool every_step = opts_.av_controller.mode != AvControlMode::kCap;
+  const bool opener = opts_.av_controller.mode == AvControlMode::kGapOpener;
   if (!probe && !has_targets_ && !control_dirty_) return;
   for (const std::string& id : av_ids_) {
     auto it = vehicles_.find(id);
@@ -254,7 +261,15 @@ void Microsim::ControlAvs() {
       target = ps[static_cast<std::size_t>(v.av_index) % ps.size()];
       controlled = true;
     } else if (has_targets_ && on_corridor) {
-      target = std::max(opts_.av.min_target_speed_mps, targets_.SpeedAt(v.x));
+      double t = 0.0;
+      if (opener) {  // the look-ahead mean the opener takes as its reference
+        const std::vector<double>& ahead = opts_.av_controller.gap_opener.reference_lookahead_m;
+        for (double d : ahead) t += targets_.SpeedAt(v.x + d);
+        t /= static_cast<double>(ahead.size());
+      } else {
+        t = targets_.SpeedAt(v.x);
+      }
+      target = std::max(opts_.av.min_target_speed_mps, t);
       gap = targets_.GapAt(v.x);
       controlled = true;
     }

@@ -28,6 +28,10 @@
 //                       its IDM with SUMO's emergency braking), counted in failsafe_steps.
 //                       (Without it, seeds 1-5 of the default scenario gave 2-8 colliding
 //                       vehicles in 3 of 10 FollowerStopper runs.)
+//   "gap_opener"        as "follower_stopper" with the gap opener's desired speed
+//                       (vehicle_controller.h, from the plan's target averaged at
+//                       x + reference_lookahead_m) as its target, same failsafe; the opener's
+//                       memory restarts whenever the AV is released.
 // The IDM's interaction term and SUMO's safe-speed check stay in force in both modes; the
 // deceleration is bounded by the vType's decel (b), so a lower target is approached at most
 // at b. Without targets (or with --controller none) the AVs drive as their vType.
@@ -254,10 +258,11 @@ class Microsim {
     int av_index = -1;
     double set_speed = -1.0;  // last values sent (AVs), to skip redundant calls
     int set_gap = -1;
-    bool driven = false;       // setSpeed in force (follower_stopper)
-    double accel_error = 0.0;  // human_noise "accel": the driving error's OU state (m/s^2)
-    double command = -1.0;     // the controller's last setSpeed (-1: none in force)
-    bool zone_forced = false;  // the IDM-equilibrium zone's forced braking is in force
+    bool driven = false;        // setSpeed in force (follower_stopper)
+    double accel_error = 0.0;   // human_noise "accel": the driving error's OU state (m/s^2)
+    double command = -1.0;      // the controller's last setSpeed (-1: none in force)
+    bool zone_forced = false;   // the IDM-equilibrium zone's forced braking is in force
+    GapOpenerState gap_opener;  // av_controller.mode "gap_opener": its memory (reset on release)
     uint64_t seen = 0;
   };
   // Corridor position of a vehicle on road `road` at lane position `pos` (NaN on a ramp).
@@ -307,6 +312,7 @@ class Microsim {
   };
   std::unordered_map<uint64_t, FrameBin> frame_;  // key av * 2^32 + time bin
   std::size_t frame_nxi_ = 0;
+  VehicleControllerOptions lower_layer_;  // the FollowerStopper the gap opener drives with
   double vtype_decel_human_ = 1.5, vtype_decel_av_ = 1.5, emergency_decel_ = 9.0;
   std::mt19937_64 noise_rng_;  // human_noise "accel", seeded with the run's seed
 };

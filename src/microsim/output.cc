@@ -9,6 +9,7 @@
 #include "src/io/atomic_file.h"
 #include "src/io/hdf5_io.h"
 #include "src/io/plot.h"
+#include "src/microsim/target_figure.h"
 
 namespace vsl::microsim {
 namespace {
@@ -397,6 +398,7 @@ void WriteRunFigures(const std::string& prefix, const RunRecord& r) {
   so.colour_label = "AV share";
   so.colour_max = 0.2;
   io::WriteScatterPng(prefix + ".edie.png", so, xs, ys, cs);
+  WriteTargetFigure(prefix + ".target.png", r);
 }
 
 std::string FormatComparisonTable(const std::vector<ControllerRuns>& rows,

@@ -79,7 +79,7 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
 // Reads /metrics (and the bookkeeping) back: the multi-run parent gathers its children's.
 RunMetrics ReadRunMetrics(const std::string& path, double* wall_s, RunCounts* counts);
 
-// <prefix>.speed.png and <prefix>.edie.png.
+// <prefix>.speed.png, <prefix>.edie.png and (runs with plan updates) <prefix>.target.png.
 void WriteRunFigures(const std::string& prefix, const RunRecord& r);
 
 // One controller's runs (one per seed), for the table.

@@ -413,7 +413,8 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     VehicleControllerOptions& c = o.av_controller;
     const std::string m = t->GetString("mode", AvControlModeName(c.mode));
     if (!ParseAvControlMode(m, &c.mode))
-      t->Fail("mode", "expected \"cap\" or \"follower_stopper\", got \"" + m + "\"");
+      t->Fail("mode",
+              "expected \"cap\", \"follower_stopper\" or \"gap_opener\", got \"" + m + "\"");
     auto three = [&](const char* key, std::array<double, 3>* out) {
       if (!t->Has(key)) return;
       const std::vector<double> v = t->GetDoubleArray(key);
@@ -426,6 +427,25 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     three("band_time_gap_factors", &c.band_time_gap_factors);
     c.catch_up_speed_mps = t->GetDouble("catch_up_speed_mps", c.catch_up_speed_mps);
     c.catch_up_band_m = t->GetDouble("catch_up_band_m", c.catch_up_band_m);
+    if (auto g = t->GetTable("gap_opener")) {
+      GapOpenerOptions& q = c.gap_opener;
+      q.reference_lookahead_m = g->GetDoubleArray("reference_lookahead_m", q.reference_lookahead_m);
+      q.reference_time_constant_s =
+          g->GetDouble("reference_time_constant_s", q.reference_time_constant_s);
+      q.leader_filter_s = g->GetDouble("leader_filter_s", q.leader_filter_s);
+      q.blend_low_headway_s = g->GetDouble("blend_low_headway_s", q.blend_low_headway_s);
+      q.blend_high_headway_s = g->GetDouble("blend_high_headway_s", q.blend_high_headway_s);
+      q.time_headway_s = g->GetDouble("time_headway_s", q.time_headway_s);
+      q.max_headway_s = g->GetDouble("max_headway_s", q.max_headway_s);
+      q.headway_gain_mps_per_s = g->GetDouble("headway_gain_mps_per_s", q.headway_gain_mps_per_s);
+      q.leader_gain = g->GetDouble("leader_gain", q.leader_gain);
+      q.accel_mps2 = g->GetDouble("accel_mps2", q.accel_mps2);
+      q.decel_mps2 = g->GetDouble("decel_mps2", q.decel_mps2);
+      q.safe_time_constant_s = g->GetDouble("safe_time_constant_s", q.safe_time_constant_s);
+      q.safe_min_gap_m = g->GetDouble("safe_min_gap_m", q.safe_min_gap_m);
+      q.safe_min_headway_s = g->GetDouble("safe_min_headway_s", q.safe_min_headway_s);
+      q.safe_decel_mps2 = g->GetDouble("safe_decel_mps2", q.safe_decel_mps2);
+    }
   }
   if (auto t = root.GetTable("ramps")) {
     RampOptions& r = o.ramps;

@@ -53,24 +53,80 @@
 #include <array>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace vsl::microsim {
 
-enum class AvControlMode { kCap, kFollowerStopper };
+enum class AvControlMode { kCap, kFollowerStopper, kGapOpener };
+
+// "gap_opener" (issue 26 item 4): a wave-damping upper layer in the form of the authors'
+// gap-opening AV controller (il-traffic's NonLocalTrafficFLowHarmonizer, as summarised in
+// ../shared/notes/paper_simulator_anchor.md; our implementation) whose desired speed U is
+// the FollowerStopper's target; the FollowerStopper (above, without its catch-up term, since
+// the headway term closes gaps) stays the safety layer, so its minimum-gap guarantee holds
+// for any U. Every step dt, for own speed v, leader speed v_l, gap s, time headway
+// h = s / max(v, 0.1 m/s) (no leader: h = inf) and the plan's reference r:
+//   r_f   <- r_f + dt / (tau_r + dt) (r_mean - r_f)      r_mean: the plan's target averaged
+//                                                        at x + reference_lookahead_m
+//   v_lf  <- v_lf + dt / (tau_l + dt) (v_l - v_lf)       (no leader: v_lf = v)
+//   w     = clip((h - h_lo) / (h_hi - h_lo), 0, 1)       trust the reference at open gaps
+//   U*    = w r_f + (1 - w) U_prev + k_h clip(h - h*, -h*, h_max - h*) + k_v (v_lf - v)
+//           (both corrections 0 without a leader)
+//   U     = clip(U*, U_prev - d_U dt, U_prev + a_U dt), then
+//   U     = clamp(min(U, v_safe), 0, speed limit),
+//           v_safe = max(0, min(v_l + (s - s_min - h_min v) / tau_s,      (the authors')
+//                               sqrt(v_l^2 + 2 b_s (s - s_min)) - b_s dt))  (stopping)
+//           the second term: a leader braking at b_s to a stop is followed by braking at
+//           b_s with one step of reaction (the kinematic safe speed of Gipps 1981 with
+//           equal decelerations), which the authors' linear term does not cover when the
+//           AV closes in fast from an open gap
+// The AV thus drives at the slowly varying reference (the smoothed TSE when the buffer is
+// off) while its gap absorbs the leader's oscillation; below h_lo it holds its last desired
+// speed and lets the headway and leader terms open the gap. U_prev starts at v when the AV
+// comes under control (GapOpenerState::initialised).
+struct GapOpenerOptions {
+  std::vector<double> reference_lookahead_m = {0.0, 200.0, 500.0,
+                                               1000.0};  // as the deployed RL controller's inputs
+  double reference_time_constant_s = 30.0;  // tau_r: smoothing of the reference in time
+  double leader_filter_s = 5.0;             // tau_l
+  double blend_low_headway_s = 1.0;         // h_lo (authors: clip(h - 1, 0, 1))
+  double blend_high_headway_s = 2.0;        // h_hi
+  double time_headway_s = 2.0;              // h* (authors: th - 2 s)
+  double max_headway_s = 4.0;               // h_max: the headway term saturates there
+  double headway_gain_mps_per_s = 0.2;      // k_h (per step)
+  double leader_gain = 0.1;                 // k_v (per step)
+  double accel_mps2 = 0.5;                  // a_U: rate limit of U upwards
+  double decel_mps2 = 1.0;                  // d_U: rate limit of U downwards
+  double safe_time_constant_s = 5.0;        // tau_s (authors: 5 s)
+  double safe_min_gap_m = 5.0;              // s_min (authors: 5 m)
+  double safe_min_headway_s = 0.5;          // h_min (authors: 0.5 s)
+  double safe_decel_mps2 = 1.5;             // b_s (the vType's b in the shipped configs)
+  // Throws vsl::InputError naming `prefix`.<key> and the value.
+  void Validate(const std::string& prefix = "av_controller.gap_opener") const;
+};
+
+// The gap opener's memory of one AV.
+struct GapOpenerState {
+  bool initialised = false;
+  double desired_mps = 0.0;          // U_prev
+  double leader_filtered_mps = 0.0;  // v_lf
+  double reference_mps = 0.0;        // r_f
+};
 
 struct VehicleControllerOptions {
   AvControlMode mode = AvControlMode::kCap;
-  std::array<double, 3> standstill_gaps_m = {4.5, 5.25, 6.0};  // dx0_k (Stern et al. 2018)
-  std::array<double, 3> band_decels_mps2 = {1.5, 1.0, 0.5};    // d_k (Stern et al. 2018)
+  std::array<double, 3> standstill_gaps_m = {4.5, 5.25, 6.0};     // dx0_k (Stern et al. 2018)
+  std::array<double, 3> band_decels_mps2 = {1.5, 1.0, 0.5};       // d_k (Stern et al. 2018)
   std::array<double, 3> band_time_gap_factors = {0.5, 1.0, 1.5};  // T_k / T_gap (ours)
   double catch_up_speed_mps = 1.0;  // v_catch (Stern et al. 2018, PI with saturation)
   double catch_up_band_m = 23.0;    // g_u - g_l (Stern et al. 2018: 30 m - 7 m)
+  GapOpenerOptions gap_opener;      // mode "gap_opener" only
   // Throws vsl::InputError naming `prefix`.<key> and the value: bands strictly
   // increasing in dx0, positive decels, factors >= 0 and increasing, catch-up >= 0.
   void Validate(const std::string& prefix = "av_controller") const;
 };
 
-// "cap" | "follower_stopper" -> mode; false when the name is unknown.
+// "cap" | "follower_stopper" | "gap_opener" -> mode; false when the name is unknown.
 bool ParseAvControlMode(const std::string& name, AvControlMode* mode);
 const char* AvControlModeName(AvControlMode mode);
 
@@ -79,9 +135,9 @@ struct ControllerInput {
   double speed_mps = 0.0;
   double leader_speed_mps = 0.0;
   double gap_m = std::numeric_limits<double>::infinity();  // bumper to bumper; inf: no leader
-  double target_mps = 30.0;                                 // the plan's target at the AV
-  double time_gap_s = 1.2;                                  // the gap setting's time headway
-  double speed_limit_mps = 30.0;                            // of the AV's lane
+  double target_mps = 30.0;       // the plan's target at the AV (gap_opener: its look-ahead mean)
+  double time_gap_s = 1.2;        // the gap setting's time headway
+  double speed_limit_mps = 30.0;  // of the AV's lane
 };
 
 // The three band edges dx_1 < dx_2 < dx_3 of eq. (2) for this input.
@@ -94,6 +150,13 @@ double FollowerStopperCommand(const VehicleControllerOptions& o, const Controlle
 // v_next = clamp(v_cmd, max(0, v - decel dt), v + accel dt).
 double NextSpeed(const VehicleControllerOptions& o, const ControllerInput& in, double accel_mps2,
                  double decel_mps2, double dt_s);
+// The gap opener's desired speed U for this step (header comment), updating *state; the
+// caller passes U as the FollowerStopper's target (with catch_up_speed_mps = 0).
+double GapOpenerDesiredSpeed(const GapOpenerOptions& o, const ControllerInput& in, double dt_s,
+                             GapOpenerState* state);
+// The FollowerStopper options the gap opener drives with: o without the catch-up term.
+VehicleControllerOptions GapOpenerLowerLayer(const VehicleControllerOptions& o);
+
 // The gap beyond which the controller has no use for its leader: dx_3 behind a stopped
 // leader at the speed limit, plus the catch-up band (Microsim's leader search distance).
 double LeaderLookahead(const VehicleControllerOptions& o, double speed_limit_mps,

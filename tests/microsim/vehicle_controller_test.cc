@@ -186,5 +186,180 @@ TEST(VehicleControllerTest, ValidateNamesTheKey) {
   EXPECT_FALSE(ParseAvControlMode("pid", &m));
 }
 
+// The gap opener over the FollowerStopper, integrated as Follow() does; returns the trace
+// and, from t >= settle_s on, the follower's and the leader's speed ranges.
+struct OpenerTrace {
+  Trace tr;
+  double v_min = 1e9, v_max = -1e9, vl_min = 1e9, vl_max = -1e9;
+};
+
+OpenerTrace FollowOpener(const VehicleControllerOptions& o, double v0, double gap0, double target,
+                         double seconds, double settle_s,
+                         const std::function<double(double)>& leader) {
+  const VehicleControllerOptions fs = GapOpenerLowerLayer(o);
+  GapOpenerState st;
+  double x = 0.0, v = v0, xl = gap0 + kLength, vl = leader(0.0);
+  OpenerTrace out;
+  Trace& tr = out.tr;
+  for (double t = 0.0; t < seconds; t += kDt) {
+    ControllerInput in;
+    in.speed_mps = v;
+    in.leader_speed_mps = vl;
+    in.gap_m = xl - kLength - x;
+    in.target_mps = target;
+    in.time_gap_s = 1.2;
+    in.speed_limit_mps = 30.0;
+    in.target_mps = GapOpenerDesiredSpeed(o.gap_opener, in, kDt, &st);
+    const double vn = NextSpeed(fs, in, kA, kB, kDt);
+    const double vln = leader(t + kDt);
+    x += 0.5 * (v + vn) * kDt;
+    xl += 0.5 * (vl + vln) * kDt;
+    tr.max_decel = std::max(tr.max_decel, (v - vn) / kDt);
+    v = vn;
+    vl = vln;
+    tr.min_gap = std::min(tr.min_gap, xl - kLength - x);
+    if (t + kDt >= settle_s) {
+      out.v_min = std::min(out.v_min, v);
+      out.v_max = std::max(out.v_max, v);
+      out.vl_min = std::min(out.vl_min, vl);
+      out.vl_max = std::max(out.vl_max, vl);
+    }
+  }
+  tr.final_gap = xl - kLength - x;
+  tr.final_speed = v;
+  tr.final_leader_speed = vl;
+  return out;
+}
+
+VehicleControllerOptions Opener() {
+  VehicleControllerOptions o;
+  o.mode = AvControlMode::kGapOpener;
+  return o;
+}
+
+TEST(GapOpenerTest, DampsTheWaveOfAnOscillatingLeader) {
+  // A stop-and-go leader, 8 +- 6 m/s with a 60 s period; the reference is the mean speed
+  // (what the smoothed TSE reports in such a queue). The FollowerStopper alone replays the
+  // wave; the opener's speed swing is under half the leader's.
+  const auto wave = [](double t) { return 8.0 + 6.0 * std::sin(2.0 * M_PI * t / 60.0); };
+  const OpenerTrace g = FollowOpener(Opener(), 8.0, 30.0, 8.0, 1200.0, 600.0, wave);
+  const double leader_swing = g.vl_max - g.vl_min, opener_swing = g.v_max - g.v_min;
+  EXPECT_NEAR(leader_swing, 12.0, 0.1);
+  EXPECT_LT(opener_swing, 0.5 * leader_swing);
+  EXPECT_GT(g.tr.min_gap, 0.0);
+  // The FollowerStopper on the same wave and target damps less (it caps the crests at the
+  // target and replays the troughs).
+  const VehicleControllerOptions fs = Fs();
+  double v_min = 1e9, v_max = -1e9;
+  double x = 0.0, v = 8.0, xl = 30.0 + kLength, vl = wave(0.0);
+  for (double t = 0.0; t < 1200.0; t += kDt) {
+    ControllerInput in;
+    in.speed_mps = v;
+    in.leader_speed_mps = vl;
+    in.gap_m = xl - kLength - x;
+    in.target_mps = 8.0;
+    const double vn = NextSpeed(fs, in, kA, kB, kDt);
+    x += 0.5 * (v + vn) * kDt;
+    xl += 0.5 * (vl + wave(t + kDt)) * kDt;
+    v = vn;
+    vl = wave(t + kDt);
+    if (t >= 600.0) v_min = std::min(v_min, v), v_max = std::max(v_max, v);
+  }
+  EXPECT_LT(opener_swing, 0.7 * (v_max - v_min));
+}
+
+TEST(GapOpenerTest, NeverClosesBelowTheFollowerStoppersMinimumGap) {
+  // Hard stops of the leader at the vType's b from 25 m/s, a high target and a short start
+  // gap: the FollowerStopper below keeps its guarantee (gap >= dx0_1 - b dt^2) whatever U is.
+  const auto stops = [](double t) {
+    const double p = std::fmod(t, 80.0);
+    return p < 20.0 ? 25.0
+                    : std::max(0.0, 25.0 - kB * (p - 20.0)) +
+                          (p > 50.0 ? std::min(25.0, 1.0 * (p - 50.0)) : 0.0);
+  };
+  const OpenerTrace g = FollowOpener(Opener(), 25.0, 30.0, 30.0, 800.0, 0.0, stops);
+  EXPECT_GE(g.tr.min_gap, 4.5 - kB * kDt * kDt - 1e-9);
+  EXPECT_LE(g.tr.max_decel, kB + 1e-9);
+}
+
+TEST(GapOpenerTest, SettlesAtItsTimeHeadwayAndReachesTheReferenceOnAFreeRoad) {
+  const VehicleControllerOptions o = Opener();
+  const OpenerTrace g = FollowOpener(o, 10.0, 60.0, 10.0, 1200.0, 0.0, [](double) { return 10.0; });
+  EXPECT_NEAR(g.tr.final_speed, 10.0, 1e-3);
+  EXPECT_NEAR(g.tr.final_gap, o.gap_opener.time_headway_s * 10.0, 0.5);
+  // No leader: U tends to the reference (filtered with tau_r) and never exceeds it.
+  GapOpenerState st;
+  ControllerInput in;
+  in.speed_mps = 5.0;
+  in.target_mps = 20.0;
+  double u = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    u = GapOpenerDesiredSpeed(o.gap_opener, in, kDt, &st);
+    EXPECT_LE(u, 20.0 + 1e-12);
+    in.speed_mps = u;
+  }
+  EXPECT_NEAR(u, 20.0, 1e-6);
+  // The lower layer is the FollowerStopper without its catch-up term.
+  const VehicleControllerOptions fs = GapOpenerLowerLayer(o);
+  EXPECT_EQ(fs.mode, AvControlMode::kFollowerStopper);
+  EXPECT_EQ(fs.catch_up_speed_mps, 0.0);
+}
+
+TEST(GapOpenerTest, RateLimitAndSafeSpeedBoundTheDesiredSpeed) {
+  const GapOpenerOptions o;
+  GapOpenerState st;
+  ControllerInput in;
+  in.speed_mps = 10.0;
+  in.target_mps = 30.0;
+  in.speed_limit_mps = 30.0;
+  // Free road, first step: U starts at v and rises by at most a_U dt.
+  EXPECT_NEAR(GapOpenerDesiredSpeed(o, in, kDt, &st), 10.0 + o.accel_mps2 * kDt, 1e-12);
+  // A stopped leader 6 m ahead: the safe speed max(0, 0 + (6 - 5 - 0.5 v) / 5) = 0 rules.
+  in.gap_m = 6.0;
+  in.leader_speed_mps = 0.0;
+  EXPECT_EQ(GapOpenerDesiredSpeed(o, in, kDt, &st), 0.0);
+}
+
+TEST(GapOpenerTest, ValidateNamesTheKey) {
+  VehicleControllerOptions o = Opener();
+  EXPECT_NO_THROW(o.Validate());
+  AvControlMode m;
+  EXPECT_TRUE(ParseAvControlMode("gap_opener", &m));
+  EXPECT_EQ(m, AvControlMode::kGapOpener);
+  EXPECT_STREQ(AvControlModeName(m), "gap_opener");
+  const auto expect = [](VehicleControllerOptions bad, const std::string& what) {
+    try {
+      bad.Validate();
+      FAIL() << "no error for " << what;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(what));
+    }
+  };
+  VehicleControllerOptions b = Opener();
+  b.gap_opener.reference_lookahead_m = {};
+  expect(b, "av_controller.gap_opener.reference_lookahead_m");
+  b = Opener();
+  b.gap_opener.reference_lookahead_m = {0.0, -200.0};
+  expect(b, "av_controller.gap_opener.reference_lookahead_m = -200");
+  b = Opener();
+  b.gap_opener.blend_high_headway_s = 0.5;
+  expect(b, "av_controller.gap_opener.blend_high_headway_s = 0.5");
+  b = Opener();
+  b.gap_opener.max_headway_s = 1.0;
+  expect(b, "av_controller.gap_opener.max_headway_s = 1");
+  b = Opener();
+  b.gap_opener.leader_gain = 2.0;
+  expect(b, "av_controller.gap_opener.leader_gain = 2");
+  b = Opener();
+  b.gap_opener.decel_mps2 = 0.0;
+  expect(b, "av_controller.gap_opener.decel_mps2 = 0");
+  b = Opener();
+  b.gap_opener.safe_time_constant_s = std::nan("");
+  expect(b, "av_controller.gap_opener.safe_time_constant_s");
+  // Other modes do not look at the opener's keys.
+  b.mode = AvControlMode::kFollowerStopper;
+  EXPECT_NO_THROW(b.Validate());
+}
+
 }  // namespace
 }  // namespace vsl::microsim
