@@ -263,9 +263,10 @@ void Microsim::ControlAvs() {
     } else if (has_targets_ && on_corridor) {
       double t = 0.0;
       if (opener) {  // the look-ahead mean the opener takes as its reference
-        const std::vector<double>& ahead = opts_.av_controller.gap_opener.reference_lookahead_m;
-        for (double d : ahead) t += targets_.SpeedAt(v.x + d);
-        t /= static_cast<double>(ahead.size());
+        const GapOpenerOptions& go = opts_.av_controller.gap_opener;
+        ahead_.clear();
+        for (double d : go.reference_lookahead_m) ahead_.push_back(targets_.SpeedAt(v.x + d));
+        t = GapOpenerReference(go, ahead_);
       } else {
         t = targets_.SpeedAt(v.x);
       }

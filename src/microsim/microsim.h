@@ -313,6 +313,7 @@ class Microsim {
   std::unordered_map<uint64_t, FrameBin> frame_;  // key av * 2^32 + time bin
   std::size_t frame_nxi_ = 0;
   VehicleControllerOptions lower_layer_;  // the FollowerStopper the gap opener drives with
+  std::vector<double> ahead_;             // the gap opener's targets ahead (scratch)
   double vtype_decel_human_ = 1.5, vtype_decel_av_ = 1.5, emergency_decel_ = 9.0;
   std::mt19937_64 noise_rng_;  // human_noise "accel", seeded with the run's seed
 };

@@ -429,6 +429,10 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     c.catch_up_band_m = t->GetDouble("catch_up_band_m", c.catch_up_band_m);
     if (auto g = t->GetTable("gap_opener")) {
       GapOpenerOptions& q = c.gap_opener;
+      const std::string ref = g->GetString("reference", GapOpenerReferenceName(q.reference));
+      if (!ParseGapOpenerReference(ref, &q.reference))
+        g->Fail("reference", "expected \"mean\" or \"braking\", got \"" + ref + "\"");
+      q.reference_decel_mps2 = g->GetDouble("reference_decel_mps2", q.reference_decel_mps2);
       q.reference_lookahead_m = g->GetDoubleArray("reference_lookahead_m", q.reference_lookahead_m);
       q.reference_time_constant_s =
           g->GetDouble("reference_time_constant_s", q.reference_time_constant_s);
@@ -445,6 +449,13 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
       q.safe_min_gap_m = g->GetDouble("safe_min_gap_m", q.safe_min_gap_m);
       q.safe_min_headway_s = g->GetDouble("safe_min_headway_s", q.safe_min_headway_s);
       q.safe_decel_mps2 = g->GetDouble("safe_decel_mps2", q.safe_decel_mps2);
+      if (g->Has("standstill_gaps_m")) {
+        const std::vector<double> v = g->GetDoubleArray("standstill_gaps_m");
+        if (v.size() != 3)
+          g->Fail("standstill_gaps_m",
+                  "needs 3 values (bands 1, 2, 3), got " + std::to_string(v.size()));
+        std::copy(v.begin(), v.end(), q.standstill_gaps_m.begin());
+      }
     }
   }
   if (auto t = root.GetTable("ramps")) {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 #include "src/model/input_error.h"
 
@@ -41,6 +43,12 @@ void VehicleControllerOptions::Validate(const std::string& prefix) const {
 }
 
 void GapOpenerOptions::Validate(const std::string& prefix) const {
+  for (std::size_t k = 0; k < 3; ++k) {
+    const double g = standstill_gaps_m[k];
+    if (!(std::isfinite(g) && g >= 0.0 && (k == 0 || g > standstill_gaps_m[k - 1])))
+      Fail(prefix, "standstill_gaps_m", g,
+           "must be >= 0 and strictly increasing (dx0_1 < dx0_2 < dx0_3)");
+  }
   if (reference_lookahead_m.empty())
     throw InputError(prefix + ".reference_lookahead_m = []: needs at least one offset");
   for (double d : reference_lookahead_m)
@@ -71,6 +79,8 @@ void GapOpenerOptions::Validate(const std::string& prefix) const {
   non_negative("safe_min_gap_m", safe_min_gap_m);
   non_negative("safe_min_headway_s", safe_min_headway_s);
   positive("safe_decel_mps2", safe_decel_mps2);
+  if (reference == GapOpenerReferenceMode::kBraking)
+    positive("reference_decel_mps2", reference_decel_mps2);
 }
 
 bool ParseAvControlMode(const std::string& name, AvControlMode* mode) {
@@ -185,10 +195,44 @@ double GapOpenerDesiredSpeed(const GapOpenerOptions& o, const ControllerInput& i
   return u;
 }
 
+bool ParseGapOpenerReference(const std::string& name, GapOpenerReferenceMode* mode) {
+  if (name == "mean") {
+    *mode = GapOpenerReferenceMode::kMean;
+    return true;
+  }
+  if (name == "braking") {
+    *mode = GapOpenerReferenceMode::kBraking;
+    return true;
+  }
+  return false;
+}
+
+const char* GapOpenerReferenceName(GapOpenerReferenceMode mode) {
+  return mode == GapOpenerReferenceMode::kMean ? "mean" : "braking";
+}
+
+double GapOpenerReference(const GapOpenerOptions& o, const std::vector<double>& targets_mps) {
+  const std::vector<double>& d = o.reference_lookahead_m;
+  if (targets_mps.size() != d.size() || d.empty())
+    throw std::invalid_argument("GapOpenerReference: one target per look-ahead offset");
+  if (o.reference == GapOpenerReferenceMode::kMean) {
+    double sum = 0.0;
+    for (double t : targets_mps) sum += t;
+    return sum / static_cast<double>(d.size());
+  }
+  double r = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const double t = std::max(0.0, targets_mps[i]);
+    r = std::min(r, std::sqrt(t * t + 2.0 * o.reference_decel_mps2 * d[i]));
+  }
+  return r;
+}
+
 VehicleControllerOptions GapOpenerLowerLayer(const VehicleControllerOptions& o) {
   VehicleControllerOptions fs = o;
   fs.mode = AvControlMode::kFollowerStopper;
   fs.catch_up_speed_mps = 0.0;
+  fs.standstill_gaps_m = o.gap_opener.standstill_gaps_m;
   return fs;
 }
 

@@ -66,8 +66,9 @@ enum class AvControlMode { kCap, kFollowerStopper, kGapOpener };
 // the headway term closes gaps) stays the safety layer, so its minimum-gap guarantee holds
 // for any U. Every step dt, for own speed v, leader speed v_l, gap s, time headway
 // h = s / max(v, 0.1 m/s) (no leader: h = inf) and the plan's reference r:
-//   r_f   <- r_f + dt / (tau_r + dt) (r_mean - r_f)      r_mean: the plan's target averaged
-//                                                        at x + reference_lookahead_m
+//   r_f   <- r_f + dt / (tau_r + dt) (r_in - r_f)        r_in: GapOpenerReference, from the
+//                                                        plan's target at x + d_i (the
+//                                                        offsets reference_lookahead_m)
 //   v_lf  <- v_lf + dt / (tau_l + dt) (v_l - v_lf)       (no leader: v_lf = v)
 //   w     = clip((h - h_lo) / (h_hi - h_lo), 0, 1)       trust the reference at open gaps
 //   U*    = w r_f + (1 - w) U_prev + k_h clip(h - h*, -h*, h_max - h*) + k_v (v_lf - v)
@@ -84,7 +85,16 @@ enum class AvControlMode { kCap, kFollowerStopper, kGapOpener };
 // off) while its gap absorbs the leader's oscillation; below h_lo it holds its last desired
 // speed and lets the headway and leader terms open the gap. U_prev starts at v when the AV
 // comes under control (GapOpenerState::initialised).
+// How the targets ahead make the reference r_in: "mean" of T(x + d_i), or "braking":
+// min_i sqrt(T(x + d_i)^2 + 2 a_r d_i), the highest speed from which a constant deceleration
+// a_r (reference_decel_mps2) reaches every target ahead by its point (the CLEAR planner's
+// approach ramp at -0.1 m/s^2 to the buffer, paper_simulator_anchor.md), so the AV slows for
+// a slower stretch ahead no earlier than that ramp needs.
+enum class GapOpenerReferenceMode { kMean, kBraking };
+
 struct GapOpenerOptions {
+  GapOpenerReferenceMode reference = GapOpenerReferenceMode::kMean;
+  double reference_decel_mps2 = 0.1;  // a_r ("braking")
   std::vector<double> reference_lookahead_m = {0.0, 200.0, 500.0,
                                                1000.0};  // as the deployed RL controller's inputs
   double reference_time_constant_s = 30.0;  // tau_r: smoothing of the reference in time
@@ -101,9 +111,21 @@ struct GapOpenerOptions {
   double safe_min_gap_m = 5.0;              // s_min (authors: 5 m)
   double safe_min_headway_s = 0.5;          // h_min (authors: 0.5 s)
   double safe_decel_mps2 = 1.5;             // b_s (the vType's b in the shipped configs)
+  // dx0_k of the FollowerStopper below (GapOpenerLowerLayer), in place of
+  // standstill_gaps_m: Stern et al.'s 4.5 / 5.25 / 6 m keep an AV 3.25 m further behind its
+  // leader than an IDM human (s0 = 2 m) at every speed, which costs a saturated zone's
+  // discharge about 0.5% at 4% AVs (one lane, development seeds 2-3).
+  std::array<double, 3> standstill_gaps_m = {2.0, 2.75, 3.5};
   // Throws vsl::InputError naming `prefix`.<key> and the value.
   void Validate(const std::string& prefix = "av_controller.gap_opener") const;
 };
+
+// "mean" | "braking" -> mode; false when the name is unknown.
+bool ParseGapOpenerReference(const std::string& name, GapOpenerReferenceMode* mode);
+const char* GapOpenerReferenceName(GapOpenerReferenceMode mode);
+// r_in from the plan's targets at the offsets (targets_mps[i] at x + reference_lookahead_m[i]).
+// std::invalid_argument when the sizes differ.
+double GapOpenerReference(const GapOpenerOptions& o, const std::vector<double>& targets_mps);
 
 // The gap opener's memory of one AV.
 struct GapOpenerState {
@@ -154,7 +176,8 @@ double NextSpeed(const VehicleControllerOptions& o, const ControllerInput& in, d
 // caller passes U as the FollowerStopper's target (with catch_up_speed_mps = 0).
 double GapOpenerDesiredSpeed(const GapOpenerOptions& o, const ControllerInput& in, double dt_s,
                              GapOpenerState* state);
-// The FollowerStopper options the gap opener drives with: o without the catch-up term.
+// The FollowerStopper options the gap opener drives with: o without the catch-up term and
+// with the opener's standstill gaps.
 VehicleControllerOptions GapOpenerLowerLayer(const VehicleControllerOptions& o);
 
 // The gap beyond which the controller has no use for its leader: dx_3 behind a stopped

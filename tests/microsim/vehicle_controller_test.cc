@@ -10,6 +10,8 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <stdexcept>
+#include <vector>
 
 #include "src/model/input_error.h"
 
@@ -320,6 +322,25 @@ TEST(GapOpenerTest, RateLimitAndSafeSpeedBoundTheDesiredSpeed) {
   EXPECT_EQ(GapOpenerDesiredSpeed(o, in, kDt, &st), 0.0);
 }
 
+TEST(GapOpenerTest, ReferenceIsTheMeanOrTheBrakingEnvelopeOfTheTargetsAhead) {
+  GapOpenerOptions o;
+  o.reference_lookahead_m = {0.0, 1000.0, 2000.0};
+  const std::vector<double> ahead = {30.0, 20.0, 4.0};
+  EXPECT_DOUBLE_EQ(GapOpenerReference(o, ahead), 18.0);
+  o.reference = GapOpenerReferenceMode::kBraking;
+  o.reference_decel_mps2 = 0.1;
+  // min(30, sqrt(400 + 200), sqrt(16 + 400)) = sqrt(416).
+  EXPECT_DOUBLE_EQ(GapOpenerReference(o, ahead), std::sqrt(416.0));
+  // A slower target far ahead does not slow the AV before its ramp needs it.
+  EXPECT_DOUBLE_EQ(GapOpenerReference(o, {20.0, 30.0, 30.0}), 20.0);
+  EXPECT_THROW(GapOpenerReference(o, {1.0}), std::invalid_argument);
+  GapOpenerReferenceMode m;
+  EXPECT_TRUE(ParseGapOpenerReference("braking", &m));
+  EXPECT_EQ(m, GapOpenerReferenceMode::kBraking);
+  EXPECT_STREQ(GapOpenerReferenceName(m), "braking");
+  EXPECT_FALSE(ParseGapOpenerReference("ahead", &m));
+}
+
 TEST(GapOpenerTest, ValidateNamesTheKey) {
   VehicleControllerOptions o = Opener();
   EXPECT_NO_THROW(o.Validate());
@@ -356,6 +377,10 @@ TEST(GapOpenerTest, ValidateNamesTheKey) {
   b = Opener();
   b.gap_opener.safe_time_constant_s = std::nan("");
   expect(b, "av_controller.gap_opener.safe_time_constant_s");
+  b = Opener();
+  b.gap_opener.reference = GapOpenerReferenceMode::kBraking;
+  b.gap_opener.reference_decel_mps2 = 0.0;
+  expect(b, "av_controller.gap_opener.reference_decel_mps2 = 0");
   // Other modes do not look at the opener's keys.
   b.mode = AvControlMode::kFollowerStopper;
   EXPECT_NO_THROW(b.Validate());

@@ -109,6 +109,28 @@ TEST_F(MicrosimCliTest, BadConfigExits2NamingTheKey) {
   EXPECT_TRUE(Empty());
 }
 
+TEST_F(MicrosimCliTest, GapOpenerRunsTheClosedLoopSafely) {
+  // The gap opener over the FollowerStopper with the buffer off (the smoothed TSE as the
+  // target): the AVs are driven (control calls), nobody collides or brakes at SUMO's
+  // emergency level, and the record says which controller drove.
+  const Result r = Run({"--controller", "constant:off", "--set", "av_controller.mode=gap_opener",
+                        "--seed", "2", "--no-figures", "--out", P("g.h5")});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(" collisions=0 "));
+  EXPECT_THAT(r.output, HasSubstr(" emergency_braking_severe=0 "));
+  // The mode is wired: the FollowerStopper alone drives the same seed differently.
+  const Result fs =
+      Run({"--controller", "constant:off", "--set", "av_controller.mode=follower_stopper", "--seed",
+           "2", "--no-figures", "--out", P("f.h5")});
+  ASSERT_EQ(fs.code, 0) << fs.output;
+  const auto metrics_line = [](const std::string& out) {
+    const std::size_t a = out.find("controller=constant:off throughput");
+    return a == std::string::npos ? std::string() : out.substr(a, out.find('\n', a) - a);
+  };
+  ASSERT_FALSE(metrics_line(r.output).empty());
+  EXPECT_NE(metrics_line(r.output), metrics_line(fs.output));
+}
+
 TEST_F(MicrosimCliTest, ShortConstantRunWritesRecordFiguresAndLine) {
   const Result r = Run({"--controller", "constant:0.072", "--seed", "3", "--out", P("m.h5")});
   ASSERT_EQ(r.code, 0) << r.output;
@@ -118,6 +140,7 @@ TEST_F(MicrosimCliTest, ShortConstantRunWritesRecordFiguresAndLine) {
   EXPECT_THAT(r.output, HasSubstr("paper IDM"));
   EXPECT_TRUE(fs::exists(P("m.speed.png")));
   EXPECT_TRUE(fs::exists(P("m.edie.png")));
+  EXPECT_TRUE(fs::exists(P("m.target.png")));  // the target at the approach, the buffer
   const vsl::io::H5File f = vsl::io::H5File::Open(P("m.h5"));
   EXPECT_EQ(f.ReadStringAttr("/", "controller"), "constant:0.072");
   const auto limit = f.ReadDataset("/zone/speed_limit_mps");
@@ -199,6 +222,14 @@ TEST_F(MicrosimCliTest, NewKeysFollowTheBadInputRule) {
   const std::pair<std::vector<std::string>, const char*> bad[] = {
       {{"--set", "av_controller.mode=pid"}, "key 'av_controller.mode'"},
       {{"--set", "av_controller.catch_up_speed_mps=-1"}, "key 'av_controller.catch_up_speed_mps'"},
+      {{"--set", "av_controller.mode=gap_opener", "--set",
+        "av_controller.gap_opener.leader_gain=3"},
+       "key 'av_controller.gap_opener.leader_gain'"},
+      {{"--set", "av_controller.gap_opener.reference=ahead"},
+       "key 'av_controller.gap_opener.reference'"},
+      {{"--set", "av_controller.mode=gap_opener", "--set",
+        "av_controller.gap_opener.reference_lookahead_m=[0,-5]"},
+       "key 'av_controller.gap_opener.reference_lookahead_m'"},
       {{"--set", "human_noise.model=brownian"}, "key 'human_noise.model'"},
       {{"--set", "human_noise.reaction_time_s=9"}, "key 'human_noise.reaction_time_s'"},
       {{"--set", "corridor.lanes=9"}, "key 'corridor.lanes'"},
