@@ -95,13 +95,14 @@ enum class GapOpenerReferenceMode { kMean, kBraking };
 struct GapOpenerOptions {
   GapOpenerReferenceMode reference = GapOpenerReferenceMode::kMean;
   double reference_decel_mps2 = 0.1;  // a_r ("braking")
-  std::vector<double> reference_lookahead_m = {0.0, 200.0, 500.0,
-                                               1000.0};  // as the deployed RL controller's inputs
-  double reference_time_constant_s = 30.0;  // tau_r: smoothing of the reference in time
+  // The defaults are the values tuned on one-lane development seeds (docs/microsim.md); the
+  // deployed RL controller got the target at +200 / +500 / +1000 m, which slows too late.
+  std::vector<double> reference_lookahead_m = {0.0, 1000.0, 2000.0, 3000.0};
+  double reference_time_constant_s = 60.0;  // tau_r: smoothing of the reference in time
   double leader_filter_s = 5.0;             // tau_l
   double blend_low_headway_s = 1.0;         // h_lo (authors: clip(h - 1, 0, 1))
   double blend_high_headway_s = 2.0;        // h_hi
-  double time_headway_s = 2.0;              // h* (authors: th - 2 s)
+  double time_headway_s = 2.5;              // h* (authors: th - 2 s)
   double max_headway_s = 4.0;               // h_max: the headway term saturates there
   double headway_gain_mps_per_s = 0.2;      // k_h (per step)
   double leader_gain = 0.1;                 // k_v (per step)
