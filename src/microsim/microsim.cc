@@ -262,7 +262,7 @@ void Microsim::ControlAvs() {
       controlled = true;
     } else if (has_targets_ && on_corridor) {
       double t = 0.0;
-      if (opener) {  // the look-ahead mean the opener takes as its reference
+      if (opener) {  // the reference the opener takes from the targets ahead
         const GapOpenerOptions& go = opts_.av_controller.gap_opener;
         ahead_.clear();
         for (double d : go.reference_lookahead_m) ahead_.push_back(targets_.SpeedAt(v.x + d));
