@@ -86,6 +86,12 @@ std::vector<control::ControllerSpec> ParseEvalBaselines(std::vector<std::string>
   return specs;
 }
 
+const EvalResult* FindResult(const std::vector<EvalResult>& results, const std::string& name) {
+  for (const EvalResult& r : results)
+    if (r.controller == name) return &r;
+  return nullptr;
+}
+
 int WriteEvaluationFigures(const std::vector<EvalResult>& results, double vmax,
                            const std::string& dir_name, const std::string& stem,
                            const std::string& run_dir) {

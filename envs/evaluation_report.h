@@ -28,6 +28,9 @@ std::vector<control::ControllerSpec> ParseEvalBaselines(std::vector<std::string>
                                                         int sweep_points,
                                                         const std::string& config_path);
 
+// The result of the controller named `name`, or null.
+const EvalResult* FindResult(const std::vector<EvalResult>& results, const std::string& name);
+
 // Episode 0 of every result that recorded fields: <dir>/<stem>_<tag>_speed.png (AVs in
 // black) and, where a target was set, <stem>_<tag>_target_speed.png (no target drawn as
 // vmax); <stem>_learning_curve.png from run_dir when given and it has a curve. dir is

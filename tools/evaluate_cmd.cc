@@ -143,6 +143,8 @@ int RunEvaluate(int argc, char** argv) {
                                       threads, false);
     auto rs = envs::RunBaseline(env_cfg, spec, sweep_points, episodes, seed, threads, true);
     for (auto& r : rs) {
+      // A sweep's point that is also asked for by name (constant:off) is reported once.
+      if (envs::FindResult(results, r.controller)) continue;
       std::printf("%s\n", envs::FormatEvalLine(r).c_str());
       std::fflush(stdout);
       results.push_back(std::move(r));

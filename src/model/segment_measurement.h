@@ -7,7 +7,7 @@
 //   space mean: v_k = sum w q_j / sum w rho_j (q = rho V(rho)), an empty segment (sum w rho
 //               <= 1e-12) reads its free-flow speed sum w gamma_j;
 //   cell mean:  v_k = sum w V(rho_j).
-// Noise, one rule: v_k + noise_std_mps N(0, 1) (model/random.h StandardNormal, one draw
+// Noise, one rule: v_k + noise_std_mps N(0, 1) (util/random.h StandardNormal, one draw
 // per segment in segment order, only when noise_std_mps > 0), clipped to [0, max_speed_mps]
 // (what the planner accepts as a speed reading, planner.max_speed_mps).
 #ifndef VSL_SRC_MODEL_SEGMENT_MEASUREMENT_H_

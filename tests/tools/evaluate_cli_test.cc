@@ -28,11 +28,11 @@ class LearningPipelineTest : public ::testing::Test {
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
     // 2 updates of 2 envs x 8 steps: seconds, and every artefact of a real run.
-    const auto r = RunVsl({"train", "--config", kDefault, "--set", "output.run_dir=\"" + Run() + "\"",
-                           "--set", "train.num_envs=2", "--set", "train.n_steps=8", "--set",
-                           "train.minibatches=2", "--set", "train.total_steps=32", "--set",
-                           "train.eval_every_updates=1", "--set", "train.eval_episodes=1", "--set",
-                           "train.checkpoint_every_updates=1"});
+    const auto r =
+        RunVsl({"train", "--config", kDefault, "--set", "output.run_dir=\"" + Run() + "\"", "--set",
+                "train.num_envs=2", "--set", "train.n_steps=8", "--set", "train.minibatches=2",
+                "--set", "train.total_steps=32", "--set", "train.eval_every_updates=1", "--set",
+                "train.eval_episodes=1", "--set", "train.checkpoint_every_updates=1"});
     ASSERT_EQ(r.code, 0) << r.output;
   }
   static void TearDownTestSuite() {
@@ -49,10 +49,28 @@ TEST_F(LearningPipelineTest, TrainWritesTheRunDirectory) {
   for (const char* f : {"config.toml", "metrics.csv", "eval.csv", "best.pt", "ckpt_2.pt"})
     EXPECT_TRUE(fs::exists(fs::path(Run()) / f)) << f;
   // A finished run directory is never overwritten by a new run.
-  const auto again = RunVsl({"train", "--config", kDefault, "--set",
-                             "output.run_dir=\"" + Run() + "\""});
+  const auto again =
+      RunVsl({"train", "--config", kDefault, "--set", "output.run_dir=\"" + Run() + "\""});
   EXPECT_EQ(again.code, 2) << again.output;
   EXPECT_THAT(again.output, HasSubstr("output.run_dir"));
+}
+
+TEST(EvaluateCli, SweepAndConstantOffReportOffOnce) {
+  // With the "off" band the sweep includes constant:off; asking for it by name as well
+  // reports it once (the archive refuses a controller twice).
+  const std::string out =
+      ::testing::TempDir() + "/vsl_eval_off_once_" + std::to_string(::getpid()) + ".h5";
+  const auto ev =
+      RunVsl({"evaluate", "--config", kDefault, "--set", "action.off_band_veh_per_m=0.02",
+              "--baseline", "sweep", "--baseline", "constant:off", "--sweep-points", "2",
+              "--episodes", "1", "--seed", "7", "--no-figures", "--out", out});
+  ASSERT_EQ(ev.code, 0) << ev.output;
+  const std::string line = "controller=constant:off ";
+  const std::size_t first = ev.output.find(line);
+  ASSERT_NE(first, std::string::npos) << ev.output;
+  EXPECT_EQ(ev.output.find(line, first + 1), std::string::npos) << ev.output;
+  EXPECT_EQ(io::H5File::Open(out).ReadTable("/summary").rows.size(), 3u);  // 2 points + off
+  fs::remove(out);
 }
 
 TEST_F(LearningPipelineTest, EvaluateBaselinesCheckpointAndPolicy) {
@@ -91,9 +109,9 @@ TEST_F(LearningPipelineTest, EvaluateBaselinesCheckpointAndPolicy) {
     EXPECT_GT(fs::file_size(P(png)), 1000u) << png;
 
   // A checkpoint evaluates exactly like its exported policy (same seed, same episodes).
-  const auto ck = RunVsl({"evaluate", "--config", kDefault, "--checkpoint", Run(), "--baseline",
-                          "none", "--episodes", "2", "--seed", "7", "--out", P("c.h5"),
-                          "--no-figures"});
+  const auto ck =
+      RunVsl({"evaluate", "--config", kDefault, "--checkpoint", Run(), "--baseline", "none",
+              "--episodes", "2", "--seed", "7", "--out", P("c.h5"), "--no-figures"});
   ASSERT_EQ(ck.code, 0) << ck.output;
   auto policy_line = [](const std::string& s) {
     const auto a = s.find("controller=policy ");
@@ -106,10 +124,8 @@ TEST_F(LearningPipelineTest, EvaluateBaselinesCheckpointAndPolicy) {
 TEST_F(LearningPipelineTest, EvaluateBadInputExitsTwoWithoutOutput) {
   const std::string out = P("bad.h5");
   const std::vector<std::vector<std::string>> cases = {
-      {"--baseline", "constant:abc"},
-      {"--baseline", "sometimes"},
-      {"--policy", P("missing.pt")},
-      {"--set", "control.interval_s=-1"},
+      {"--baseline", "constant:abc"},     {"--baseline", "sometimes"},
+      {"--policy", P("missing.pt")},      {"--set", "control.interval_s=-1"},
       {"--set", "control.no_such_key=1"},
   };
   for (const auto& extra : cases) {
@@ -120,15 +136,15 @@ TEST_F(LearningPipelineTest, EvaluateBadInputExitsTwoWithoutOutput) {
     EXPECT_FALSE(fs::exists(out)) << extra.back();
   }
   // A constant outside the action bounds is refused, naming the bound, not clipped.
-  const auto c = RunVsl({"evaluate", "--config", kDefault, "--baseline", "constant:0.335",
-                         "--out", out});
+  const auto c =
+      RunVsl({"evaluate", "--config", kDefault, "--baseline", "constant:0.335", "--out", out});
   EXPECT_EQ(c.code, 2) << c.output;
   EXPECT_THAT(c.output, HasSubstr("action.rho_b_max_veh_per_m"));
   EXPECT_FALSE(fs::exists(out));
   // A policy whose observation points differ from the config's is refused, never reused.
-  const auto r = RunVsl({"evaluate", "--config", kDefault, "--set",
-                         "observation.offsets_m=[-1000.0, 0.0]", "--checkpoint", Run(), "--out",
-                         out});
+  const auto r =
+      RunVsl({"evaluate", "--config", kDefault, "--set", "observation.offsets_m=[-1000.0, 0.0]",
+              "--checkpoint", Run(), "--out", out});
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("offsets"));
   EXPECT_FALSE(fs::exists(out));

@@ -1,8 +1,0 @@
-// Forwarding header (issue 28): the TSE trainer family lives in agents/tse/ now. Kept for
-// one merge so that new includes of this path still compile; to be removed afterwards.
-#ifndef VSL_AGENTS_TSE_MODEL_FORWARD_H_
-#define VSL_AGENTS_TSE_MODEL_FORWARD_H_
-
-#include "agents/tse/model.h"
-
-#endif  // VSL_AGENTS_TSE_MODEL_FORWARD_H_
