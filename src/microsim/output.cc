@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -17,6 +18,18 @@
 
 namespace vsl::microsim {
 namespace {
+
+// The /av_frame table's columns, in order: one list for the writer and the reader.
+const char* const kAvFrameColumns[] = {"av",
+                                       "t_s",
+                                       "xi_m",
+                                       "av_x_m",
+                                       "av_speed_mps",
+                                       "av_time_s",
+                                       "density_veh_per_m",
+                                       "flow_veh_per_s",
+                                       "relative_flow_veh_per_s",
+                                       "target_mps"};
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
@@ -281,16 +294,7 @@ void WriteRunH5(const std::string& path, const RunRecord& r, const std::string& 
   t.rows.push_back(MetricRow(r.metrics, r.counts, r.wall_s, r.seed));
   f.WriteTable("/metrics", t);
   io::H5Table fr;
-  fr.columns = {"av",
-                "t_s",
-                "xi_m",
-                "av_x_m",
-                "av_speed_mps",
-                "av_time_s",
-                "density_veh_per_m",
-                "flow_veh_per_s",
-                "relative_flow_veh_per_s",
-                "target_mps"};
+  fr.columns.assign(std::begin(kAvFrameColumns), std::end(kAvFrameColumns));
   for (const AvFrameCell& c : r.av_frame)
     fr.rows.push_back({static_cast<double>(c.av), c.t_s, c.xi_m, c.av_x_m, c.av_speed_mps,
                        c.av_time_s, c.density_veh_per_m, c.flow_veh_per_s,
@@ -546,18 +550,8 @@ RunRecordCells ReadRunRecordCells(const std::string& path) {
   if (!r.probe()) return r;
   if (!f->Exists("/av_frame")) BadRecord(path, "/av_frame", "missing in a probe run");
   const io::H5Table t = f->ReadTable("/av_frame");
-  const char* need[] = {"av",
-                        "t_s",
-                        "xi_m",
-                        "av_x_m",
-                        "av_speed_mps",
-                        "av_time_s",
-                        "density_veh_per_m",
-                        "flow_veh_per_s",
-                        "relative_flow_veh_per_s",
-                        "target_mps"};
   std::vector<std::size_t> col;
-  for (const char* n : need) {
+  for (const char* n : kAvFrameColumns) {
     std::size_t k = t.columns.size();
     for (std::size_t i = 0; i < t.columns.size(); ++i)
       if (t.columns[i] == n) k = i;
