@@ -64,6 +64,13 @@ int ReadSweepPoints(const io::Config& config, int cli_points) {
   return points;
 }
 
+uint64_t ReadTrainSeed(const io::Config& config, std::optional<uint64_t> cli_seed) {
+  if (cli_seed) return *cli_seed;
+  if (auto tr = config.root().GetTable("train"))
+    if (tr->Has("seed")) return static_cast<uint64_t>(tr->GetInt("seed"));
+  return 1;
+}
+
 std::vector<control::ControllerSpec> ParseEvalBaselines(std::vector<std::string> tokens,
                                                         bool have_policy, const EnvConfig& cfg,
                                                         int sweep_points,

@@ -5,6 +5,8 @@
 #ifndef VSL_ENVS_EVALUATION_REPORT_H_
 #define VSL_ENVS_EVALUATION_REPORT_H_
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +20,10 @@ namespace vsl::envs {
 // The constants of a sweep: cli_points (--sweep-points) unless 0, else [eval] sweep_points
 // (default 7; the key is read either way). vsl::InputError below 2, naming the key or option.
 int ReadSweepPoints(const io::Config& config, int cli_points);
+
+// The first seed of the training envs (train.seed + k), where the fair constant is picked:
+// `cli_seed` when given, else the config's train.seed, else 1 (the trainer's default).
+uint64_t ReadTrainSeed(const io::Config& config, std::optional<uint64_t> cli_seed);
 
 // The --baseline tokens (default: none and sweep with a policy, none without) as registry
 // specs: policy refused (it comes from --policy / --checkpoint), constants outside the

@@ -59,89 +59,92 @@ std::unique_ptr<planner::TorchPolicy> LoadEvalPolicy(const std::string& checkpoi
   return policy;
 }
 
+// The command line of `vsl evaluate` (the header comment).
+struct EvaluateArgs {
+  std::string config_path, checkpoint, policy_path, out, figures_dir, run_dir, summary_csv;
+  std::vector<std::string> sets, baselines;
+  int episodes = 4, threads = 0, sweep_points = 0, train_episodes = 0;
+  uint64_t seed = 12345;
+  std::optional<uint64_t> train_seed;
+  bool no_figures = false;
+};
+
+void AddEvaluateOptions(CLI::App& app, EvaluateArgs& a) {
+  app.add_option("--config", a.config_path, "environment config (TOML)")->required();
+  app.add_option("--set", a.sets, "dotted.key=value override");
+  auto* ck = app.add_option("--checkpoint", a.checkpoint, "training checkpoint (.pt) or run dir");
+  auto* po = app.add_option("--policy", a.policy_path, "exported TorchScript policy (.pt)");
+  ck->excludes(po);
+  app.add_option("--baseline", a.baselines,
+                 "none | constant:<rho_b> | constant:off | sweep | mpc (repeatable; default with a "
+                 "policy: none, sweep; without: none)");
+  app.add_option("--episodes", a.episodes, "episodes per controller")->check(CLI::Range(1, 4096));
+  app.add_option("--seed", a.seed, "episode k uses seed + k (same for every controller)");
+  app.add_option("--threads", a.threads, "0 = all cores")->check(CLI::NonNegativeNumber);
+  app.add_option("--sweep-points", a.sweep_points,
+                 "constants in a sweep (default eval.sweep_points)");
+  app.add_option("--out", a.out, "output HDF5 file")->required();
+  app.add_option("--figures", a.figures_dir, "directory for PNG figures (default: next to --out)");
+  app.add_option("--run-dir", a.run_dir, "training run directory for the learning curve");
+  app.add_flag("--no-figures", a.no_figures, "skip the PNG figures");
+  app.add_option("--train-seed", a.train_seed,
+                 "with sweep: also pick the constant on the training seeds train_seed + k "
+                 "(default train.seed of the config, else 1) and score the pick held out");
+  app.add_option("--train-episodes", a.train_episodes,
+                 "episodes of that pick (default --episodes; 0 with --train-seed unset: as "
+                 "--episodes)")
+      ->check(CLI::Range(0, 4096));
+  app.add_option("--summary-csv", a.summary_csv,
+                 "the summary table (relative throughputs, both constant picks) as CSV");
+}
+
 }  // namespace
 
 int RunEvaluate(int argc, char** argv) {
   CLI::App app{"Evaluate a policy and baselines headless on an environment config", "vsl evaluate"};
-  std::string config_path, checkpoint, policy_path, out, figures_dir, run_dir;
-  std::vector<std::string> sets, baselines;
-  int episodes = 4, threads = 0, sweep_points = 0;
-  uint64_t seed = 12345;
-  bool no_figures = false;
-  app.add_option("--config", config_path, "environment config (TOML)")->required();
-  app.add_option("--set", sets, "dotted.key=value override");
-  auto* ck = app.add_option("--checkpoint", checkpoint, "training checkpoint (.pt) or run dir");
-  auto* po = app.add_option("--policy", policy_path, "exported TorchScript policy (.pt)");
-  ck->excludes(po);
-  app.add_option("--baseline", baselines,
-                 "none | constant:<rho_b> | constant:off | sweep | mpc (repeatable; default with a "
-                 "policy: none, sweep; without: none)");
-  app.add_option("--episodes", episodes, "episodes per controller")->check(CLI::Range(1, 4096));
-  app.add_option("--seed", seed, "episode k uses seed + k (same for every controller)");
-  app.add_option("--threads", threads, "0 = all cores")->check(CLI::NonNegativeNumber);
-  app.add_option("--sweep-points", sweep_points,
-                 "constants in a sweep (default eval.sweep_points)");
-  app.add_option("--out", out, "output HDF5 file")->required();
-  app.add_option("--figures", figures_dir, "directory for PNG figures (default: next to --out)");
-  app.add_option("--run-dir", run_dir, "training run directory for the learning curve");
-  app.add_flag("--no-figures", no_figures, "skip the PNG figures");
-  std::optional<uint64_t> train_seed;
-  int train_episodes = 0;
-  std::string summary_csv;
-  app.add_option("--train-seed", train_seed,
-                 "with sweep: also pick the constant on the training seeds train_seed + k "
-                 "(default train.seed of the config, else 1) and score the pick held out");
-  app.add_option("--train-episodes", train_episodes,
-                 "episodes of that pick (default --episodes; 0 with --train-seed unset: as "
-                 "--episodes)")
-      ->check(CLI::Range(0, 4096));
-  app.add_option("--summary-csv", summary_csv,
-                 "the summary table (relative throughputs, both constant picks) as CSV");
+  EvaluateArgs a;
+  AddEvaluateOptions(app, a);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& err) {
     return app.exit(err) == 0 ? 0 : 2;
   }
 
-  io::Config cfg = io::Config::LoadFile(config_path, sets);
+  io::Config cfg = io::Config::LoadFile(a.config_path, a.sets);
   envs::EnvConfig env_cfg = envs::ParseEnvConfig(cfg.root());
   // observation.predictor: the TSE predictor is loaded here (LibTorch), never in envs/.
   if (env_cfg.observation.predictor != "none") {
     env_cfg.observation.predictor_impl =
-        planner::LoadObservationPredictor(env_cfg.observation.predictor, config_path);
+        planner::LoadObservationPredictor(env_cfg.observation.predictor, a.config_path);
     std::fprintf(stderr, "vsl evaluate: observation.predictor %s\n",
                  env_cfg.observation.predictor_impl->Describe().c_str());
   }
-  sweep_points = envs::ReadSweepPoints(cfg, sweep_points);
-  // The trainer's envs are seeded train.seed + k: the fair constant is picked there.
-  if (!train_seed) {
-    train_seed = 1;
-    if (auto tr = cfg.root().GetTable("train"))
-      if (tr->Has("seed")) train_seed = static_cast<uint64_t>(tr->GetInt("seed"));
-  }
-  if (train_episodes == 0) train_episodes = episodes;
+  a.sweep_points = envs::ReadSweepPoints(cfg, a.sweep_points);
+  const uint64_t train_seed = envs::ReadTrainSeed(cfg, a.train_seed);
+  const int train_episodes = a.train_episodes == 0 ? a.episodes : a.train_episodes;
   cfg.IgnoreTables({"train", "agent", "output"});
   cfg.CheckAllKeysUsed();
   // Controllers (the registry, src/control/controller.h): baselines first, then the policy.
-  const std::vector<control::ControllerSpec> specs = envs::ParseEvalBaselines(
-      baselines, !checkpoint.empty() || !policy_path.empty(), env_cfg, sweep_points, config_path);
+  const std::vector<control::ControllerSpec> specs =
+      envs::ParseEvalBaselines(a.baselines, !a.checkpoint.empty() || !a.policy_path.empty(),
+                               env_cfg, a.sweep_points, a.config_path);
   std::string policy_source;
   const std::unique_ptr<planner::TorchPolicy> policy =
-      LoadEvalPolicy(checkpoint, policy_path, &run_dir, &policy_source);
+      LoadEvalPolicy(a.checkpoint, a.policy_path, &a.run_dir, &policy_source);
   if (policy) {
     planner::TorchPolicy::SetThreads(1);
-    envs::CheckObservationOffsets(policy->obs_positions_m(), env_cfg, policy_source, config_path);
-    envs::CheckObservationLayout(*policy, env_cfg, policy_source, config_path);
+    envs::CheckObservationOffsets(policy->obs_positions_m(), env_cfg, policy_source, a.config_path);
+    envs::CheckObservationLayout(*policy, env_cfg, policy_source, a.config_path);
   }
 
-  util::CheckOutputPathWritable(out, "--out");
-  if (!summary_csv.empty()) util::CheckOutputPathWritable(summary_csv, "--summary-csv");
+  util::CheckOutputPathWritable(a.out, "--out");
+  if (!a.summary_csv.empty()) util::CheckOutputPathWritable(a.summary_csv, "--summary-csv");
   std::vector<envs::EvalResult> results, train_sweep;
   for (const auto& spec : specs) {
     if (spec.kind == control::ControllerKind::kSweep)
-      train_sweep = envs::RunBaseline(env_cfg, spec, sweep_points, train_episodes, *train_seed,
-                                      threads, false);
-    auto rs = envs::RunBaseline(env_cfg, spec, sweep_points, episodes, seed, threads, true);
+      train_sweep = envs::RunBaseline(env_cfg, spec, a.sweep_points, train_episodes, train_seed,
+                                      a.threads, false);
+    auto rs = envs::RunBaseline(env_cfg, spec, a.sweep_points, a.episodes, a.seed, a.threads, true);
     for (auto& r : rs) {
       // A sweep's point that is also asked for by name (constant:off) is reported once.
       if (envs::FindResult(results, r.controller)) continue;
@@ -152,25 +155,25 @@ int RunEvaluate(int argc, char** argv) {
   }
   if (policy) {
     const envs::Controller ctl = envs::PolicyController(policy.get());
-    auto r = envs::RunEpisodes(env_cfg, "policy", &ctl, episodes, seed, threads, true);
+    auto r = envs::RunEpisodes(env_cfg, "policy", &ctl, a.episodes, a.seed, a.threads, true);
     std::printf("%s\n", envs::FormatEvalLine(r).c_str());
     results.push_back(std::move(r));
   }
   // Summary vs `none`, the best constant (in-sample) and the training-seed pick.
   const envs::EvaluationSummary summary =
-      envs::SummarizeEvaluation(results, train_sweep, *train_seed, train_episodes);
+      envs::SummarizeEvaluation(results, train_sweep, train_seed, train_episodes);
   for (const std::string& line : envs::FormatSummaryLines(summary))
     std::printf("%s\n", line.c_str());
-  if (!summary_csv.empty())
-    util::WriteFileAtomic(summary_csv, envs::FormatSummaryCsv(results, train_sweep, summary));
-  envs::WriteEvaluationH5(out, results, cfg.ToToml(), policy_source);
-  if (!no_figures) {
-    fs::path dir = figures_dir.empty() ? fs::path(out).parent_path() : fs::path(figures_dir);
+  if (!a.summary_csv.empty())
+    util::WriteFileAtomic(a.summary_csv, envs::FormatSummaryCsv(results, train_sweep, summary));
+  envs::WriteEvaluationH5(a.out, results, cfg.ToToml(), policy_source);
+  if (!a.no_figures) {
+    fs::path dir = a.figures_dir.empty() ? fs::path(a.out).parent_path() : fs::path(a.figures_dir);
     if (dir.empty()) dir = ".";
     const int written =
         envs::WriteEvaluationFigures(results, env_cfg.road.speed_limit_mps, dir.string(),
-                                     fs::path(out).stem().string(), run_dir);
-    std::printf("# wrote %s and %d figures in %s\n", out.c_str(), written, dir.string().c_str());
+                                     fs::path(a.out).stem().string(), a.run_dir);
+    std::printf("# wrote %s and %d figures in %s\n", a.out.c_str(), written, dir.string().c_str());
   }
   return 0;
 }

@@ -42,6 +42,15 @@ TEST(EvaluationReport, SweepPointsFromTheCommandLineElseTheConfig) {
   EXPECT_THAT(ErrorOf([&] { ReadSweepPoints(none, 1); }), HasSubstr("--sweep-points"));
 }
 
+TEST(EvaluationReport, TrainSeedFromTheCommandLineElseTrainSeedElseOne) {
+  const io::Config none = io::Config::FromString("", "a.toml");
+  EXPECT_EQ(ReadTrainSeed(none, std::nullopt), 1u);
+  EXPECT_EQ(ReadTrainSeed(none, 9u), 9u);
+  const io::Config seven = io::Config::FromString("[train]\nseed = 7\n", "b.toml");
+  EXPECT_EQ(ReadTrainSeed(seven, std::nullopt), 7u);
+  EXPECT_EQ(ReadTrainSeed(seven, 3u), 3u);
+}
+
 TEST(EvaluationReport, BaselinesDefaultAndRefusals) {
   const std::string path = std::string(VSL_SOURCE_DIR) + "/configs/default.toml";
   const io::Config cfg = io::Config::LoadFile(path);
