@@ -9,18 +9,12 @@
 
 #include "src/io/config.h"
 #include "src/util/input_error.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::agents {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vsl::test::ErrorOf;
 
 TEST(Options, DefaultsAreValid) {
   EXPECT_NO_THROW(PolicyOptions().Validate());

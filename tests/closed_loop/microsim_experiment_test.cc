@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "src/util/input_error.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::closed_loop {
 namespace {
@@ -19,14 +20,7 @@ using ::testing::HasSubstr;
 
 const std::string kConfig = std::string(VSL_SOURCE_DIR) + "/configs/microsim.toml";
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vsl::test::ErrorOf;
 
 TEST(MicrosimExperiment, LoadsTheConfigOnceWithOverrides) {
   const MicrosimExperiment e = LoadMicrosimExperiment(kConfig, {"policy.lane_scale=2"}, true);

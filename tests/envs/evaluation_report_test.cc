@@ -14,6 +14,7 @@
 
 #include "envs/env_factory.h"
 #include "src/util/input_error.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::envs {
 namespace {
@@ -21,14 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vsl::test::ErrorOf;
 
 TEST(EvaluationReport, SweepPointsFromTheCommandLineElseTheConfig) {
   const io::Config none = io::Config::FromString("", "a.toml");

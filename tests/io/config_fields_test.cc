@@ -11,6 +11,8 @@
 #include <limits>
 #include <string>
 
+#include "tests/util/error_of.h"
+
 namespace vsl::io {
 namespace {
 
@@ -36,14 +38,7 @@ struct Opts {
   }
 };
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vsl::test::ErrorOf;
 
 TEST(ConfigFields, ReadsPresentKeysAndKeepsDefaults) {
   const Config c =

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "src/util/input_error.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::io {
 namespace {
@@ -15,15 +16,7 @@ namespace {
 using ::testing::HasSubstr;
 
 // Runs f and returns the InputError message ("" if nothing was thrown).
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::vsl::test::ErrorOf;
 
 const char kText[] = R"(# line 1
 [road]

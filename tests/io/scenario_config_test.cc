@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "src/util/input_error.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::io {
 namespace {
@@ -77,12 +78,7 @@ Scenario Parse(const std::string& text, const std::vector<std::string>& sets = {
 }
 
 std::string ErrorOf(const std::string& text, const std::vector<std::string>& sets = {}) {
-  try {
-    Parse(text, sets);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::ErrorOf([&] { Parse(text, sets); });
 }
 
 // Replaces the first occurrence of `from` in kBase.

@@ -9,19 +9,17 @@
 #include <vector>
 
 #include "src/util/input_error.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::agents {
 namespace {
 
 std::string ErrorOf(const std::string& text) {
   const io::Config c = io::Config::FromString(text, "t.toml");
-  try {
+  return test::ErrorOf([&] {
     TseModelOptions::FromConfig(c.root().GetTable("tse"));
     TseTrainOptions::FromConfig(c.root().GetTable("tse"));
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  });
 }
 
 TEST(TseOptions, DefaultsAndOverrides) {
