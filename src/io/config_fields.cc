@@ -15,6 +15,19 @@ bool Bound::Holds(double v) const {
 
 Bound Unbounded() { return Bound{}; }
 
+namespace internal {
+
+std::string NameList(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (i > 0) out += i + 1 == names.size() ? " or " : ", ";
+    out += "\"" + names[i] + "\"";
+  }
+  return out;
+}
+
+}  // namespace internal
+
 namespace {
 
 Bound Range(char open, double lo, double hi, char close, const char* verb) {

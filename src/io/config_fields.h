@@ -14,10 +14,23 @@
 // failure as vsl::KeyError("<prefix>.<key>", "<message>"), the form of every Validate()
 // (io::WithKeyLocations adds the file and line). Both walk the same list, so a key is
 // named once and reading and checking cannot drift apart.
+//
+// Beside the plain fields a list may hold (the reader acts on them, the checker passes):
+//   f.Choice("law", o.kind, {Kind::kA, Kind::kB}, KindName);  // a name of a closed set
+//   f.Array("gaps_m", o.gaps, "needs 3 values (bands 1, 2, 3)");  // a fixed-size array
+//   f.IntInRange("lanes", o.lanes, 1, 8);   // refused when read ("value 9 out of range")
+//   f.Table("gap_opener", o.gap_opener, GapOpenerKeys{});  // a sub-table, its own list
+// and io::ReadTable(parent, "zone", o, ZoneKeys{}) reads one table of a parent through a
+// key list that is not the struct's own (a struct that lives on another floor, or a table
+// whose keys are fields of an enclosing struct).
 #ifndef VSL_SRC_IO_CONFIG_FIELDS_H_
 #define VSL_SRC_IO_CONFIG_FIELDS_H_
 
+#include <algorithm>
+#include <array>
+#include <cstddef>
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -51,6 +64,10 @@ Bound FiniteAbove(double x);
 
 namespace internal {
 
+// "\"a\"", "\"a\" or \"b\"", "\"a\", \"b\" or \"c\"": the names of a Choice, as its
+// error lists them.
+std::string NameList(const std::vector<std::string>& names);
+
 class FieldReader {
  public:
   explicit FieldReader(const ConfigTable& t) : t_(t) {}
@@ -73,6 +90,42 @@ class FieldReader {
   }
   void Check(const char*, bool, const std::string&) {}
 
+  // One of `values`, spelled name(value) in the config: "expected <names>, got \"<s>\"".
+  template <class T, class Name>
+  void Choice(const char* key, T& v, std::initializer_list<T> values, Name name) {
+    const std::string s = t_.GetString(key, name(v));
+    std::vector<std::string> names;
+    for (const T& x : values) {
+      if (s == name(x)) {
+        v = x;
+        return;
+      }
+      names.emplace_back(name(x));
+    }
+    t_.Fail(key, "expected " + NameList(names) + ", got \"" + s + "\"");
+  }
+  // Exactly N numbers: "<needs>, got <n><tail>" otherwise.
+  template <std::size_t N>
+  void Array(const char* key, std::array<double, N>& v, const char* needs, const char* tail = "") {
+    if (!t_.Has(key)) return;
+    const std::vector<double> x = t_.GetDoubleArray(key);
+    if (x.size() != N)
+      t_.Fail(key, std::string(needs) + ", got " + std::to_string(x.size()) + tail);
+    std::copy(x.begin(), x.end(), v.begin());
+  }
+  // An integer refused outside [lo, hi] where it is read (ConfigTable::CheckRange's message).
+  void IntInRange(const char* key, int& v, int lo, int hi) {
+    v = static_cast<int>(t_.CheckRange(key, static_cast<double>(t_.GetInt(key, v)), lo, hi));
+  }
+  // The sub-table `key` (when present) through Keys::Fields.
+  template <class O, class Keys>
+  void Table(const char* key, O& o, Keys) {
+    if (auto sub = t_.GetTable(key)) {
+      FieldReader r(*sub);
+      Keys::Fields(o, r);
+    }
+  }
+
  private:
   const ConfigTable& t_;
 };
@@ -89,6 +142,15 @@ class FieldChecker {
   void Check(const char* key, bool ok, const std::string& message) {
     if (!ok) Fail(key, message);
   }
+  // What the reader refuses cannot be in the field; a sub-table is checked by its own
+  // Validate.
+  template <class T, class Name>
+  void Choice(const char*, const T&, std::initializer_list<T>, Name) {}
+  template <std::size_t N>
+  void Array(const char*, const std::array<double, N>&, const char*, const char* = "") {}
+  void IntInRange(const char*, int, int, int) {}
+  template <class O, class Keys>
+  void Table(const char*, const O&, Keys) {}
 
  private:
   [[noreturn]] void Fail(const char* key, const std::string& message) const {
@@ -111,6 +173,15 @@ template <class O>
 void CheckFields(const std::string& prefix, const O& o) {
   internal::FieldChecker c(prefix);
   O::Fields(o, c);
+}
+
+// Reads the table `name` of parent (when present) into o through Keys::Fields.
+template <class O, class Keys>
+void ReadTable(const ConfigTable& parent, const char* name, O& o, Keys) {
+  if (auto t = parent.GetTable(name)) {
+    internal::FieldReader r(*t);
+    Keys::Fields(o, r);
+  }
 }
 
 }  // namespace vsl::io

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "src/io/config_fields.h"
 #include "src/util/input_error.h"
 
 extern char** environ;
@@ -311,191 +312,222 @@ IdmEquilibrium HumanEquilibrium(const MicrosimOptions& o) {
   return e;
 }
 
+namespace {
+
+// The keys of each table ParseMicrosimOptions reads, bound to their fields
+// (src/io/config_fields.h); the bounds and cross-key rules are the structs' Validate().
+struct CorridorKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("length_m", o.length_m);
+    f("speed_limit_mps", o.speed_limit_mps);
+    f.IntInRange("lanes", o.lanes, 1, 8);
+  }
+};
+
+struct SimKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("step_length_s", o.step_length_s);
+    f("ballistic", o.ballistic);
+    f("duration_s", o.duration_s);
+    f("netconvert", o.netconvert);
+  }
+};
+
+struct ZoneKeys {
+  template <class Self, class F>
+  static void Fields(Self& z, F& f) {
+    f("start_m", z.start_m);
+    f("end_m", z.end_m);
+    f("onset_density_veh_per_m", z.onset_density_veh_per_m);
+    f("full_density_veh_per_m", z.full_density_veh_per_m);
+    f("congested_speed_limit_mps", z.congested_speed_limit_mps);
+    f.Choice("law", z.kind, {ZoneLawKind::kPiecewiseLinear, ZoneLawKind::kIdmEquilibrium},
+             ZoneLawKindName);
+    f("coefficient", z.coefficient);
+    f("forced_decel_mps2", z.forced_decel_mps2);
+    f("avs_controlled", z.avs_controlled);
+  }
+};
+
+const char* ArrivalsName(bool poisson) { return poisson ? "poisson" : "uniform"; }
+const char* DemandModeName(bool platoon) { return platoon ? "platoon" : "flow"; }
+
+struct DemandKeys {
+  template <class Self, class F>
+  static void Fields(Self& d, F& f) {
+    f("times_s", d.times_s);
+    f("flow_veh_per_h", d.flow_veh_per_h);
+    f("piece_s", d.piece_s);
+    f("av_share", d.av_share);
+    f.Choice("arrivals", d.poisson, {true, false}, ArrivalsName);
+    f.Choice("mode", d.platoon, {false, true}, DemandModeName);
+    f.IntInRange("platoon_vehicles", d.platoon_vehicles, 1, 1000000);
+    f("platoon_speed_mps", d.platoon_speed_mps);
+    f("platoon_time_gap_s", d.platoon_time_gap_s);
+  }
+};
+
+struct HumanKeys {
+  template <class Self, class F>
+  static void Fields(Self& h, F& f) {
+    f("accel_mps2", h.accel_mps2);
+    f("decel_mps2", h.decel_mps2);
+    f("tau_s", h.tau_s);
+    f("min_gap_m", h.min_gap_m);
+    f("length_m", h.length_m);
+    f("delta", h.delta);
+    f("speed_factor", h.speed_factor);
+    f("speed_dev", h.speed_dev);
+    f("emission_class", h.emission_class);
+  }
+};
+
+struct AvKeys {
+  template <class Self, class F>
+  static void Fields(Self& a, F& f) {
+    f.Array("tau_by_gap_s", a.tau_by_gap_s, "needs 3 values (ACC gap settings 0, 1, 2)");
+    f("min_target_speed_mps", a.min_target_speed_mps);
+    f("probe_speeds_mps", a.probe_speeds_mps);
+  }
+};
+
+const char* HumanNoiseModelName(HumanNoiseModel m) {
+  switch (m) {
+    case HumanNoiseModel::kEidm:
+      return "eidm";
+    case HumanNoiseModel::kKrauss:
+      return "krauss";
+    case HumanNoiseModel::kAccel:
+      return "accel";
+    case HumanNoiseModel::kNone:
+      break;
+  }
+  return "none";
+}
+
+struct HumanNoiseKeys {
+  template <class Self, class F>
+  static void Fields(Self& n, F& f) {
+    f.Choice("model", n.model,
+             {HumanNoiseModel::kNone, HumanNoiseModel::kEidm, HumanNoiseModel::kKrauss,
+              HumanNoiseModel::kAccel},
+             HumanNoiseModelName);
+    f("reaction_time_s", n.reaction_time_s);
+    f("sigma_gap", n.sigma_gap);
+    f("sigma_leader", n.sigma_leader);
+    f("sigma_error", n.sigma_error);
+    f("estimate_persistence_s", n.estimate_persistence_s);
+    f("drive_persistence_s", n.drive_persistence_s);
+    f("sigma", n.sigma);
+    f("coolness", n.coolness);
+    f("action_step_s", n.action_step_s);
+  }
+};
+
+constexpr const char* kNeedsThreeBands = "needs 3 values (bands 1, 2, 3)";
+
+struct GapOpenerKeys {
+  template <class Self, class F>
+  static void Fields(Self& q, F& f) {
+    f.Choice("reference", q.reference,
+             {GapOpenerReferenceMode::kMean, GapOpenerReferenceMode::kBraking},
+             GapOpenerReferenceName);
+    f("reference_decel_mps2", q.reference_decel_mps2);
+    f("reference_lookahead_m", q.reference_lookahead_m);
+    f("reference_time_constant_s", q.reference_time_constant_s);
+    f("leader_filter_s", q.leader_filter_s);
+    f("blend_low_headway_s", q.blend_low_headway_s);
+    f("blend_high_headway_s", q.blend_high_headway_s);
+    f("time_headway_s", q.time_headway_s);
+    f("max_headway_s", q.max_headway_s);
+    f("headway_gain_mps_per_s", q.headway_gain_mps_per_s);
+    f("leader_gain", q.leader_gain);
+    f("accel_mps2", q.accel_mps2);
+    f("decel_mps2", q.decel_mps2);
+    f("safe_time_constant_s", q.safe_time_constant_s);
+    f("safe_min_gap_m", q.safe_min_gap_m);
+    f("safe_min_headway_s", q.safe_min_headway_s);
+    f("safe_decel_mps2", q.safe_decel_mps2);
+    f.Array("standstill_gaps_m", q.standstill_gaps_m, kNeedsThreeBands);
+  }
+};
+
+struct AvControllerKeys {
+  template <class Self, class F>
+  static void Fields(Self& c, F& f) {
+    f.Choice("mode", c.mode,
+             {AvControlMode::kCap, AvControlMode::kFollowerStopper, AvControlMode::kGapOpener},
+             AvControlModeName);
+    f.Array("standstill_gaps_m", c.standstill_gaps_m, kNeedsThreeBands);
+    f.Array("band_decels_mps2", c.band_decels_mps2, kNeedsThreeBands);
+    f.Array("band_time_gap_factors", c.band_time_gap_factors, kNeedsThreeBands);
+    f("catch_up_speed_mps", c.catch_up_speed_mps);
+    f("catch_up_band_m", c.catch_up_band_m);
+    f.Table("gap_opener", c.gap_opener, GapOpenerKeys{});
+  }
+};
+
+struct RampKeys {
+  template <class Self, class F>
+  static void Fields(Self& r, F& f) {
+    f("enabled", r.enabled);
+    f("on_length_m", r.on_length_m);
+    f("off_length_m", r.off_length_m);
+    f("on_flow_veh_per_h", r.on_flow_veh_per_h);
+    f("off_share", r.off_share);
+  }
+};
+
+struct ObservationKeys {
+  template <class Self, class F>
+  static void Fields(Self& b, F& f) {
+    f("interval_s", b.interval_s);
+    f("latency_s", b.latency_s);
+    f("segment_length_m", b.segment_length_m);
+    f("ping_period_s", b.ping_period_s);
+    f("pings", b.pings);
+  }
+};
+
+struct OutputKeys {
+  template <class Self, class F>
+  static void Fields(Self& p, F& f) {
+    f("edie_dx_m", p.edie_dx_m);
+    f("edie_dt_s", p.edie_dt_s);
+    f("map_dx_m", p.map_dx_m);
+    f("map_dt_s", p.map_dt_s);
+    f("av_sample_s", p.av_sample_s);
+    f("figures", p.figures);
+    f.Array("congested_window_s", p.congested_window_s, "needs [start, end] (s)", " values");
+    f("av_frame_dx_m", p.av_frame_dx_m);
+    f("av_frame_range_m", p.av_frame_range_m);
+    f.Choice("energy_model", p.energy_model, {EnergyModel::kHbefa3, EnergyModel::kPfm2019Rav4},
+             EnergyModelName);
+    f("paper_table", p.paper_table);
+  }
+};
+
+}  // namespace
+
 MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
   MicrosimOptions o;
   const io::ConfigTable root = config.root();
-  if (auto t = root.GetTable("corridor")) {
-    o.length_m = t->GetDouble("length_m", o.length_m);
-    o.speed_limit_mps = t->GetDouble("speed_limit_mps", o.speed_limit_mps);
-    o.lanes = static_cast<int>(
-        t->CheckRange("lanes", static_cast<double>(t->GetInt("lanes", o.lanes)), 1, 8));
-  }
-  if (auto t = root.GetTable("sim")) {
-    o.step_length_s = t->GetDouble("step_length_s", o.step_length_s);
-    o.ballistic = t->GetBool("ballistic", o.ballistic);
-    o.duration_s = t->GetDouble("duration_s", o.duration_s);
-    o.netconvert = t->GetString("netconvert", o.netconvert);
-  }
+  io::ReadTable(root, "corridor", o, CorridorKeys{});
+  io::ReadTable(root, "sim", o, SimKeys{});
+  io::ReadTable(root, "zone", o.zone, ZoneKeys{});
+  io::ReadTable(root, "demand", o.demand, DemandKeys{});
+  io::ReadTable(root, "human", o.human, HumanKeys{});
+  io::ReadTable(root, "av", o.av, AvKeys{});
+  io::ReadTable(root, "human_noise", o.human_noise, HumanNoiseKeys{});
+  io::ReadTable(root, "av_controller", o.av_controller, AvControllerKeys{});
+  io::ReadTable(root, "ramps", o.ramps, RampKeys{});
+  io::ReadTable(root, "observation", o.observation, ObservationKeys{});
+  io::ReadTable(root, "output", o.output, OutputKeys{});
+  // Derived, not read: the zone's free-flow limit is the corridor's, its IDM law the humans'.
   o.zone.speed_limit_mps = o.speed_limit_mps;
-  if (auto t = root.GetTable("zone")) {
-    ZoneLaw& z = o.zone;
-    z.start_m = t->GetDouble("start_m", z.start_m);
-    z.end_m = t->GetDouble("end_m", z.end_m);
-    z.onset_density_veh_per_m = t->GetDouble("onset_density_veh_per_m", z.onset_density_veh_per_m);
-    z.full_density_veh_per_m = t->GetDouble("full_density_veh_per_m", z.full_density_veh_per_m);
-    z.congested_speed_limit_mps =
-        t->GetDouble("congested_speed_limit_mps", z.congested_speed_limit_mps);
-    const std::string law = t->GetString("law", ZoneLawKindName(z.kind));
-    if (!ParseZoneLawKind(law, &z.kind))
-      t->Fail("law", "expected \"piecewise_linear\" or \"idm_equilibrium\", got \"" + law + "\"");
-    z.coefficient = t->GetDouble("coefficient", z.coefficient);
-    z.forced_decel_mps2 = t->GetDouble("forced_decel_mps2", z.forced_decel_mps2);
-    z.avs_controlled = t->GetBool("avs_controlled", z.avs_controlled);
-  }
-  if (auto t = root.GetTable("demand")) {
-    DemandOptions& d = o.demand;
-    d.times_s = t->GetDoubleArray("times_s", d.times_s);
-    d.flow_veh_per_h = t->GetDoubleArray("flow_veh_per_h", d.flow_veh_per_h);
-    d.piece_s = t->GetDouble("piece_s", d.piece_s);
-    d.av_share = t->GetDouble("av_share", d.av_share);
-    const std::string arr = t->GetString("arrivals", d.poisson ? "poisson" : "uniform");
-    if (arr != "poisson" && arr != "uniform")
-      t->Fail("arrivals", "expected \"poisson\" or \"uniform\", got \"" + arr + "\"");
-    d.poisson = arr == "poisson";
-    const std::string mode = t->GetString("mode", d.platoon ? "platoon" : "flow");
-    if (mode != "flow" && mode != "platoon")
-      t->Fail("mode", "expected \"flow\" or \"platoon\", got \"" + mode + "\"");
-    d.platoon = mode == "platoon";
-    d.platoon_vehicles = static_cast<int>(t->CheckRange(
-        "platoon_vehicles", static_cast<double>(t->GetInt("platoon_vehicles", d.platoon_vehicles)),
-        1, 1000000));
-    d.platoon_speed_mps = t->GetDouble("platoon_speed_mps", d.platoon_speed_mps);
-    d.platoon_time_gap_s = t->GetDouble("platoon_time_gap_s", d.platoon_time_gap_s);
-  }
-  if (auto t = root.GetTable("human")) {
-    IdmDriver& h = o.human;
-    h.accel_mps2 = t->GetDouble("accel_mps2", h.accel_mps2);
-    h.decel_mps2 = t->GetDouble("decel_mps2", h.decel_mps2);
-    h.tau_s = t->GetDouble("tau_s", h.tau_s);
-    h.min_gap_m = t->GetDouble("min_gap_m", h.min_gap_m);
-    h.length_m = t->GetDouble("length_m", h.length_m);
-    h.delta = t->GetDouble("delta", h.delta);
-    h.speed_factor = t->GetDouble("speed_factor", h.speed_factor);
-    h.speed_dev = t->GetDouble("speed_dev", h.speed_dev);
-    h.emission_class = t->GetString("emission_class", h.emission_class);
-  }
   o.zone.idm = HumanEquilibrium(o);
-  if (auto t = root.GetTable("av")) {
-    if (t->Has("tau_by_gap_s")) {
-      const std::vector<double> v = t->GetDoubleArray("tau_by_gap_s");
-      if (v.size() != 3)
-        t->Fail("tau_by_gap_s",
-                "needs 3 values (ACC gap settings 0, 1, 2), got " + std::to_string(v.size()));
-      std::copy(v.begin(), v.end(), o.av.tau_by_gap_s.begin());
-    }
-    o.av.min_target_speed_mps = t->GetDouble("min_target_speed_mps", o.av.min_target_speed_mps);
-    o.av.probe_speeds_mps = t->GetDoubleArray("probe_speeds_mps", o.av.probe_speeds_mps);
-  }
-  if (auto t = root.GetTable("human_noise")) {
-    HumanNoiseOptions& n = o.human_noise;
-    const std::string m = t->GetString("model", "none");
-    if (m == "none")
-      n.model = HumanNoiseModel::kNone;
-    else if (m == "eidm")
-      n.model = HumanNoiseModel::kEidm;
-    else if (m == "krauss")
-      n.model = HumanNoiseModel::kKrauss;
-    else if (m == "accel")
-      n.model = HumanNoiseModel::kAccel;
-    else
-      t->Fail("model", "expected \"none\", \"eidm\", \"krauss\" or \"accel\", got \"" + m + "\"");
-    n.reaction_time_s = t->GetDouble("reaction_time_s", n.reaction_time_s);
-    n.sigma_gap = t->GetDouble("sigma_gap", n.sigma_gap);
-    n.sigma_leader = t->GetDouble("sigma_leader", n.sigma_leader);
-    n.sigma_error = t->GetDouble("sigma_error", n.sigma_error);
-    n.estimate_persistence_s = t->GetDouble("estimate_persistence_s", n.estimate_persistence_s);
-    n.drive_persistence_s = t->GetDouble("drive_persistence_s", n.drive_persistence_s);
-    n.sigma = t->GetDouble("sigma", n.sigma);
-    n.coolness = t->GetDouble("coolness", n.coolness);
-    n.action_step_s = t->GetDouble("action_step_s", n.action_step_s);
-  }
-  if (auto t = root.GetTable("av_controller")) {
-    VehicleControllerOptions& c = o.av_controller;
-    const std::string m = t->GetString("mode", AvControlModeName(c.mode));
-    if (!ParseAvControlMode(m, &c.mode))
-      t->Fail("mode",
-              "expected \"cap\", \"follower_stopper\" or \"gap_opener\", got \"" + m + "\"");
-    auto three = [&](const char* key, std::array<double, 3>* out) {
-      if (!t->Has(key)) return;
-      const std::vector<double> v = t->GetDoubleArray(key);
-      if (v.size() != 3)
-        t->Fail(key, "needs 3 values (bands 1, 2, 3), got " + std::to_string(v.size()));
-      std::copy(v.begin(), v.end(), out->begin());
-    };
-    three("standstill_gaps_m", &c.standstill_gaps_m);
-    three("band_decels_mps2", &c.band_decels_mps2);
-    three("band_time_gap_factors", &c.band_time_gap_factors);
-    c.catch_up_speed_mps = t->GetDouble("catch_up_speed_mps", c.catch_up_speed_mps);
-    c.catch_up_band_m = t->GetDouble("catch_up_band_m", c.catch_up_band_m);
-    if (auto g = t->GetTable("gap_opener")) {
-      GapOpenerOptions& q = c.gap_opener;
-      const std::string ref = g->GetString("reference", GapOpenerReferenceName(q.reference));
-      if (!ParseGapOpenerReference(ref, &q.reference))
-        g->Fail("reference", "expected \"mean\" or \"braking\", got \"" + ref + "\"");
-      q.reference_decel_mps2 = g->GetDouble("reference_decel_mps2", q.reference_decel_mps2);
-      q.reference_lookahead_m = g->GetDoubleArray("reference_lookahead_m", q.reference_lookahead_m);
-      q.reference_time_constant_s =
-          g->GetDouble("reference_time_constant_s", q.reference_time_constant_s);
-      q.leader_filter_s = g->GetDouble("leader_filter_s", q.leader_filter_s);
-      q.blend_low_headway_s = g->GetDouble("blend_low_headway_s", q.blend_low_headway_s);
-      q.blend_high_headway_s = g->GetDouble("blend_high_headway_s", q.blend_high_headway_s);
-      q.time_headway_s = g->GetDouble("time_headway_s", q.time_headway_s);
-      q.max_headway_s = g->GetDouble("max_headway_s", q.max_headway_s);
-      q.headway_gain_mps_per_s = g->GetDouble("headway_gain_mps_per_s", q.headway_gain_mps_per_s);
-      q.leader_gain = g->GetDouble("leader_gain", q.leader_gain);
-      q.accel_mps2 = g->GetDouble("accel_mps2", q.accel_mps2);
-      q.decel_mps2 = g->GetDouble("decel_mps2", q.decel_mps2);
-      q.safe_time_constant_s = g->GetDouble("safe_time_constant_s", q.safe_time_constant_s);
-      q.safe_min_gap_m = g->GetDouble("safe_min_gap_m", q.safe_min_gap_m);
-      q.safe_min_headway_s = g->GetDouble("safe_min_headway_s", q.safe_min_headway_s);
-      q.safe_decel_mps2 = g->GetDouble("safe_decel_mps2", q.safe_decel_mps2);
-      if (g->Has("standstill_gaps_m")) {
-        const std::vector<double> v = g->GetDoubleArray("standstill_gaps_m");
-        if (v.size() != 3)
-          g->Fail("standstill_gaps_m",
-                  "needs 3 values (bands 1, 2, 3), got " + std::to_string(v.size()));
-        std::copy(v.begin(), v.end(), q.standstill_gaps_m.begin());
-      }
-    }
-  }
-  if (auto t = root.GetTable("ramps")) {
-    RampOptions& r = o.ramps;
-    r.enabled = t->GetBool("enabled", r.enabled);
-    r.on_length_m = t->GetDouble("on_length_m", r.on_length_m);
-    r.off_length_m = t->GetDouble("off_length_m", r.off_length_m);
-    r.on_flow_veh_per_h = t->GetDoubleArray("on_flow_veh_per_h", r.on_flow_veh_per_h);
-    r.off_share = t->GetDouble("off_share", r.off_share);
-  }
-  if (auto t = root.GetTable("observation")) {
-    ObservationOptions& b = o.observation;
-    b.interval_s = t->GetDouble("interval_s", b.interval_s);
-    b.latency_s = t->GetDouble("latency_s", b.latency_s);
-    b.segment_length_m = t->GetDouble("segment_length_m", b.segment_length_m);
-    b.ping_period_s = t->GetDouble("ping_period_s", b.ping_period_s);
-    b.pings = t->GetBool("pings", b.pings);
-  }
-  if (auto t = root.GetTable("output")) {
-    OutputOptions& p = o.output;
-    p.edie_dx_m = t->GetDouble("edie_dx_m", p.edie_dx_m);
-    p.edie_dt_s = t->GetDouble("edie_dt_s", p.edie_dt_s);
-    p.map_dx_m = t->GetDouble("map_dx_m", p.map_dx_m);
-    p.map_dt_s = t->GetDouble("map_dt_s", p.map_dt_s);
-    p.av_sample_s = t->GetDouble("av_sample_s", p.av_sample_s);
-    p.figures = t->GetBool("figures", p.figures);
-    if (t->Has("congested_window_s")) {
-      const std::vector<double> w = t->GetDoubleArray("congested_window_s");
-      if (w.size() != 2)
-        t->Fail("congested_window_s",
-                "needs [start, end] (s), got " + std::to_string(w.size()) + " values");
-      p.congested_window_s = {w[0], w[1]};
-    }
-    p.av_frame_dx_m = t->GetDouble("av_frame_dx_m", p.av_frame_dx_m);
-    p.av_frame_range_m = t->GetDouble("av_frame_range_m", p.av_frame_range_m);
-    const std::string em = t->GetString("energy_model", EnergyModelName(p.energy_model));
-    if (!ParseEnergyModel(em, &p.energy_model))
-      t->Fail("energy_model", "expected \"hbefa3\" or \"pfm2019rav4\", got \"" + em + "\"");
-    p.paper_table = t->GetBool("paper_table", p.paper_table);
-  }
   try {
     o.Validate();
   } catch (const InputError& e) {
