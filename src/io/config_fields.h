@@ -175,13 +175,17 @@ void CheckFields(const std::string& prefix, const O& o) {
   O::Fields(o, c);
 }
 
+// Reads the keys of Keys::Fields present in t into o (a key list that is not O's own).
+template <class O, class Keys>
+void ReadFields(const ConfigTable& t, O& o, Keys) {
+  internal::FieldReader r(t);
+  Keys::Fields(o, r);
+}
+
 // Reads the table `name` of parent (when present) into o through Keys::Fields.
 template <class O, class Keys>
 void ReadTable(const ConfigTable& parent, const char* name, O& o, Keys) {
-  if (auto t = parent.GetTable(name)) {
-    internal::FieldReader r(*t);
-    Keys::Fields(o, r);
-  }
+  if (auto t = parent.GetTable(name)) ReadFields(*t, o, Keys{});
 }
 
 }  // namespace vsl::io

@@ -2,9 +2,59 @@
 
 #include <string>
 
+#include "src/io/config_fields.h"
 #include "src/util/input_error.h"
 
 namespace vsl::tse {
+
+namespace {
+
+// [tse.data]'s and [tse.fill]'s keys, bound to their fields (src/io/config_fields.h); the
+// bounds are DatasetOptions::Validate and FillOptions::Validate.
+struct DataKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("history_steps", o.history_steps);
+    f("step_s", o.step_s);
+    f("horizon_s", o.horizon_s);
+    f("demand_level_min", o.demand_level_min);
+    f("demand_level_max", o.demand_level_max);
+    f("demand_shift_max_s", o.demand_shift_max_s);
+    f("severity_min", o.severity_min);
+    f("severity_max", o.severity_max);
+    f("bottleneck_shift_max_m", o.bottleneck_shift_max_m);
+    f("initial_density_min_veh_per_m", o.initial_density_min_veh_per_m);
+    f("initial_density_max_veh_per_m", o.initial_density_max_veh_per_m);
+    f("incidents_max", o.incidents_max);
+    f("incident_length_m", o.incident_length_m);
+    f("incident_speed_min_mps", o.incident_speed_min_mps);
+    f("incident_speed_max_mps", o.incident_speed_max_mps);
+    f("incident_duration_min_s", o.incident_duration_min_s);
+    f("incident_duration_max_s", o.incident_duration_max_s);
+    f("slowdowns_max", o.slowdowns_max);
+    f("slowdown_speed_min_mps", o.slowdown_speed_min_mps);
+    f("slowdown_speed_max_mps", o.slowdown_speed_max_mps);
+    f("slowdown_alpha_min", o.slowdown_alpha_min);
+    f("slowdown_alpha_max", o.slowdown_alpha_max);
+    f("slowdown_duration_min_s", o.slowdown_duration_min_s);
+    f("slowdown_duration_max_s", o.slowdown_duration_max_s);
+    f("noise_std_mps", o.noise_std_mps);
+    f("env_days_fraction", o.env_days_fraction);
+    f("env_controller", o.env_controller);
+    f("env_policy", o.env_policy);
+  }
+};
+
+struct FillKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("max_match_distance_m", o.max_match_distance_m);
+    f("new_frontier_speed_mps", o.new_frontier_speed_mps);
+    // vanish: read by ParseFillOptions (its message predates Choice's wording).
+  }
+};
+
+}  // namespace
 
 DatasetOptions ParseDatasetOptions(const std::optional<io::ConfigTable>& tse) {
   DatasetOptions o;
@@ -14,36 +64,7 @@ DatasetOptions ParseDatasetOptions(const std::optional<io::ConfigTable>& tse) {
     o.Validate();
     return o;
   }
-  o.history_steps = t->GetInt32("history_steps", o.history_steps);
-  o.step_s = t->GetDouble("step_s", o.step_s);
-  o.horizon_s = t->GetDouble("horizon_s", o.horizon_s);
-  o.demand_level_min = t->GetDouble("demand_level_min", o.demand_level_min);
-  o.demand_level_max = t->GetDouble("demand_level_max", o.demand_level_max);
-  o.demand_shift_max_s = t->GetDouble("demand_shift_max_s", o.demand_shift_max_s);
-  o.severity_min = t->GetDouble("severity_min", o.severity_min);
-  o.severity_max = t->GetDouble("severity_max", o.severity_max);
-  o.bottleneck_shift_max_m = t->GetDouble("bottleneck_shift_max_m", o.bottleneck_shift_max_m);
-  o.initial_density_min_veh_per_m =
-      t->GetDouble("initial_density_min_veh_per_m", o.initial_density_min_veh_per_m);
-  o.initial_density_max_veh_per_m =
-      t->GetDouble("initial_density_max_veh_per_m", o.initial_density_max_veh_per_m);
-  o.incidents_max = t->GetInt32("incidents_max", o.incidents_max);
-  o.incident_length_m = t->GetDouble("incident_length_m", o.incident_length_m);
-  o.incident_speed_min_mps = t->GetDouble("incident_speed_min_mps", o.incident_speed_min_mps);
-  o.incident_speed_max_mps = t->GetDouble("incident_speed_max_mps", o.incident_speed_max_mps);
-  o.incident_duration_min_s = t->GetDouble("incident_duration_min_s", o.incident_duration_min_s);
-  o.incident_duration_max_s = t->GetDouble("incident_duration_max_s", o.incident_duration_max_s);
-  o.slowdowns_max = t->GetInt32("slowdowns_max", o.slowdowns_max);
-  o.slowdown_speed_min_mps = t->GetDouble("slowdown_speed_min_mps", o.slowdown_speed_min_mps);
-  o.slowdown_speed_max_mps = t->GetDouble("slowdown_speed_max_mps", o.slowdown_speed_max_mps);
-  o.slowdown_alpha_min = t->GetDouble("slowdown_alpha_min", o.slowdown_alpha_min);
-  o.slowdown_alpha_max = t->GetDouble("slowdown_alpha_max", o.slowdown_alpha_max);
-  o.slowdown_duration_min_s = t->GetDouble("slowdown_duration_min_s", o.slowdown_duration_min_s);
-  o.slowdown_duration_max_s = t->GetDouble("slowdown_duration_max_s", o.slowdown_duration_max_s);
-  o.noise_std_mps = t->GetDouble("noise_std_mps", o.noise_std_mps);
-  o.env_days_fraction = t->GetDouble("env_days_fraction", o.env_days_fraction);
-  o.env_controller = t->GetString("env_controller", o.env_controller);
-  o.env_policy = t->GetString("env_policy", o.env_policy);
+  io::ReadFields(*t, o, DataKeys{});
   io::WithKeyLocations(t->config(), [&] { o.Validate("tse.data"); });
   return o;
 }
@@ -53,8 +74,7 @@ FillOptions ParseFillOptions(const std::optional<io::ConfigTable>& tse) {
   std::optional<io::ConfigTable> t;
   if (tse) t = tse->GetTable("fill");
   if (!t) return o;
-  o.max_match_distance_m = t->GetDouble("max_match_distance_m", o.max_match_distance_m);
-  o.new_frontier_speed_mps = t->GetDouble("new_frontier_speed_mps", o.new_frontier_speed_mps);
+  io::ReadFields(*t, o, FillKeys{});
   const std::string vanish = t->GetString("vanish", "hold");
   if (vanish == "hold") {
     o.vanish = VanishMode::kHold;
