@@ -263,10 +263,13 @@ std::string CalibrationReportToml(const Calibration& c, const CalibrationOptions
   return t.str();
 }
 
-std::string TwinConfigToml(const Calibration& c, const io::Config& base,
-                           const std::string& base_name) {
+namespace {
+
+constexpr double kVph = 3600.0;
+
+// The twin needs a flow world and a base env config with the tables it copies.
+void CheckTwinInputs(const Calibration& c, const io::Config& base, const std::string& base_name) {
   const MicrosimOptions& sim = c.sim;
-  const FdFit& fd = c.twin_fd;
   if (sim.demand.platoon)
     throw InputError(Join(c.fd_files) +
                      ": config demand.mode: \"platoon\" has no PDE twin (the env's demand is "
@@ -275,11 +278,11 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     if (!base.root().GetTable(t))
       throw InputError(base_name + ": missing table [" + std::string(t) +
                        "] (the twin takes it from the base env config)");
-  const io::Config world = io::Config::FromString(c.config_toml, c.fd_files.front() + " (config)");
-  const double vph = 3600.0;
-  const double cell_m = 100.0;
-  const int cells = static_cast<int>(std::lround(sim.length_m / cell_m));
-  std::ostringstream t;
+}
+
+// The header comment and [calibration]: where the twin comes from.
+void WriteTwinHeader(const Calibration& c, const std::string& base_name, std::ostringstream& t) {
+  const MicrosimOptions& sim = c.sim;
   t << "# The PDE twin of a `vsl microsim` world, written by `vsl calibrate --twin-out`\n"
     << "# (src/microsim/calibration_report.h); nothing in it is copied by hand.\n"
     << "# Run records (none runs: FD and zone): " << Join(c.fd_files) << "\n";
@@ -295,6 +298,15 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     << "run_records = \"" << Join(c.fd_files) << "\"\n";
   if (!c.probe_files.empty()) t << "probe_records = \"" << Join(c.probe_files) << "\"\n";
   t << "base_config = \"" << base_name << "\"\n";
+}
+
+// [road] (the Greenshields fit) and [[road.zone]] (the tabulated or the fitted zone law).
+void WriteTwinRoad(const Calibration& c, std::ostringstream& t) {
+  const MicrosimOptions& sim = c.sim;
+  const FdFit& fd = c.twin_fd;
+  const double vph = kVph;
+  const double cell_m = 100.0;
+  const int cells = static_cast<int>(std::lround(sim.length_m / cell_m));
   // [road] and [[road.zone]].
   t << "\n# Greenshields FD over " << fd.cells << " Edie cells (RMSE "
     << F(fd.rmse_veh_per_s * vph, "%.1f") << " veh/h, R^2 " << F(fd.r2, "%.3f") << "), all lanes"
@@ -334,6 +346,14 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
       << "full_density_veh_per_m = " << R(z.full_density_veh_per_m) << "\n"
       << "congested_speed_limit_mps = " << R(z.congested_speed_limit_mps) << "\n\n";
   }
+}
+
+// [boundary], [demand] (the world's flows, the on-ramp's added) and [episode] (its
+// duration, the free-flow density of the first demand on the fitted FD).
+void WriteTwinDemand(const Calibration& c, std::ostringstream& t) {
+  const MicrosimOptions& sim = c.sim;
+  const FdFit& fd = c.twin_fd;
+  const double vph = kVph;
   t << "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 0.0\ndownstream = \"open\"\n\n";
   // [demand]: the world's flows, all lanes, plus the on-ramp's (it joins at the zone's start).
   std::vector<double> inflow;
@@ -366,6 +386,13 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     << "initial_density_min_veh_per_m = " << R(rho0) << "\n"
     << "initial_density_max_veh_per_m = " << R(rho0) << "\n"
     << "severity_min = 1.0\nseverity_max = 1.0\nterminate_on_queue_veh = 0.0\n\n";
+}
+
+// [av]: one lane, the car-following law (probe fit, the world's planner, or the humans' IDM);
+// more lanes, alpha (probe fit, the world's [buffer], or the base's [av]).
+void WriteTwinAv(const Calibration& c, const io::Config& world, const io::Config& base,
+                 const std::string& base_name, std::ostringstream& t) {
+  const MicrosimOptions& sim = c.sim;
   // [av].
   t << "[av]\npenetration = " << R(sim.demand.av_share) << "\n";
   if (c.lanes == 1) {
@@ -405,6 +432,13 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
     if (alpha > 0.0) t << "alpha = " << R(alpha) << "  # " << from << "\n";
     t << "\n";
   }
+}
+
+// The base's [control], [observation], ... with the world's interval and measurements, and
+// the world's planner tables.
+void WriteTwinPlannerTables(const Calibration& c, const io::Config& world, const io::Config& base,
+                            const std::string& base_name, std::ostringstream& t) {
+  const MicrosimOptions& sim = c.sim;
   // [control] and [observation]: the base's ([output] is not taken: its run_dir is the base's),
   // with the world's interval, latency, segments and pings.
   const std::vector<std::string> sets = {
@@ -427,6 +461,20 @@ std::string TwinConfigToml(const Calibration& c, const io::Config& base,
                            "planner.grid_step_m", "planner.lanes", "planner.lane_nums"});
   if (!world.root().GetTable("action"))
     t << "# The world has no [action]: the base's.\n" << base.TablesToToml({"action"});
+}
+
+}  // namespace
+
+std::string TwinConfigToml(const Calibration& c, const io::Config& base,
+                           const std::string& base_name) {
+  CheckTwinInputs(c, base, base_name);
+  const io::Config world = io::Config::FromString(c.config_toml, c.fd_files.front() + " (config)");
+  std::ostringstream t;
+  WriteTwinHeader(c, base_name, t);
+  WriteTwinRoad(c, t);
+  WriteTwinDemand(c, t);
+  WriteTwinAv(c, world, base, base_name, t);
+  WriteTwinPlannerTables(c, world, base, base_name, t);
   return t.str();
 }
 
