@@ -38,25 +38,13 @@ std::size_t FusionCellOf(const ControlOptions& opts, double x) {
   return std::min(FusionCells(opts) - 1, static_cast<std::size_t>(std::max(0.0, k)));
 }
 
-FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& segment,
-                      const std::vector<Ping>& pings, double now, std::vector<FusedLane>* lanes,
-                      FusionScratch* scratch) {
-  FusionScratch local;
-  FusionScratch& sc = scratch != nullptr ? *scratch : local;
-  FusionStats st;
-  const std::size_t nl = opts.lane_nums.size();
-  lanes->resize(nl);
-  const double c = opts.fusion_cell_m;
-  const std::size_t ncells = FusionCells(opts);
-  auto cell_of = [&](double x) { return FusionCellOf(opts, x); };
-  const bool gaps = opts.density_channel;
-  auto cell_lo = [&](std::size_t k) { return opts.start_m + c * static_cast<double>(k); };
-  auto cell_hi = [&](std::size_t k) {
-    return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
-  };
+namespace {
 
-  // Usable pings, grouped by (lane, vehicle) through a hash table; a group sums its speeds
-  // in ping order, which is the order the (lane, hash, id, ping) sort gave.
+// Usable pings, grouped by (lane, vehicle) through a hash table; a group sums its speeds
+// in ping order. Counts the pings left out into *st.
+void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, double now,
+                FusionScratch& sc, FusionStats* st) {
+  const bool gaps = opts.density_channel;
   std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<std::size_t>& slots = sc.slots;
   groups.clear();
@@ -66,19 +54,19 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   for (std::size_t i = 0; i < pings.size(); ++i) {
     const Ping& p = pings[i];
     if (!(p.time_s >= now - opts.fusion_window_s && p.time_s <= now)) {
-      ++st.pings_outside_window;
+      ++st->pings_outside_window;
       continue;
     }
     if (!(p.position_m >= opts.start_m && p.position_m <= opts.end_m)) {
-      ++st.pings_outside_corridor;
+      ++st->pings_outside_corridor;
       continue;
     }
     const auto it = std::find(opts.lane_nums.begin(), opts.lane_nums.end(), p.lane);
     if (it == opts.lane_nums.end()) {
-      ++st.pings_unknown_lane;
+      ++st->pings_unknown_lane;
       continue;
     }
-    ++st.pings_used;
+    ++st->pings_used;
     const std::size_t li = static_cast<std::size_t>(it - opts.lane_nums.begin());
     const uint64_t h = Fnv1a(p.vehicle_id);
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
@@ -101,8 +89,12 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     q.hi = std::max(q.hi, p.position_m);
     ++q.n;
   }
-  // Groups in (lane, hash, id) order: the cell sums below add in this order. The string
-  // compare only breaks a hash tie (a collision).
+}
+
+// Groups in (lane, hash, id) order: the cell sums add in this order. The string compare
+// only breaks a hash tie (a collision).
+void SortGroups(const std::vector<Ping>& pings, FusionScratch& sc) {
+  const std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<FusionScratch::Key>& order = sc.order;
   order.resize(groups.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
@@ -113,92 +105,129 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
               return pings[groups[a.group].first_ping].vehicle_id <
                      pings[groups[b.group].first_ping].vehicle_id;
             });
+}
 
+// Lane li's cell sums (sc.sum / sc.count, and sc.ksum / sc.kcount with the density
+// channel) from its groups, which start at sc.order[*g]; advances *g past them. Sets the
+// lane's vehicle count and cell densities.
+void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells, FusionScratch& sc,
+                  std::size_t* g, FusedLane* lane) {
+  const bool gaps = opts.density_channel;
   std::vector<double>& sum = sc.sum;
   std::vector<double>& count = sc.count;
   std::vector<double>& ksum = sc.ksum;
   std::vector<double>& kcount = sc.kcount;
-  sum.resize(ncells);
-  count.resize(ncells);
+  lane->vehicles = 0;
+  lane->cells_overridden = 0;
+  std::fill(sum.begin(), sum.end(), 0.0);
+  std::fill(count.begin(), count.end(), 0.0);
   if (gaps) {
-    ksum.resize(ncells);
-    kcount.resize(ncells);
+    std::fill(ksum.begin(), ksum.end(), 0.0);
+    std::fill(kcount.begin(), kcount.end(), 0.0);
+  }
+  for (; *g < sc.order.size() && sc.order[*g].lane == li; ++*g) {
+    const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
+    const double u = q.s / static_cast<double>(q.n);
+    const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
+    for (std::size_t k = FusionCellOf(opts, q.lo), kb = FusionCellOf(opts, q.hi); k <= kb; ++k) {
+      sum[k] += u;
+      count[k] += 1.0;
+      if (q.kn > 0) {
+        ksum[k] += kq;
+        kcount[k] += 1.0;
+      }
+    }
+    ++lane->vehicles;
+  }
+  if (gaps) {
+    lane->cell_density.resize(ncells);
+    for (std::size_t k = 0; k < ncells; ++k)
+      lane->cell_density[k] =
+          kcount[k] > 0.0 ? ksum[k] / kcount[k] : std::numeric_limits<double>::quiet_NaN();
+  } else {
+    lane->cell_density.clear();
+  }
+}
+
+// The lane's profile: the segment knots, with each run of observed cells replaced by the
+// cells' mean speeds at their centres, bracketed by the segment's speeds at the run's ends
+// (no observation: the segment estimate itself).
+void SpliceLaneProfile(const ControlOptions& opts, const design::SpeedProfile& segment,
+                       std::size_t ncells, const FusionScratch& sc, FusedLane* lane) {
+  const double c = opts.fusion_cell_m;
+  auto cell_lo = [&](std::size_t k) { return opts.start_m + c * static_cast<double>(k); };
+  auto cell_hi = [&](std::size_t k) {
+    return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
+  };
+  const std::vector<double>& sum = sc.sum;
+  const std::vector<double>& count = sc.count;
+  const std::vector<double>& sx = segment.x();
+  const std::vector<double>& sv = segment.v();
+  lane->x.clear();
+  lane->v.clear();
+  if (lane->vehicles == 0) {
+    lane->x.assign(sx.begin(), sx.end());
+    lane->v.assign(sv.begin(), sv.end());
+    return;
+  }
+  std::size_t j = 0;  // next segment knot
+  std::size_t k = 0;
+  while (k < ncells) {
+    if (count[k] == 0.0) {
+      ++k;
+      continue;
+    }
+    std::size_t kb = k;
+    while (kb + 1 < ncells && count[kb + 1] > 0.0) ++kb;
+    const double a = cell_lo(k), b = cell_hi(kb);
+    while (j < sx.size() && sx[j] < a) {
+      lane->x.push_back(sx[j]);
+      lane->v.push_back(sv[j]);
+      ++j;
+    }
+    lane->x.push_back(a);
+    lane->v.push_back(segment(a));
+    for (std::size_t q = k; q <= kb; ++q) {
+      lane->x.push_back(0.5 * (cell_lo(q) + cell_hi(q)));
+      lane->v.push_back(sum[q] / count[q]);
+      ++lane->cells_overridden;
+    }
+    lane->x.push_back(b);
+    lane->v.push_back(segment(b));
+    while (j < sx.size() && sx[j] <= b) ++j;
+    k = kb + 1;
+  }
+  for (; j < sx.size(); ++j) {
+    lane->x.push_back(sx[j]);
+    lane->v.push_back(sv[j]);
+  }
+}
+
+}  // namespace
+
+FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& segment,
+                      const std::vector<Ping>& pings, double now, std::vector<FusedLane>* lanes,
+                      FusionScratch* scratch) {
+  FusionScratch local;
+  FusionScratch& sc = scratch != nullptr ? *scratch : local;
+  FusionStats st;
+  const std::size_t nl = opts.lane_nums.size();
+  lanes->resize(nl);
+  const std::size_t ncells = FusionCells(opts);
+  GroupPings(opts, pings, now, sc, &st);
+  SortGroups(pings, sc);
+  sc.sum.resize(ncells);
+  sc.count.resize(ncells);
+  if (opts.density_channel) {
+    sc.ksum.resize(ncells);
+    sc.kcount.resize(ncells);
   }
   std::size_t g = 0;
   for (std::size_t li = 0; li < nl; ++li) {
     FusedLane& lane = (*lanes)[li];
-    lane.vehicles = 0;
-    lane.cells_overridden = 0;
-    std::fill(sum.begin(), sum.end(), 0.0);
-    std::fill(count.begin(), count.end(), 0.0);
-    if (gaps) {
-      std::fill(ksum.begin(), ksum.end(), 0.0);
-      std::fill(kcount.begin(), kcount.end(), 0.0);
-    }
-    for (; g < order.size() && order[g].lane == li; ++g) {
-      const FusionScratch::Group& q = groups[order[g].group];
-      const double u = q.s / static_cast<double>(q.n);
-      const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
-      for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
-        sum[k] += u;
-        count[k] += 1.0;
-        if (q.kn > 0) {
-          ksum[k] += kq;
-          kcount[k] += 1.0;
-        }
-      }
-      ++lane.vehicles;
-    }
+    SumLaneCells(opts, li, ncells, sc, &g, &lane);
     st.vehicles += lane.vehicles;
-    if (gaps) {
-      lane.cell_density.resize(ncells);
-      for (std::size_t k = 0; k < ncells; ++k)
-        lane.cell_density[k] =
-            kcount[k] > 0.0 ? ksum[k] / kcount[k] : std::numeric_limits<double>::quiet_NaN();
-    } else {
-      lane.cell_density.clear();
-    }
-
-    const std::vector<double>& sx = segment.x();
-    const std::vector<double>& sv = segment.v();
-    lane.x.clear();
-    lane.v.clear();
-    if (lane.vehicles == 0) {  // no observation: the segment estimate itself
-      lane.x.assign(sx.begin(), sx.end());
-      lane.v.assign(sv.begin(), sv.end());
-      continue;
-    }
-    std::size_t j = 0;  // next segment knot
-    std::size_t k = 0;
-    while (k < ncells) {
-      if (count[k] == 0.0) {
-        ++k;
-        continue;
-      }
-      std::size_t kb = k;
-      while (kb + 1 < ncells && count[kb + 1] > 0.0) ++kb;
-      const double a = cell_lo(k), b = cell_hi(kb);
-      while (j < sx.size() && sx[j] < a) {
-        lane.x.push_back(sx[j]);
-        lane.v.push_back(sv[j]);
-        ++j;
-      }
-      lane.x.push_back(a);
-      lane.v.push_back(segment(a));
-      for (std::size_t q = k; q <= kb; ++q) {
-        lane.x.push_back(0.5 * (cell_lo(q) + cell_hi(q)));
-        lane.v.push_back(sum[q] / count[q]);
-        ++lane.cells_overridden;
-      }
-      lane.x.push_back(b);
-      lane.v.push_back(segment(b));
-      while (j < sx.size() && sx[j] <= b) ++j;
-      k = kb + 1;
-    }
-    for (; j < sx.size(); ++j) {
-      lane.x.push_back(sx[j]);
-      lane.v.push_back(sv[j]);
-    }
+    SpliceLaneProfile(opts, segment, ncells, sc, &lane);
   }
   return st;
 }
