@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <set>
 
+#include "src/io/config_fields.h"
 #include "src/io/csv.h"
 #include "src/io/scenario_config.h"
 #include "src/util/input_error.h"
@@ -48,6 +49,158 @@ int Gap(const io::ConfigTable& b, const char* key, int def) {
   return static_cast<int>(g);
 }
 
+int MaxIterations(const io::ConfigTable& m, const char* key, int def) {
+  const int64_t it = m.GetInt(key, def);
+  if (it < 1 || it > 100000)
+    m.Fail(key, "must be an integer in [1, 100000], got " + FormatValue(static_cast<double>(it)));
+  return static_cast<int>(it);
+}
+
+int PersistenceUpdates(const io::ConfigTable& b, const char* key, int def) {
+  const int64_t k = b.GetInt(key, def);
+  if (k < 2 || k > 1000)
+    b.Fail(key, "value " + FormatValue(static_cast<double>(k)) + " out of range [2, 1000]");
+  return static_cast<int>(k);
+}
+
+design::BufferMode ReadBufferMode(const io::ConfigTable& t, const char* key,
+                                  design::BufferMode def) {
+  const std::string mode = t.GetString(key, design::BufferModeName(def));
+  if (mode == "paper") return design::BufferMode::kPaper;
+  if (mode == "preventive") return design::BufferMode::kPreventive;
+  t.Fail(key, "unknown value \"" + mode + "\" (expected one of \"paper\", \"preventive\")");
+}
+
+// av_law: "alpha" | "car_following" (io::ParseAvLaw), held as car_following.
+bool ReadCarFollowing(const io::ConfigTable& t, const char* key, bool car_following) {
+  return io::ParseAvLaw(t, key,
+                        car_following ? model::AvLaw::kCarFollowing : model::AvLaw::kAlpha) ==
+         model::AvLaw::kCarFollowing;
+}
+
+IdentifyOn ReadIdentifyOn(const io::ConfigTable& b, const char* key, IdentifyOn def) {
+  const std::string on = b.GetString(key, IdentifyOnName(def));
+  if (on == "segments") return IdentifyOn::kSegments;
+  if (on == "fused") return IdentifyOn::kFused;
+  b.Fail(key, "unknown value \"" + on + "\" (expected \"segments\" or \"fused\")");
+}
+
+design::KernelType ReadKernel(const io::ConfigTable& s, const char* key, design::KernelType def) {
+  if (!s.Has(key)) return def;
+  try {
+    return design::ParseKernel(s.GetString(key), s.Path(key));
+  } catch (const InputError& e) {
+    throw InputError(s.Where(key) + ": " + e.what());
+  }
+}
+
+// The keys of each table, bound to their fields (src/io/config_fields.h); the bounds are
+// the options' Validate(). [planner]'s corridor keys (allowed or not, lanes against
+// lane_nums) are ParsePlannerTable's, [fd]'s calibration ParseControlOptions'.
+struct PlannerKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("fusion_cell_m", o.fusion_cell_m);
+    f("fusion_window_s", o.fusion_window_s);
+    f("max_snapshot_age_s", o.max_snapshot_age_s);
+    f("max_speed_mps", o.max_speed_mps);
+    f("max_gap_m", o.max_gap_m);
+    f("density_channel", o.density_channel);
+    f("vehicle_length_m", o.vehicle_length_m);
+    f("lanes_per_profile", o.lanes_per_profile);
+  }
+};
+
+struct BufferKeys {
+  template <class Self, class F>
+  static void Fields(Self& d, F& f) {
+    f.Parsed("mode", d.mode, ReadBufferMode);
+    f("queue_density_veh_per_m", d.queue_density_veh_per_m);
+    f("decel_mps2", d.decel_mps2);
+    f("max_buffer_length_m", d.max_buffer_length_m);
+    f("min_target_speed_mps", d.min_target_speed_mps);
+    f("solver_tolerance_m", d.solver_tolerance_m);
+    f("metered_capacity_veh_per_s", d.metered_capacity_veh_per_s);
+    f("alpha", d.law.alpha);
+    f.Parsed("av_law", d.law.car_following, ReadCarFollowing);
+    f("release_before_m", d.release_before_m);
+    f("switch_on_s", d.switch_on_s);
+    f("jam_spacing_m", d.law.jam_spacing_m);
+    f("time_headway_s", d.law.time_headway_s);
+    f("release_margin", d.release_margin);
+    f("min_excess_veh", d.min_excess_veh);
+    f("hold_time_s", d.hold_time_s);
+    f("lookahead_m", d.lookahead_m);
+    f.Parsed("gap_in_buffer", d.gap_in_buffer, Gap);
+    f.Parsed("gap_in_deceleration", d.gap_in_deceleration, Gap);
+    f.Parsed("gap_elsewhere", d.gap_elsewhere, Gap);
+  }
+};
+
+struct MpcKeys {
+  template <class Self, class F>
+  static void Fields(Self& c, F& f) {
+    f("d_max_m", c.d_max_m);
+    f("v_min_mps", c.v_min_mps);
+    f("v_max_mps", c.v_max_mps);
+    f("horizon_m", c.horizon_m);
+    f("time_step_s", c.time_step_s);
+    f("eta_min_speed_mps", c.eta_min_speed_mps);
+    f.Parsed("max_iterations", c.max_iterations, MaxIterations);
+    f("tolerance", c.tolerance);
+  }
+};
+
+// [bottleneck] fills two structs: the frontier tracker's and the locator's.
+struct Bottleneck {
+  design::FrontierOptions* frontier;
+  LocateOptions* locate;
+};
+struct BottleneckKeys {
+  template <class F>
+  static void Fields(const Bottleneck& b, F& f) {
+    design::FrontierOptions& r = *b.frontier;
+    LocateOptions& l = *b.locate;
+    f("congested_speed_mps", r.congested_speed_mps);
+    f("min_speed_drop_mps", r.min_speed_drop_mps);
+    f.Parsed("persistence_updates", r.persistence_updates, PersistenceUpdates);
+    f("standing_tolerance_m", r.standing_tolerance_m);
+    f("max_match_distance_m", r.max_match_distance_m);
+    f("min_shock_speed_mps", r.min_shock_speed_mps);
+    f("shock_residual_tolerance_m", r.shock_residual_tolerance_m);
+    f("known_m", l.known_m);
+    f("identify", l.identify);
+    f("known_match_m", l.known_match_m);
+    f("frontier_spacing_m", l.frontier_spacing_m);
+    f.Parsed("identify_on", l.identify_on, ReadIdentifyOn);
+  }
+};
+
+struct SmoothingKeys {
+  template <class Self, class F>
+  static void Fields(Self& k, F& f) {
+    f.Parsed("kernel", k.kernel, ReadKernel);
+    f("window_m", k.window_m);
+    f("sigma_m", k.sigma_m);
+  }
+};
+
+struct GuardKeys {
+  template <class Self, class F>
+  static void Fields(Self& g, F& f) {
+    f("enabled", g.enabled);
+  }
+};
+
+// [fd] without calibration_csv: the FD itself.
+struct FdKeys {
+  template <class Self, class F>
+  static void Fields(Self& fd, F& f) {
+    f("gamma_mps", fd.gamma_mps);
+    f("rho_max_veh_per_m", fd.rho_max_veh_per_m);
+  }
+};
+
 void ParsePlannerTable(const io::ConfigTable& p, CorridorKeys corridor, ControlOptions* o) {
   if (corridor == CorridorKeys::kForbidden) {
     for (const char* k : {"start_m", "end_m", "grid_step_m", "lanes", "lane_nums"})
@@ -88,14 +241,7 @@ void ParsePlannerTable(const io::ConfigTable& p, CorridorKeys corridor, ControlO
       for (int64_t i = 1; i <= lanes; ++i) o->lane_nums.push_back(static_cast<int>(i));
     }
   }
-  o->fusion_cell_m = p.GetDouble("fusion_cell_m", o->fusion_cell_m);
-  o->fusion_window_s = p.GetDouble("fusion_window_s", o->fusion_window_s);
-  o->max_snapshot_age_s = p.GetDouble("max_snapshot_age_s", o->max_snapshot_age_s);
-  o->max_speed_mps = p.GetDouble("max_speed_mps", o->max_speed_mps);
-  o->max_gap_m = p.GetDouble("max_gap_m", o->max_gap_m);
-  o->density_channel = p.GetBool("density_channel", o->density_channel);
-  o->vehicle_length_m = p.GetDouble("vehicle_length_m", o->vehicle_length_m);
-  o->lanes_per_profile = p.GetDouble("lanes_per_profile", o->lanes_per_profile);
+  io::ReadFields(p, *o, PlannerKeys{});
 }
 
 }  // namespace
@@ -172,93 +318,19 @@ std::vector<double> ControlOptions::Grid() const {
 }
 
 void ParseDesignKeys(const io::ConfigTable& t, design::DesignOptions* d) {
-  const std::string mode = t.GetString("mode", design::BufferModeName(d->mode));
-  if (mode == "paper") {
-    d->mode = design::BufferMode::kPaper;
-  } else if (mode == "preventive") {
-    d->mode = design::BufferMode::kPreventive;
-  } else {
-    t.Fail("mode", "unknown value \"" + mode + "\" (expected one of \"paper\", \"preventive\")");
-  }
-  d->queue_density_veh_per_m = t.GetDouble("queue_density_veh_per_m", d->queue_density_veh_per_m);
-  d->decel_mps2 = t.GetDouble("decel_mps2", d->decel_mps2);
-  d->max_buffer_length_m = t.GetDouble("max_buffer_length_m", d->max_buffer_length_m);
-  d->min_target_speed_mps = t.GetDouble("min_target_speed_mps", d->min_target_speed_mps);
-  d->solver_tolerance_m = t.GetDouble("solver_tolerance_m", d->solver_tolerance_m);
-  d->metered_capacity_veh_per_s =
-      t.GetDouble("metered_capacity_veh_per_s", d->metered_capacity_veh_per_s);
-  d->law.alpha = t.GetDouble("alpha", d->law.alpha);
-  d->law.car_following =
-      io::ParseAvLaw(t, "av_law",
-                     d->law.car_following ? model::AvLaw::kCarFollowing : model::AvLaw::kAlpha) ==
-      model::AvLaw::kCarFollowing;
-  d->release_before_m = t.GetDouble("release_before_m", d->release_before_m);
-  d->switch_on_s = t.GetDouble("switch_on_s", d->switch_on_s);
-  d->law.jam_spacing_m = t.GetDouble("jam_spacing_m", d->law.jam_spacing_m);
-  d->law.time_headway_s = t.GetDouble("time_headway_s", d->law.time_headway_s);
-  d->release_margin = t.GetDouble("release_margin", d->release_margin);
-  d->min_excess_veh = t.GetDouble("min_excess_veh", d->min_excess_veh);
-  d->hold_time_s = t.GetDouble("hold_time_s", d->hold_time_s);
-  d->lookahead_m = t.GetDouble("lookahead_m", d->lookahead_m);
-  d->gap_in_buffer = Gap(t, "gap_in_buffer", d->gap_in_buffer);
-  d->gap_in_deceleration = Gap(t, "gap_in_deceleration", d->gap_in_deceleration);
-  d->gap_elsewhere = Gap(t, "gap_elsewhere", d->gap_elsewhere);
+  io::ReadFields(t, *d, BufferKeys{});
 }
 
-void ParseMpcKeys(const io::ConfigTable& m, MpcOptions* o) {
-  MpcOptions& c = *o;
-  c.d_max_m = m.GetDouble("d_max_m", c.d_max_m);
-  c.v_min_mps = m.GetDouble("v_min_mps", c.v_min_mps);
-  c.v_max_mps = m.GetDouble("v_max_mps", c.v_max_mps);
-  c.horizon_m = m.GetDouble("horizon_m", c.horizon_m);
-  c.time_step_s = m.GetDouble("time_step_s", c.time_step_s);
-  c.eta_min_speed_mps = m.GetDouble("eta_min_speed_mps", c.eta_min_speed_mps);
-  const int64_t it = m.GetInt("max_iterations", c.max_iterations);
-  if (it < 1 || it > 100000)
-    m.Fail("max_iterations",
-           "must be an integer in [1, 100000], got " + FormatValue(static_cast<double>(it)));
-  c.max_iterations = static_cast<int>(it);
-  c.tolerance = m.GetDouble("tolerance", c.tolerance);
-}
+void ParseMpcKeys(const io::ConfigTable& m, MpcOptions* o) { io::ReadFields(m, *o, MpcKeys{}); }
 
 void ParseFrontierKeys(const io::ConfigTable& b, design::FrontierOptions* f,
                        LocateOptions* locate) {
-  f->congested_speed_mps = b.GetDouble("congested_speed_mps", f->congested_speed_mps);
-  f->min_speed_drop_mps = b.GetDouble("min_speed_drop_mps", f->min_speed_drop_mps);
-  const int64_t k = b.GetInt("persistence_updates", f->persistence_updates);
-  if (k < 2 || k > 1000)
-    b.Fail("persistence_updates",
-           "value " + FormatValue(static_cast<double>(k)) + " out of range [2, 1000]");
-  f->persistence_updates = static_cast<int>(k);
-  f->standing_tolerance_m = b.GetDouble("standing_tolerance_m", f->standing_tolerance_m);
-  f->max_match_distance_m = b.GetDouble("max_match_distance_m", f->max_match_distance_m);
-  f->min_shock_speed_mps = b.GetDouble("min_shock_speed_mps", f->min_shock_speed_mps);
-  f->shock_residual_tolerance_m =
-      b.GetDouble("shock_residual_tolerance_m", f->shock_residual_tolerance_m);
-  locate->known_m = b.GetDoubleArray("known_m", locate->known_m);
-  locate->identify = b.GetBool("identify", locate->identify);
-  locate->known_match_m = b.GetDouble("known_match_m", locate->known_match_m);
-  locate->frontier_spacing_m = b.GetDouble("frontier_spacing_m", locate->frontier_spacing_m);
-  const std::string on = b.GetString("identify_on", IdentifyOnName(locate->identify_on));
-  if (on == "segments") {
-    locate->identify_on = IdentifyOn::kSegments;
-  } else if (on == "fused") {
-    locate->identify_on = IdentifyOn::kFused;
-  } else {
-    b.Fail("identify_on", "unknown value \"" + on + "\" (expected \"segments\" or \"fused\")");
-  }
+  const Bottleneck both{f, locate};
+  io::ReadFields(b, both, BottleneckKeys{});
 }
 
 void ParseKernelKeys(const io::ConfigTable& s, design::KernelOptions* k) {
-  if (s.Has("kernel")) {
-    try {
-      k->kernel = design::ParseKernel(s.GetString("kernel"), s.Path("kernel"));
-    } catch (const InputError& e) {
-      throw InputError(s.Where("kernel") + ": " + e.what());
-    }
-  }
-  k->window_m = s.GetDouble("window_m", k->window_m);
-  k->sigma_m = s.GetDouble("sigma_m", k->sigma_m);
+  io::ReadFields(s, *k, SmoothingKeys{});
 }
 
 double ParseDroppedDischarge(const io::Config& config, const design::DesignOptions& design) {
@@ -278,7 +350,7 @@ double ParseDroppedDischarge(const io::Config& config, const design::DesignOptio
 }
 
 void ParseGuardKeys(const io::ConfigTable& g, GuardOptions* o) {
-  o->enabled = g.GetBool("enabled", o->enabled);
+  io::ReadFields(g, *o, GuardKeys{});
 }
 
 void ParseControlOptions(const io::Config& config, CorridorKeys corridor, ControlOptions* o,
@@ -297,9 +369,7 @@ void ParseControlOptions(const io::Config& config, CorridorKeys corridor, Contro
     } else {
       if (f->Has("calibration_fit"))
         f->Fail("calibration_fit", "only allowed together with calibration_csv");
-      o->design.fd.gamma_mps = f->GetDouble("gamma_mps", o->design.fd.gamma_mps);
-      o->design.fd.rho_max_veh_per_m =
-          f->GetDouble("rho_max_veh_per_m", o->design.fd.rho_max_veh_per_m);
+      io::ReadFields(*f, o->design.fd, FdKeys{});
     }
   }
   if (auto b = root.GetTable("buffer")) ParseDesignKeys(*b, &o->design);

@@ -20,6 +20,8 @@
 //   f.Array("gaps_m", o.gaps, "needs 3 values (bands 1, 2, 3)");  // a fixed-size array
 //   f.IntInRange("lanes", o.lanes, 1, 8);   // refused when read ("value 9 out of range")
 //   f.Table("gap_opener", o.gap_opener, GapOpenerKeys{});  // a sub-table, its own list
+//   f.Parsed("mode", o.mode, ReadMode);  // o.mode = ReadMode(table, "mode", o.mode): a
+//                                         // rule or a message of its own
 // and io::ReadTable(parent, "zone", o, ZoneKeys{}) reads one table of a parent through a
 // key list that is not the struct's own (a struct that lives on another floor, or a table
 // whose keys are fields of an enclosing struct).
@@ -117,6 +119,11 @@ class FieldReader {
   void IntInRange(const char* key, int& v, int lo, int hi) {
     v = static_cast<int>(t_.CheckRange(key, static_cast<double>(t_.GetInt(key, v)), lo, hi));
   }
+  // v = read(table, key, v): a key with a rule or a message of its own.
+  template <class T, class Read>
+  void Parsed(const char* key, T& v, Read read) {
+    v = read(t_, key, v);
+  }
   // The sub-table `key` (when present) through Keys::Fields.
   template <class O, class Keys>
   void Table(const char* key, O& o, Keys) {
@@ -149,6 +156,8 @@ class FieldChecker {
   template <std::size_t N>
   void Array(const char*, const std::array<double, N>&, const char*, const char* = "") {}
   void IntInRange(const char*, int, int, int) {}
+  template <class T, class Read>
+  void Parsed(const char*, const T&, Read) {}
   template <class O, class Keys>
   void Table(const char*, const O&, Keys) {}
 

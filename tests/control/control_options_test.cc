@@ -5,6 +5,9 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "src/io/config.h"
 #include "src/util/input_error.h"
@@ -49,6 +52,58 @@ TEST(PlannerOptionsTest, ErrorsNameKeyAndLine) {
               HasSubstr("p.toml:3"));
   EXPECT_THAT(ControlConfigError("[smoothing]\nwindow_m = 100.0\n"), HasSubstr("[planner]"));
   EXPECT_EQ(ControlConfigError("[planner]\nlanes = 2\n"), "no error");
+}
+
+// The key lists of every table (control_options.cc): types, bounds, names of a closed set
+// and unknown keys, in the wording of the hand-written parser they replaced.
+TEST(PlannerOptionsTest, ErrorMessagesOfEveryTable) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"fusion_cell_m = \"wide\"\n",
+       "p.toml:2: key 'planner.fusion_cell_m': expected a number, got string"},
+      {"density_channel = 1\n",
+       "p.toml:2: key 'planner.density_channel': expected true or false, got integer"},
+      {"max_gap_m = -1.0\n", "p.toml:2: key 'planner.max_gap_m': must be finite and > 0, got -1"},
+      {"[buffer]\nmode = \"eager\"\n",
+       "p.toml:3: key 'buffer.mode': unknown value \"eager\" (expected one of \"paper\", "
+       "\"preventive\")"},
+      {"[buffer]\nav_law = \"idm\"\n",
+       "p.toml:3: key 'buffer.av_law': unknown value \"idm\" (expected one of \"alpha\", "
+       "\"car_following\")"},
+      {"[buffer]\ngap_elsewhere = -1\n",
+       "p.toml:3: key 'buffer.gap_elsewhere': value -1 must be 0, 1 or 2"},
+      {"[buffer]\nalpha = \"high\"\n",
+       "p.toml:3: key 'buffer.alpha': expected a number, got string"},
+      {"[buffer]\nbogus = 1\n", "p.toml:3: key 'buffer.bogus': unknown key"},
+      {"[mpc]\nmax_iterations = 0\n",
+       "p.toml:3: key 'mpc.max_iterations': must be an integer in [1, 100000], got 0"},
+      {"[mpc]\ntolerance = \"tight\"\n",
+       "p.toml:3: key 'mpc.tolerance': expected a number, got string"},
+      {"[mpc]\nhorizon = 1.0\n", "p.toml:3: key 'mpc.horizon': unknown key"},
+      {"[bottleneck]\npersistence_updates = 1\n",
+       "p.toml:3: key 'bottleneck.persistence_updates': value 1 out of range [2, 1000]"},
+      {"[bottleneck]\npersistence_updates = 20000000\n",
+       "p.toml:3: key 'bottleneck.persistence_updates': value 20000000 out of range [2, 1000]"},
+      {"[bottleneck]\nidentify_on = \"pings\"\n",
+       "p.toml:3: key 'bottleneck.identify_on': unknown value \"pings\" (expected \"segments\" or "
+       "\"fused\")"},
+      {"[bottleneck]\nknown_m = 3\n",
+       "p.toml:3: key 'bottleneck.known_m': expected an array of numbers, got integer"},
+      {"[bottleneck]\nidentify = \"yes\"\n",
+       "p.toml:3: key 'bottleneck.identify': expected true or false, got string"},
+      {"[smoothing]\nkernel = \"box\"\n",
+       "p.toml:3: smoothing.kernel: unknown kernel \"box\" (expected uniform, gaussian, triangular "
+       "or quartic)"},
+      {"[smoothing]\nsigma_m = \"wide\"\n",
+       "p.toml:3: key 'smoothing.sigma_m': expected a number, got string"},
+      {"[guard]\nenabled = 2\n",
+       "p.toml:3: key 'guard.enabled': expected true or false, got integer"},
+      {"[fd]\ngamma_mps = \"fast\"\n",
+       "p.toml:3: key 'fd.gamma_mps': expected a number, got string"},
+      {"[fd]\ncalibration_fit = \"flow\"\n",
+       "p.toml:3: key 'fd.calibration_fit': only allowed together with calibration_csv"},
+  };
+  for (const auto& [text, want] : cases)
+    EXPECT_EQ(ControlConfigError("[planner]\n" + text), want) << text;
 }
 
 TEST(PlannerOptionsTest, FdCalibrationFromCsv) {
