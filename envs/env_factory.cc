@@ -5,6 +5,7 @@
 
 #include "envs/traffic_env.h"
 #include "src/control/control_options.h"
+#include "src/io/config_fields.h"
 #include "src/io/scenario_config.h"
 
 namespace vsl::envs {
@@ -23,6 +24,104 @@ std::string Word(const ConfigTable& t, const std::string& key, const std::string
   t.Fail(key, "unknown value \"" + v + "\" (expected one of " + list + ")");
 }
 
+SegmentSpeed ReadSegmentSpeed(const ConfigTable& t, const char* key, SegmentSpeed) {
+  return Word(t, key, "space_mean", {"space_mean", "cell_mean"}) == "space_mean"
+             ? SegmentSpeed::kSpaceMean
+             : SegmentSpeed::kCellMean;
+}
+
+DensitySource ReadDensitySource(const ConfigTable& t, const char* key, DensitySource) {
+  return Word(t, key, "fd", {"fd", "model"}) == "model" ? DensitySource::kModel
+                                                        : DensitySource::kFd;
+}
+
+model::AvLaw ReadAvLaw(const ConfigTable& t, const char* key, model::AvLaw def) {
+  return io::ParseAvLaw(t, key, def);
+}
+
+// The keys of each env table, bound to their fields (src/io/config_fields.h); the bounds
+// are EnvConfig::Validate. [road], [boundary] and the pipeline's tables have parsers of
+// their own (src/io/scenario_config.h, src/control/control_options.h).
+struct DemandKeys {
+  template <class Self, class F>
+  static void Fields(Self& d, F& f) {
+    f("times_s", d.times_s);
+    f("inflow_veh_per_s", d.inflow_veh_per_s);
+    f("level_min", d.level_min);
+    f("level_max", d.level_max);
+    f("time_shift_max_s", d.time_shift_max_s);
+  }
+};
+
+struct EpisodeKeys {
+  template <class Self, class F>
+  static void Fields(Self& e, F& f) {
+    f("duration_s", e.duration_s);
+    f("initial_density_min_veh_per_m", e.initial_density_min_veh_per_m);
+    f("initial_density_max_veh_per_m", e.initial_density_max_veh_per_m);
+    f("severity_min", e.severity_min);
+    f("severity_max", e.severity_max);
+    f("terminate_on_queue_veh", e.terminate_on_queue_veh);
+  }
+};
+
+struct ControlKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("interval_s", o.interval_s);
+    f("substep_s", o.substep_s);
+    f("grid_step_m", o.grid_step_m);
+    f("cfl", o.cfl);
+  }
+};
+
+struct ObservationKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("offsets_m", o.offsets_m);
+    f("segment_length_m", o.segment_length_m);
+    f.Parsed("segment_speed", o.segment_speed, ReadSegmentSpeed);
+    f("latency_s", o.latency_s);
+    f("noise_std_mps", o.noise_std_mps);
+    f("day_start_s", o.day_start_s);
+    f("predictor", o.predictor);
+    f("pings", o.pings);
+    f.Parsed("density_source", o.density_source, ReadDensitySource);
+    f("memory_snapshots", o.memory.snapshots);
+    f("memory_actions", o.memory.actions);
+    f("density_channel", o.density_channel);
+    f("gap_noise_rel", o.gap_noise_rel);
+  }
+};
+
+struct ActionKeys {
+  template <class Self, class F>
+  static void Fields(Self& a, F& f) {
+    f("rho_b_min_veh_per_m", a.rho_b_min_veh_per_m);
+    f("rho_b_max_veh_per_m", a.rho_b_max_veh_per_m);
+    f("off_band_veh_per_m", a.off_band_veh_per_m);
+  }
+};
+
+struct RewardKeys {
+  template <class Self, class F>
+  static void Fields(Self& r, F& f) {
+    f("scale", r.scale);
+  }
+};
+
+struct AvKeys {
+  template <class Self, class F>
+  static void Fields(Self& a, F& f) {
+    f("penetration", a.penetration);
+    f("alpha", a.alpha);
+    f.Parsed("law", a.law, ReadAvLaw);
+    f("jam_spacing_m", a.jam_spacing_m);
+    f("time_headway_s", a.time_headway_s);
+    f("passing", a.passing);
+  }
+};
+
 }  // namespace
 
 EnvConfig ParseEnvConfig(const ConfigTable& root) {
@@ -34,61 +133,13 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
   const ConfigTable boundary = vsl::io::RequireTable(root, "boundary");
   vsl::io::ParseBoundary(&boundary, c.road);
 
-  if (auto t = table("demand")) {
-    c.demand.times_s = t->GetDoubleArray("times_s", {});
-    c.demand.inflow_veh_per_s = t->GetDoubleArray("inflow_veh_per_s", {});
-    c.demand.level_min = t->GetDouble("level_min", c.demand.level_min);
-    c.demand.level_max = t->GetDouble("level_max", c.demand.level_max);
-    c.demand.time_shift_max_s = t->GetDouble("time_shift_max_s", c.demand.time_shift_max_s);
-  }
+  io::ReadTable(root, "demand", c.demand, DemandKeys{});
   c.demand.constant_veh_per_s = c.road.inflow_veh_per_s;
 
-  if (auto t = table("episode")) {
-    EpisodeOptions& e = c.episode;
-    e.duration_s = t->GetDouble("duration_s", e.duration_s);
-    e.initial_density_min_veh_per_m =
-        t->GetDouble("initial_density_min_veh_per_m", e.initial_density_min_veh_per_m);
-    e.initial_density_max_veh_per_m =
-        t->GetDouble("initial_density_max_veh_per_m", e.initial_density_max_veh_per_m);
-    e.severity_min = t->GetDouble("severity_min", e.severity_min);
-    e.severity_max = t->GetDouble("severity_max", e.severity_max);
-    e.terminate_on_queue_veh = t->GetDouble("terminate_on_queue_veh", e.terminate_on_queue_veh);
-  }
-  if (auto t = table("control")) {
-    StepOptions& o = c.control;
-    o.interval_s = t->GetDouble("interval_s", o.interval_s);
-    o.substep_s = t->GetDouble("substep_s", o.substep_s);
-    o.grid_step_m = t->GetDouble("grid_step_m", o.grid_step_m);
-    o.cfl = t->GetDouble("cfl", o.cfl);
-  }
-  if (auto t = table("observation")) {
-    ObservationOptions& o = c.observation;
-    o.offsets_m = t->GetDoubleArray("offsets_m", o.offsets_m);
-    o.segment_length_m = t->GetDouble("segment_length_m", o.segment_length_m);
-    o.segment_speed =
-        Word(*t, "segment_speed", "space_mean", {"space_mean", "cell_mean"}) == "space_mean"
-            ? SegmentSpeed::kSpaceMean
-            : SegmentSpeed::kCellMean;
-    o.latency_s = t->GetDouble("latency_s", o.latency_s);
-    o.noise_std_mps = t->GetDouble("noise_std_mps", o.noise_std_mps);
-    o.day_start_s = t->GetDouble("day_start_s", o.day_start_s);
-    o.predictor = t->GetString("predictor", o.predictor);
-    o.pings = t->GetBool("pings", o.pings);
-    o.density_source = Word(*t, "density_source", "fd", {"fd", "model"}) == "model"
-                           ? DensitySource::kModel
-                           : DensitySource::kFd;
-    o.memory.snapshots = t->GetInt32("memory_snapshots", o.memory.snapshots);
-    o.memory.actions = t->GetInt32("memory_actions", o.memory.actions);
-    o.density_channel = t->GetBool("density_channel", o.density_channel);
-    o.gap_noise_rel = t->GetDouble("gap_noise_rel", o.gap_noise_rel);
-  }
-  if (auto t = table("action")) {
-    c.action.rho_b_min_veh_per_m =
-        t->GetDouble("rho_b_min_veh_per_m", c.action.rho_b_min_veh_per_m);
-    c.action.rho_b_max_veh_per_m =
-        t->GetDouble("rho_b_max_veh_per_m", c.action.rho_b_max_veh_per_m);
-    c.action.off_band_veh_per_m = t->GetDouble("off_band_veh_per_m", c.action.off_band_veh_per_m);
-  }
+  io::ReadTable(root, "episode", c.episode, EpisodeKeys{});
+  io::ReadTable(root, "control", c.control, ControlKeys{});
+  io::ReadTable(root, "observation", c.observation, ObservationKeys{});
+  io::ReadTable(root, "action", c.action, ActionKeys{});
   // The guard (issue 26) is on by default where the action range includes "off".
   c.pipeline.guard.enabled = c.action.off_band_veh_per_m > 0.0;
   // The pipeline's tables, read by the control layer's parser (the planner's keys). The
@@ -106,21 +157,14 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
   c.fd_from_road = !root.GetTable("fd").has_value();
   control::ParseControlOptions(root.config(), control::CorridorKeys::kForbidden, &c.pipeline,
                                /*validate=*/false);
-  if (auto t = table("reward")) c.reward.scale = t->GetDouble("scale", c.reward.scale);
+  io::ReadTable(root, "reward", c.reward, RewardKeys{});
   // [calibration] (`vsl calibrate --twin-out`, src/microsim/calibration_report.h): where a
   // PDE twin came from. Read so that it travels with the config (a run's config.toml keeps
   // it); the env uses none of it.
   if (auto t = table("calibration"))
     for (const char* k : {"run_records", "probe_records", "base_config", "world"})
       if (t->Has(k)) t->GetString(k);
-  if (auto t = table("av")) {
-    c.av.penetration = t->GetDouble("penetration", c.av.penetration);
-    c.av.alpha = t->GetDouble("alpha", c.av.alpha);
-    c.av.law = io::ParseAvLaw(*t, "law", c.av.law);
-    c.av.jam_spacing_m = t->GetDouble("jam_spacing_m", c.av.jam_spacing_m);
-    c.av.time_headway_s = t->GetDouble("time_headway_s", c.av.time_headway_s);
-    c.av.passing = t->GetBool("passing", c.av.passing);
-  }
+  io::ReadTable(root, "av", c.av, AvKeys{});
 
   // One set of checks (EnvConfig::Validate); here they only gain the file and line.
   io::WithKeyLocations(root.config(), [&] { c.Validate(); });

@@ -10,6 +10,7 @@
 
 #include "src/util/input_error.h"
 #include "tests/envs/test_config.h"
+#include "tests/util/error_of.h"
 
 namespace vsl::envs {
 namespace {
@@ -187,6 +188,62 @@ TEST(EnvFactory, ErrorsCarryFileAndLine) {
     EXPECT_NE(std::string(e.what()).find("test2.toml:18: key 'buffer.decel_mps2'"),
               std::string::npos)
         << e.what();
+  }
+}
+
+// The key lists of every env table (env_factory.cc): types, bounds, names of a closed set
+// and unknown keys, in the wording of the hand-written parser they replaced.
+TEST(EnvFactory, ErrorMessagesOfEveryTable) {
+  const std::string base =
+      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
+      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
+      "congested_speed_limit_mps = 20.0\n"
+      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"[demand]\ntimes_s = 3\n",
+       "e.toml:18: key 'demand.times_s': expected an array of numbers, got integer"},
+      {"[demand]\nlevel_min = \"low\"\n",
+       "e.toml:18: key 'demand.level_min': expected a number, got string"},
+      {"[episode]\nduration_s = \"long\"\n",
+       "e.toml:18: key 'episode.duration_s': expected a number, got string"},
+      {"[episode]\nseverity_max = -1.0\n",
+       "e.toml:18: key 'episode.severity_max': value -1 must be finite and >= 0"},
+      {"[episode]\nbogus = 1\n", "e.toml:18: key 'episode.bogus': unknown key"},
+      {"[control]\ncfl = \"high\"\n",
+       "e.toml:18: key 'control.cfl': expected a number, got string"},
+      {"[observation]\nsegment_speed = \"median\"\n",
+       "e.toml:18: key 'observation.segment_speed': unknown value \"median\" (expected one of "
+       "\"space_mean\", \"cell_mean\")"},
+      {"[observation]\ndensity_source = \"radar\"\n",
+       "e.toml:18: key 'observation.density_source': unknown value \"radar\" (expected one of "
+       "\"fd\", \"model\")"},
+      {"[observation]\nmemory_snapshots = 3000000000\n",
+       "e.toml:18: key 'observation.memory_snapshots': value 3000000000 out of range [-1e9, 1e9]"},
+      {"[observation]\npings = 1\n",
+       "e.toml:18: key 'observation.pings': expected true or false, got integer"},
+      {"[observation]\npredictor = 3\n",
+       "e.toml:18: key 'observation.predictor': expected a string, got integer"},
+      {"[action]\noff_band_veh_per_m = \"wide\"\n",
+       "e.toml:18: key 'action.off_band_veh_per_m': expected a number, got string"},
+      {"[reward]\nscale = \"big\"\n",
+       "e.toml:18: key 'reward.scale': expected a number, got string"},
+      {"[av]\nlaw = \"idm\"\n",
+       "e.toml:18: key 'av.law': unknown value \"idm\" (expected one of \"alpha\", "
+       "\"car_following\")"},
+      {"[av]\npassing = \"no\"\n",
+       "e.toml:18: key 'av.passing': expected true or false, got string"},
+      {"[av]\npenetration = 2.0\n", "e.toml:18: key 'av.penetration': value 2 must be in [0, 1]"},
+      {"[calibration]\nworld = 3\n",
+       "e.toml:18: key 'calibration.world': expected a string, got integer"},
+  };
+  for (const auto& [text, want] : cases) {
+    const std::string got = ::vsl::test::ErrorOf([&] {
+      const vsl::io::Config c = vsl::io::Config::FromString(base + text, "e.toml");
+      ParseEnvConfig(c.root());
+      c.CheckAllKeysUsed();
+    });
+    EXPECT_EQ(got, want) << text;
   }
 }
 
