@@ -5,7 +5,9 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <vector>
 
+#include "src/io/config_fields.h"
 #include "src/util/input_error.h"
 
 namespace vsl::agents {
@@ -116,6 +118,89 @@ int GetIntIn(const io::ConfigTable& t, const std::string& key, int def, int lo, 
   return static_cast<int>(v);
 }
 
+// GetIntIn as a key list's reader (f.Parsed).
+template <int kLo, int kHi>
+int IntIn(const io::ConfigTable& t, const char* key, int def) {
+  return GetIntIn(t, key, def, kLo, kHi);
+}
+constexpr int kMaxInt = std::numeric_limits<int>::max();
+
+std::vector<int> ReadHiddenSizes(const io::ConfigTable& t, const char* key,
+                                 std::vector<int> sizes) {
+  if (!t.Has(key)) return sizes;
+  sizes.clear();
+  for (double h : t.GetDoubleArray(key)) {
+    if (h != std::floor(h) || h < 1 || h > 65536)
+      t.Fail(key, "layer width " + Str(h) + " is not an integer in [1, 65536]");
+    sizes.push_back(static_cast<int>(h));
+  }
+  return sizes;
+}
+
+uint64_t ReadSeed(const io::ConfigTable& t, const char* key, uint64_t def) {
+  const int64_t seed = t.GetInt(key, static_cast<int64_t>(def));
+  if (seed < 0) t.Fail(key, "value " + Str(seed) + " must be >= 0");
+  return static_cast<uint64_t>(seed);
+}
+
+// The keys of [agent], [train] and [output], bound to their fields
+// (src/io/config_fields.h); the bounds are ValidatePolicy / ValidateTrain / ValidateOutput
+// (the integers' ranges are checked where they are read, the TOML integer being 64-bit).
+struct PolicyKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f.Parsed("hidden_sizes", o.hidden_sizes, ReadHiddenSizes);
+    f("activation", o.activation);
+    f("shared_trunk", o.shared_trunk);
+    f("log_std_init", o.log_std_init);
+    f("obs_clip", o.obs_clip);
+    f("obs_norm", o.obs_norm);
+  }
+};
+
+struct TrainKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("algorithm", o.algorithm);
+    f("total_steps", o.total_steps);
+    f.Parsed("num_envs", o.num_envs, IntIn<1, 65536>);
+    f.Parsed("n_steps", o.n_steps, IntIn<1, 1000000>);
+    f("gamma", o.gamma);
+    f("gae_lambda", o.gae_lambda);
+    f("learning_rate", o.learning_rate);
+    f("adam_eps", o.adam_eps);
+    f.Parsed("warmup_updates", o.warmup_updates, IntIn<0, kMaxInt>);
+    f("lr_schedule", o.lr_schedule);
+    f("lr_final_fraction", o.lr_final_fraction);
+    f("ent_coef", o.ent_coef);
+    f("vf_coef", o.vf_coef);
+    f("max_grad_norm", o.max_grad_norm);
+    f("normalize_advantages", o.normalize_advantages);
+    f.Parsed("ppo_epochs", o.ppo_epochs, IntIn<1, 100000>);
+    f.Parsed("minibatches", o.minibatches, IntIn<1, kMaxInt>);
+    f("clip_range", o.clip_range);
+    f("clip_range_vf", o.clip_range_vf);
+    f("target_kl", o.target_kl);
+    f.Parsed("seed", o.seed, ReadSeed);
+    f.Parsed("threads", o.threads, IntIn<1, 1024>);
+    f.Parsed("checkpoint_every_updates", o.checkpoint_every_updates, IntIn<0, kMaxInt>);
+    f.Parsed("keep_checkpoints", o.keep_checkpoints, IntIn<1, kMaxInt>);
+    f.Parsed("eval_every_updates", o.eval_every_updates, IntIn<0, kMaxInt>);
+    f.Parsed("eval_episodes", o.eval_episodes, IntIn<1, 65536>);
+    f("eval_max_steps", o.eval_max_steps);
+    f.Parsed("log_every_updates", o.log_every_updates, IntIn<1, kMaxInt>);
+    f("dist_timeout_s", o.dist_timeout_s);
+    f("dist_rendezvous_timeout_s", o.dist_rendezvous_timeout_s);
+  }
+};
+
+struct OutputKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("run_dir", o.run_dir);
+  }
+};
+
 }  // namespace
 
 void PolicyOptions::Validate() const { ValidatePolicy(*this, PlainFail("agent")); }
@@ -126,19 +211,7 @@ PolicyOptions PolicyOptions::FromConfig(const io::ConfigTable& root) {
   PolicyOptions o;
   const auto t = root.GetTable("agent");
   if (!t) return o;
-  if (t->Has("hidden_sizes")) {
-    o.hidden_sizes.clear();
-    for (double h : t->GetDoubleArray("hidden_sizes")) {
-      if (h != std::floor(h) || h < 1 || h > 65536)
-        t->Fail("hidden_sizes", "layer width " + Str(h) + " is not an integer in [1, 65536]");
-      o.hidden_sizes.push_back(static_cast<int>(h));
-    }
-  }
-  o.activation = t->GetString("activation", o.activation);
-  o.shared_trunk = t->GetBool("shared_trunk", o.shared_trunk);
-  o.log_std_init = t->GetDouble("log_std_init", o.log_std_init);
-  o.obs_clip = t->GetDouble("obs_clip", o.obs_clip);
-  o.obs_norm = t->GetBool("obs_norm", o.obs_norm);
+  io::ReadFields(*t, o, PolicyKeys{});
   ValidatePolicy(o, TableFail(*t));
   return o;
 }
@@ -150,41 +223,7 @@ TrainOptions TrainOptions::FromConfig(const io::ConfigTable& root) {
     o.Validate();
     return o;
   }
-  constexpr int kMaxInt = std::numeric_limits<int>::max();
-  o.algorithm = t->GetString("algorithm", o.algorithm);
-  o.total_steps = t->GetInt("total_steps", o.total_steps);
-  o.num_envs = GetIntIn(*t, "num_envs", o.num_envs, 1, 65536);
-  o.n_steps = GetIntIn(*t, "n_steps", o.n_steps, 1, 1000000);
-  o.gamma = t->GetDouble("gamma", o.gamma);
-  o.gae_lambda = t->GetDouble("gae_lambda", o.gae_lambda);
-  o.learning_rate = t->GetDouble("learning_rate", o.learning_rate);
-  o.adam_eps = t->GetDouble("adam_eps", o.adam_eps);
-  o.warmup_updates = GetIntIn(*t, "warmup_updates", o.warmup_updates, 0, kMaxInt);
-  o.lr_schedule = t->GetString("lr_schedule", o.lr_schedule);
-  o.lr_final_fraction = t->GetDouble("lr_final_fraction", o.lr_final_fraction);
-  o.ent_coef = t->GetDouble("ent_coef", o.ent_coef);
-  o.vf_coef = t->GetDouble("vf_coef", o.vf_coef);
-  o.max_grad_norm = t->GetDouble("max_grad_norm", o.max_grad_norm);
-  o.normalize_advantages = t->GetBool("normalize_advantages", o.normalize_advantages);
-  o.ppo_epochs = GetIntIn(*t, "ppo_epochs", o.ppo_epochs, 1, 100000);
-  o.minibatches = GetIntIn(*t, "minibatches", o.minibatches, 1, kMaxInt);
-  o.clip_range = t->GetDouble("clip_range", o.clip_range);
-  o.clip_range_vf = t->GetDouble("clip_range_vf", o.clip_range_vf);
-  o.target_kl = t->GetDouble("target_kl", o.target_kl);
-  const int64_t seed = t->GetInt("seed", static_cast<int64_t>(o.seed));
-  if (seed < 0) t->Fail("seed", "value " + Str(seed) + " must be >= 0");
-  o.seed = static_cast<uint64_t>(seed);
-  o.threads = GetIntIn(*t, "threads", o.threads, 1, 1024);
-  o.checkpoint_every_updates =
-      GetIntIn(*t, "checkpoint_every_updates", o.checkpoint_every_updates, 0, kMaxInt);
-  o.keep_checkpoints = GetIntIn(*t, "keep_checkpoints", o.keep_checkpoints, 1, kMaxInt);
-  o.eval_every_updates = GetIntIn(*t, "eval_every_updates", o.eval_every_updates, 0, kMaxInt);
-  o.eval_episodes = GetIntIn(*t, "eval_episodes", o.eval_episodes, 1, 65536);
-  o.eval_max_steps = t->GetInt("eval_max_steps", o.eval_max_steps);
-  o.log_every_updates = GetIntIn(*t, "log_every_updates", o.log_every_updates, 1, kMaxInt);
-  o.dist_timeout_s = t->GetDouble("dist_timeout_s", o.dist_timeout_s);
-  o.dist_rendezvous_timeout_s =
-      t->GetDouble("dist_rendezvous_timeout_s", o.dist_rendezvous_timeout_s);
+  io::ReadFields(*t, o, TrainKeys{});
   ValidateTrain(o, TableFail(*t));
   return o;
 }
@@ -193,7 +232,7 @@ OutputOptions OutputOptions::FromConfig(const io::ConfigTable& root) {
   OutputOptions o;
   const auto t = root.GetTable("output");
   if (!t) return o;
-  o.run_dir = t->GetString("run_dir", o.run_dir);
+  io::ReadFields(*t, o, OutputKeys{});
   ValidateOutput(o, TableFail(*t));
   return o;
 }

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "src/io/config.h"
 #include "src/util/input_error.h"
@@ -77,6 +79,58 @@ TEST(Options, ConfigErrorsNameFileLineAndKey) {
   const auto cfg4 = io::Config::FromString("[train]\nnum_envs = 0\n", "a.toml");
   EXPECT_NE(ErrorOf([&] { TrainOptions::FromConfig(cfg4.root()); }).find("train.num_envs"),
             std::string::npos);
+}
+
+// The key lists of [agent], [train] and [output] (options.cc): types, bounds read with the
+// key's location, the seed's sign and unknown keys, in the wording of the hand-written
+// parser they replaced.
+TEST(Options, ErrorMessagesOfEveryTable) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"[agent]\nhidden_sizes = [32, 1.5]\n",
+       "o.toml:2: key 'agent.hidden_sizes': layer width 1.5 is not an integer in [1, 65536]"},
+      {"[agent]\nhidden_sizes = 3\n",
+       "o.toml:2: key 'agent.hidden_sizes': expected an array of numbers, got integer"},
+      {"[agent]\nactivation = \"gelu\"\n",
+       "o.toml:2: key 'agent.activation': 'gelu' is not one of \"tanh\", \"relu\""},
+      {"[agent]\nshared_trunk = 1\n",
+       "o.toml:2: key 'agent.shared_trunk': expected true or false, got integer"},
+      {"[agent]\nobs_clip = 0.0\n", "o.toml:2: key 'agent.obs_clip': value 0 must be > 0"},
+      {"[agent]\nwidth = 3\n", "o.toml:2: key 'agent.width': unknown key"},
+      {"[train]\nalgorithm = \"sac\"\n",
+       "o.toml:2: key 'train.algorithm': 'sac' is not one of \"ppo\", \"a2c\""},
+      {"[train]\ntotal_steps = \"many\"\n",
+       "o.toml:2: key 'train.total_steps': expected an integer, got string"},
+      {"[train]\nnum_envs = 0\n",
+       "o.toml:2: key 'train.num_envs': value 0 out of range [1, 65536]"},
+      {"[train]\nn_steps = 2000000\n",
+       "o.toml:2: key 'train.n_steps': value 2000000 out of range [1, 1000000]"},
+      {"[train]\ngamma = 1.5\n", "o.toml:2: key 'train.gamma': value 1.5 out of range [0, 1]"},
+      {"[train]\nwarmup_updates = -1\n",
+       "o.toml:2: key 'train.warmup_updates': value -1 out of range [0, 2147483647]"},
+      {"[train]\nseed = -2\n", "o.toml:2: key 'train.seed': value -2 must be >= 0"},
+      {"[train]\nthreads = 2000\n",
+       "o.toml:2: key 'train.threads': value 2000 out of range [1, 1024]"},
+      {"[train]\neval_max_steps = 0\n",
+       "o.toml:2: key 'train.eval_max_steps': value 0 must be >= 1"},
+      {"[train]\nnormalize_advantages = \"yes\"\n",
+       "o.toml:2: key 'train.normalize_advantages': expected true or false, got string"},
+      {"[train]\ndist_rendezvous_timeout_s = 0.05\n",
+       "o.toml:2: key 'train.dist_rendezvous_timeout_s': value 0.05 must be 0 (as dist_timeout_s) "
+       "or in [0.1, 86400]"},
+      {"[train]\nlr = 0.1\n", "o.toml:2: key 'train.lr': unknown key"},
+      {"[output]\nrun_dir = \"\"\n", "o.toml:2: key 'output.run_dir': must not be empty"},
+      {"[output]\nrun_dir = 3\n", "o.toml:2: key 'output.run_dir': expected a string, got integer"},
+  };
+  for (const auto& [text, want] : cases) {
+    const std::string got = ErrorOf([&] {
+      const io::Config c = io::Config::FromString(text, "o.toml");
+      PolicyOptions::FromConfig(c.root());
+      TrainOptions::FromConfig(c.root());
+      OutputOptions::FromConfig(c.root());
+      c.CheckAllKeysUsed();
+    });
+    EXPECT_EQ(got, want) << text;
+  }
 }
 
 TEST(Options, ValidateNamesTheKey) {
