@@ -244,6 +244,22 @@ if(VSL_BUILD_TESTS AND VSL_TORCH)
                      --vsl $<TARGET_FILE:vsl> --timeout-s 300)
     set_tests_properties(PlannerServiceSoak PROPERTIES TIMEOUT 400 PASS_REGULAR_EXPRESSION "soak_ok=1")
   endif()
+  # Every command of the README runs as written (scripts/check_readme.sh; the long ones are
+  # checked with --help; docs/testing.md), and the check fails naming the README line.
+  find_program(VSL_BASH bash)
+  if(VSL_BASH)
+    add_test(NAME ReadmeCommands
+             COMMAND ${VSL_BASH} ${CMAKE_SOURCE_DIR}/scripts/check_readme.sh
+                     ${CMAKE_SOURCE_DIR}/README.md)
+    set_tests_properties(ReadmeCommands PROPERTIES ENVIRONMENT "VSL_BIN=$<TARGET_FILE:vsl>"
+                         TIMEOUT 900 PASS_REGULAR_EXPRESSION "README.md: [0-9]+ commands ran")
+    add_test(NAME ReadmeCheckCatchesAFailure
+             COMMAND ${VSL_BASH} ${CMAKE_SOURCE_DIR}/scripts/check_readme.sh
+                     ${CMAKE_SOURCE_DIR}/tests/tools/data/readme_bad.md)
+    set_tests_properties(ReadmeCheckCatchesAFailure PROPERTIES
+                         ENVIRONMENT "VSL_BIN=$<TARGET_FILE:vsl>" TIMEOUT 120
+                         PASS_REGULAR_EXPRESSION "FAILED at [^ ]*readme_bad.md:5 \\(exit 2\\)")
+  endif()
 endif()
 
 if(VSL_PYTHON)

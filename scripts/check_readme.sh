@@ -93,8 +93,10 @@ while IFS=$'\t' read -r lineno cmd; do
   run="$bin ${rest//\/tmp\//$tmp/}"
   echo "check_readme: line $lineno: $run"
   status=0
+  t0=$(date +%s.%N)
   # eval: the README's quoting ('output.run_dir="x"') is the shell's, as a user types it.
   (eval "$run") >"$tmp/out.txt" 2>&1 || status=$?
+  echo "check_readme: line $lineno: exit $status, $(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN{printf "%.1f", b - a}') s"
   if [ "$status" -ne 0 ]; then
     tail -n 20 "$tmp/out.txt" >&2
     echo "check_readme: FAILED at $readme:$lineno (exit $status): $body" >&2
