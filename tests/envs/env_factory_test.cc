@@ -147,6 +147,16 @@ INSTANTIATE_TEST_SUITE_P(
         // A tabulated zone law beside the piecewise-linear keys of configs/default.toml.
         std::make_pair("road.zone[0].table_speed_mps=[20.0, 10.0]", "road.zone[0]")));
 
+// A 1 km road with one dynamic zone and an inflow boundary (17 lines): the smallest env
+// config; the tables under test are appended.
+std::string SmallCorridor() {
+  return "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
+         "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+         "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
+         "congested_speed_limit_mps = 20.0\n"
+         "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n";
+}
+
 TEST(EnvFactory, ErrorsCarryFileAndLine) {
   try {
     LoadEnvConfig({"observation.latency_s=90"});
@@ -156,13 +166,9 @@ TEST(EnvFactory, ErrorsCarryFileAndLine) {
     EXPECT_NE(std::string(e.what()).find("--set"), std::string::npos) << e.what();
   }
   vsl::io::Config cfg = vsl::io::Config::FromString(
-      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
-      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
-      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
-      "congested_speed_limit_mps = 20.0\n"
-      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n"
-      "[control]\ninterval_s = 60.0\n"
-      "[observation]\nlatency_s = 30.0\noffsets_m = [-100.0, 0.0]\n",
+      SmallCorridor() +
+          "[control]\ninterval_s = 60.0\n"
+          "[observation]\nlatency_s = 30.0\noffsets_m = [-100.0, 0.0]\n",
       "test.toml");
   try {
     ParseEnvConfig(cfg.root());
@@ -173,14 +179,8 @@ TEST(EnvFactory, ErrorsCarryFileAndLine) {
   }
   // A pipeline key's error carries its own file and line (the control layer's parser, one
   // way to attach them: io::WithKeyLocations).
-  vsl::io::Config cfg2 = vsl::io::Config::FromString(
-      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
-      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
-      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
-      "congested_speed_limit_mps = 20.0\n"
-      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n"
-      "[buffer]\ndecel_mps2 = -1.0\n",
-      "test2.toml");
+  vsl::io::Config cfg2 =
+      vsl::io::Config::FromString(SmallCorridor() + "[buffer]\ndecel_mps2 = -1.0\n", "test2.toml");
   try {
     ParseEnvConfig(cfg2.root());
     FAIL();
@@ -194,12 +194,7 @@ TEST(EnvFactory, ErrorsCarryFileAndLine) {
 // The key lists of every env table (env_factory.cc): types, bounds, names of a closed set
 // and unknown keys, in the wording of the hand-written parser they replaced.
 TEST(EnvFactory, ErrorMessagesOfEveryTable) {
-  const std::string base =
-      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
-      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
-      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
-      "congested_speed_limit_mps = 20.0\n"
-      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n";
+  const std::string base = SmallCorridor();
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"[demand]\ntimes_s = 3\n",
        "e.toml:18: key 'demand.times_s': expected an array of numbers, got integer"},
@@ -249,12 +244,7 @@ TEST(EnvFactory, ErrorMessagesOfEveryTable) {
 
 // Issue 26: the "off" band and the guard, with their file and line.
 TEST(EnvFactory, OffBandAndGuardKeys) {
-  const std::string base =
-      "[road]\nlength_m = 1000.0\ncells = 10\nrho_max_veh_per_m = 0.4\nspeed_limit_mps = 30.0\n"
-      "[[road.zone]]\nstart_m = 500.0\nend_m = 700.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
-      "onset_density_veh_per_m = 0.05\nfull_density_veh_per_m = 0.2\n"
-      "congested_speed_limit_mps = 20.0\n"
-      "[boundary]\nupstream = \"inflow\"\ninflow_veh_per_s = 1.0\n";
+  const std::string base = SmallCorridor();
   auto error = [&](const std::string& tail) {
     vsl::io::Config cfg = vsl::io::Config::FromString(base + tail, "t.toml");
     try {
