@@ -45,12 +45,20 @@ struct DataKeys {
   }
 };
 
+// vanish: "hold" (default) | "dissolve", in the message's wording of its first parser.
+VanishMode ReadVanish(const io::ConfigTable& t, const char* key, VanishMode) {
+  const std::string vanish = t.GetString(key, "hold");
+  if (vanish == "hold") return VanishMode::kHold;
+  if (vanish == "dissolve") return VanishMode::kDissolve;
+  t.Fail(key, "unknown value \"" + vanish + "\" (expected \"hold\" or \"dissolve\")");
+}
+
 struct FillKeys {
   template <class Self, class F>
   static void Fields(Self& o, F& f) {
     f("max_match_distance_m", o.max_match_distance_m);
     f("new_frontier_speed_mps", o.new_frontier_speed_mps);
-    // vanish: read by ParseFillOptions (its message predates Choice's wording).
+    f.Parsed("vanish", o.vanish, ReadVanish);
   }
 };
 
@@ -75,14 +83,6 @@ FillOptions ParseFillOptions(const std::optional<io::ConfigTable>& tse) {
   if (tse) t = tse->GetTable("fill");
   if (!t) return o;
   io::ReadFields(*t, o, FillKeys{});
-  const std::string vanish = t->GetString("vanish", "hold");
-  if (vanish == "hold") {
-    o.vanish = VanishMode::kHold;
-  } else if (vanish == "dissolve") {
-    o.vanish = VanishMode::kDissolve;
-  } else {
-    t->Fail("vanish", "unknown value \"" + vanish + "\" (expected \"hold\" or \"dissolve\")");
-  }
   io::WithKeyLocations(t->config(), [&] { o.Validate("tse.fill"); });
   return o;
 }
