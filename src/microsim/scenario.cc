@@ -393,18 +393,10 @@ struct AvKeys {
   }
 };
 
+// The config names of HumanNoiseModel, in the enum's order.
 const char* HumanNoiseModelName(HumanNoiseModel m) {
-  switch (m) {
-    case HumanNoiseModel::kEidm:
-      return "eidm";
-    case HumanNoiseModel::kKrauss:
-      return "krauss";
-    case HumanNoiseModel::kAccel:
-      return "accel";
-    case HumanNoiseModel::kNone:
-      break;
-  }
-  return "none";
+  static constexpr const char* kNames[] = {"none", "eidm", "krauss", "accel"};
+  return kNames[static_cast<int>(m)];
 }
 
 struct HumanNoiseKeys {
