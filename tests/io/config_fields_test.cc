@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -80,6 +81,83 @@ TEST(ConfigFields, CheckMessagesInListOrder) {
   o.share = 0;
   o.mode = "c";
   EXPECT_EQ(ErrorOf([&] { CheckFields("", o); }), "mode must be \"a\" or \"b\", got \"c\"");
+}
+
+enum class Color { kRed, kGreen, kBlue };
+const char* ColorName(Color c) {
+  static constexpr const char* kNames[] = {"red", "green", "blue"};
+  return kNames[static_cast<int>(c)];
+}
+// Doubles a positive integer (a key with a rule of its own).
+int Twice(const ConfigTable& t, const char* key, int def) {
+  const int v = t.GetInt32(key, def);
+  if (v < 1) t.Fail(key, "must be a positive integer");
+  return 2 * v;
+}
+
+struct Inner {
+  double gain = 1.0;
+};
+struct InnerKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f("gain", o.gain);
+  }
+};
+struct Outer {
+  Color color = Color::kRed;
+  std::array<double, 2> window = {0.0, 1.0};
+  int lanes = 1;
+  int doubled = 2;
+  Inner inner;
+};
+struct OuterKeys {
+  template <class Self, class F>
+  static void Fields(Self& o, F& f) {
+    f.Choice("color", o.color, {Color::kRed, Color::kGreen, Color::kBlue}, ColorName);
+    f.Array("window", o.window, "needs [start, end]", " values");
+    f.IntInRange("lanes", o.lanes, 1, 8);
+    f.Parsed("doubled", o.doubled, Twice);
+    f.Table("inner", o.inner, InnerKeys{});
+  }
+};
+
+TEST(ConfigFields, ChoiceArrayRangeParsedAndTable) {
+  const Config c = Config::FromString(
+      "[t]\ncolor = \"blue\"\nwindow = [2.0, 3.0]\nlanes = 4\ndoubled = 5\n[t.inner]\ngain = 0.5\n",
+      "x.toml");
+  Outer o;
+  ReadTable(c.root(), "t", o, OuterKeys{});
+  EXPECT_EQ(o.color, Color::kBlue);
+  EXPECT_EQ(o.window, (std::array<double, 2>{2.0, 3.0}));
+  EXPECT_EQ(o.lanes, 4);
+  EXPECT_EQ(o.doubled, 10);
+  EXPECT_EQ(o.inner.gain, 0.5);
+  EXPECT_NO_THROW(c.CheckAllKeysUsed());
+  Outer absent;
+  ReadTable(c.root(), "none", absent, OuterKeys{});  // no table: the defaults
+  EXPECT_EQ(absent.color, Color::kRed);
+  EXPECT_EQ(absent.doubled, 2);
+}
+
+TEST(ConfigFields, ChoiceArrayRangeAndParsedMessages) {
+  auto error = [](const std::string& text) {
+    return ErrorOf([&] {
+      const Config c = Config::FromString("[t]\n" + text, "x.toml");
+      Outer o;
+      ReadTable(c.root(), "t", o, OuterKeys{});
+    });
+  };
+  EXPECT_EQ(error("color = \"mauve\"\n"),
+            "x.toml:2: key 't.color': expected \"red\", \"green\" or \"blue\", got \"mauve\"");
+  EXPECT_EQ(error("window = [1.0]\n"),
+            "x.toml:2: key 't.window': needs [start, end], got 1 values");
+  EXPECT_EQ(error("lanes = 9\n"), "x.toml:2: key 't.lanes': value 9 out of range [1, 8]");
+  EXPECT_EQ(error("doubled = 0\n"), "x.toml:2: key 't.doubled': must be a positive integer");
+  EXPECT_EQ(error("[t.inner]\ngain = \"x\"\n"),
+            "x.toml:3: key 't.inner.gain': expected a number, got string");
+  EXPECT_EQ(internal::NameList({"a"}), "\"a\"");
+  EXPECT_EQ(internal::NameList({"a", "b"}), "\"a\" or \"b\"");
 }
 
 TEST(ConfigFields, Bounds) {
