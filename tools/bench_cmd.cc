@@ -124,11 +124,16 @@ int RunBench(int argc, char** argv) {
   }
   if (e->parsed()) {
     io::Config cfg = io::Config::LoadFile(env_config, env_sets);
-    const double rate =
-        envs::BenchEnvStepsPerSecond(cfg.root(), env_envs, env_seconds, env_threads);
-    std::printf("env_steps_per_s=%.6g\n", rate);
-    std::printf("# env: %s, %d envs, %u hw threads, threads=%d: %.3g env steps/s\n",
-                env_config.c_str(), env_envs, hw, env_threads, rate);
+    const envs::EnvBenchResult r = envs::BenchEnv(cfg.root(), env_envs, env_seconds, env_threads);
+    std::printf("env_steps_per_s=%.6g\n", r.env_steps_per_s);
+    std::printf("bare_env_steps_per_s=%.6g\n", r.bare_env_steps_per_s);
+    std::printf("env_to_bare=%.4g\n", r.env_steps_per_s / r.bare_env_steps_per_s);
+    std::printf(
+        "# env: %s, %d envs, %u hw threads, threads=%d: %.3g env steps/s; the bare solver (%d "
+        "steps x %d cells per env step, %s path) %.3g, ratio %.3f\n",
+        env_config.c_str(), env_envs, hw, env_threads, r.env_steps_per_s,
+        r.solver_steps_per_env_step, r.cells, r.bare_isa.c_str(), r.bare_env_steps_per_s,
+        r.env_steps_per_s / r.bare_env_steps_per_s);
     return 0;
   }
   if (p->parsed()) {
