@@ -176,7 +176,12 @@ VSL_KERNEL_FN __attribute__((noinline)) void ReconstructColumns(
 VSL_KERNEL_FN double StableDtKernel(const RoadModel& m, const RoadData& d) {
   // |f'(rho)| <= gamma on [0, rho_max] (eq. E:flux).
   double dt = m.cfl * m.dx / MaxSpeedBound(m, d);
-  // The reconstructed jump moves at V and must cross at most one face per step.
+  // The reconstructed jump moves at V and must cross at most one face per step: dt <= dx / V
+  // with V = min(V_av, gamma_cell) <= the bound. With cfl <= 1 that holds already, in
+  // floating point too (rounding is monotone: fl(cfl dx) <= dx, so fl(fl(cfl dx) / bound) <=
+  // fl(dx / bound) <= fl(dx / V)), so only a model with cfl > 1 (BuildRoadModel refuses
+  // one) loops over the AVs; the result is the same number.
+  if (!(m.cfl > 1.0)) return dt;
   for (const AvState& av : d.avs) {
     if (!av.on_road) continue;
     const int cell = AvCell(m, av.position_m);

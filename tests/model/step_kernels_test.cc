@@ -479,6 +479,42 @@ TEST(StepKernelsTest, StableDtIsTheSerialMaximumOnEveryPath) {
   }
 }
 
+// The AV bound dt <= dx / V is implied by the CFL bound when cfl <= 1 (StableDtKernel skips
+// it then): with AVs at, below and above their cells' gamma, in a dynamic zone and at rest,
+// every path gives the bits of the loop over the AVs, for cfl 0.5, 0.9, 1 and (a hand-made
+// model) 1.5.
+TEST(StepKernelsTest, StableDtWithAvsIsTheFullBound) {
+  for (double cfl : {0.5, 0.9, 1.0, 1.5}) {
+    RoadSpec spec;
+    spec.length_m = 3000.0;
+    spec.cells = 37;
+    spec.zones = {ZoneSpec{1000.0, 1400.0, 17.3, false, {}}};
+    RoadModel m = BuildRoadModel(spec);
+    m.cfl = cfl;
+    RoadData d = InitRoadData(m, std::vector<double>(m.cells, 0.1));
+    d.target_speed.assign(m.cells, std::numeric_limits<double>::infinity());
+    const double speeds[] = {
+        0.0, 5.0, 17.3, 17.3000001, 30.0, 45.0, std::numeric_limits<double>::infinity()};
+    for (int k = 0; k < 14; ++k) {
+      AvState av;
+      av.position_m = 75.0 + 210.0 * k;
+      av.max_speed_mps = speeds[k % 7];
+      d.avs.push_back(av);
+    }
+    double expect = m.cfl * m.dx / 30.0;
+    for (const AvState& av : d.avs) {
+      const int c = AvCell(m, av.position_m);
+      const double v = std::min(AvMaxSpeed(d, av, c), d.gamma[c]);
+      if (v > 0.0) expect = std::min(expect, m.dx / v);
+    }
+    if (cfl > 1.0) {
+      EXPECT_LT(expect, m.cfl * m.dx / 30.0);  // the AVs bind there
+    }
+    for (Isa isa : AvailableIsas())
+      EXPECT_EQ(Bits(KernelsFor(isa).stable_dt(m, d)), Bits(expect)) << IsaName(isa) << " " << cfl;
+  }
+}
+
 TEST(StepKernelsTest, UnavailablePathIsRefused) {
   int refused = 0;
   for (Isa isa : {Isa::kBaseline, Isa::kAvx2, Isa::kAvx512, Isa::kNative}) {
