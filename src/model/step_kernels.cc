@@ -13,7 +13,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/model/av_fast_path.h"
 #include "src/model/dynamic_zone.h"
 #include "src/model/flux.h"
 #include "src/model/moving_bottleneck.h"

@@ -237,34 +237,14 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   // AVs usually come in cell order already (the environment inserts new AVs upstream, at
   // the front), so one loop finds the cells and gathers; only AVs out of order are sorted
   // by (cell, index) and gathered again.
-  // An AV whose constraint is provably inactive (ProvablyInactive) is settled here: it
-  // moves at min(V, v(gamma, rho_m)) and never reconstructs, which is what passes 2 and 3
-  // give it, so it is not gathered. (A branch-free compaction, writing every row and
-  // keeping the unsettled ones, measured slower: the full gather of every AV costs more
-  // than the mispredicted branches.)
   int count = 0;
   bool in_order = true;
-  double* __restrict av_speed_of = ws.av_speed.data();
-  double last_alpha = std::numeric_limits<double>::quiet_NaN(), root = 0.0;
   for (int i = 0, prev = 0; i < n_av; ++i) {
     const AvState& av = d.avs[i];
     cell_of[i] = -1;
     if (!av.on_road) continue;
     const int cell = AvCell(m, av.position_m);
     cell_of[i] = cell;
-    if (av.law == AvLaw::kAlpha) {
-      if (!(av.alpha == last_alpha)) {  // the env's AVs share one alpha: one root per pass
-        last_alpha = av.alpha;
-        root = std::sqrt(1.0 - av.alpha);
-      }
-      const double gamma = gamma_of[cell];
-      const double v = AvMaxSpeed(d, av, cell);
-      if (ProvablyInactive(gamma, rho_max, v, root, rho[std::max(cell - 1, 0)],
-                           rho[std::min(cell + 1, m.cells - 1)])) {
-        av_speed_of[i] = std::min(v, Speed(gamma, rho_max, rho[cell]));
-        continue;
-      }
-    }
     in_order &= cell >= prev;
     prev = cell;
     GatherAv(g, count, i, cell);

@@ -18,7 +18,6 @@
 #include <utility>
 #include <vector>
 
-#include "src/model/av_fast_path.h"
 #include "src/model/av_shock.h"
 #include "src/model/flux.h"
 #include "src/model/moving_bottleneck.h"
@@ -222,12 +221,26 @@ TEST_P(StepKernelsScenarioTest, KeptShockStatesChangeNothing) {
   }
 }
 
-// The scalar reference of the AV pass: ReconstructAvCell per AV with the documented
-// selection: per cell the lowest f(rho_hat), ties to the downstream-most AV; a face shared
-// by two reconstructed cells takes the smaller flux; untouched faces keep their value.
-// Checks every path against it; returns the reconstructed cells.
-int ExpectScalarAvPass(const RoadModel& m, const RoadData& d, double dt, double up, double down) {
+// The AV pass (gather, vectorized reconstruction, per-cell selection) gives, on every
+// path, the numbers of the scalar ReconstructAvCell per AV with the documented selection:
+// per cell the lowest f(rho_hat), ties to the downstream-most AV; a face shared by two
+// reconstructed cells takes the smaller flux; untouched faces keep their value.
+TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
+  Scenario s = MakeScenario(GetParam());
+  // More AVs, some in the same cell, some out of index order (the sort runs).
+  for (int k = 0; k < 12; ++k) {
+    AvState av;
+    av.position_m = 1000.0 + 37.0 * ((k * 7) % 12);
+    av.max_speed_mps = 3.0 + 1.5 * (k % 5);
+    av.alpha = 0.4 + 0.03 * k;
+    av.id = 10 + k;
+    s.data.avs.push_back(av);
+  }
+  const RoadModel& m = s.model;
+  const RoadData& d = s.data;
   const int n = m.cells;
+  const double dt = 0.5 * m.dx / 30.0;
+  const double up = 1.3, down = 2.9;
   const double inv = 1.0 / m.rho_max, rc = 0.5 * m.rho_max;
   auto demand = [&](int j) {  // the kernel's demand and supply (step_kernels.inc)
     const double a = std::min(d.rho[j], rc);
@@ -237,6 +250,7 @@ int ExpectScalarAvPass(const RoadModel& m, const RoadData& d, double dt, double 
     const double b = std::max(d.rho[j], rc);
     return d.gamma[j] * b * (1.0 - b * inv);
   };
+  // Reference.
   std::vector<double> face(n + 1);
   for (int j = 0; j <= n; ++j) face[j] = 100.0 + j;  // sentinels
   std::vector<double> speed(d.avs.size(), 0.0);
@@ -248,7 +262,6 @@ int ExpectScalarAvPass(const RoadModel& m, const RoadData& d, double dt, double 
   int reconstructed = 0;
   for (size_t i = 0; i < d.avs.size(); ++i) {
     const AvState& av = d.avs[i];
-    if (!av.on_road) continue;
     const int c = AvCell(m, av.position_m);
     const double v = AvMaxSpeed(d, av, c);
     const AvShock shock = MakeAvShock(d.gamma[c], m.rho_max, av.alpha, v);
@@ -272,6 +285,7 @@ int ExpectScalarAvPass(const RoadModel& m, const RoadData& d, double dt, double 
     last_face = c + 1;
     ++reconstructed;
   }
+  ASSERT_GT(reconstructed, 2);
   for (Isa isa : AvailableIsas()) {
     Workspace ws;
     ws.face_flux.resize(n + 1);
@@ -282,80 +296,6 @@ int ExpectScalarAvPass(const RoadModel& m, const RoadData& d, double dt, double 
     ExpectSameBits(ws.av_speed, speed, std::string(IsaName(isa)) + " AV speed");
     EXPECT_EQ(ws.reconstructed_cells, reconstructed) << IsaName(isa);
   }
-  return reconstructed;
-}
-
-// The AV pass (gather, vectorized reconstruction, per-cell selection) gives, on every
-// path, the numbers of the scalar reference.
-TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
-  Scenario s = MakeScenario(GetParam());
-  // More AVs, some in the same cell, some out of index order (the sort runs).
-  for (int k = 0; k < 12; ++k) {
-    AvState av;
-    av.position_m = 1000.0 + 37.0 * ((k * 7) % 12);
-    av.max_speed_mps = 3.0 + 1.5 * (k % 5);
-    av.alpha = 0.4 + 0.03 * k;
-    av.id = 10 + k;
-    s.data.avs.push_back(av);
-  }
-  const double dt = 0.5 * s.model.dx / 30.0;
-  EXPECT_GT(ExpectScalarAvPass(s.model, s.data, dt, 1.3, 2.9), 2);
-}
-
-// The pass settles an AV whose constraint is provably inactive without reconstructing it
-// (step_kernels.inc, ProvablyInactive): on states at and around the bound (neighbours a
-// relative 1e-3 .. 1e-12 above and below rho_hat, V near gamma, alpha near 1 and 0, AVs
-// at rest and at or above gamma), with several AVs per cell, the numbers are the full
-// pass's on every path, and both the settled and the gathered AVs occur.
-TEST(StepKernelsTest, SettledAvsGiveTheFullPassNumbers) {
-  RoadSpec spec;
-  spec.length_m = 20000.0;
-  spec.cells = 400;
-  spec.rho_max_veh_per_m = 0.32;
-  spec.speed_limit_mps = 30.0;
-  spec.upstream = UpstreamBoundary::kInflow;
-  spec.zones = {ZoneSpec{8000.0, 9000.0, 18.0, false, {}}};
-  const RoadModel m = BuildRoadModel(spec);
-  RoadData d = InitRoadData(m, std::vector<double>(m.cells, 0.05));
-  const double rels[] = {-1e-3, -1e-6, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-6, 2e-6, 1e-3, 0.2};
-  const double alphas[] = {0.0, 0.3, 0.75, 0.98, 0.995};
-  const double speeds[] = {0.0, 4.0, 17.0, 17.99, 18.0, 25.0, 29.99, 29.9999, 30.0, 45.0};
-  int k = 0;
-  for (int c = 1; c + 1 < m.cells; c += 2) {
-    const double gamma = d.gamma[c];
-    const double alpha = alphas[k % 5];
-    const double v = speeds[(k / 5) % 10];
-    const double rel = rels[(k / 3) % 11];
-    const double hat = v < gamma ? RhoHat(gamma, m.rho_max, alpha, v) : 0.05;
-    d.rho[c - 1] = std::min(m.rho_max, hat * (1.0 + rel) + (k % 2 == 0 ? 0.0 : 0.01));
-    d.rho[c + 1] = std::min(m.rho_max, hat * (1.0 + rel) + (k % 2 == 0 ? 0.01 : 0.0));
-    d.rho[c] = 0.5 * (d.rho[c - 1] + d.rho[c + 1]) * (k % 3 == 0 ? 0.9 : 1.0);
-    for (int a = 0; a < 1 + k % 2; ++a) {
-      AvState av;
-      av.position_m = (c + 0.25 + 0.5 * a) * m.dx;
-      av.max_speed_mps = v;
-      av.alpha = alpha;
-      av.id = k;
-      d.avs.push_back(av);
-    }
-    ++k;
-  }
-  int settled = 0;  // what the fast path takes (av_fast_path.h)
-  for (const AvState& av : d.avs) {
-    const int c = AvCell(m, av.position_m);
-    const double v = AvMaxSpeed(d, av, c);
-    if (!ProvablyInactive(d.gamma[c], m.rho_max, v, std::sqrt(1.0 - av.alpha), d.rho[c - 1],
-                          d.rho[c + 1]))
-      continue;
-    ++settled;
-    // The full pass's own test agrees: the constraint is inactive.
-    EXPECT_FALSE(ConstraintActive(d.gamma[c], m.rho_max, av.alpha, v, d.rho[c - 1], d.rho[c + 1]))
-        << "AV " << av.id;
-  }
-  const int reconstructed = ExpectScalarAvPass(m, d, 0.5 * m.dx / 30.0, 1.3, 2.9);
-  EXPECT_GT(reconstructed, 10);
-  EXPECT_GT(settled, 20);
-  EXPECT_LT(settled, static_cast<int>(d.avs.size()) - 20);
 }
 
 // 400: the default road; 397 and 61: remainders of every vector width.
