@@ -1,5 +1,6 @@
 // `vsl bench` through the binary: `bench train` runs a few updates of a shipped config and
-// prints where the time went (agents/trainer.h TrainProfile); bad input exits 2.
+// prints where the time went (agents/trainer.h TrainProfile); bad input exits 2; `bench env`
+// prints the bare solver's rate beside the env's.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -40,6 +41,17 @@ TEST(BenchCli, TrainBadInputExitsTwoNamingTheKey) {
   const auto m = RunVsl({"bench", "train", "--updates", "1"});
   EXPECT_EQ(m.code, 2) << m.output;
   EXPECT_THAT(m.output, HasSubstr("--config"));
+}
+
+// `bench env` prints the env's rate and, from the same run, the bare solver's and their
+// ratio, with the workload (issue 29).
+TEST(BenchCli, EnvPrintsTheBareSolverBeside) {
+  const auto r = RunVsl(
+      {"bench", "env", "--config", kDefault, "--envs", "2", "--seconds", "0.01", "--threads", "1"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* key : {"\nenv_steps_per_s=", "\nbare_env_steps_per_s=", "\nenv_to_bare="})
+    EXPECT_THAT("\n" + r.output, HasSubstr(key)) << key;
+  EXPECT_THAT(r.output, HasSubstr("the bare solver (20 steps x 100 cells per env step"));
 }
 
 }  // namespace
