@@ -118,8 +118,53 @@ function(vsl_library name dir)
   endif()
 endfunction()
 
-# The utility floor (src/util): errors, random draws, atomic output files; below everything.
+# The BLAS vsl owns (issue 29; src/util/blas.h, docs/performance.md "Which BLAS"): Debian's
+# serial OpenBLAS, linked explicitly into every binary (no --as-needed: the executables call
+# no BLAS themselves, LibTorch and Ipopt do), so that its sgemm_ comes before the
+# libblas.so.3 that LibTorch and Ipopt name, whatever that alternative points to. Its kernel
+# is pinned to Prescott (SSE3, on every x86-64 CPU): `vsl` re-executes itself with
+# OPENBLAS_CORETYPE set, ctest sets it for the tests. -DVSL_OWN_BLAS=OFF links only what
+# LibTorch names (the machine's libblas.so.3: other bits than the shipped checkpoints).
+option(VSL_OWN_BLAS "Link the serial OpenBLAS explicitly and pin its kernel" ON)
+set(VSL_OPENBLAS_CORETYPE "")
+set(VSL_OPENBLAS_LIBRARY "")
+add_library(vsl_blas INTERFACE)
+if(VSL_OWN_BLAS)
+  find_file(VSL_OPENBLAS_LIBRARY_FILE libopenblas.so.0
+    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-serial NO_DEFAULT_PATH)
+  if(NOT VSL_OPENBLAS_LIBRARY_FILE)
+    message(FATAL_ERROR "vsl: the serial OpenBLAS is missing (/usr/lib/"
+      "${CMAKE_LIBRARY_ARCHITECTURE}/openblas-serial/libopenblas.so.0): install Debian's "
+      "libopenblas0-serial (scripts/setup.sh does), or configure with -DVSL_OWN_BLAS=OFF")
+  endif()
+  set(VSL_OPENBLAS_LIBRARY ${VSL_OPENBLAS_LIBRARY_FILE})
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+    set(VSL_OPENBLAS_CORETYPE Prescott)
+  endif()
+  target_link_libraries(vsl_blas INTERFACE
+    "-Wl,--push-state,--no-as-needed" ${VSL_OPENBLAS_LIBRARY} "-Wl,--pop-state")
+  get_filename_component(VSL_OPENBLAS_DIR ${VSL_OPENBLAS_LIBRARY} DIRECTORY)
+  # The soname libopenblas.so.0 is found in the serial directory first, not through the
+  # libopenblas.so.0 alternative (which may be the pthreads or OpenMP build).
+  set(CMAKE_BUILD_RPATH ${VSL_OPENBLAS_DIR})
+  set(CMAKE_INSTALL_RPATH ${VSL_OPENBLAS_DIR})
+  message(STATUS "vsl: BLAS ${VSL_OPENBLAS_LIBRARY}, kernel '${VSL_OPENBLAS_CORETYPE}'")
+else()
+  message(STATUS "vsl: VSL_OWN_BLAS=OFF: LibTorch's libblas.so.3, whatever it points to")
+endif()
+# What the tests' processes get before any library loads (the vsl binary pins itself).
+if(VSL_OPENBLAS_CORETYPE)
+  set(VSL_TEST_BLAS_ENV "OPENBLAS_CORETYPE=${VSL_OPENBLAS_CORETYPE}")
+else()
+  set(VSL_TEST_BLAS_ENV "OPENBLAS_NUM_THREADS=1")
+endif()
+
+# The utility floor (src/util): errors, random draws, atomic output files, the BLAS check;
+# below everything.
 vsl_library(vsl_util src/util)
+target_link_libraries(vsl_util PUBLIC vsl_blas ${CMAKE_DL_LIBS})
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/util/blas.cc PROPERTIES COMPILE_DEFINITIONS
+  "VSL_OPENBLAS_LIBRARY=\"${VSL_OPENBLAS_LIBRARY}\";VSL_OPENBLAS_CORETYPE=\"${VSL_OPENBLAS_CORETYPE}\"")
 
 vsl_library(vsl_model src/model)
 # The kernels' square roots (shock states) vectorize only without errno: sqrt of a
@@ -200,7 +245,8 @@ if(VSL_BUILD_TESTS)
       target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main GTest::gmock)
       target_compile_definitions(${name} PRIVATE VSL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
         VSL_BINARY="${CMAKE_BINARY_DIR}/vsl")
-      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+        ENVIRONMENT ${VSL_TEST_BLAS_ENV})
     endif()
   endfunction()
   # Torch-free tests: also built and run under ASan + UBSan by the CI sanitizer job

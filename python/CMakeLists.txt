@@ -28,5 +28,5 @@ if(VSL_BUILD_TESTS)
            COMMAND ${Python3_EXECUTABLE} -m pytest ${CMAKE_SOURCE_DIR}/tests/python -q
                    -p no:cacheprovider)
   set_tests_properties(python_tests PROPERTIES TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;VSL_SOURCE_DIR=${CMAKE_SOURCE_DIR};VSL_BINARY=$<TARGET_FILE:vsl>")
+    ENVIRONMENT "${VSL_TEST_BLAS_ENV};PYTHONPATH=${CMAKE_BINARY_DIR}/python;VSL_SOURCE_DIR=${CMAKE_SOURCE_DIR};VSL_BINARY=$<TARGET_FILE:vsl>")
 endif()

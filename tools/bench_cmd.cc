@@ -18,6 +18,7 @@
 #include "src/io/config.h"
 #include "src/model/bench_simulator.h"
 #include "src/planner/planner_bench.h"
+#include "src/util/blas.h"
 #include "tools/commands.h"
 
 namespace vsl::tools {
@@ -49,6 +50,12 @@ int BenchTrain(const std::string& config_path, const std::vector<std::string>& s
   }
   std::filesystem::remove_all(dir);
   std::printf("%s", out.profile.Format().c_str());
+  // The learner's rate depends on the BLAS and its kernel (src/util/blas.h): say which.
+  const BlasInfo blas = QueryBlas();
+  std::printf("blas_sgemm_library=%s\nblas_coretype=%s\n", blas.sgemm_library.c_str(),
+              blas.coretype.c_str());
+  if (const std::string why = BlasMismatch(blas); !why.empty())
+    std::printf("# blas: not the owned BLAS: %s\n", why.c_str());
   std::printf("train_steps_per_s=%.6g\n",
               out.profile.wall_s > 0.0 ? static_cast<double>(out.steps) / out.profile.wall_s : 0.0);
   std::printf(

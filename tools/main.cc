@@ -4,6 +4,7 @@
 #include <exception>
 #include <string>
 
+#include "src/util/blas.h"
 #include "src/util/input_error.h"
 #include "tools/commands.h"
 
@@ -36,6 +37,9 @@ void Usage(FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The pinned OpenBLAS kernel (src/util/blas.h): the library reads OPENBLAS_CORETYPE in its
+  // constructor, so a process started without it re-executes itself once with it set.
+  vsl::PinBlasCoretype(argv);
   if (argc < 2) {
     Usage(stderr);
     return 2;

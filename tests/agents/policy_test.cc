@@ -2,11 +2,13 @@
 // log-prob, running normalization, architecture options.
 #include "agents/policy.h"
 
-#include <gtest/gtest.h>
 #include <ATen/CPUGeneratorImpl.h>
+#include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <cmath>
+
+#include "src/util/blas.h"
 
 namespace vsl::agents {
 namespace {
@@ -15,6 +17,17 @@ double NormalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
 
 // p_A(a) from the change-of-variables formula vs. the probability of a small interval
 // [a - h, a + h] computed from the Gaussian CDF of u = atanh(2 (a - low)/(high - low) - 1).
+// In a process with LibTorch loaded (which names libblas.so.3 itself), the policy's matrix
+// products land in the owned serial OpenBLAS with the pinned kernel (src/util/blas.h).
+TEST(OwnedBlas, LibTorchsSgemmIsTheSerialOpenBlasWithThePinnedKernel) {
+  if (ExpectedBlasLibrary().empty()) GTEST_SKIP() << "built with -DVSL_OWN_BLAS=OFF";
+  const torch::Tensor a = torch::ones({64, 13});
+  const torch::Tensor b = torch::ones({13, 64});
+  EXPECT_EQ(torch::mm(a, b).sum().item<float>(), 13.0f * 64 * 64);  // a call through sgemm_
+  const BlasInfo info = QueryBlas();
+  EXPECT_EQ(BlasMismatch(info), "") << info.config;
+}
+
 TEST(SquashedGaussian, LogProbMatchesNumericChangeOfVariables) {
   const double low = 0.02, high = 0.12, mu = 0.3, log_std = -0.4, sigma = std::exp(log_std);
   auto u_of = [&](double a) { return std::atanh(2.0 * (a - low) / (high - low) - 1.0); };
@@ -23,9 +36,9 @@ TEST(SquashedGaussian, LogProbMatchesNumericChangeOfVariables) {
     const double p_numeric =
         (NormalCdf((u_of(a + h) - mu) / sigma) - NormalCdf((u_of(a - h) - mu) / sigma)) / (2 * h);
     const torch::Tensor u = torch::full({1}, u_of(a), torch::kFloat64);
-    const torch::Tensor lp = ActorCriticImpl::SquashedLogProb(
-        u, torch::full({1}, mu, torch::kFloat64), torch::full({1}, log_std, torch::kFloat64),
-        low, high);
+    const torch::Tensor lp =
+        ActorCriticImpl::SquashedLogProb(u, torch::full({1}, mu, torch::kFloat64),
+                                         torch::full({1}, log_std, torch::kFloat64), low, high);
     EXPECT_NEAR(std::exp(lp.item<double>()) / p_numeric, 1.0, 1e-4) << "a = " << a;
   }
 }
@@ -85,8 +98,8 @@ TEST(RunningMeanStd, BatchedMergeMatchesDirectMoments) {
   RunningMeanStd rms(2);
   std::vector<torch::Tensor> parts;
   for (int n : {1, 7, 100, 3, 500}) {
-    torch::Tensor x = torch::randn({n, 2}) * torch::tensor({3.0f, 0.5f}) +
-                      torch::tensor({10.0f, -2.0f});
+    torch::Tensor x =
+        torch::randn({n, 2}) * torch::tensor({3.0f, 0.5f}) + torch::tensor({10.0f, -2.0f});
     rms->Update(x);
     parts.push_back(x);
   }

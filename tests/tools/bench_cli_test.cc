@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "src/util/blas.h"
 #include "tests/tools/cli_test_util.h"
 
 namespace vsl {
@@ -28,6 +29,20 @@ TEST(BenchCli, TrainPrintsTheProfileOfEveryPart) {
   }
   EXPECT_THAT(r.output, HasSubstr("train_steps_per_s="));
   EXPECT_THAT(r.output, HasSubstr("2 updates of 180 steps (4 envs"));
+}
+
+// Started without OPENBLAS_CORETYPE (ctest sets it for the tests), `vsl` re-executes itself
+// with the pinned kernel: the learner's sgemm_ is the owned OpenBLAS running it.
+TEST(BenchCli, TrainRunsTheOwnedBlasWithThePinnedKernel) {
+  if (ExpectedBlasLibrary().empty()) GTEST_SKIP() << "built with -DVSL_OWN_BLAS=OFF";
+  const auto r = testing::RunShell(
+      "env -u OPENBLAS_CORETYPE -u VSL_BLAS_PINNED " + testing::Quote(VSL_BINARY) +
+      " bench train --config " + testing::Quote(kDefault) + " --updates 1 --set train.num_envs=2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("blas_sgemm_library=" + ExpectedBlasLibrary() + "\n"));
+  if (std::string(PinnedBlasCoretype()).empty()) return;  // non-x86: no kernel pinned
+  EXPECT_THAT(r.output, HasSubstr(std::string("blas_coretype=") + PinnedBlasCoretype() + "\n"));
+  EXPECT_THAT(r.output, ::testing::Not(HasSubstr("not the owned BLAS")));
 }
 
 TEST(BenchCli, TrainBadInputExitsTwoNamingTheKey) {
