@@ -45,6 +45,8 @@ void ValidatePolicy(const PolicyOptions& o, const FailFn& fail) {
 void ValidateTrain(const TrainOptions& o, const FailFn& fail) {
   if (o.algorithm != "ppo" && o.algorithm != "a2c")
     fail("algorithm", "'" + o.algorithm + "' is not one of \"ppo\", \"a2c\"");
+  if (o.learner != "flat" && o.learner != "libtorch")
+    fail("learner", "'" + o.learner + "' is not one of \"flat\", \"libtorch\"");
   if (o.total_steps < 1) fail("total_steps", "value " + Str(o.total_steps) + " must be >= 1");
   if (o.num_envs < 1 || o.num_envs > 65536)
     fail("num_envs", "value " + Str(o.num_envs) + " out of range [1, 65536]");
@@ -152,6 +154,7 @@ TrainOptions TrainOptions::FromConfig(const io::ConfigTable& root) {
   }
   constexpr int kMaxInt = std::numeric_limits<int>::max();
   o.algorithm = t->GetString("algorithm", o.algorithm);
+  o.learner = t->GetString("learner", o.learner);
   o.total_steps = t->GetInt("total_steps", o.total_steps);
   o.num_envs = GetIntIn(*t, "num_envs", o.num_envs, 1, 65536);
   o.n_steps = GetIntIn(*t, "n_steps", o.n_steps, 1, 1000000);

@@ -14,6 +14,9 @@
 // [train]                       (TrainOptions)
 //   algorithm          = "ppo"  "ppo" (PPO-clip, Schulman et al. 2017) | "a2c" (the paper's
 //                               TD actor-critic, batched; n_steps=1 & gae_lambda=0 is TD(0))
+//   learner            = "flat" PPO's update: "flat" (agents/flat_learner.h, hand-written on
+//                               flat buffers; a distributed run, A2C or hidden_sizes = []
+//                               use LibTorch's) | "libtorch" (autograd and torch::optim)
 //   total_steps        = 100000 environment steps over all envs of all ranks
 //   num_envs           = 8      parallel environments of the vector env (of each rank: a
 //                               run of W ranks steps W * num_envs envs)
@@ -79,6 +82,7 @@ struct PolicyOptions {
 
 struct TrainOptions {
   std::string algorithm = "ppo";
+  std::string learner = "flat";
   int64_t total_steps = 100000;
   int num_envs = 8;
   int n_steps = 64;

@@ -2,9 +2,23 @@
 
 #include <stdexcept>
 
+#include "agents/flat_learner.h"
+
 namespace vsl::agents {
 
+PPO::PPO(ActorCritic policy, const TrainOptions& options) : Algorithm(std::move(policy), options) {}
+PPO::~PPO() = default;
+
 UpdateStats PPO::Update(const RolloutBuffer& buffer, double learning_rate, at::Generator& gen) {
+  used_flat_ = options_.learner == "flat" &&
+               FlatPpoLearner::Unsupported(*policy_, options_, world()).empty();
+  if (!used_flat_) return TorchUpdate(buffer, learning_rate, gen);
+  if (!flat_) flat_ = std::make_unique<FlatPpoLearner>(policy_, &optimizer_, options_);
+  return flat_->Update(buffer, learning_rate, gen);
+}
+
+UpdateStats PPO::TorchUpdate(const RolloutBuffer& buffer, double learning_rate,
+                             at::Generator& gen) {
   UpdateStats stats;
   const Batch b = Wrap(buffer);
   // Data parallel: the permutation runs over the global batch of W ranks (the same on every
@@ -49,8 +63,8 @@ UpdateStats PPO::Update(const RolloutBuffer& buffer, double learning_rate, at::G
       const EvalResult ev = policy_->Evaluate(obs, u);
       const torch::Tensor log_ratio = ev.logp - old_logp;
       const torch::Tensor ratio = torch::exp(log_ratio);
-      const torch::Tensor pg = GlobalMean(
-          torch::max(-adv * ratio, -adv * torch::clamp(ratio, 1 - eps, 1 + eps)), mb);
+      const torch::Tensor pg =
+          GlobalMean(torch::max(-adv * ratio, -adv * torch::clamp(ratio, 1 - eps, 1 + eps)), mb);
       torch::Tensor value_loss;
       if (options_.clip_range_vf > 0.0) {
         const double c = options_.clip_range_vf;

@@ -9,15 +9,29 @@
 #ifndef VSL_AGENTS_PPO_H_
 #define VSL_AGENTS_PPO_H_
 
+#include <memory>
+
 #include "agents/algorithm.h"
 
 namespace vsl::agents {
 
+class FlatPpoLearner;
+
+// train.learner = "flat" (the default): the update runs in agents/flat_learner.h where it
+// supports the run (one process, a hidden layer), else LibTorch's autograd and torch::optim.
 class PPO : public Algorithm {
  public:
-  PPO(ActorCritic policy, const TrainOptions& options) : Algorithm(std::move(policy), options) {}
+  PPO(ActorCritic policy, const TrainOptions& options);
+  ~PPO() override;
   UpdateStats Update(const RolloutBuffer& buffer, double learning_rate,
                      at::Generator& gen) override;
+  // True when the last Update ran the flat learner.
+  bool used_flat_learner() const { return used_flat_; }
+
+ private:
+  UpdateStats TorchUpdate(const RolloutBuffer& buffer, double learning_rate, at::Generator& gen);
+  std::unique_ptr<FlatPpoLearner> flat_;
+  bool used_flat_ = false;
 };
 
 }  // namespace vsl::agents
