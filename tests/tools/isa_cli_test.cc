@@ -196,5 +196,47 @@ TEST_F(IsaCliTest, TrainingIsTheSameOnEveryPath) {
   }
 }
 
+// train.threads: the env steps its envs on that many threads and the flat learner runs the
+// actor's and the critic's passes as two tasks; neither changes an operation, so 1 and 2
+// threads give the same metrics.csv and eval.csv (README "Performance").
+TEST_F(IsaCliTest, TrainingIsTheSameAtOneAndTwoThreads) {
+  std::string ref_metrics, ref_eval;
+  for (const char* threads : {"1", "2"}) {
+    const std::string run = dir_ + "/run_threads_" + threads;
+    const Result r = RunWithIsa("", {"train",
+                                     "--config",
+                                     kConfigs + "default.toml",
+                                     "--set",
+                                     "output.run_dir=\"" + run + "\"",
+                                     "--set",
+                                     "train.num_envs=4",
+                                     "--set",
+                                     "train.n_steps=8",
+                                     "--set",
+                                     "train.minibatches=2",
+                                     "--set",
+                                     "train.total_steps=96",
+                                     "--set",
+                                     "train.eval_every_updates=2",
+                                     "--set",
+                                     "train.eval_episodes=2",
+                                     "--set",
+                                     "train.checkpoint_every_updates=0",
+                                     "--set",
+                                     std::string("train.threads=") + threads});
+    ASSERT_EQ(r.code, 0) << r.output;
+    const std::string metrics = WithoutWallClock(Slurp(run + "/metrics.csv"));
+    const std::string eval = Slurp(run + "/eval.csv");
+    ASSERT_EQ(std::count(metrics.begin(), metrics.end(), '\n'), 4) << metrics;  // header + 3
+    if (ref_metrics.empty()) {
+      ref_metrics = metrics;
+      ref_eval = eval;
+      continue;
+    }
+    EXPECT_EQ(metrics, ref_metrics);
+    EXPECT_EQ(eval, ref_eval);
+  }
+}
+
 }  // namespace
 }  // namespace vsl
