@@ -37,7 +37,7 @@ TEST(BenchCli, TrainRunsTheOwnedBlasWithThePinnedKernel) {
   if (ExpectedBlasLibrary().empty()) GTEST_SKIP() << "built with -DVSL_OWN_BLAS=OFF";
   const auto r = testing::RunShell(
       "env -u OPENBLAS_CORETYPE -u VSL_BLAS_PINNED " + testing::Quote(VSL_BINARY) +
-      " bench train --config " + testing::Quote(kDefault) + " --updates 1 --set train.num_envs=2");
+      " bench train --config " + testing::Quote(kDefault) + " --updates 1 --set train.num_envs=4");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("blas_sgemm_library=" + ExpectedBlasLibrary() + "\n"));
   if (std::string(PinnedBlasCoretype()).empty()) return;  // non-x86: no kernel pinned
