@@ -92,6 +92,7 @@ TEST(Options, ValidateNamesTheKey) {
   };
   const Case cases[] = {
       {[](TrainOptions& o) { o.algorithm = "sac"; }, "train.algorithm"},
+      {[](TrainOptions& o) { o.learner = "eigen"; }, "train.learner"},
       {[](TrainOptions& o) { o.total_steps = 0; }, "train.total_steps"},
       {[](TrainOptions& o) { o.gamma = -0.1; }, "train.gamma"},
       {[](TrainOptions& o) { o.gae_lambda = 2; }, "train.gae_lambda"},
