@@ -47,6 +47,8 @@ void ValidatePolicy(const PolicyOptions& o, const FailFn& fail) {
 void ValidateTrain(const TrainOptions& o, const FailFn& fail) {
   if (o.algorithm != "ppo" && o.algorithm != "a2c")
     fail("algorithm", "'" + o.algorithm + "' is not one of \"ppo\", \"a2c\"");
+  if (o.learner != "flat" && o.learner != "libtorch")
+    fail("learner", "'" + o.learner + "' is not one of \"flat\", \"libtorch\"");
   if (o.total_steps < 1) fail("total_steps", "value " + Str(o.total_steps) + " must be >= 1");
   if (o.num_envs < 1 || o.num_envs > 65536)
     fail("num_envs", "value " + Str(o.num_envs) + " out of range [1, 65536]");
@@ -162,6 +164,7 @@ struct TrainKeys {
   template <class Self, class F>
   static void Fields(Self& o, F& f) {
     f("algorithm", o.algorithm);
+    f("learner", o.learner);
     f("total_steps", o.total_steps);
     f.Parsed("num_envs", o.num_envs, IntIn<1, 65536>);
     f.Parsed("n_steps", o.n_steps, IntIn<1, 1000000>);
