@@ -278,6 +278,8 @@ void Microsim::ControlAvs() {
     if (controlled && !opts_.zone.avs_controlled && v.x >= opts_.zone.start_m &&
         v.x < opts_.zone.end_m)
       controlled = false;
+    // The discharge region (VehicleControllerOptions::release_region_m): as humans there.
+    if (controlled && !probe && InReleaseRegion(opts_.av_controller, v.x)) controlled = false;
     // Mandatory lane changes go before the target (header comment).
     const bool release = controlled && WantsStrategicChange(id);
     if (release) {

@@ -427,6 +427,7 @@ MicrosimOptions ParseMicrosimOptions(const io::Config& config) {
     three("band_time_gap_factors", &c.band_time_gap_factors);
     c.catch_up_speed_mps = t->GetDouble("catch_up_speed_mps", c.catch_up_speed_mps);
     c.catch_up_band_m = t->GetDouble("catch_up_band_m", c.catch_up_band_m);
+    c.release_region_m = t->GetDoubleArray("release_region_m", c.release_region_m);
     if (auto g = t->GetTable("gap_opener")) {
       GapOpenerOptions& q = c.gap_opener;
       const std::string ref = g->GetString("reference", GapOpenerReferenceName(q.reference));

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 #include "src/util/input_error.h"
 
@@ -39,7 +40,22 @@ void VehicleControllerOptions::Validate(const std::string& prefix) const {
     Fail(prefix, "catch_up_speed_mps", catch_up_speed_mps, "must be in [0, 30]");
   if (!(std::isfinite(catch_up_band_m) && catch_up_band_m > 0.0))
     Fail(prefix, "catch_up_band_m", catch_up_band_m, "must be > 0");
+  if (!release_region_m.empty()) {
+    if (release_region_m.size() != 2)
+      throw InputError(prefix + ".release_region_m: needs [] or 2 values [start, end) (m), got " +
+                       std::to_string(release_region_m.size()));
+    if (!(std::isfinite(release_region_m[0]) && release_region_m[0] >= 0.0))
+      Fail(prefix, "release_region_m", release_region_m[0], "start must be >= 0");
+    if (!(std::isfinite(release_region_m[1]) && release_region_m[1] > release_region_m[0]))
+      Fail(prefix, "release_region_m", release_region_m[1],
+           "end must be greater than start = " + FormatValue(release_region_m[0]));
+  }
   if (mode == AvControlMode::kGapOpener) gap_opener.Validate(prefix + ".gap_opener");
+}
+
+bool InReleaseRegion(const VehicleControllerOptions& o, double x_m) {
+  return o.release_region_m.size() == 2 && x_m >= o.release_region_m[0] &&
+         x_m < o.release_region_m[1];
 }
 
 void GapOpenerOptions::Validate(const std::string& prefix) const {

@@ -144,10 +144,21 @@ struct VehicleControllerOptions {
   double catch_up_speed_mps = 1.0;  // v_catch (Stern et al. 2018, PI with saturation)
   double catch_up_band_m = 23.0;    // g_u - g_l (Stern et al. 2018: 30 m - 7 m)
   GapOpenerOptions gap_opener;      // mode "gap_opener" only
+  // [a, b) (m from the corridor start), or empty: where the AVs drive as humans (their
+  // vType's car following, as zone.avs_controlled = false does inside the zone) whatever the
+  // plan says. Where a standing queue feeds a bottleneck, its discharge is decided from the
+  // queue's front to where the leaving vehicles are back at speed: an AV that follows a
+  // target below its neighbours' speed there opens a gap nobody fills or leaves the queue's
+  // front slower (a moving bottleneck on the discharge), and smoothing has no wave to damp
+  // there (docs/theory.md, "Where the weave's discharge is lost").
+  std::vector<double> release_region_m;
   // Throws vsl::InputError naming `prefix`.<key> and the value: bands strictly
   // increasing in dx0, positive decels, factors >= 0 and increasing, catch-up >= 0.
   void Validate(const std::string& prefix = "av_controller") const;
 };
+
+// Whether position x (m) lies in o.release_region_m (false when it is empty).
+bool InReleaseRegion(const VehicleControllerOptions& o, double x_m);
 
 // "cap" | "follower_stopper" | "gap_opener" -> mode; false when the name is unknown.
 bool ParseAvControlMode(const std::string& name, AvControlMode* mode);

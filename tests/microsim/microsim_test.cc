@@ -111,6 +111,12 @@ TEST_F(MicrosimTest, ParseNamesTheKey) {
        "m.toml:2: key 'av_controller.standstill_gaps_m'"},
       {"[av_controller]\nband_decels_mps2 = [1.0, 1.0]\n",
        "m.toml:2: key 'av_controller.band_decels_mps2'"},
+      {"[av_controller]\nrelease_region_m = [8500.0]\n",
+       "m.toml:2: key 'av_controller.release_region_m'"},
+      {"[av_controller]\nrelease_region_m = [8500.0, 8000.0]\n",
+       "m.toml:2: key 'av_controller.release_region_m'"},
+      {"[av_controller]\nrelease_region_m = [-1.0, 8000.0]\n",
+       "m.toml:2: key 'av_controller.release_region_m'"},
       {"[corridor]\nlanes = 0\n", "m.toml:2: key 'corridor.lanes'"},
       {"[ramps]\nenabled = true\non_length_m = -5.0\n", "m.toml:3: key 'ramps.on_length_m'"},
       {"[ramps]\nenabled = true\non_length_m = 9500.0\n", "m.toml:3: key 'ramps.on_length_m'"},
@@ -327,6 +333,47 @@ TEST_F(MicrosimTest, FollowerStopperDrivesTheAvsSafely) {
   }
   EXPECT_EQ(k.emergency_braking_severe, 0);
   EXPECT_LT(sim.Metrics().mean_speed_mph, 25.0 / kMpsPerMph);
+}
+
+TEST_F(MicrosimTest, AvsDriveAsHumansInTheReleaseRegion) {
+  // The FollowerStopper run above with av_controller.release_region_m = [1500, 3000): before
+  // 1500 m the AVs hold the 12 m/s target, inside the region their vType's car following
+  // takes them back towards the 30 m/s limit.
+  MicrosimOptions o = Short();
+  o.demand.av_share = 0.2;
+  o.av_controller.mode = AvControlMode::kFollowerStopper;
+  o.av_controller.release_region_m = {1500.0, 3000.0};
+  Microsim sim(o, 3, dir_);
+  TargetProfile p;
+  p.x_m = {0.0, 3000.0};
+  p.speed_mps = {12.0, 12.0};
+  p.max_headway = {2, 2};
+  sim.SetTargets(p);
+  while (!sim.done()) sim.Step();
+  const AvTracks t = sim.av_tracks();
+  ASSERT_GT(t.avs, 0u);
+  int before = 0, released_fast = 0;
+  double fastest_before = 0.0;
+  for (std::size_t f = 4; f < t.t_s.size(); ++f)
+    for (std::size_t a = 0; a < t.avs; ++a) {
+      const double v = t.speed_mps[f * t.avs + a], x = t.position_m[f * t.avs + a];
+      if (std::isnan(v) || std::isnan(t.speed_mps[(f - 4) * t.avs + a])) continue;
+      if (x < 1500.0) {
+        fastest_before = std::max(fastest_before, v);
+        ++before;
+      } else if (x > 2200.0 && v > 20.0) {
+        ++released_fast;  // 12 -> 20 m/s at a = 1 m/s^2 takes 128 m
+      }
+    }
+  EXPECT_GT(before, 10);
+  EXPECT_LE(fastest_before, 12.0 + o.av_controller.catch_up_speed_mps + 1e-6);
+  EXPECT_GT(released_fast, 10);
+  EXPECT_EQ(sim.counts().collisions, 0);
+  // Outside the region the AV is driven again: the helper's interval is half-open.
+  EXPECT_FALSE(InReleaseRegion(o.av_controller, 1499.9));
+  EXPECT_TRUE(InReleaseRegion(o.av_controller, 1500.0));
+  EXPECT_FALSE(InReleaseRegion(o.av_controller, 3000.0));
+  EXPECT_FALSE(InReleaseRegion(VehicleControllerOptions{}, 1500.0));  // empty: nowhere
 }
 
 TEST_F(MicrosimTest, FourLaneWeaveBuildsFromItsConfigAndConservesVehicles) {
