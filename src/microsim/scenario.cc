@@ -457,6 +457,7 @@ struct AvControllerKeys {
     f.Array("band_time_gap_factors", c.band_time_gap_factors, kNeedsThreeBands);
     f("catch_up_speed_mps", c.catch_up_speed_mps);
     f("catch_up_band_m", c.catch_up_band_m);
+    f("release_region_m", c.release_region_m);
     f.Table("gap_opener", c.gap_opener, GapOpenerKeys{});
   }
 };
