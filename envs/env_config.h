@@ -121,6 +121,10 @@ struct ObservationOptions {
   // at the same offsets (pipeline.h ObserveDensityAt). false (default): as before.
   bool density_channel = false;
   double gap_noise_rel = 0.3;
+  // gaps = false: the AVs' pings carry no gap (an old ping file, or AVs without a radar);
+  // the density channel then reads only the count channel (planner.count_penetration,
+  // fusion.h) and the FD.
+  bool gaps = true;
   void Validate() const;
 };
 

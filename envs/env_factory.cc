@@ -81,6 +81,7 @@ EnvConfig ParseEnvConfig(const ConfigTable& root) {
     o.memory.actions = t->GetInt32("memory_actions", o.memory.actions);
     o.density_channel = t->GetBool("density_channel", o.density_channel);
     o.gap_noise_rel = t->GetDouble("gap_noise_rel", o.gap_noise_rel);
+    o.gaps = t->GetBool("gaps", o.gaps);
   }
   if (auto t = table("action")) {
     c.action.rho_b_min_veh_per_m =

@@ -288,7 +288,8 @@ void TrafficVecEnv::RecordPings(Env& e) {
     p.position_m = a.position_m;
     p.lane = lane;
     p.speed_mps = std::min(a.speed_mps, pipe_opts_.max_speed_mps);
-    if (cfg_.observation.density_channel) p.gap_m = SimulatedGap(e, a.position_m);
+    if (cfg_.observation.density_channel && cfg_.observation.gaps)
+      p.gap_m = SimulatedGap(e, a.position_m);
   }
 }
 

@@ -7,13 +7,16 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "agents/distributed.h"
 #include "agents/trainer.h"
 #include "envs/env_factory.h"
+#include "envs/traffic_env.h"
 #include "src/io/config.h"
+#include "src/planner/frontier_predictor.h"
 #include "src/util/input_error.h"
 #include "tools/commands.h"
 
@@ -76,9 +79,19 @@ int RunTrain(int argc, char** argv) {
     }
     return agents::LaunchLocalRanks(nproc, child, setup.train.dist_timeout_s);
   }
+  // observation.predictor: loaded here (LibTorch), never in envs/, as `vsl evaluate` does, so
+  // that the policy trains on the forecast it is evaluated and deployed with. A missing or
+  // bad file is exit 2 naming the key, before the run directory is made.
+  envs::EnvConfig env_cfg = envs::ParseEnvConfig(config.root());
+  if (env_cfg.observation.predictor != "none") {
+    env_cfg.observation.predictor_impl =
+        planner::LoadObservationPredictor(env_cfg.observation.predictor, config_path);
+    std::fprintf(stderr, "vsl train: observation.predictor %s\n",
+                 env_cfg.observation.predictor_impl->Describe().c_str());
+  }
   // The real env is seeded through VecEnv::Reset(seed) (env i: seed + i).
-  agents::VecEnvFactory make_env = [&config](int num_envs, uint64_t, int threads) {
-    return envs::MakeVecEnv(config.root(), num_envs, threads);
+  agents::VecEnvFactory make_env = [&env_cfg](int num_envs, uint64_t, int threads) {
+    return std::make_unique<envs::TrafficVecEnv>(env_cfg, num_envs, threads);
   };
   agents::Trainer trainer(setup, make_env);
   config.IgnoreTables({"eval"});  // [eval] belongs to `vsl evaluate`

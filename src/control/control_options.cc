@@ -96,6 +96,7 @@ void ParsePlannerTable(const io::ConfigTable& p, CorridorKeys corridor, ControlO
   o->density_channel = p.GetBool("density_channel", o->density_channel);
   o->vehicle_length_m = p.GetDouble("vehicle_length_m", o->vehicle_length_m);
   o->lanes_per_profile = p.GetDouble("lanes_per_profile", o->lanes_per_profile);
+  o->count_penetration = p.GetDouble("count_penetration", o->count_penetration);
 }
 
 }  // namespace
@@ -146,6 +147,11 @@ void ControlOptions::Validate() const {
     FailOption(p, "vehicle_length_m", vehicle_length_m, "finite, > 0 and <= 30");
   if (!Positive(lanes_per_profile) || lanes_per_profile > 16.0)
     FailOption(p, "lanes_per_profile", lanes_per_profile, "finite, > 0 and <= 16");
+  if (!(std::isfinite(count_penetration) && count_penetration >= 0.0 && count_penetration <= 1.0))
+    FailOption(p, "count_penetration", count_penetration, "in [0, 1] (0: off)");
+  if (count_penetration > 0.0 && !density_channel)
+    FailOption(p, "count_penetration", count_penetration,
+               "0 without planner.density_channel = true (the counts are a density source)");
   smoothing.Validate("smoothing");
   design.Validate("buffer");
   bottleneck.Validate("bottleneck");

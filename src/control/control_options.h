@@ -9,7 +9,7 @@
 //                lane_nums (the corridor keys; in an env config the corridor is the road
 //                and these keys are errors), fusion_cell_m, fusion_window_s,
 //                max_snapshot_age_s, max_speed_mps, max_gap_m, density_channel,
-//                vehicle_length_m, lanes_per_profile
+//                vehicle_length_m, lanes_per_profile, count_penetration
 //   [smoothing]  design::KernelOptions: kernel, window_m, sigma_m
 //   [fd]         design::GreenshieldsFd of the density estimate: gamma_mps,
 //                rho_max_veh_per_m, or calibration_csv (+ calibration_fit) to fit it
@@ -112,6 +112,11 @@ struct ControlOptions {
   bool density_channel = false;
   double vehicle_length_m = 5.0;
   double lanes_per_profile = 1.0;
+  // The count channel (issue 27 item 1, needs density_channel): > 0 is the AVs' share of the
+  // traffic, and where no gap was read the density of a segment the AVs pinged in is their
+  // ping count scaled by it (fusion.h, Edie's density of the AVs over 1 / penetration). 0
+  // (default): off, as before.
+  double count_penetration = 0.0;
 
   design::KernelOptions smoothing;
   design::DesignOptions design;  // design.fd is the FD of the density estimate

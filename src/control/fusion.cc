@@ -50,6 +50,7 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   const std::size_t ncells = FusionCells(opts);
   auto cell_of = [&](double x) { return FusionCellOf(opts, x); };
   const bool gaps = opts.density_channel;
+  const bool counts = gaps && opts.count_penetration > 0.0;
   auto cell_lo = [&](std::size_t k) { return opts.start_m + c * static_cast<double>(k); };
   auto cell_hi = [&](std::size_t k) {
     return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
@@ -63,6 +64,9 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   std::size_t cap = 16;
   while (cap < 2 * pings.size()) cap *= 2;
   slots.assign(cap, 0);
+  sc.count_lane.clear();
+  sc.count_x.clear();
+  sc.count_t.clear();
   for (std::size_t i = 0; i < pings.size(); ++i) {
     const Ping& p = pings[i];
     if (!(p.time_s >= now - opts.fusion_window_s && p.time_s <= now)) {
@@ -80,6 +84,11 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     }
     ++st.pings_used;
     const std::size_t li = static_cast<std::size_t>(it - opts.lane_nums.begin());
+    if (counts) {
+      sc.count_lane.push_back(li);
+      sc.count_x.push_back(p.position_m);
+      sc.count_t.push_back(p.time_s);
+    }
     const uint64_t h = Fnv1a(p.vehicle_id);
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
     while (slots[slot] != 0) {
@@ -124,6 +133,28 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     ksum.resize(ncells);
     kcount.resize(ncells);
   }
+  // The count channel (header): segment edges, the pings per (lane, segment), the instants M.
+  const std::vector<double>& sx = segment.x();
+  const std::size_t nseg = sx.size();
+  std::vector<double>& edges = sc.seg_edges;
+  std::vector<double>& seg_count = sc.seg_count;
+  double instants = 0.0;
+  auto seg_of = [&](double x) {
+    return static_cast<std::size_t>(std::upper_bound(edges.begin() + 1, edges.end() - 1, x) -
+                                    (edges.begin() + 1));
+  };
+  if (counts && nseg > 0) {
+    edges.resize(nseg + 1);
+    edges.front() = opts.start_m;
+    edges.back() = opts.end_m;
+    for (std::size_t i = 1; i < nseg; ++i) edges[i] = 0.5 * (sx[i - 1] + sx[i]);
+    seg_count.assign(nl * nseg, 0.0);
+    for (std::size_t i = 0; i < sc.count_x.size(); ++i)
+      seg_count[sc.count_lane[i] * nseg + seg_of(sc.count_x[i])] += 1.0;
+    std::sort(sc.count_t.begin(), sc.count_t.end());
+    instants =
+        static_cast<double>(std::unique(sc.count_t.begin(), sc.count_t.end()) - sc.count_t.begin());
+  }
   std::size_t g = 0;
   for (std::size_t li = 0; li < nl; ++li) {
     FusedLane& lane = (*lanes)[li];
@@ -155,11 +186,18 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
       for (std::size_t k = 0; k < ncells; ++k)
         lane.cell_density[k] =
             kcount[k] > 0.0 ? ksum[k] / kcount[k] : std::numeric_limits<double>::quiet_NaN();
+      if (instants > 0.0)
+        for (std::size_t k = 0; k < ncells; ++k) {
+          if (std::isfinite(lane.cell_density[k])) continue;  // a gap was read here
+          const std::size_t sg = seg_of(0.5 * (cell_lo(k) + cell_hi(k)));
+          const double n = seg_count[li * nseg + sg], len = edges[sg + 1] - edges[sg];
+          if (n > 0.0 && len > 0.0)
+            lane.cell_density[k] = n / (instants * len * opts.count_penetration);
+        }
     } else {
       lane.cell_density.clear();
     }
 
-    const std::vector<double>& sx = segment.x();
     const std::vector<double>& sv = segment.v();
     lane.x.clear();
     lane.v.clear();

@@ -26,6 +26,17 @@
 // the same cells as its speed; a cell covered by several such groups takes their mean.
 // FusedLane::cell_density holds it per fusion cell (NaN where no AV with a gap drove),
 // only with density_channel on; the pipeline takes the FD of the fused speed elsewhere.
+//
+// The count channel (issue 27 item 1, planner.count_penetration = p > 0): where no gap was
+// read, a segment the AVs pinged in takes the density their count implies, Edie's (1963)
+// generalised density of the AVs over 1 / p: k = n / (M L p), n the pings of the lane in
+// the segment over the window, M the distinct ping instants in the window (each AV pings
+// once per instant, so n / M is the mean number of AVs there), L the segment's length (the
+// segment profile's knots are segment centres; a segment ends half-way to the next knot,
+// the first and last at the corridor ends). A segment without AV pings keeps the FD. That
+// fallback conditions the count on n >= 1, so at a low expected count lambda = k L p it
+// reads high by 1 / (1 - exp(-lambda)) (docs/results.md measures what the learner makes
+// of it).
 #ifndef VSL_SRC_CONTROL_FUSION_H_
 #define VSL_SRC_CONTROL_FUSION_H_
 
@@ -76,6 +87,9 @@ struct FusionScratch {
   std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
   std::vector<Key> order;          // groups sorted by (lane, hash, id)
   std::vector<double> sum, count, ksum, kcount;
+  // The count channel: the used pings' lane, position and time; segment edges and counts.
+  std::vector<std::size_t> count_lane;
+  std::vector<double> count_x, count_t, seg_edges, seg_count;
 };
 
 // The density a space gap implies (header): lanes_per_profile / (gap_m + vehicle_length_m).

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -229,6 +230,83 @@ TEST(FusionTest, GapPingsFuseIntoTheDensityTheyImply) {
   EXPECT_TRUE(off[0].cell_density.empty());
   EXPECT_EQ(off[0].x, lanes[0].x);
   EXPECT_EQ(off[0].v, lanes[0].v);
+}
+
+// Issue 27 item 1, the count channel: AV pings per segment scaled by the penetration rate
+// fuse into the density they imply, k = n / (M L p) (fusion.h); a gap read takes
+// precedence in its cells; a segment without AV pings keeps NaN (the pipeline's FD).
+TEST(FusionTest, PenetrationScaledCountsFuseIntoTheDensityTheyImply) {
+  ControlOptions o = Corridor();
+  o.density_channel = true;
+  o.count_penetration = 0.05;
+  // M = 4 ping instants, 15 s apart; positions per instant.
+  auto av = [](const std::string& id, int lane, std::vector<double> xs, double gap) {
+    std::vector<Ping> out;
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      Ping p;
+      p.vehicle_id = id;
+      p.lane = lane;
+      p.time_s = kNow - 15.0 * static_cast<double>(xs.size() - 1 - k);
+      p.position_m = xs[k];
+      p.speed_mps = 10.0;
+      p.gap_m = gap;
+      out.push_back(p);
+    }
+    return out;
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Ping> pings;
+  // Segment [1000, 1500) m (knot 1250): two AVs, four pings each: n = 8.
+  for (const auto& v :
+       {av("a", 1, {1100, 1150, 1200, 1250}, nan), av("b", 1, {1300, 1320, 1340, 1360}, nan),
+        // [1500, 2000) and [2000, 2500): two pings each.
+        av("c", 1, {1800, 1900, 2100, 2200}, nan),
+        // Lane 2, at the same instants, with a gap read: 1 / (15 + 5).
+        av("d", 2, {5100, 5110, 5120, 5130}, 15.0)})
+    pings.insert(pings.end(), v.begin(), v.end());
+  std::vector<FusedLane> lanes;
+  FuseLanes(o, Segments(), pings, kNow, &lanes);
+  ASSERT_EQ(lanes[0].cell_density.size(), 300u);
+  for (std::size_t c = 0; c < 300; ++c) {
+    const double x = 50.0 * static_cast<double>(c) + 25.0;
+    if (x >= 1000.0 && x < 1500.0) {
+      EXPECT_DOUBLE_EQ(lanes[0].cell_density[c], 8.0 / (4.0 * 500.0 * 0.05)) << c;
+    } else if (x >= 1500.0 && x < 2500.0) {
+      EXPECT_DOUBLE_EQ(lanes[0].cell_density[c], 2.0 / (4.0 * 500.0 * 0.05)) << c;
+    } else {
+      EXPECT_TRUE(std::isnan(lanes[0].cell_density[c])) << c;  // no AVs: the FD
+    }
+  }
+  // Lane 2: the gap's density in the cell d drove, its count elsewhere in [5000, 5500).
+  const std::vector<double>& k2 = lanes[1].cell_density;
+  EXPECT_DOUBLE_EQ(k2[102], 1.0 / 20.0);
+  EXPECT_DOUBLE_EQ(k2[100], 4.0 / (4.0 * 500.0 * 0.05));
+  EXPECT_DOUBLE_EQ(k2[109], 4.0 / (4.0 * 500.0 * 0.05));
+  EXPECT_TRUE(std::isnan(k2[110]));
+  for (std::size_t c = 0; c < 300; ++c) EXPECT_TRUE(std::isnan(lanes[2].cell_density[c]));
+  // Off (0, the default): the gaps alone, the speeds the same.
+  o.count_penetration = 0.0;
+  std::vector<FusedLane> off;
+  FuseLanes(o, Segments(), pings, kNow, &off);
+  EXPECT_TRUE(std::isnan(off[0].cell_density[25]));
+  EXPECT_DOUBLE_EQ(off[1].cell_density[102], 1.0 / 20.0);
+  EXPECT_TRUE(std::isnan(off[1].cell_density[100]));
+  EXPECT_EQ(off[0].v, lanes[0].v);
+}
+
+TEST(FusionTest, CountPenetrationIsValidated) {
+  ControlOptions o = Corridor();
+  o.count_penetration = 0.04;
+  try {
+    o.Validate();
+    FAIL() << "count_penetration without density_channel validated";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("count_penetration"), std::string::npos) << e.what();
+  }
+  o.density_channel = true;
+  EXPECT_NO_THROW(o.Validate());
+  o.count_penetration = 1.5;
+  EXPECT_THROW(o.Validate(), std::exception);
 }
 
 }  // namespace

@@ -209,6 +209,7 @@ std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
   po.lanes_per_profile = eo.lanes_per_profile;
   po.vehicle_length_m = eo.vehicle_length_m;
   po.max_gap_m = eo.max_gap_m;
+  po.count_penetration = eo.count_penetration;
   control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
   auto inner = std::make_shared<StackedAction>(layout, cfg.observation.offsets_m, density);
   std::shared_ptr<control::BufferPolicy> policy = control::WithMemory(inner);
@@ -282,6 +283,16 @@ TEST(Parity, DensityChannelAndMemoryKeepTheEnvAndThePlannerBitForBit) {
   ExpectMemoryParity(
       {"episode.duration_s=4200", "observation.memory_snapshots=2", "observation.memory_actions=1",
        "observation.density_channel=true", "planner.lanes_per_profile=4.0"},
+      {2, 1}, true);
+}
+
+// The count channel alone (issue 27 item 1): pings without gaps, the AV counts scaled by
+// the penetration rate; the same design densities and rows in the env and the planner.
+TEST(Parity, CountChannelKeepsTheEnvAndThePlannerBitForBit) {
+  ExpectMemoryParity(
+      {"episode.duration_s=4200", "observation.memory_snapshots=2", "observation.memory_actions=1",
+       "observation.density_channel=true", "planner.lanes_per_profile=4.0",
+       "observation.gaps=false", "planner.count_penetration=0.04"},
       {2, 1}, true);
 }
 

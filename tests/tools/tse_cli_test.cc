@@ -129,6 +129,35 @@ TEST_F(TseCliTest, BadPredictorFilesExit2NamingFileAndField) {
   EXPECT_THAT(r.output, HasSubstr("key 'observation.predictor'"));
   EXPECT_THAT(r.output, HasSubstr(P("absent.pt")));
   EXPECT_FALSE(fs::exists(P("e.h5")));
+  // ... and in `vsl train`, before the run directory is made.
+  r = RunVsl({"train", "--config", kDefault, "--quiet", "--set",
+              "observation.predictor=\"" + P("absent.pt") + "\"", "--set",
+              "output.run_dir=\"" + P("never_run") + "\""});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("key 'observation.predictor'"));
+  EXPECT_THAT(r.output, HasSubstr(P("absent.pt")));
+  EXPECT_FALSE(fs::exists(P("never_run")));
+}
+
+// `vsl train` loads the predictor into its envs (issue 27 item 3): without it the env
+// rejects a predictor path, so a finished run with its evaluation shows the forecast was
+// in the loop of the rollouts and of the trainer's evaluations.
+TEST_F(TseCliTest, TrainWithThePredictorInTheLoop) {
+  const auto r = RunVsl({"train",  "--config",
+                         kDefault, "--quiet",
+                         "--set",  "observation.latency_s=180",
+                         "--set",  "observation.predictor=\"" + P("p.pt") + "\"",
+                         "--set",  "episode.duration_s=600",
+                         "--set",  "output.run_dir=\"" + P("pred_run") + "\"",
+                         "--set",  "train.num_envs=2",
+                         "--set",  "train.n_steps=8",
+                         "--set",  "train.minibatches=2",
+                         "--set",  "train.total_steps=32",
+                         "--set",  "train.eval_every_updates=2",
+                         "--set",  "train.eval_episodes=1"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("vsl train: observation.predictor "));
+  EXPECT_TRUE(fs::exists(P("pred_run") + "/eval.csv"));
 }
 
 TEST_F(TseCliTest, EvaluateWithThePredictorInTheLoop) {
