@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -54,11 +55,13 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
   opts.density_channel = true;
   opts.lanes_per_profile = static_cast<double>(s.sim.lanes);
   opts.vehicle_length_m = s.sim.human.length_m;
+  control::ControlOptions count_opts = opts;
+  count_opts.count_penetration = s.sim.demand.av_share;
   microsim::Microsim sim(s.sim, seed, work_dir);
   const double interval = s.sim.observation.interval_s;
   // One update per interval: the gap densities of its fusion window, per fusion cell.
   std::vector<double> update_t;
-  std::vector<std::vector<double>> cell_density;
+  std::vector<std::vector<double>> cell_density, count_density;
   std::vector<std::vector<double>> seg_x, seg_v;
   double next = interval;
   std::vector<control::Ping> pings;
@@ -77,6 +80,9 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
     control::FuseLanes(opts, design::SpeedProfile(x, v), pings, now, &lanes);
     update_t.push_back(now);
     cell_density.push_back(lanes[0].cell_density);
+    for (control::Ping& p : pings) p.gap_m = std::numeric_limits<double>::quiet_NaN();
+    control::FuseLanes(count_opts, design::SpeedProfile(x, v), pings, now, &lanes);
+    count_density.push_back(lanes[0].cell_density);
     seg_x.push_back(std::move(x));
     seg_v.push_back(std::move(v));
   }
@@ -84,7 +90,19 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
   const std::vector<double> k = g.Density(), speed = g.Speed(), xc = g.XCentres(),
                             tc = g.TCentres();
   const double dt = s.sim.output.edie_dt_s, dx = s.sim.output.edie_dx_m;
-  Pairs gf, ff, ga, fa;
+  Pairs gf, ff, ga, fa, cf, ca;
+  // The mean of the finite fusion-cell densities of row d inside [lo, hi]; n: how many.
+  auto cell_mean = [&](const std::vector<double>& d, double lo, double hi, int* n) {
+    double sum = 0.0;
+    *n = 0;
+    for (std::size_t c = control::FusionCellOf(opts, lo + 1e-6);
+         c < d.size() && opts.start_m + opts.fusion_cell_m * c < hi - 1e-6; ++c)
+      if (std::isfinite(d[c])) {
+        sum += d[c];
+        ++*n;
+      }
+    return *n > 0 ? sum / *n : 0.0;
+  };
   DensityChannelReport r;
   r.updates = static_cast<int>(update_t.size());
   for (std::size_t u = 0; u < update_t.size(); ++u) {
@@ -97,24 +115,21 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
     for (std::size_t ix = 0; ix < xc.size(); ++ix) {
       const double lo = xc[ix] - 0.5 * dx, hi = xc[ix] + 0.5 * dx;
       if (lo < opts.start_m || hi > opts.end_m) continue;
-      double sum = 0.0;
-      int n = 0;
-      for (std::size_t c = control::FusionCellOf(opts, lo + 1e-6);
-           c < cell_density[u].size() && opts.start_m + opts.fusion_cell_m * c < hi - 1e-6; ++c)
-        if (std::isfinite(cell_density[u][c])) {
-          sum += cell_density[u][c];
-          ++n;
-        }
+      int n = 0, nc = 0;
+      const double gaps = cell_mean(cell_density[u], lo, hi, &n);
+      const double counts = cell_mean(count_density[u], lo, hi, &nc);
       const double ke = k[it * xc.size() + ix];
       const double ve = speed[it * xc.size() + ix];
       if (n == 0 || !std::isfinite(ve)) continue;
-      const double gaps = sum / n;
       const double fd = opts.design.fd.Density(seg(xc[ix]));
+      const bool free = ve >= free_speed_fraction * s.sim.speed_limit_mps;
       ga.Add(gaps, ke);
       fa.Add(fd, ke);
-      if (ve >= free_speed_fraction * s.sim.speed_limit_mps) {
+      if (nc > 0) ca.Add(counts, ke);
+      if (free) {
         gf.Add(gaps, ke);
         ff.Add(fd, ke);
+        if (nc > 0) cf.Add(counts, ke);
       }
     }
   }
@@ -122,6 +137,8 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
   r.fd_free = ff.Error();
   r.gaps_all = ga.Error();
   r.fd_all = fa.Error();
+  r.counts_free = cf.Error();
+  r.counts_all = ca.Error();
   return r;
 }
 
@@ -139,6 +156,8 @@ std::string FormatDensityChannelReport(const DensityChannelReport& r) {
   line("fd", "free", r.fd_free);
   line("gaps", "all", r.gaps_all);
   line("fd", "all", r.fd_all);
+  line("counts", "free", r.counts_free);
+  line("counts", "all", r.counts_all);
   return out;
 }
 

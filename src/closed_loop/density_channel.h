@@ -9,7 +9,11 @@
 //   gaps  the mean of the fusion cells' gap densities inside the Edie cell (FuseLanes with
 //         density_channel on, lanes_per_profile = the corridor's lanes);
 //   fd    the planner FD's density of the interval's fresh segment speed at the cell centre
-//         (Microsim::SegmentSpeeds, no latency: the comparison is of the estimators).
+//         (Microsim::SegmentSpeeds, no latency: the comparison is of the estimators);
+//   counts the count channel alone (the same pings without their gaps, FuseLanes with
+//         count_penetration = demand.av_share: the AVs' pings per segment over the AV share,
+//         fusion.h), on the same cells where it has a value (SUMO draws each vehicle's
+//         type, so the count carries the binomial noise of the AV share).
 // "Free" cells are those whose Edie speed is at least free_speed_fraction of the corridor
 // speed limit: the flat part of the free branch. (tests/closed_loop/density_channel_test.cc
 // prints the report of configs/microsim.toml, seed 7.)
@@ -32,8 +36,9 @@ struct EstimatorError {
 };
 
 struct DensityChannelReport {
-  EstimatorError gaps_free, fd_free;  // free cells
-  EstimatorError gaps_all, fd_all;    // every compared cell
+  EstimatorError gaps_free, fd_free;       // free cells
+  EstimatorError gaps_all, fd_all;         // every compared cell
+  EstimatorError counts_free, counts_all;  // the count channel, where it has a value
   int updates = 0;
 };
 

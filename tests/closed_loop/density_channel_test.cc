@@ -37,6 +37,13 @@ TEST(DensityChannel, RadarGapsAgainstTheEdieDensityInSumo) {
   EXPECT_GT(r.gaps_free.correlation, 0.2);
   EXPECT_GT(r.gaps_all.correlation, 0.8);
   EXPECT_LT(r.gaps_free.mae, 2.0 * r.fd_free.mae);
+  // The count channel has a value wherever an AV pinged in the segment, so on every cell
+  // the gaps cover (same AVs), and it follows the density over the queues too.
+  EXPECT_EQ(r.counts_all.cells, r.gaps_all.cells);
+  EXPECT_GT(r.counts_all.correlation, 0.5);
+  // ... but reads high on the free branch: a segment counts only once an AV is in it
+  // (n >= 1, fusion.h), and there the expected count k L p is well below one.
+  EXPECT_GT(r.counts_free.bias, r.gaps_free.bias);
 }
 
 }  // namespace
