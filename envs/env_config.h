@@ -99,7 +99,8 @@ struct ObservationOptions {
   // of an exported predictor (vsl tse export) that forecasts the segment speeds latency_s
   // ahead of the delayed snapshots; the observation and the design then use the forecast.
   // envs/ never loads the file (no LibTorch here): the command that builds the env loads
-  // it into predictor_impl (vsl evaluate does); TrafficVecEnv rejects a path without one.
+  // it into predictor_impl (vsl evaluate and vsl train do); TrafficVecEnv rejects a path
+  // without one.
   std::string predictor = "none";
   std::shared_ptr<const tse::SpeedPredictor> predictor_impl;
   // AV pings (paper, "Fusion Module"): every AV on the road reports its position and speed
