@@ -99,7 +99,8 @@ struct ObservationOptions {
   // of an exported predictor (vsl tse export) that forecasts the segment speeds latency_s
   // ahead of the delayed snapshots; the observation and the design then use the forecast.
   // envs/ never loads the file (no LibTorch here): the command that builds the env loads
-  // it into predictor_impl (vsl evaluate does); TrafficVecEnv rejects a path without one.
+  // it into predictor_impl (vsl evaluate and vsl train do); TrafficVecEnv rejects a path
+  // without one.
   std::string predictor = "none";
   std::shared_ptr<const tse::SpeedPredictor> predictor_impl;
   // AV pings (paper, "Fusion Module"): every AV on the road reports its position and speed
@@ -121,6 +122,10 @@ struct ObservationOptions {
   // at the same offsets (pipeline.h ObserveDensityAt). false (default): as before.
   bool density_channel = false;
   double gap_noise_rel = 0.3;
+  // gaps = false: the AVs' pings carry no gap (an old ping file, or AVs without a radar);
+  // the density channel then reads only the count channel (planner.count_penetration,
+  // fusion.h) and the FD.
+  bool gaps = true;
   void Validate() const;
 };
 

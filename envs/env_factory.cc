@@ -91,6 +91,7 @@ struct ObservationKeys {
     f("memory_actions", o.memory.actions);
     f("density_channel", o.density_channel);
     f("gap_noise_rel", o.gap_noise_rel);
+    f("gaps", o.gaps);
   }
 };
 

@@ -108,6 +108,7 @@ struct PlannerKeys {
     f("density_channel", o.density_channel);
     f("vehicle_length_m", o.vehicle_length_m);
     f("lanes_per_profile", o.lanes_per_profile);
+    f("count_penetration", o.count_penetration);
   }
 };
 
@@ -292,6 +293,11 @@ void ControlOptions::Validate() const {
     FailOption(p, "vehicle_length_m", vehicle_length_m, "finite, > 0 and <= 30");
   if (!Positive(lanes_per_profile) || lanes_per_profile > 16.0)
     FailOption(p, "lanes_per_profile", lanes_per_profile, "finite, > 0 and <= 16");
+  if (!(std::isfinite(count_penetration) && count_penetration >= 0.0 && count_penetration <= 1.0))
+    FailOption(p, "count_penetration", count_penetration, "in [0, 1] (0: off)");
+  if (count_penetration > 0.0 && !density_channel)
+    FailOption(p, "count_penetration", count_penetration,
+               "0 without planner.density_channel = true (the counts are a density source)");
   smoothing.Validate("smoothing");
   design.Validate("buffer");
   bottleneck.Validate("bottleneck");

@@ -45,12 +45,16 @@ namespace {
 void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, double now,
                 FusionScratch& sc, FusionStats* st) {
   const bool gaps = opts.density_channel;
+  const bool counts = gaps && opts.count_penetration > 0.0;
   std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<std::size_t>& slots = sc.slots;
   groups.clear();
   std::size_t cap = 16;
   while (cap < 2 * pings.size()) cap *= 2;
   slots.assign(cap, 0);
+  sc.count_lane.clear();
+  sc.count_x.clear();
+  sc.count_t.clear();
   for (std::size_t i = 0; i < pings.size(); ++i) {
     const Ping& p = pings[i];
     if (!(p.time_s >= now - opts.fusion_window_s && p.time_s <= now)) {
@@ -68,6 +72,11 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
     }
     ++st->pings_used;
     const std::size_t li = static_cast<std::size_t>(it - opts.lane_nums.begin());
+    if (counts) {
+      sc.count_lane.push_back(li);
+      sc.count_x.push_back(p.position_m);
+      sc.count_t.push_back(p.time_s);
+    }
     const uint64_t h = Fnv1a(p.vehicle_id);
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
     while (slots[slot] != 0) {
@@ -149,6 +158,52 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
   }
 }
 
+// The segment of x: edges[s] <= x < edges[s + 1] (the last segment holds end_m).
+std::size_t SegmentOf(const std::vector<double>& edges, double x) {
+  return static_cast<std::size_t>(std::upper_bound(edges.begin() + 1, edges.end() - 1, x) -
+                                  (edges.begin() + 1));
+}
+
+// The count channel (header): segment edges (midpoints between the segment knots), the
+// pings per (lane, segment), and the number of distinct ping instants M, which it returns
+// (0: no count channel).
+double CountPings(const ControlOptions& opts, const design::SpeedProfile& segment, std::size_t nl,
+                  FusionScratch& sc) {
+  const std::vector<double>& sx = segment.x();
+  const std::size_t nseg = sx.size();
+  if (!(opts.density_channel && opts.count_penetration > 0.0) || nseg == 0) return 0.0;
+  std::vector<double>& edges = sc.seg_edges;
+  edges.resize(nseg + 1);
+  edges.front() = opts.start_m;
+  edges.back() = opts.end_m;
+  for (std::size_t i = 1; i < nseg; ++i) edges[i] = 0.5 * (sx[i - 1] + sx[i]);
+  sc.seg_count.assign(nl * nseg, 0.0);
+  for (std::size_t i = 0; i < sc.count_x.size(); ++i)
+    sc.seg_count[sc.count_lane[i] * nseg + SegmentOf(edges, sc.count_x[i])] += 1.0;
+  std::sort(sc.count_t.begin(), sc.count_t.end());
+  return static_cast<double>(std::unique(sc.count_t.begin(), sc.count_t.end()) -
+                             sc.count_t.begin());
+}
+
+// Lane li's cells where no gap was read: the density its segment's pings imply, n / (M
+// length penetration) (Edie's density of the AVs, over the penetration rate).
+void FillCountDensity(const ControlOptions& opts, std::size_t li, std::size_t ncells,
+                      double instants, const FusionScratch& sc, FusedLane* lane) {
+  const double c = opts.fusion_cell_m;
+  auto cell_lo = [&](std::size_t k) { return opts.start_m + c * static_cast<double>(k); };
+  auto cell_hi = [&](std::size_t k) {
+    return k + 1 == ncells ? opts.end_m : opts.start_m + c * static_cast<double>(k + 1);
+  };
+  const std::vector<double>& edges = sc.seg_edges;
+  const std::size_t nseg = edges.size() - 1;
+  for (std::size_t k = 0; k < ncells; ++k) {
+    if (std::isfinite(lane->cell_density[k])) continue;  // a gap was read here
+    const std::size_t sg = SegmentOf(edges, 0.5 * (cell_lo(k) + cell_hi(k)));
+    const double n = sc.seg_count[li * nseg + sg], len = edges[sg + 1] - edges[sg];
+    if (n > 0.0 && len > 0.0) lane->cell_density[k] = n / (instants * len * opts.count_penetration);
+  }
+}
+
 // The lane's profile: the segment knots, with each run of observed cells replaced by the
 // cells' mean speeds at their centres, bracketed by the segment's speeds at the run's ends
 // (no observation: the segment estimate itself).
@@ -222,11 +277,14 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
     sc.ksum.resize(ncells);
     sc.kcount.resize(ncells);
   }
+  const double instants = CountPings(opts, segment, nl, sc);
   std::size_t g = 0;
   for (std::size_t li = 0; li < nl; ++li) {
     FusedLane& lane = (*lanes)[li];
     SumLaneCells(opts, li, ncells, sc, &g, &lane);
     st.vehicles += lane.vehicles;
+    if (opts.density_channel && instants > 0.0)
+      FillCountDensity(opts, li, ncells, instants, sc, &lane);
     SpliceLaneProfile(opts, segment, ncells, sc, &lane);
   }
   return st;

@@ -194,7 +194,8 @@ class StackedAction : public control::BufferPolicy {
 // The env with memory (and the density channel) against the planner; returns the env's
 // last observation row.
 std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
-                                      const control::MemoryLayout& layout, bool density) {
+                                      const control::MemoryLayout& layout, bool density,
+                                      bool expect_multi = true) {
   const EnvConfig cfg = testing::LoadEnvConfig(sets);
   EXPECT_EQ(cfg.observation.memory, layout);
   EXPECT_EQ(cfg.observation.density_channel, density);
@@ -209,6 +210,7 @@ std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
   po.lanes_per_profile = eo.lanes_per_profile;
   po.vehicle_length_m = eo.vehicle_length_m;
   po.max_gap_m = eo.max_gap_m;
+  po.count_penetration = eo.count_penetration;
   control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
   auto inner = std::make_shared<StackedAction>(layout, cfg.observation.offsets_m, density);
   std::shared_ptr<control::BufferPolicy> policy = control::WithMemory(inner);
@@ -239,7 +241,9 @@ std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
   }
   EXPECT_EQ(compared, 60);
   EXPECT_GT(buffered, 5);
-  EXPECT_GT(multi, 0);  // an identified site beside the known one: the ring followed the primary
+  if (expect_multi) {  // an identified site beside the known one: the ring followed the primary
+    EXPECT_GT(multi, 0);
+  }
   // Not vacuous: the last row holds different snapshots and the last actions.
   EXPECT_NE(std::vector<float>(obs.begin(), obs.begin() + n),
             std::vector<float>(obs.begin() + n, obs.begin() + 2 * n));
@@ -283,6 +287,16 @@ TEST(Parity, DensityChannelAndMemoryKeepTheEnvAndThePlannerBitForBit) {
       {"episode.duration_s=4200", "observation.memory_snapshots=2", "observation.memory_actions=1",
        "observation.density_channel=true", "planner.lanes_per_profile=4.0"},
       {2, 1}, true);
+}
+
+// The count channel alone (issue 27 item 1): pings without gaps, the AV counts scaled by
+// the penetration rate; the same design densities and rows in the env and the planner.
+TEST(Parity, CountChannelKeepsTheEnvAndThePlannerBitForBit) {
+  ExpectMemoryParity(
+      {"episode.duration_s=4200", "observation.memory_snapshots=2", "observation.memory_actions=1",
+       "observation.density_channel=true", "planner.lanes_per_profile=4.0",
+       "observation.gaps=false", "planner.count_penetration=0.04"},
+      {2, 1}, true, /*expect_multi=*/false);  // this episode identifies no second site
 }
 
 TEST(Parity, KnownBottleneckLaysABufferBeforeBreakdown) {
