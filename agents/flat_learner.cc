@@ -1,5 +1,6 @@
 #include "agents/flat_learner.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <tbb/parallel_invoke.h>
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 
 namespace vsl::agents {
@@ -227,6 +229,108 @@ float FlatTanh(float x) {
   return v[0];
 }
 
+double FlatLogD(double x) {
+  constexpr double kLn2Hi = 6.93147180369123816490e-01;  // fdlibm's split of ln 2
+  constexpr double kLn2Lo = 1.90821492927058770002e-10;
+  constexpr double kSqrtHalf = 0.70710678118654752440;
+  int e = 0;
+  double m = std::frexp(x, &e);  // exact
+  if (m < kSqrtHalf) {
+    m *= 2.0;
+    --e;
+  }
+  const double s = (m - 1.0) / (m + 1.0), s2 = s * s;  // |s| <= 0.1716
+  double p = 1.0 / 23;
+  for (int j = 21; j >= 1; j -= 2) p = 1.0 / j + s2 * p;
+  return e * kLn2Hi + (e * kLn2Lo + 2.0 * s * p);
+}
+
+double FlatExpD(double y) {
+  constexpr double kInvLn2 = 1.44269504088896338700;
+  constexpr double kLn2Hi = 6.93147180369123816490e-01;
+  constexpr double kLn2Lo = 1.90821492927058770002e-10;
+  constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds to an integer
+  y = y < -700.0 ? -700.0 : (y > 700.0 ? 700.0 : y);
+  const double k = (y * kInvLn2 + kRound) - kRound;
+  const double r = (y - k * kLn2Hi) - k * kLn2Lo;
+  double p = 1.0;
+  for (int j = 13; j >= 1; --j) p = 1.0 + r * p / j;
+  return std::ldexp(p, static_cast<int>(k));
+}
+
+float FlatLogOneMinusTanhSq(float u) {
+  constexpr double kLog2 = 0.69314718055994530942;
+  const double x = -2.0 * static_cast<double>(u);
+  double sp;  // softplus(x) = log(1 + e^x); x itself above torch's threshold 20
+  if (x > 20.0) {
+    sp = x;
+  } else {
+    const double t = FlatExpD(x);
+    sp = t < 1e-5 ? t * (1.0 - t * (0.5 - t / 3.0)) : FlatLogD(1.0 + t);
+  }
+  return static_cast<float>(2.0 * (kLog2 - static_cast<double>(u) - sp));
+}
+
+void FlatNormalNoise(at::Generator& gen, int n, float* out) {
+  auto* g = at::check_generator<at::CPUGeneratorImpl>(gen);
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  auto uniform = [g] { return static_cast<double>(g->random64() >> 11) * 0x1p-53; };
+  int i = 0;
+  while (i < n) {
+    double x, y, s;
+    do {
+      x = 2.0 * uniform() - 1.0;
+      y = 2.0 * uniform() - 1.0;
+      s = x * x + y * y;
+    } while (s >= 1.0 || s == 0.0);
+    const double f = std::sqrt(-2.0 * FlatLogD(s) / s);  // sqrt: exact IEEE
+    out[i++] = static_cast<float>(x * f);
+    if (i < n) out[i++] = static_cast<float>(y * f);
+  }
+}
+
+void FlatUpdateObsStats(RunningMeanStdImpl* rms, const float* raw, int n) {
+  if (n <= 0) return;
+  const int d = static_cast<int>(rms->mean.size(0));
+  double* mean = rms->mean.data_ptr<double>();
+  double* var = rms->var.data_ptr<double>();
+  double* count = rms->count.data_ptr<double>();
+  const double b = static_cast<double>(n), c = *count, tot = c + b;
+  for (int k = 0; k < d; ++k) {
+    double s = 0.0;
+    for (int i = 0; i < n; ++i) s += raw[static_cast<size_t>(i) * d + k];
+    const double bm = s / b;
+    double ss = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double e = raw[static_cast<size_t>(i) * d + k] - bm;
+      ss += e * e;
+    }
+    const double bv = ss / b;
+    const double delta = bm - mean[k];
+    const double m2 = (var[k] * c + bv * b) + (delta * delta) * (c * b / tot);
+    mean[k] += delta * (b / tot);
+    var[k] = m2 / tot;
+  }
+  *count = tot;
+}
+
+void FlatNormalizeObs(const RunningMeanStdImpl& rms, double clip, const float* raw, int n,
+                      float* out) {
+  const int d = static_cast<int>(rms.mean.size(0));
+  const double* mean = rms.mean.data_ptr<double>();
+  const double* var = rms.var.data_ptr<double>();
+  const float c = static_cast<float>(clip);
+  for (int k = 0; k < d; ++k) {
+    const float m = static_cast<float>(mean[k]);
+    const float sd = static_cast<float>(std::sqrt(var[k] + RunningMeanStdImpl::kVarEps));
+    for (int i = 0; i < n; ++i) {
+      const size_t j = static_cast<size_t>(i) * d + k;
+      const float z = (raw[j] - m) / sd;
+      out[j] = z < -c ? -c : (z > c ? c : z);
+    }
+  }
+}
+
 std::string FlatPpoLearner::Unsupported(const ActorCriticImpl& policy, const TrainOptions& o,
                                         int world) {
   if (o.algorithm != "ppo") return "train.algorithm = \"" + o.algorithm + "\" (PPO only)";
@@ -422,8 +526,46 @@ void FlatPpoLearner::Predict(const float* obs_n, int n, float* mu, float* value)
   if (ct != &actor_) Forward(&critic_, x0_.data(), n);
   MatX(value_head_.w, value_head_.in, 1, value_head_.b, 1, value_head_.in, ct->act.back().data(),
        np_, v_.data(), np_, np_);
-  std::memcpy(mu, mu_.data(), sizeof(float) * n);
-  std::memcpy(value, v_.data(), sizeof(float) * n);
+  if (mu != mu_.data()) std::memcpy(mu, mu_.data(), sizeof(float) * n);
+  if (value != v_.data()) std::memcpy(value, v_.data(), sizeof(float) * n);
+}
+
+float FlatPpoLearner::LogHalfRange() const {
+  return static_cast<float>(FlatLogD(0.5 * (policy_->action_high() - policy_->action_low())));
+}
+
+void FlatPpoLearner::Act(const float* obs_n, const float* noise, int n, float* u, float* action,
+                         float* logp, float* value) {
+  Bind();
+  Reserve(n);  // before taking mu_'s address (Predict's Reserve is then a no-op)
+  Predict(obs_n, n, mu_.data(), value);
+  const float log_std = *log_std_;
+  const float sigma = FlatExp(log_std), sigma_inv = FlatExp(-log_std);
+  const float log_half = LogHalfRange();
+  for (int i = 0; i < n; ++i) {
+    u[i] = mu_[i] + sigma * noise[i];
+    const float z = (u[i] - mu_[i]) * sigma_inv;
+    const float gauss = -0.5f * (z * z) - log_std - kHalfLog2PiF;
+    logp[i] = (gauss - log_half) - FlatLogOneMinusTanhSq(u[i]);
+  }
+  Squash(u, n, action);
+}
+
+void FlatPpoLearner::DeterministicAction(const float* obs_n, int n, float* action) {
+  Bind();
+  Reserve(n);
+  Predict(obs_n, n, mu_.data(), v_.data());
+  Squash(mu_.data(), n, action);
+}
+
+void FlatPpoLearner::Squash(const float* u, int n, float* action) {
+  const double lo = policy_->action_low(), hi = policy_->action_high();
+  const float half = static_cast<float>(0.5 * (hi - lo)), lof = static_cast<float>(lo),
+              hif = static_cast<float>(hi);
+  for (int i = 0; i < n; ++i) {
+    const float a = lof + half * (FlatTanh(u[i]) + 1.0f);
+    action[i] = a < lof ? lof : (a > hif ? hif : a);
+  }
 }
 
 UpdateStats FlatPpoLearner::Update(const RolloutBuffer& buffer, double learning_rate,
@@ -443,11 +585,10 @@ UpdateStats FlatPpoLearner::Update(const RolloutBuffer& buffer, double learning_
   const float* returns = buffer.returns().data();
   const float* advantages = buffer.advantages().data();
   // log(1 - tanh^2 u) of every stored action, once per update, as the LibTorch path computes it.
-  const torch::Tensor u_all = torch::from_blob(const_cast<float*>(raw), {n}, torch::kFloat32);
-  const torch::Tensor lcorr_t = ActorCriticImpl::LogOneMinusTanhSq(u_all).contiguous();
-  const float* lcorr = lcorr_t.data_ptr<float>();
-  const float log_half =
-      static_cast<float>(std::log(0.5 * (policy_->action_high() - policy_->action_low())));
+  lcorr_.resize(static_cast<size_t>(n));
+  for (int64_t s = 0; s < n; ++s) lcorr_[s] = FlatLogOneMinusTanhSq(raw[s]);
+  const float* lcorr = lcorr_.data();
+  const float log_half = LogHalfRange();
   const float eps = static_cast<float>(options_.clip_range);
   const float lo = 1.0f - eps, hi = 1.0f + eps;
   const float ent_coef = static_cast<float>(options_.ent_coef);

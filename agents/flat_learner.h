@@ -47,6 +47,25 @@ namespace vsl::agents {
 // Cody-Waite range reduction and a degree-7 Taylor polynomial of expm1 on |r| <= ln2/2; tanh = e/(e
 // + 2)).
 float FlatTanh(float x);
+// log(x), x > 0, and exp(y) in double by +, -, *, / and exact frexp/ldexp only (the same bits
+// on every CPU, unlike libm's FMA variants): log by 2 atanh((m - 1)/(m + 1)) to s^23 on m in
+// [sqrt(1/2), sqrt(2)); exp by Cody-Waite reduction and Taylor to r^13 (both < 1e-16 relative).
+double FlatLogD(double x);
+double FlatExpD(double y);
+// log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)) (agents/policy.h), softplus with torch's
+// threshold 20, in double from FlatLogD/FlatExpD, rounded to float.
+float FlatLogOneMinusTanhSq(float u);
+// n standard normal floats from `gen` (the rollout's noise with the flat learner): Marsaglia's
+// polar method (Marsaglia & Bray 1964) on uniforms (random64() >> 11) 2^-53 drawn from gen's
+// mt19937, both normals of a pair used in order (the last one of an odd n is dropped); not
+// torch::randn's stream, whose float kernel is per CPU (AVX2 or not) from 16 numbers up.
+void FlatNormalNoise(at::Generator& gen, int n, float* out);
+// RunningMeanStdImpl::Update and Normalize (agents/policy.h) on a raw [n, dim] float array:
+// the batch's mean and biased variance in double, two passes in sample order, then Chan et
+// al.'s merge as there; Normalize as torch computes it elementwise (exact IEEE operations).
+void FlatUpdateObsStats(RunningMeanStdImpl* rms, const float* raw, int n);
+void FlatNormalizeObs(const RunningMeanStdImpl& rms, double clip, const float* raw, int n,
+                      float* out);
 
 class FlatPpoLearner {
  public:
@@ -59,6 +78,14 @@ class FlatPpoLearner {
   UpdateStats Update(const RolloutBuffer& buffer, double learning_rate, at::Generator& gen);
   // The flat forward of n normalized observations (row-major [n, obs_dim]): mu(s) and V(s).
   void Predict(const float* obs_n, int n, float* mu, float* value);
+  // The rollout's and the evaluation's forward on n normalized observations (issue 29): what
+  // ActorCriticImpl::Act(obs_n, noise) and DeterministicAction compute, u = mu + sigma noise,
+  // a = clamp(low + (high - low)/2 (tanh u + 1), low, high), log pi as in Update, V(s); with
+  // FlatTanh/FlatExp/FlatLogOneMinusTanhSq, so the same bits on every CPU. One learner per
+  // batch size keeps its workspaces (no allocation after the first call).
+  void Act(const float* obs_n, const float* noise, int n, float* u, float* action, float* logp,
+           float* value);
+  void DeterministicAction(const float* obs_n, int n, float* action);
 
  private:
   struct Dense {
@@ -74,6 +101,8 @@ class FlatPpoLearner {
     std::vector<std::vector<float>> act, in_t, grad;
   };
   void Bind();
+  float LogHalfRange() const;  // log((high - low)/2)
+  void Squash(const float* u, int n, float* action);
   void Reserve(int mb);  // workspaces for minibatches of mb samples
   void Forward(Trunk* t, const float* x0, int n);
   // Back-propagates d(output of the last layer) held in t->grad.back(); accumulates grad_.
@@ -96,7 +125,7 @@ class FlatPpoLearner {
   Dense mean_head_{}, value_head_{};
   float* log_std_ = nullptr;
   size_t g_log_std_ = 0;
-  std::vector<float> x0_, x0_t_, mu_, v_, dmu_, dv_;
+  std::vector<float> x0_, x0_t_, mu_, v_, dmu_, dv_, lcorr_;
 };
 
 }  // namespace vsl::agents

@@ -1,11 +1,14 @@
 #include "agents/policy.h"
 
-#include <torch/nn/init.h>
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/nn/functional/activation.h>
+#include <torch/nn/init.h>
 
 #include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include "agents/flat_learner.h"
 
 namespace vsl::agents {
 namespace {
@@ -13,10 +16,27 @@ namespace {
 constexpr double kLog2 = 0.69314718055994530942;
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 * log(2 pi)
 
+// torch::nn::init::orthogonal_ (Saxe et al. 2014: Q of the QR of a Gaussian matrix, signs
+// fixed by diag(R)) with the Gaussian drawn by FlatNormalNoise from the default generator:
+// torch's normal_ of 16 or more floats runs a per-CPU kernel (AVX2 or not), which made the
+// initial weights, and so every training, depend on ATEN_CPU_CAPABILITY (issue 29).
+void Orthogonal(torch::Tensor w, double gain) {
+  const int64_t rows = w.size(0), cols = w.numel() / rows;
+  torch::Tensor g = torch::empty({rows, cols}, torch::kFloat32);
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  FlatNormalNoise(gen, static_cast<int>(rows * cols), g.data_ptr<float>());
+  if (rows < cols) g = g.t();
+  auto [q, r] = torch::linalg_qr(g);
+  q = q * torch::diag(r, 0).sign();
+  if (rows < cols) q = q.t();
+  w.view_as(q).copy_(q);
+  w.mul_(gain);
+}
+
 torch::nn::Linear MakeLinear(int in, int out, double gain) {
   torch::nn::Linear l(torch::nn::LinearOptions(in, out));
   torch::NoGradGuard no_grad;
-  torch::nn::init::orthogonal_(l->weight, gain);
+  Orthogonal(l->weight, gain);
   torch::nn::init::zeros_(l->bias);
   return l;
 }
@@ -154,8 +174,7 @@ ActResult ActorCriticImpl::Act(const torch::Tensor& obs_n, const torch::Tensor& 
   return r;
 }
 
-EvalResult ActorCriticImpl::Evaluate(const torch::Tensor& obs_n,
-                                     const torch::Tensor& raw_actions) {
+EvalResult ActorCriticImpl::Evaluate(const torch::Tensor& obs_n, const torch::Tensor& raw_actions) {
   EvalResult r;
   const torch::Tensor mean = ActionMean(obs_n);
   r.logp = SquashedLogProb(raw_actions, mean, log_std_, low_, high_);

@@ -21,6 +21,7 @@
 #include "agents/archive.h"
 #include "agents/checkpoint.h"
 #include "agents/communicator.h"
+#include "agents/flat_learner.h"
 #include "agents/policy.h"
 #include "agents/ppo.h"
 #include "agents/rollout_buffer.h"
@@ -135,6 +136,9 @@ struct Trainer::Impl {
   PolicyArch arch;
   ActorCritic policy{nullptr};
   std::unique_ptr<Algorithm> algo;
+  // With the flat learner the rollouts, bootstraps and evaluations run its forward too (issue
+  // 29: the same bits on every CPU); one per batch size (E envs, the evaluation's envs).
+  std::unique_ptr<FlatPpoLearner> flat_rollout, flat_eval;
   at::Generator gen;
   std::unique_ptr<RolloutBuffer> buffer;
   // Global over the G = world * E envs of all ranks (obs, ep_return, ep_length): every rank
@@ -160,6 +164,21 @@ struct Trainer::Impl {
   void StartNew();
   void ResumeFromLatest();
   double CollectRollout();
+  // V(s) of n raw observations into *out: the flat forward when in use, else LibTorch's on
+  // the tensor raw_t() returns.
+  template <typename F>
+  void FlatValue(const float* raw, int n, std::vector<float>* out, const F& raw_t) {
+    if (flat_rollout == nullptr) {
+      CopyOut(policy->Value(policy->NormalizeObs(raw_t())), out);
+      return;
+    }
+    flat_value_obs.resize(static_cast<size_t>(n) * D());
+    flat_value_mu.resize(n);
+    out->resize(n);
+    FlatNormalizeObs(*policy->obs_rms(), setup.agent.obs_clip, raw, n, flat_value_obs.data());
+    flat_rollout->Predict(flat_value_obs.data(), n, flat_value_mu.data(), out->data());
+  }
+  std::vector<float> flat_value_obs, flat_value_mu, flat_eval_obs;
   TrainProfile profile;  // this Run()'s time, by part (trainer.h)
   struct EvalRow {
     double mean = 0, std = 0, min = 0, max = 0, throughput = 0;
@@ -226,6 +245,10 @@ void Trainer::Impl::Build() {
   else
     algo = std::make_unique<A2C>(policy, o);
   algo->set_communicator(comm.get());
+  if (o.learner == "flat" && FlatPpoLearner::Unsupported(*policy, o, world).empty()) {
+    flat_rollout = std::make_unique<FlatPpoLearner>(policy, &algo->optimizer(), o);
+    flat_eval = std::make_unique<FlatPpoLearner>(policy, &algo->optimizer(), o);
+  }
   // One sampling generator, the same on every rank: it draws the action noise of all G envs
   // (each rank takes its rows) and the global minibatch permutations.
   gen = at::detail::createCPUGenerator(SplitMix64(o.seed));
@@ -331,21 +354,45 @@ double Trainer::Impl::CollectRollout() {
   auto since = [](Clock::time_point a) {
     return std::chrono::duration<double>(Clock::now() - a).count();
   };
+  FlatPpoLearner* flat = flat_rollout.get();
+  std::vector<float> flat_obs_n, flat_noise;
+  if (flat != nullptr) {
+    actions.resize(n);
+    u.resize(n);
+    logp.resize(n);
+    values.resize(n);
+    flat_obs_n.resize(static_cast<size_t>(n) * d);
+    flat_noise.resize(g);
+  }
   for (int t = 0; t < setup.train.n_steps; ++t) {
     auto t_part = Clock::now();
-    // The normalizer sees the observations of all G envs, in global order.
-    policy->UpdateObsStats(torch::from_blob(state.obs.data(), {g, d}, torch::kFloat32));
     torch::NoGradGuard no_grad;
-    const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
-    const torch::Tensor obs_n = policy->NormalizeObs(obs_t).contiguous();
-    const torch::Tensor noise =
-        torch::randn({g}, gen, torch::kFloat32)
-            .slice(0, static_cast<int64_t>(rank) * n, static_cast<int64_t>(rank + 1) * n);
-    const ActResult a = policy->Act(obs_n, noise);
-    CopyOut(a.action, &actions);
-    CopyOut(a.raw_action, &u);
-    CopyOut(a.logp, &logp);
-    CopyOut(a.value, &values);
+    torch::Tensor obs_n;
+    const float* obs_n_ptr;
+    if (flat != nullptr) {
+      // The same steps as below, by the flat learner's own arithmetic (flat_learner.h).
+      if (setup.agent.obs_norm)
+        FlatUpdateObsStats(policy->obs_rms().ptr().get(), state.obs.data(), g);
+      FlatNormalizeObs(*policy->obs_rms(), setup.agent.obs_clip, obs.data(), n, flat_obs_n.data());
+      FlatNormalNoise(gen, g, flat_noise.data());
+      flat->Act(flat_obs_n.data(), flat_noise.data() + static_cast<size_t>(rank) * n, n, u.data(),
+                actions.data(), logp.data(), values.data());
+      obs_n_ptr = flat_obs_n.data();
+    } else {
+      // The normalizer sees the observations of all G envs, in global order.
+      policy->UpdateObsStats(torch::from_blob(state.obs.data(), {g, d}, torch::kFloat32));
+      const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
+      obs_n = policy->NormalizeObs(obs_t).contiguous();
+      const torch::Tensor noise =
+          torch::randn({g}, gen, torch::kFloat32)
+              .slice(0, static_cast<int64_t>(rank) * n, static_cast<int64_t>(rank + 1) * n);
+      const ActResult a = policy->Act(obs_n, noise);
+      CopyOut(a.action, &actions);
+      CopyOut(a.raw_action, &u);
+      CopyOut(a.logp, &logp);
+      CopyOut(a.value, &values);
+      obs_n_ptr = obs_n.data_ptr<float>();
+    }
     profile.rollout_policy_s += since(t_part);
     t_part = Clock::now();
     env->Step(actions, &step);
@@ -369,7 +416,7 @@ double Trainer::Impl::CollectRollout() {
                     masked_final.begin() + static_cast<size_t>(i) * d);
       const torch::Tensor f = torch::from_blob(masked_final.data(), {n, d}, torch::kFloat32);
       const auto t_value = Clock::now();
-      CopyOut(policy->Value(policy->NormalizeObs(f)), &final_values);
+      FlatValue(masked_final.data(), n, &final_values, [&] { return f; });
       const double value_s = since(t_value);
       profile.rollout_policy_s += value_s;
       profile.rollout_buffer_s -= value_s;  // inside the buffer's span below: the policy's
@@ -378,7 +425,7 @@ double Trainer::Impl::CollectRollout() {
     std::vector<uint8_t> trunc(step.truncated);
     for (int i = 0; i < n; ++i)
       if (step.terminated[i]) trunc[i] = 0;
-    buffer->Add(obs_n.data_ptr<float>(), u.data(), logp.data(), values.data(), step.reward.data(),
+    buffer->Add(obs_n_ptr, u.data(), logp.data(), values.data(), step.reward.data(),
                 step.terminated.data(), trunc.data(),
                 any_truncated ? final_values.data() : nullptr);
     for (int i = 0; i < n; ++i) {
@@ -416,7 +463,7 @@ double Trainer::Impl::CollectRollout() {
   torch::NoGradGuard no_grad;
   const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
   std::vector<float> last_values;
-  CopyOut(policy->Value(policy->NormalizeObs(obs_t)), &last_values);
+  FlatValue(obs.data(), n, &last_values, [&] { return obs_t; });
   buffer->ComputeReturnsAndAdvantages(last_values.data(), setup.train.gamma,
                                       setup.train.gae_lambda);
   profile.gae_s += since(t_gae);
@@ -442,8 +489,16 @@ Trainer::Impl::EvalRow Trainer::Impl::Evaluate() {
     envs::StepResult r;
     torch::NoGradGuard no_grad;
     for (int64_t t = 0; t < setup.train.eval_max_steps && remaining > 0; ++t) {
-      const torch::Tensor o = torch::from_blob(eobs.data(), {e, d}, torch::kFloat32);
-      CopyOut(policy->DeterministicAction(policy->NormalizeObs(o)), &actions);
+      if (flat_eval != nullptr) {
+        flat_eval_obs.resize(static_cast<size_t>(e) * d);
+        actions.resize(e);
+        FlatNormalizeObs(*policy->obs_rms(), setup.agent.obs_clip, eobs.data(), e,
+                         flat_eval_obs.data());
+        flat_eval->DeterministicAction(flat_eval_obs.data(), e, actions.data());
+      } else {
+        const torch::Tensor o = torch::from_blob(eobs.data(), {e, d}, torch::kFloat32);
+        CopyOut(policy->DeterministicAction(policy->NormalizeObs(o)), &actions);
+      }
       eval_env->Step(actions, &r);
       for (int i = 0; i < e; ++i) {
         if (done[i]) continue;

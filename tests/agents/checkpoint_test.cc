@@ -8,6 +8,7 @@
 #include <torch/torch.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -137,22 +138,58 @@ TEST(Checkpoint, TodaysFormatReserializesToTheSameBytes) {
             ReadBytes(kOld + "policy_ckpt_3_no_optimizer.pt"));
 }
 
-TEST(Checkpoint, TodaysRunResumesToTheStraightRun) {
-  const fs::path dir = fs::temp_directory_path() / ("vsl_ckpt_old_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::copy(kOld + "policy_split", dir, fs::copy_options::recursive);
+// The fixtures' run: the toy worker setup, 8 updates of 4 envs, PPO.
+std::unique_ptr<Trainer> FixtureTrainer(const fs::path& dir) {
   TrainSetup s = testing::ToyWorkerSetup(dir.string(), "ppo", 4, 8, 1, 30.0);
   s.train.keep_checkpoints = 2;
   s.train.eval_episodes = 2;
   ToyEnvOptions eo;
   eo.max_episode_steps = 5;
   eo.terminate_prob = 0.1;
-  Trainer t(s, [eo](int n, uint64_t, int) {
+  return std::make_unique<Trainer>(s, [eo](int n, uint64_t, int) {
     ToyEnvOptions e = eo;
     e.num_envs = n;
     return std::make_unique<ToyTrackingVecEnv>(e);
   });
-  ASSERT_EQ(t.Run(true).status, TrainStatus::kCompleted);
+}
+
+// The fixtures' generator (docs/testing.md "Fixtures"): with VSL_WRITE_FIXTURES=1 it rewrites
+// tests/agents/data/policy_* from today's trainer and serialiser (needed when the training's
+// bits change); otherwise it is skipped.
+TEST(Checkpoint, WritesTheFixtures) {
+  if (std::getenv("VSL_WRITE_FIXTURES") == nullptr) GTEST_SKIP() << "VSL_WRITE_FIXTURES unset";
+  const fs::path tmp = fs::temp_directory_path() / ("vsl_ckpt_fix_" + std::to_string(::getpid()));
+  fs::remove_all(tmp);
+  ASSERT_EQ(FixtureTrainer(tmp / "straight")->Run(false).status, TrainStatus::kCompleted);
+  ClearStopRequest();
+  {
+    std::unique_ptr<Trainer> t = FixtureTrainer(tmp / "split");
+    t->set_update_callback([](int64_t update) {
+      if (update == 3) RequestStop();
+    });
+    ASSERT_EQ(t->Run(false).status, TrainStatus::kInterrupted);
+    ClearStopRequest();
+  }
+  for (const char* d : {"policy_straight", "policy_split"}) fs::remove_all(kOld + d);
+  fs::create_directories(kOld + "policy_straight");
+  fs::create_directories(kOld + "policy_split");
+  for (const char* f : {"ckpt_8.pt", "eval.csv"})
+    fs::copy_file(tmp / "straight" / f, kOld + "policy_straight/" + f);
+  for (const char* f : {"ckpt_3.pt", "config.toml", "eval.csv", "metrics.csv"})
+    fs::copy_file(tmp / "split" / f, kOld + "policy_split/" + f);
+  CheckpointReader r(kOld + "policy_split/ckpt_3.pt");
+  ActorCritic p = r.MakePolicy();
+  std::ofstream(kOld + "policy_ckpt_3_no_optimizer.pt", std::ios::binary)
+      << SerializeCheckpoint(r.arch(), *p, nullptr, r.state());
+  fs::remove_all(tmp);
+}
+
+TEST(Checkpoint, TodaysRunResumesToTheStraightRun) {
+  const fs::path dir = fs::temp_directory_path() / ("vsl_ckpt_old_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::copy(kOld + "policy_split", dir, fs::copy_options::recursive);
+  std::unique_ptr<Trainer> t = FixtureTrainer(dir);
+  ASSERT_EQ(t->Run(true).status, TrainStatus::kCompleted);
   CheckpointReader a(kOld + "policy_straight/ckpt_8.pt"), b((dir / "ckpt_8.pt").string());
   ActorCritic pa = a.MakePolicy(), pb = b.MakePolicy();
   for (const auto& kv : pa->named_parameters())

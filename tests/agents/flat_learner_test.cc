@@ -188,6 +188,110 @@ TEST_P(FlatLearnerTest, RepeatsBitForBitAndTheExportActsAsItsForward) {
   std::filesystem::remove(path);
 }
 
+// The double log/exp the flat forward builds on: within 2 ulp of libm's on a wide range.
+TEST(FlatMath, LogAndExpAgreeWithLibm) {
+  for (double x = 1e-300; x < 1e300; x *= 1.37) {
+    const double want = std::log(x);
+    EXPECT_NEAR(FlatLogD(x), want, 4e-16 * std::fabs(want) + 1e-300) << x;
+  }
+  for (double y = -700.0; y <= 700.0; y += 0.731) {
+    const double want = std::exp(y);
+    EXPECT_NEAR(FlatExpD(y), want, 4e-16 * want) << y;
+  }
+  EXPECT_EQ(FlatLogD(1.0), 0.0);
+  EXPECT_EQ(FlatExpD(0.0), 1.0);
+  // log(1 - tanh^2 u) against the long-double form, within one float rounding (and finite
+  // where 1 - tanh^2 rounds to 0).
+  for (float u = -60.0f; u <= 60.0f; u += 0.0137f) {
+    const long double x = -2.0L * u;
+    const long double ref = 2.0L * (0.69314718055994530942L - u - (x > 20 ? x : log1pl(expl(x))));
+    EXPECT_NEAR(FlatLogOneMinusTanhSq(u), static_cast<float>(ref),
+                2e-7 * std::fabs(static_cast<double>(ref)) + 1e-7)
+        << u;
+  }
+}
+
+// The polar method's noise: repeatable from the generator's state, and standard normal
+// (moments of 40000 draws within 4 standard errors; the seed is fixed, so this is exact).
+TEST(FlatMath, NormalNoiseIsStandardAndRepeatable) {
+  constexpr int kN = 40000;
+  at::Generator g1 = at::detail::createCPUGenerator(5), g2 = at::detail::createCPUGenerator(5);
+  std::vector<float> a(kN), b(kN);
+  FlatNormalNoise(g1, kN, a.data());
+  for (int i = 0; i < kN; i += 7) FlatNormalNoise(g2, std::min(7, kN - i), b.data() + i);
+  double m = 0, m2 = 0, m4 = 0;
+  for (float z : a) {
+    m += z;
+    m2 += static_cast<double>(z) * z;
+    m4 += static_cast<double>(z) * z * z * z;
+  }
+  m /= kN;
+  m2 /= kN;
+  m4 /= kN;
+  EXPECT_LT(std::fabs(m), 4.0 / std::sqrt(kN));
+  EXPECT_LT(std::fabs(m2 - 1.0), 4.0 * std::sqrt(2.0 / kN));
+  EXPECT_LT(std::fabs(m4 - 3.0), 4.0 * std::sqrt(96.0 / kN));
+  // Drawn 7 at a time the stream differs (a pair's second normal is dropped at odd counts),
+  // so only the first pairs agree; the same call sequence repeats bit for bit.
+  EXPECT_EQ(a[0], b[0]);
+  EXPECT_EQ(a[5], b[5]);
+  at::Generator g3 = at::detail::createCPUGenerator(5);
+  std::vector<float> c(kN);
+  FlatNormalNoise(g3, kN, c.data());
+  EXPECT_EQ(a, c);
+}
+
+// The rollout's forward (normaliser, MLP, sample, log-prob, squash, value) against
+// ActorCriticImpl's LibTorch one. Tolerance: u and the actions within 1e-6 of the action
+// range's scale, V within 1e-5 relative, log pi within 2e-5 relative (the Gaussian term's
+// z^2 and the tanh correction differ by float rounding only: tanh within 3 ulp, sum orders).
+TEST_P(FlatLearnerTest, TheRolloutForwardMatchesLibTorch) {
+  ActorCritic p = Fresh();
+  torch::NoGradGuard ng;
+  torch::manual_seed(11);
+  const torch::Tensor raw1 = torch::randn({kEnvs, kObs}) * 3.0 + 1.0;
+  const torch::Tensor raw2 = torch::randn({kEnvs, kObs}) * 0.5 - 2.0;
+  // Normaliser: the flat merge on a copy of the statistics.
+  RunningMeanStd flat_rms(kObs);
+  for (const auto& r : {raw1, raw2}) {
+    p->UpdateObsStats(r);
+    FlatUpdateObsStats(flat_rms.get(), r.data_ptr<float>(), kEnvs);
+  }
+  const auto& rms = p->obs_rms();
+  EXPECT_LE((flat_rms->mean - rms->mean).abs().max().item<double>(), 1e-12);
+  EXPECT_LE(((flat_rms->var - rms->var) / rms->var).abs().max().item<double>(), 1e-12);
+  EXPECT_EQ(flat_rms->count.item<double>(), rms->count.item<double>());
+  const torch::Tensor obs_n = p->NormalizeObs(raw2 * 40.0).contiguous();  // some clipped
+  std::vector<float> flat_obs_n(static_cast<size_t>(kEnvs) * kObs);
+  const torch::Tensor raw3 = (raw2 * 40.0).contiguous();
+  FlatNormalizeObs(*rms, p->options().obs_clip, raw3.data_ptr<float>(), kEnvs, flat_obs_n.data());
+  EXPECT_EQ(std::memcmp(flat_obs_n.data(), obs_n.data_ptr<float>(), flat_obs_n.size() * 4), 0)
+      << "the same elementwise IEEE operations";
+  EXPECT_EQ(obs_n.abs().max().item<float>(), static_cast<float>(p->options().obs_clip));
+  // Act with the same noise, larger than usual to reach the squash's saturation.
+  const torch::Tensor obs_a = p->NormalizeObs(raw1).contiguous();
+  const torch::Tensor noise = (torch::randn({kEnvs}) * 30.0).contiguous();
+  const ActResult ref = p->Act(obs_a, noise);
+  const torch::Tensor det = p->DeterministicAction(obs_a);
+  FlatPpoLearner flat(p, nullptr, Train("flat"));
+  std::vector<float> u(kEnvs), a(kEnvs), lp(kEnvs), v(kEnvs), d(kEnvs);
+  flat.Act(obs_a.data_ptr<float>(), noise.data_ptr<float>(), kEnvs, u.data(), a.data(), lp.data(),
+           v.data());
+  flat.DeterministicAction(obs_a.data_ptr<float>(), kEnvs, d.data());
+  const double range = 0.12 - 0.02;
+  for (int i = 0; i < kEnvs; ++i) {
+    EXPECT_NEAR(u[i], ref.raw_action[i].item<float>(), 1e-6 * (1.0 + std::fabs(u[i]))) << i;
+    EXPECT_NEAR(a[i], ref.action[i].item<float>(), 1e-6 * range) << i;
+    EXPECT_GE(a[i], 0.02f);
+    EXPECT_LE(a[i], 0.12f);
+    EXPECT_NEAR(d[i], det[i].item<float>(), 1e-6 * range) << i;
+    const double want_lp = ref.logp[i].item<double>();
+    EXPECT_NEAR(lp[i], want_lp, 2e-5 * (1.0 + std::fabs(want_lp))) << i;
+    const double want_v = ref.value[i].item<double>();
+    EXPECT_NEAR(v[i], want_v, 1e-5 * (1.0 + std::fabs(want_v))) << i;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Nets, FlatLearnerTest,
                          ::testing::Values(Case{"tanh_separate", "tanh", false, 0.0},
                                            Case{"relu_shared", "relu", true, 0.0},

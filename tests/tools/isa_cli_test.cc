@@ -238,5 +238,44 @@ TEST_F(IsaCliTest, TrainingIsTheSameAtOneAndTwoThreads) {
   }
 }
 
+// LibTorch picks its elementwise kernels per CPU (ATEN_CPU_CAPABILITY: default, avx2,
+// avx512); with the flat learner the rollouts, bootstraps, evaluations and the noise run the
+// flat code (agents/flat_learner.h), so a training (16 envs: torch::randn's vectorised size)
+// gives the same metrics.csv and eval.csv whichever ATen path this CPU offers.
+TEST_F(IsaCliTest, TrainingIsTheSameOnEveryAtenCapability) {
+  std::vector<std::string> caps = {"default"};
+  if (__builtin_cpu_supports("avx2")) caps.push_back("avx2");
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq"))
+    caps.push_back("avx512");
+  std::string ref_metrics, ref_eval;
+  for (const std::string& cap : caps) {
+    const std::string run = dir_ + "/run_aten_" + cap;
+    std::string cmd = "env ATEN_CPU_CAPABILITY=" + cap + " " + Quote(VSL_BINARY);
+    for (const std::string& a :
+         {std::string("train"), std::string("--config"), kConfigs + "default.toml",
+          std::string("--set"), "output.run_dir=\"" + run + "\"", std::string("--set"),
+          std::string("train.num_envs=16"), std::string("--set"), std::string("train.n_steps=4"),
+          std::string("--set"), std::string("train.minibatches=2"), std::string("--set"),
+          std::string("train.total_steps=128"), std::string("--set"),
+          std::string("train.eval_every_updates=1"), std::string("--set"),
+          std::string("train.eval_episodes=1"), std::string("--set"),
+          std::string("train.checkpoint_every_updates=0")})
+      cmd += " " + Quote(a);
+    const Result r = RunShell(cmd);
+    ASSERT_EQ(r.code, 0) << r.output;
+    const std::string metrics = WithoutWallClock(Slurp(run + "/metrics.csv"));
+    const std::string eval = Slurp(run + "/eval.csv");
+    ASSERT_EQ(std::count(metrics.begin(), metrics.end(), '\n'), 3) << metrics;  // header + 2
+    if (ref_metrics.empty()) {
+      ref_metrics = metrics;
+      ref_eval = eval;
+      continue;
+    }
+    EXPECT_EQ(metrics, ref_metrics) << cap;
+    EXPECT_EQ(eval, ref_eval) << cap;
+  }
+}
+
 }  // namespace
 }  // namespace vsl

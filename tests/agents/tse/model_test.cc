@@ -59,7 +59,8 @@ tse::TseDataset MovingDays(int days) {
 }
 
 std::string TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("vsl_tse_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("vsl_tse_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p.string();
 }
@@ -189,6 +190,41 @@ std::string ReadBytes(const std::string& path) {
   return ss.str();
 }
 
+// The fixtures' generator (docs/testing.md "Fixtures"): with VSL_WRITE_FIXTURES=1 it rewrites
+// tests/agents/tse/data/ from today's trainer and serialiser; otherwise it is skipped.
+TEST(TseCheckpoint, WritesTheFixtures) {
+  if (std::getenv("VSL_WRITE_FIXTURES") == nullptr) GTEST_SKIP() << "VSL_WRITE_FIXTURES unset";
+  const tse::TseDataset d = MovingDays(8);
+  const std::string a = TempDir("fix_straight"), b = TempDir("fix_split");
+  {
+    TseTrainer t(MakeSetup(a, 3), d);
+    ASSERT_EQ(t.Run(false).epochs, 3);
+  }
+  {
+    TseTrainer t(MakeSetup(b, 3), d);
+    t.set_epoch_callback([](int64_t e) {
+      if (e == 1) RequestStop();
+    });
+    const TseTrainOutcome r = t.Run(false);
+    ClearStopRequest();
+    ASSERT_TRUE(r.interrupted) << r.message;
+  }
+  for (const char* dir : {"tse_straight", "tse_split"}) {
+    fs::remove_all(kOld + dir);
+    fs::create_directories(kOld + dir);
+  }
+  for (const char* f : {"ckpt_3.pt", "metrics.csv"})
+    fs::copy_file(fs::path(a) / f, kOld + "tse_straight/" + f);
+  for (const char* f : {"ckpt_1.pt", "config.toml", "eval.csv", "metrics.csv"})
+    fs::copy_file(fs::path(b) / f, kOld + "tse_split/" + f);
+  TseCheckpointReader r(kOld + "tse_split/ckpt_1.pt");
+  FrontierTransformer m = r.MakeModel();
+  std::ofstream(kOld + "tse_ckpt_1_no_optimizer.pt", std::ios::binary)
+      << SerializeTseCheckpoint(r.arch(), r.contract(), *m, nullptr, r.state());
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
 TEST(TseCheckpoint, TodaysFormatReserializesAndResumesExactly) {
   {
     TseCheckpointReader r(kOld + "tse_split/ckpt_1.pt");
@@ -293,8 +329,8 @@ TEST(TseOptions, ValidateNamesTheKey) {
     EXPECT_NE(std::string(e.what()).find("tse.train.lr_schedule"), std::string::npos);
   }
   o = TseTrainOptions{};
-  EXPECT_DOUBLE_EQ(TseLearningRate(o, 100, 1000), 0.5e-3);   // warm-up
-  EXPECT_DOUBLE_EQ(TseLearningRate(o, 800, 1000), 0.5e-3);   // sqrt(200 / 800)
+  EXPECT_DOUBLE_EQ(TseLearningRate(o, 100, 1000), 0.5e-3);  // warm-up
+  EXPECT_DOUBLE_EQ(TseLearningRate(o, 800, 1000), 0.5e-3);  // sqrt(200 / 800)
 }
 
 }  // namespace
