@@ -362,8 +362,10 @@ double Trainer::Impl::CollectRollout() {
     logp.resize(n);
     values.resize(n);
     flat_obs_n.resize(static_cast<size_t>(n) * d);
-    flat_noise.resize(g);
   }
+  // The action noise of all G envs (each rank takes its rows), the same stream whichever
+  // learner runs (FlatNormalNoise: torch::randn's float kernel differs per CPU).
+  flat_noise.resize(g);
   for (int t = 0; t < setup.train.n_steps; ++t) {
     auto t_part = Clock::now();
     torch::NoGradGuard no_grad;
@@ -383,9 +385,9 @@ double Trainer::Impl::CollectRollout() {
       policy->UpdateObsStats(torch::from_blob(state.obs.data(), {g, d}, torch::kFloat32));
       const torch::Tensor obs_t = torch::from_blob(obs.data(), {n, d}, torch::kFloat32);
       obs_n = policy->NormalizeObs(obs_t).contiguous();
+      FlatNormalNoise(gen, g, flat_noise.data());
       const torch::Tensor noise =
-          torch::randn({g}, gen, torch::kFloat32)
-              .slice(0, static_cast<int64_t>(rank) * n, static_cast<int64_t>(rank + 1) * n);
+          torch::from_blob(flat_noise.data() + static_cast<size_t>(rank) * n, {n}, torch::kFloat32);
       const ActResult a = policy->Act(obs_n, noise);
       CopyOut(a.action, &actions);
       CopyOut(a.raw_action, &u);
