@@ -62,16 +62,24 @@ std::string BlasMismatch(const BlasInfo& info) {
 }
 
 void PinBlasCoretype(char** argv) {
-  const std::string pinned = PinnedBlasCoretype();
-  if (pinned.empty() || std::getenv("OPENBLAS_CORETYPE") != nullptr) return;
+  // The pinned kernel, or the one VSL_BLAS_CORETYPE names (for measuring kernels). An
+  // OPENBLAS_CORETYPE inherited from the environment is overridden: a shell or a CI image
+  // that exports another kernel (this project's sandbox exports Haswell) would otherwise
+  // train other bits than the shipped checkpoints.
+  const char* requested = std::getenv("VSL_BLAS_CORETYPE");
+  const std::string want =
+      requested != nullptr && *requested != '\0' ? std::string(requested) : PinnedBlasCoretype();
+  if (want.empty()) return;
+  const char* have = std::getenv("OPENBLAS_CORETYPE");
+  if (have != nullptr && want == have) return;  // pinned already (our re-exec, ctest, a caller)
   if (std::getenv("VSL_BLAS_PINNED") != nullptr) return;  // a re-exec that lost the value
-  setenv("OPENBLAS_CORETYPE", pinned.c_str(), 1);
+  setenv("OPENBLAS_CORETYPE", want.c_str(), 1);
   setenv("OPENBLAS_NUM_THREADS", "1", 0);
   setenv("VSL_BLAS_PINNED", "1", 1);
   execv("/proc/self/exe", argv);
   // Still here: the kernel stays the one OpenBLAS picked for this CPU (other bits).
   std::fprintf(stderr, "vsl: warning: could not re-execute with OPENBLAS_CORETYPE=%s (%s)\n",
-               pinned.c_str(), std::strerror(errno));
+               want.c_str(), std::strerror(errno));
 }
 
 }  // namespace vsl

@@ -31,10 +31,12 @@ std::string ExpectedBlasLibrary();
 // ("sgemm_ is served by /usr/lib/.../libblas.so.3.11.0, expected ...").
 std::string BlasMismatch(const BlasInfo& info);
 
-// Called first in main: when OPENBLAS_CORETYPE is unset, sets it to the pinned kernel (and
-// OPENBLAS_NUM_THREADS=1) and re-executes /proc/self/exe with the same arguments, once
-// (VSL_BLAS_PINNED guards against a loop). A value the user set is kept. Returns only when
-// no re-exec happened (or it failed, with a warning on stderr).
+// Called first in main: unless OPENBLAS_CORETYPE already names the pinned kernel (or the one
+// VSL_BLAS_CORETYPE asks for, to measure another kernel), sets it (and OPENBLAS_NUM_THREADS=1)
+// and re-executes /proc/self/exe with the same arguments, once (VSL_BLAS_PINNED guards
+// against a loop). An OPENBLAS_CORETYPE inherited from the environment is overridden, so the
+// bits do not depend on the caller's shell. Returns only when no re-exec happened (or it
+// failed, with a warning on stderr).
 void PinBlasCoretype(char** argv);
 
 }  // namespace vsl

@@ -46,6 +46,25 @@ TEST(BenchCli, TrainRunsTheOwnedBlasWithThePinnedKernel) {
   EXPECT_THAT(r.output, ::testing::Not(HasSubstr("not the owned BLAS")));
 }
 
+// A kernel inherited from the caller's environment is overridden (the bits must not depend
+// on the shell: this project's sandbox exports OPENBLAS_CORETYPE=Haswell); VSL_BLAS_CORETYPE
+// is how one asks for another kernel on purpose.
+TEST(BenchCli, AnInheritedKernelIsOverriddenAndVslBlasCoretypeChoosesOne) {
+  if (ExpectedBlasLibrary().empty() || std::string(PinnedBlasCoretype()).empty())
+    GTEST_SKIP() << "no kernel pinned in this build";
+  const std::string bench = testing::Quote(VSL_BINARY) + " bench train --config " +
+                            testing::Quote(kDefault) + " --updates 1 --set train.num_envs=4";
+  const auto inherited =
+      testing::RunShell("env -u VSL_BLAS_PINNED -u VSL_BLAS_CORETYPE OPENBLAS_CORETYPE=Core2 " + bench);
+  ASSERT_EQ(inherited.code, 0) << inherited.output;
+  EXPECT_THAT(inherited.output,
+              HasSubstr(std::string("blas_coretype=") + PinnedBlasCoretype() + "\n"));
+  const auto chosen = testing::RunShell(
+      "env -u VSL_BLAS_PINNED OPENBLAS_CORETYPE=Prescott VSL_BLAS_CORETYPE=Core2 " + bench);
+  ASSERT_EQ(chosen.code, 0) << chosen.output;
+  EXPECT_THAT(chosen.output, HasSubstr("blas_coretype=Core2\n"));
+}
+
 TEST(BenchCli, TrainBadInputExitsTwoNamingTheKey) {
   const auto k =
       RunVsl({"bench", "train", "--config", kDefault, "--updates", "1", "--set", "train.typo=1"});
