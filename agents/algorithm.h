@@ -52,6 +52,34 @@ struct UpdateStats {
   double optimizer_s = 0.0;
 };
 
+// PPO's per-minibatch diagnostics summed over one update, and their means (the LibTorch and
+// the flat learner keep the same figures the same way).
+struct UpdateSums {
+  double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0, approx_kl = 0.0, clip_fraction = 0.0;
+  int64_t count = 0;
+  void Add(double pl, double vl, double ent, double kl, double cf) {
+    policy_loss += pl;
+    value_loss += vl;
+    entropy += ent;
+    approx_kl += kl;
+    clip_fraction += cf;
+    ++count;
+  }
+  // The losses' means only: a step that failed returns with these.
+  void WriteLosses(UpdateStats* s) const {
+    s->policy_loss = policy_loss / count;
+    s->value_loss = value_loss / count;
+  }
+  // Every mean; finite = false when a mean loss is not finite.
+  void Write(UpdateStats* s) const {
+    WriteLosses(s);
+    s->entropy = entropy / count;
+    s->approx_kl = approx_kl / count;
+    s->clip_fraction = clip_fraction / count;
+    if (!std::isfinite(s->policy_loss) || !std::isfinite(s->value_loss)) s->finite = false;
+  }
+};
+
 class Algorithm {
  public:
   virtual ~Algorithm() = default;

@@ -596,8 +596,7 @@ UpdateStats FlatPpoLearner::Update(const RolloutBuffer& buffer, double learning_
   const float vclip = static_cast<float>(options_.clip_range_vf);
   const bool shared = critic_.layers.empty();
   const float inv_mb = 1.0f / static_cast<float>(mb);
-  double sum_pl = 0, sum_vl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
-  int64_t count = 0;
+  UpdateSums sums;
   std::vector<float> adv(static_cast<size_t>(n));
   for (int epoch = 0; epoch < options_.ppo_epochs; ++epoch) {
     const torch::Tensor perm = torch::randperm(n, gen, torch::kLong);
@@ -705,13 +704,8 @@ UpdateStats FlatPpoLearner::Update(const RolloutBuffer& buffer, double learning_
       const double pg = pl / mb, value_loss = 0.5 * vl / mb;
       const double entropy = 0.5 + 0.91893853320467274178 + log_std;
       const double loss = pg - options_.ent_coef * entropy + options_.vf_coef * value_loss;
-      sum_kl += kl / mb;
+      sums.Add(pg, value_loss, entropy, kl / mb, cf / mb);
       epoch_kl += kl / mb;
-      sum_cf += cf / mb;
-      sum_pl += pg;
-      sum_vl += value_loss;
-      sum_ent += entropy;
-      ++count;
       ++epoch_count;
       const auto t_backward = Clock::now();
       bool ok = std::isfinite(loss);
@@ -756,19 +750,13 @@ UpdateStats FlatPpoLearner::Update(const RolloutBuffer& buffer, double learning_
       if (ok) ok = Step(learning_rate, &stats);
       stats.optimizer_s += std::chrono::duration<double>(Clock::now() - t_optimizer).count();
       if (!ok) {
-        stats.policy_loss = sum_pl / count;
-        stats.value_loss = sum_vl / count;
+        sums.WriteLosses(&stats);
         return stats;
       }
     }
     if (options_.target_kl > 0.0 && epoch_kl / epoch_count > options_.target_kl) break;
   }
-  stats.policy_loss = sum_pl / count;
-  stats.value_loss = sum_vl / count;
-  stats.entropy = sum_ent / count;
-  stats.approx_kl = sum_kl / count;
-  stats.clip_fraction = sum_cf / count;
-  if (!std::isfinite(stats.policy_loss) || !std::isfinite(stats.value_loss)) stats.finite = false;
+  sums.Write(&stats);
   return stats;
 }
 

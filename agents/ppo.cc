@@ -31,8 +31,7 @@ UpdateStats PPO::TorchUpdate(const RolloutBuffer& buffer, double learning_rate,
   const int64_t mb = n / options_.minibatches;
   const int rank = comm_ != nullptr ? comm_->rank() : 0;
   const double eps = options_.clip_range;
-  double sum_pl = 0, sum_vl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
-  int64_t count = 0;
+  UpdateSums sums;
   for (int epoch = 0; epoch < options_.ppo_epochs; ++epoch) {
     const torch::Tensor perm = torch::randperm(n, gen, torch::kLong);
     double epoch_kl = 0;
@@ -88,28 +87,17 @@ UpdateStats PPO::TorchUpdate(const RolloutBuffer& buffer, double learning_rate,
         d[4] = entropy.item<double>();
       }
       const bool ok = GradientStep(loss, learning_rate, &stats, &d);
-      sum_kl += d[0];
+      sums.Add(d[2], d[3], d[4], d[0], d[1]);
       epoch_kl += d[0];
-      sum_cf += d[1];
-      sum_pl += d[2];
-      sum_vl += d[3];
-      sum_ent += d[4];
-      ++count;
       ++epoch_count;
       if (!ok) {
-        stats.policy_loss = sum_pl / count;
-        stats.value_loss = sum_vl / count;
+        sums.WriteLosses(&stats);
         return stats;
       }
     }
     if (options_.target_kl > 0.0 && epoch_kl / epoch_count > options_.target_kl) break;
   }
-  stats.policy_loss = sum_pl / count;
-  stats.value_loss = sum_vl / count;
-  stats.entropy = sum_ent / count;
-  stats.approx_kl = sum_kl / count;
-  stats.clip_fraction = sum_cf / count;
-  if (!std::isfinite(stats.policy_loss) || !std::isfinite(stats.value_loss)) stats.finite = false;
+  sums.Write(&stats);
   return stats;
 }
 
