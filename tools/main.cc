@@ -1,5 +1,6 @@
 // vsl: one binary, subcommands dispatched on argv[1] (DESIGN.md section 4).
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -40,6 +41,13 @@ int main(int argc, char** argv) {
   // The pinned OpenBLAS kernel (src/util/blas.h): the library reads OPENBLAS_CORETYPE in its
   // constructor, so a process started without it re-executes itself once with it set.
   vsl::PinBlasCoretype(argv);
+  if (std::getenv("VSL_BLAS_CORETYPE") != nullptr) {
+    const std::string bad = vsl::RequestedBlasCoretypeError(vsl::QueryBlas());
+    if (!bad.empty()) {
+      std::fprintf(stderr, "vsl: error: %s\n", bad.c_str());
+      return 2;
+    }
+  }
   if (argc < 2) {
     Usage(stderr);
     return 2;

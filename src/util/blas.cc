@@ -61,6 +61,15 @@ std::string BlasMismatch(const BlasInfo& info) {
   return "";
 }
 
+std::string RequestedBlasCoretypeError(const BlasInfo& info) {
+  const char* requested = std::getenv("VSL_BLAS_CORETYPE");
+  if (requested == nullptr || *requested == '\0' || ExpectedBlasLibrary().empty()) return "";
+  if (strcasecmp(info.coretype.c_str(), requested) == 0) return "";
+  return std::string("VSL_BLAS_CORETYPE='") + requested + "': OpenBLAS runs the '" + info.coretype +
+         "' kernel instead (an unknown kernel name, or one this OpenBLAS build lacks; "
+         "names as in openblas_get_corename(), e.g. Prescott, Core2, Haswell, Zen)";
+}
+
 void PinBlasCoretype(char** argv) {
   // The pinned kernel, or the one VSL_BLAS_CORETYPE names (for measuring kernels). An
   // OPENBLAS_CORETYPE inherited from the environment is overridden: a shell or a CI image

@@ -39,6 +39,12 @@ std::string BlasMismatch(const BlasInfo& info);
 // failed, with a warning on stderr).
 void PinBlasCoretype(char** argv);
 
+// "" unless VSL_BLAS_CORETYPE asks for a kernel that this process does not run (OpenBLAS
+// falls back to the CPU's own kernel for a name it does not know, and would then train other
+// bits silently): then the message names the variable, the value and the kernel that runs.
+// Always "" in a build that owns no BLAS (-DVSL_OWN_BLAS=OFF).
+std::string RequestedBlasCoretypeError(const BlasInfo& info);
+
 }  // namespace vsl
 
 #endif  // VSL_SRC_UTIL_BLAS_H_

@@ -54,8 +54,8 @@ TEST(BenchCli, AnInheritedKernelIsOverriddenAndVslBlasCoretypeChoosesOne) {
     GTEST_SKIP() << "no kernel pinned in this build";
   const std::string bench = testing::Quote(VSL_BINARY) + " bench train --config " +
                             testing::Quote(kDefault) + " --updates 1 --set train.num_envs=4";
-  const auto inherited =
-      testing::RunShell("env -u VSL_BLAS_PINNED -u VSL_BLAS_CORETYPE OPENBLAS_CORETYPE=Core2 " + bench);
+  const auto inherited = testing::RunShell(
+      "env -u VSL_BLAS_PINNED -u VSL_BLAS_CORETYPE OPENBLAS_CORETYPE=Core2 " + bench);
   ASSERT_EQ(inherited.code, 0) << inherited.output;
   EXPECT_THAT(inherited.output,
               HasSubstr(std::string("blas_coretype=") + PinnedBlasCoretype() + "\n"));
@@ -63,6 +63,20 @@ TEST(BenchCli, AnInheritedKernelIsOverriddenAndVslBlasCoretypeChoosesOne) {
       "env -u VSL_BLAS_PINNED OPENBLAS_CORETYPE=Prescott VSL_BLAS_CORETYPE=Core2 " + bench);
   ASSERT_EQ(chosen.code, 0) << chosen.output;
   EXPECT_THAT(chosen.output, HasSubstr("blas_coretype=Core2\n"));
+}
+
+// A kernel name that OpenBLAS does not know would silently run the CPU's own kernel (other
+// bits): vsl refuses it, naming the variable.
+TEST(BenchCli, AnUnknownVslBlasCoretypeExitsTwoNamingIt) {
+  if (ExpectedBlasLibrary().empty() || std::string(PinnedBlasCoretype()).empty())
+    GTEST_SKIP() << "no kernel pinned in this build";
+  const auto r = testing::RunShell("env -u VSL_BLAS_PINNED VSL_BLAS_CORETYPE=NoSuchCore " +
+                                   testing::Quote(VSL_BINARY) + " --version");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("VSL_BLAS_CORETYPE='NoSuchCore'"));
+  const auto ok = testing::RunShell("env -u VSL_BLAS_PINNED VSL_BLAS_CORETYPE=core2 " +
+                                    testing::Quote(VSL_BINARY) + " --version");
+  EXPECT_EQ(ok.code, 0) << ok.output;
 }
 
 TEST(BenchCli, TrainBadInputExitsTwoNamingTheKey) {
