@@ -53,11 +53,16 @@ void ReadRng(std::istream& is, std::mt19937_64* g) {
   if (!s) throw std::runtime_error("LoadState: corrupt RNG state");
 }
 
-// gaps: the density channel's gap_m too (absent without it: the old layout).
-void WritePings(std::ostream& os, const std::vector<control::Ping>& pings, bool gaps) {
+// gaps: the density channel's gap_m too (absent without it: the old layout). The ids are
+// written as the decimal strings they were before pings held keys (the same bytes).
+void WritePings(std::ostream& os, const std::vector<control::Ping>& pings,
+                const std::vector<int64_t>& ids, bool gaps) {
   state_io::Write<uint64_t>(os, pings.size());
-  for (const control::Ping& p : pings) {
-    state_io::WriteString(os, p.vehicle_id);
+  char digits[24];
+  for (std::size_t k = 0; k < pings.size(); ++k) {
+    const control::Ping& p = pings[k];
+    state_io::WriteString(
+        os, std::string(digits, std::to_chars(digits, digits + sizeof(digits), ids[k]).ptr));
     state_io::Write(os, p.time_s);
     state_io::Write(os, p.position_m);
     state_io::Write<int32_t>(os, p.lane);
@@ -65,12 +70,20 @@ void WritePings(std::ostream& os, const std::vector<control::Ping>& pings, bool 
     if (gaps) state_io::Write(os, p.gap_m);
   }
 }
-void ReadPings(std::istream& is, std::vector<control::Ping>* pings, bool gaps) {
+void ReadPings(std::istream& is, std::vector<control::Ping>* pings, std::vector<int64_t>* ids,
+               bool gaps) {
   const uint64_t n = state_io::Read<uint64_t>(is);
   if (n > (uint64_t{1} << 24)) throw std::runtime_error("LoadState: corrupt ping buffer");
   pings->resize(n);
-  for (control::Ping& p : *pings) {
-    p.vehicle_id = state_io::ReadString(is);
+  ids->resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    control::Ping& p = (*pings)[k];
+    const std::string id = state_io::ReadString(is);
+    int64_t& num = (*ids)[k];
+    const auto [end, ec] = std::from_chars(id.data(), id.data() + id.size(), num);
+    if (ec != std::errc() || end != id.data() + id.size() || num < 0)
+      throw std::runtime_error("LoadState: corrupt ping id");
+    p.vehicle_id = control::VehicleKey::OfNumber(num);
     p.time_s = state_io::Read<double>(is);
     p.position_m = state_io::Read<double>(is);
     p.lane = state_io::Read<int32_t>(is);
@@ -278,12 +291,21 @@ void TrafficVecEnv::Measure(Env& e) {
 void TrafficVecEnv::RecordPings(Env& e) {
   const model::RoadData& d = e.data;
   const int lane = pipe_opts_.lane_nums.front();
-  char id[24];
   for (const model::AvState& a : d.avs) {
     if (!a.on_road) continue;
-    // In place, id written with to_chars (std::to_string's digits, no temporary string).
+    // The key of the decimal id, cached per AV (ids count up from 0 in each episode; an id
+    // outside the cache's range, from a foreign state, is hashed each time).
+    constexpr int64_t kCachedIds = int64_t{1} << 20;
     control::Ping& p = e.pings.emplace_back();
-    p.vehicle_id.assign(id, std::to_chars(id, id + sizeof(id), a.id).ptr);
+    e.ping_ids.push_back(a.id);
+    if (a.id >= 0 && a.id < kCachedIds) {
+      const size_t idx = static_cast<size_t>(a.id);
+      while (e.av_keys.size() <= idx)
+        e.av_keys.push_back(control::VehicleKey::OfNumber(static_cast<int64_t>(e.av_keys.size())));
+      p.vehicle_id = e.av_keys[idx];
+    } else {
+      p.vehicle_id = control::VehicleKey::OfNumber(a.id);
+    }
     p.time_s = d.t;
     p.position_m = a.position_m;
     p.lane = lane;
@@ -310,9 +332,15 @@ void TrafficVecEnv::Observe(Env& e, float* obs) {
   const double now = e.data.t;
   // The pings of the fusion window (the pipeline filters by the window again).
   const double t0 = now - pipe_opts_.fusion_window_s;
-  e.pings.erase(std::remove_if(e.pings.begin(), e.pings.end(),
-                               [t0](const control::Ping& p) { return p.time_s < t0; }),
-                e.pings.end());
+  // Stable compaction (std::remove_if's), of the pings and their ids together.
+  size_t kept = 0;
+  for (size_t k = 0; k < e.pings.size(); ++k) {
+    if (e.pings[k].time_s < t0) continue;
+    e.pings[kept] = e.pings[k];
+    e.ping_ids[kept++] = e.ping_ids[k];
+  }
+  e.pings.resize(kept);
+  e.ping_ids.resize(kept);
   e.snap.time_s = now - cfg_.observation.latency_s;
   const std::vector<double>& seg = ObservedSegments(e);
   std::copy(seg.begin(), seg.end(), e.snap.speed_mps.begin());
@@ -419,6 +447,7 @@ void TrafficVecEnv::ResetEnv(int i, bool reseed, uint64_t seed, float* obs) {
   e.pipeline.Reset();
   e.memory.Reset();
   e.pings.clear();
+  e.ping_ids.clear();
   Measure(e);
   for (auto& h : e.history) h = e.history[e.history_head];
   Predict(e);  // on the padded history
@@ -564,7 +593,7 @@ std::string TrafficVecEnv::SaveState() const {
     for (const auto& h : e.history) WriteVec(os, h);
     Write<int32_t>(os, e.history_head);
     WritePipelineState(os, e.before);
-    WritePings(os, e.pings, cfg_.observation.density_channel);
+    WritePings(os, e.pings, e.ping_ids, cfg_.observation.density_channel);
     Write(os, e.design);
     WriteVec(os, e.applied_target);
     WriteVec(os, e.applied_headway);
@@ -629,7 +658,7 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
     if (e.history_head < 0 || e.history_head >= static_cast<int>(nh))
       throw std::runtime_error("LoadState: corrupt history head");
     ReadPipelineState(is, &e.before);
-    ReadPings(is, &e.pings, cfg_.observation.density_channel);
+    ReadPings(is, &e.pings, &e.ping_ids, cfg_.observation.density_channel);
     e.design = Read<design::DesignSummary>(is);
     ReadVec(is, &e.applied_target);
     ReadVec(is, &e.applied_headway);

@@ -110,6 +110,8 @@ class TrafficVecEnv : public VecEnvBase {
   // The inputs of the last Observe: the TSE snapshot and the pings.
   const control::TseSnapshot& last_snapshot(int i) const { return envs_[i].snap; }
   const std::vector<control::Ping>& last_pings(int i) const { return envs_[i].pings; }
+  // Their vehicle ids, the AVs' AvState::id (a ping's key is VehicleKey::OfNumber of it).
+  const std::vector<int64_t>& last_ping_ids(int i) const { return envs_[i].ping_ids; }
   // The targets and ACC gaps applied during the last interval, on the planner grid.
   const std::vector<double>& applied_target(int i) const { return envs_[i].applied_target; }
   const std::vector<int>& applied_headway(int i) const { return envs_[i].applied_headway; }
@@ -146,9 +148,11 @@ class TrafficVecEnv : public VecEnvBase {
     std::vector<std::vector<double>> history;  // latency ring of measured segment speeds
     int history_head = 0;                      // slot of the newest snapshot
     control::ControlPipeline pipeline;
-    control::ControlPipeline::State before;  // tracker state before the last Observe
-    std::vector<control::Ping> pings;        // the last fusion window's pings
-    control::ObservationMemory memory;       // observation.memory (empty layout: unused)
+    control::ControlPipeline::State before;    // tracker state before the last Observe
+    std::vector<control::Ping> pings;          // the last fusion window's pings
+    std::vector<int64_t> ping_ids;             // their AV ids (AvState::id), one per ping
+    std::vector<control::VehicleKey> av_keys;  // VehicleKey::OfNumber(id) by AV id, cached
+    control::ObservationMemory memory;         // observation.memory (empty layout: unused)
     // Derived (recomputed by LoadState's replay of Observe).
     control::Plan plan;
     control::TseSnapshot snap;

@@ -3,24 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <string>
 
 #include "src/control/control_options.h"
 
 namespace vsl::control {
 
 namespace {
-
-// FNV-1a, 64 bit (Fowler, Noll, Vo): a portable hash, so that the group order (and the
-// floating-point sums that follow it) is the same on every platform.
-uint64_t Fnv1a(const std::string& s) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
 
 std::size_t FusionCells(const ControlOptions& opts) {
   return std::max<std::size_t>(
@@ -77,11 +65,12 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
       sc.count_x.push_back(p.position_m);
       sc.count_t.push_back(p.time_s);
     }
-    const uint64_t h = Fnv1a(p.vehicle_id);
+    // One vehicle is one key (VehicleKey, tse.h): the key alone identifies the group.
+    const uint64_t h = p.vehicle_id.value();
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
     while (slots[slot] != 0) {
       const FusionScratch::Group& q = groups[slots[slot] - 1];
-      if (q.lane == li && q.id_hash == h && pings[q.first_ping].vehicle_id == p.vehicle_id) break;
+      if (q.lane == li && q.id_hash == h) break;
       slot = (slot + 1) & (cap - 1);
     }
     if (slots[slot] == 0) {
@@ -100,19 +89,16 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   }
 }
 
-// Groups in (lane, hash, id) order: the cell sums add in this order. The string compare
-// only breaks a hash tie (a collision).
-void SortGroups(const std::vector<Ping>& pings, FusionScratch& sc) {
+// Groups in (lane, key) order: the cell sums add in this order. No two groups share both
+// (one key is one vehicle), so the order is total.
+void SortGroups(FusionScratch& sc) {
   const std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<FusionScratch::Key>& order = sc.order;
   order.resize(groups.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
   std::sort(order.begin(), order.end(),
             [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
-              if (a.lane != b.lane) return a.lane < b.lane;
-              if (a.id_hash != b.id_hash) return a.id_hash < b.id_hash;
-              return pings[groups[a.group].first_ping].vehicle_id <
-                     pings[groups[b.group].first_ping].vehicle_id;
+              return a.lane != b.lane ? a.lane < b.lane : a.id_hash < b.id_hash;
             });
 }
 
@@ -270,7 +256,7 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   lanes->resize(nl);
   const std::size_t ncells = FusionCells(opts);
   GroupPings(opts, pings, now, sc, &st);
-  SortGroups(pings, sc);
+  SortGroups(sc);
   sc.sum.resize(ncells);
   sc.count.resize(ncells);
   if (opts.density_channel) {

@@ -85,7 +85,7 @@ struct FusionScratch {
   };
   std::vector<Group> groups;
   std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
-  std::vector<Key> order;          // groups sorted by (lane, hash, id)
+  std::vector<Key> order;          // groups sorted by (lane, key)
   std::vector<double> sum, count, ksum, kcount;
   // The count channel: the used pings' lane, position and time; segment edges and counts.
   std::vector<std::size_t> count_lane;
@@ -100,8 +100,8 @@ std::size_t FusionCellOf(const ControlOptions& opts, double x);
 // Fuses the pings into one profile per lane (lanes in the order of opts.lane_nums).
 // segment: the segment profile of the snapshot (knots inside the corridor). Reuses the
 // storage of *lanes (resized to the lane count). Groups are formed and summed in a fixed
-// order (lane, then a 64-bit FNV-1a hash of the vehicle id, then the id, then ping order),
-// so the result depends on the pings' content and order only.
+// order (lane, then the vehicle's key: the 64-bit FNV-1a hash of its id, VehicleKey in
+// tse.h, then ping order), so the result depends on the pings' content and order only.
 FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& segment,
                       const std::vector<Ping>& pings, double now, std::vector<FusedLane>* lanes,
                       FusionScratch* scratch = nullptr);

@@ -1,10 +1,19 @@
 #include "src/control/tse.h"
 
+#include <charconv>
 #include <sstream>
 
 #include "src/util/input_error.h"
 
 namespace vsl::control {
+
+VehicleKey VehicleKey::OfNumber(int64_t id) {
+  char digits[24];
+  VehicleKey k;
+  k.value_ = Hash(
+      std::string_view(digits, std::to_chars(digits, digits + sizeof(digits), id).ptr - digits));
+  return k;
+}
 
 void CheckFresh(const TseSnapshot& latest, double now, double max_snapshot_age_s) {
   if (max_snapshot_age_s <= 0.0) return;

@@ -5,8 +5,10 @@
 #ifndef VSL_SRC_CONTROL_TSE_H_
 #define VSL_SRC_CONTROL_TSE_H_
 
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace vsl::control {
@@ -21,10 +23,43 @@ struct TseSnapshot {
   std::string source;
 };
 
+// A controlled vehicle's identity in pings: the 64-bit FNV-1a hash (Fowler, Noll, Vo) of
+// its id string. Fusion groups pings by (lane, key) and orders the groups by (lane, key), the
+// order the string ids gave (lane, hash, string), with integer compares and without a string
+// per ping (issue 29). Two ids are one vehicle exactly when their keys are equal: the ping
+// readers (src/planner/tse_io.h) refuse a file in which two ids share a key, and the env's
+// decimal ids 0 .. 10^7 - 1 have distinct keys (checked exhaustively once; tests/control/
+// tse_test.cc checks 0 .. 2^20), so neither changes a group or the order. Trivially
+// copyable, so that a ping window moves as plain memory.
+class VehicleKey {
+ public:
+  VehicleKey() = default;
+  // Implicit: every ping source with string ids converts as it assigns.
+  VehicleKey(std::string_view id) : value_(Hash(id)) {}  // NOLINT(runtime/explicit)
+  VehicleKey(const std::string& id) : VehicleKey(std::string_view(id)) {}  // NOLINT
+  VehicleKey(const char* id) : VehicleKey(std::string_view(id)) {}         // NOLINT
+  // The key of the decimal id std::to_string(id), without making the string.
+  static VehicleKey OfNumber(int64_t id);
+  uint64_t value() const { return value_; }
+  friend bool operator==(VehicleKey a, VehicleKey b) { return a.value_ == b.value_; }
+  friend bool operator!=(VehicleKey a, VehicleKey b) { return a.value_ != b.value_; }
+
+ private:
+  static uint64_t Hash(std::string_view s) {
+    uint64_t h = 0xcbf29ce484222325ull;
+    for (unsigned char c : s) {
+      h ^= c;
+      h *= 0x100000001b3ull;
+    }
+    return h;
+  }
+  uint64_t value_ = Hash({});
+};
+
 // One controlled-vehicle observation (paper, "Fusion Module"). lane is the lane label
 // (ControlOptions::lane_nums, the plan's lane_num).
 struct Ping {
-  std::string vehicle_id;
+  VehicleKey vehicle_id;
   double time_s = 0.0;
   double position_m = 0.0;
   int lane = 0;

@@ -33,7 +33,8 @@ TseReadResult ReadTseCsv(const std::string& path, const control::ControlOptions&
 TseReadResult ParseTseCsv(const std::string& text, const std::string& source_name,
                           const control::ControlOptions& opts);
 
-// Reads `vehicle_id,time_s,position_m,lane,speed_mps[,gap_m]`. vehicle_id non-empty; time and
+// Reads `vehicle_id,time_s,position_m,lane,speed_mps[,gap_m]`. vehicle_id non-empty (held as
+// its VehicleKey; two different ids with one key are an error naming both); time and
 // position finite; lane an integer; speed finite in [0, max_speed_mps]; gap_m (optional
 // column, issue 27's density channel: the space gap to the leader, m) empty (no leader in
 // range) or finite in [0, planner.max_gap_m]. Files without the column load as before

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -199,6 +200,80 @@ TEST(FusionTest, ResultDoesNotDependOnTheOrderOfVehicles) {
 
 // Issue 27, the density channel: a gap ping fuses into the density it implies over the
 // cells its vehicle drove; cells without AVs have none (NaN: the pipeline takes the FD).
+// Issue 29: pings hold keys, not strings. The fused profile is bit for bit the one of the
+// string-id rule it replaced: groups by (lane, id), cell sums in (lane, FNV-1a(id), id)
+// order, each group's speeds in ping order (a reference written out here).
+TEST(FusionTest, KeysFuseExactlyAsTheStringIdsDid) {
+  const ControlOptions o = Corridor();
+  std::vector<Ping> pings;
+  std::vector<std::string> ids;
+  for (int v = 0; v < 40; ++v) {
+    const std::string id = v % 3 == 0 ? std::to_string(v * 37) : "veh." + std::to_string(v);
+    const double x0 = 300.0 + 331.7 * v, mean = 8.0 + 0.613 * (v % 11);
+    for (const Ping& p : Drive(id, 1 + v % 2, x0, x0 + 900.0 + 13.1 * v, mean, kNow)) {
+      pings.push_back(p);
+      ids.push_back(id);
+    }
+  }
+  // Interleave the vehicles as the env does (one ping of each per instant).
+  std::vector<Ping> mixed;
+  std::vector<std::string> mixed_ids;
+  for (std::size_t k = 0; k < 30; ++k)
+    for (std::size_t v = 0; v < 40; ++v) {
+      mixed.push_back(pings[v * 30 + k]);
+      mixed_ids.push_back(ids[v * 30 + k]);
+    }
+  std::vector<FusedLane> lanes;
+  FuseLanes(o, Segments(), mixed, kNow, &lanes);
+  // The reference: per lane, groups (FNV of the string, string, speed sum in ping order, extent).
+  struct G {
+    uint64_t h;
+    std::string id;
+    double s = 0.0, lo = 0.0, hi = 0.0;
+    std::size_t n = 0;
+  };
+  for (std::size_t li = 0; li < o.lane_nums.size(); ++li) {
+    std::vector<G> groups;
+    for (std::size_t i = 0; i < mixed.size(); ++i) {
+      const Ping& p = mixed[i];
+      if (p.lane != o.lane_nums[li]) continue;
+      auto it = std::find_if(groups.begin(), groups.end(),
+                             [&](const G& g) { return g.id == mixed_ids[i]; });
+      if (it == groups.end()) {
+        groups.push_back(
+            {VehicleKey(mixed_ids[i]).value(), mixed_ids[i], 0.0, p.position_m, p.position_m, 0});
+        it = groups.end() - 1;
+      }
+      it->s += p.speed_mps;
+      it->lo = std::min(it->lo, p.position_m);
+      it->hi = std::max(it->hi, p.position_m);
+      ++it->n;
+    }
+    std::sort(groups.begin(), groups.end(),
+              [](const G& a, const G& b) { return a.h != b.h ? a.h < b.h : a.id < b.id; });
+    std::vector<double> sum(300, 0.0), count(300, 0.0);
+    for (const G& g : groups)
+      for (std::size_t k = FusionCellOf(o, g.lo); k <= FusionCellOf(o, g.hi); ++k) {
+        sum[k] += g.s / static_cast<double>(g.n);
+        count[k] += 1.0;
+      }
+    const FusedLane& L = lanes[li];
+    std::size_t checked = 0;
+    for (std::size_t q = 0; q < L.x.size(); ++q) {
+      const double c = (L.x[q] - o.start_m) / o.fusion_cell_m;
+      if (c != std::floor(c) + 0.5) continue;  // a cell centre: an observed knot
+      const std::size_t k = static_cast<std::size_t>(std::floor(c));
+      ASSERT_GT(count[k], 0.0) << "lane " << li << " cell " << k;
+      EXPECT_EQ(L.v[q], sum[k] / count[k]) << "lane " << li << " cell " << k;  // same bits
+      ++checked;
+    }
+    EXPECT_EQ(L.vehicles, groups.size());
+    if (li < 2) {
+      EXPECT_GT(checked, 100u);
+    }
+  }
+}
+
 TEST(FusionTest, GapPingsFuseIntoTheDensityTheyImply) {
   ControlOptions o = Corridor();
   o.density_channel = true;

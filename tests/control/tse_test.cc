@@ -3,12 +3,44 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <string>
+#include <vector>
+
 #include "src/util/input_error.h"
 
 namespace vsl::control {
 namespace {
 
 using ::testing::HasSubstr;
+
+// The key is FNV-1a 64 of the id string (the hash fusion ordered groups by before issue 29).
+TEST(VehicleKey, IsFnv1aOfTheIdStringAndOfNumberIsItsDecimalString) {
+  EXPECT_EQ(VehicleKey("").value(), 0xcbf29ce484222325ull);   // FNV-1a 64's offset basis
+  EXPECT_EQ(VehicleKey("a").value(), 0xaf63dc4c8601ec8cull);  // the published test vector
+  EXPECT_EQ(VehicleKey("foobar").value(), 0x85944171f73967e8ull);
+  EXPECT_EQ(Ping{}.vehicle_id, VehicleKey(""));
+  for (int64_t id :
+       {int64_t{0}, int64_t{7}, int64_t{-12}, int64_t{1234567890123}, INT64_MAX, INT64_MIN})
+    EXPECT_EQ(VehicleKey::OfNumber(id), VehicleKey(std::to_string(id))) << id;
+}
+
+// The env's ids (decimal, counting up from 0 in each episode) never share a key, so that
+// fusing keys groups and orders exactly as fusing the strings did. 0 .. 10^7 - 1 were
+// checked once; this covers the first 2^20.
+TEST(VehicleKey, TheEnvsDecimalIdsHaveDistinctKeys) {
+  constexpr int64_t kIds = int64_t{1} << 20;
+  std::vector<uint64_t> keys(kIds);
+  for (int64_t i = 0; i < kIds; ++i) {
+    keys[i] = VehicleKey::OfNumber(i).value();
+    if (i % 9973 == 0) {
+      ASSERT_EQ(keys[i], VehicleKey(std::to_string(i)).value());
+    }
+  }
+  std::sort(keys.begin(), keys.end());
+  EXPECT_EQ(std::adjacent_find(keys.begin(), keys.end()), keys.end());
+}
 
 TEST(CheckFresh, RefusesASnapshotOlderThanTheLimitNamingIt) {
   TseSnapshot s;

@@ -59,9 +59,11 @@ void WriteInputs(const envs::TrafficVecEnv& env, const std::string& tse, const s
     t << Exact(s.time_s) << "," << Exact(s.position_m[j]) << "," << Exact(s.speed_mps[j]) << "\n";
   std::ofstream p(pings);
   p << "vehicle_id,time_s,position_m,lane,speed_mps\n";
-  for (const control::Ping& g : env.last_pings(0))
-    p << g.vehicle_id << "," << Exact(g.time_s) << "," << Exact(g.position_m) << "," << g.lane
-      << "," << Exact(g.speed_mps) << "\n";
+  for (size_t k = 0; k < env.last_pings(0).size(); ++k) {
+    const control::Ping& g = env.last_pings(0)[k];
+    p << env.last_ping_ids(0)[k] << "," << Exact(g.time_s) << "," << Exact(g.position_m) << ","
+      << g.lane << "," << Exact(g.speed_mps) << "\n";
+  }
 }
 
 TEST_F(ParityCli, EnvControlStepEqualsVslPlanBitForBit) {
