@@ -41,6 +41,7 @@ steps = rate * seconds
 # (part, pattern): the first pattern a symbol contains names its part.
 parts = [("fusion group sort", "sort<"), ("fusion group sort", "introsort"),
          ("AV pass: gather, selection", "MovingBottlenecksKernel"),
+         ("AV pass: gather, selection", "GatherColumns"),
          ("AV pass: vector reconstruction", "ReconstructColumns"),
          ("Godunov step", "StepKernel"), ("stable step", "StableDtKernel"),
          ("FuseLanes", "FuseLanes"), ("RecordPings", "RecordPings"),

@@ -146,6 +146,37 @@ VSL_KERNEL_FN inline __attribute__((always_inline)) void GatherAv(const AvGather
                                 : g.downstream_supply;
 }
 
+// Pass 1b of MovingBottlenecksKernel: per row q (an AV on the road, in list order) its
+// cell (AvCell), V (AvMaxSpeed: v holds max_speed_mps on entry) and the cell states
+// GatherAv writes, the same operations. A neighbour's index is clamped before it is read
+// and the boundary value selected after, so the loop has no branch; a function of its own
+// with restrict parameters, so that it vectorizes (gathers) on the AVX2 and AVX-512 paths.
+template <bool kTarget>
+VSL_KERNEL_FN __attribute__((noinline)) void GatherColumns(
+    int count, int n, double dx, double rc, double inv_rho_max, double upstream_demand,
+    double downstream_supply, const double* __restrict gamma, const double* __restrict rho,
+    const double* __restrict target, const double* __restrict pos, double* __restrict v,
+    double* __restrict g_out, double* __restrict rl_out, double* __restrict rm_out,
+    double* __restrict rr_out, double* __restrict dl_out, double* __restrict sr_out,
+    int* __restrict row_cell) {
+  for (int q = 0; q < count; ++q) {
+    const int cell = std::clamp(static_cast<int>(std::floor(pos[q] / dx)), 0, n - 1);
+    row_cell[q] = cell;
+    double vq = v[q];
+    if constexpr (kTarget) vq = std::min(vq, target[cell]);
+    v[q] = std::max(vq, 0.0);
+    g_out[q] = gamma[cell];
+    const int l = std::max(cell - 1, 0), r = std::min(cell + 1, n - 1);
+    rl_out[q] = rho[l];
+    rm_out[q] = rho[cell];
+    rr_out[q] = rho[r];
+    const double dl = CellDemand(gamma[l], rho[l], rc, inv_rho_max);
+    const double sr = CellSupply(gamma[r], rho[r], rc, inv_rho_max);
+    dl_out[q] = cell > 0 ? dl : upstream_demand;
+    sr_out[q] = cell + 1 < n ? sr : downstream_supply;
+  }
+}
+
 // Pass 2 of MovingBottlenecksKernel over the gathered columns: MakeAvShock (av_shock.h)
 // and ReconstructAvCell (moving_bottleneck.h) per AV. A function of its own with restrict
 // parameters, because inside the kernel GCC does not vectorize the loop; here it does
@@ -235,27 +266,64 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   g.shocks = ws.av_shock.data();
   for (int c = 0; c < Col::kFluxHat; ++c) g.col[c] = sc.col(static_cast<Col::Column>(c));
   // AVs usually come in cell order already (the environment inserts new AVs upstream, at
-  // the front), so one loop finds the cells and gathers; only AVs out of order are sorted
-  // by (cell, index) and gathered again.
+  // the front). Pass 1a lists the AVs on the road (their position, max speed and alpha into
+  // the columns); pass 1b finds their cells and gathers the cell states row by row, a loop
+  // without branches or calls over contiguous rows that vectorizes (gathers) on the AVX2
+  // and AVX-512 paths. The numbers are GatherAv's: the same operations on the same inputs
+  // (a neighbour's index is clamped before it is read, and the boundary value selected
+  // after). Only AVs out of order are sorted by (cell, index) and gathered again.
+  double* pos_col = g.col[Col::kPosition];
+  double* v_col = g.col[Col::kV];
+  double* a_col = g.col[Col::kAlpha];
   int count = 0;
-  bool in_order = true;
-  for (int i = 0, prev = 0; i < n_av; ++i) {
+  bool all_alpha = true;
+  for (int i = 0; i < n_av; ++i) {
     const AvState& av = d.avs[i];
-    cell_of[i] = -1;
     if (!av.on_road) continue;
-    const int cell = AvCell(m, av.position_m);
-    cell_of[i] = cell;
-    in_order &= cell >= prev;
-    prev = cell;
-    GatherAv(g, count, i, cell);
-    order[count++] = i;
+    order[count] = i;
+    pos_col[count] = av.position_m;
+    v_col[count] = av.max_speed_mps;  // V's bound until pass 1b
+    a_col[count] = av.alpha;
+    all_alpha &= av.law == AvLaw::kAlpha;
+    ++count;
   }
   ws.av_order.resize(count);
+  ws.av_row_cell.resize(count);
+  int* __restrict row_cell = ws.av_row_cell.data();
+  if (d.target_speed.empty()) {
+    GatherColumns<false>(count, m.cells, m.dx, rc, inv_rho_max, upstream_demand, downstream_supply,
+                         gamma_of, rho, nullptr, pos_col, v_col, g.col[Col::kGamma],
+                         g.col[Col::kRhoL], g.col[Col::kRhoM], g.col[Col::kRhoR],
+                         g.col[Col::kDemandL], g.col[Col::kSupplyR], row_cell);
+  } else {
+    GatherColumns<true>(count, m.cells, m.dx, rc, inv_rho_max, upstream_demand, downstream_supply,
+                        gamma_of, rho, d.target_speed.data(), pos_col, v_col, g.col[Col::kGamma],
+                        g.col[Col::kRhoL], g.col[Col::kRhoM], g.col[Col::kRhoR],
+                        g.col[Col::kDemandL], g.col[Col::kSupplyR], row_cell);
+  }
+  bool in_order = true;
+  for (int q = 1; q < count; ++q) in_order &= row_cell[q] >= row_cell[q - 1];
+  if (!all_alpha) {  // the one-lane law's alpha_cf(V), kept per AV (GatherAv)
+    for (int q = 0; q < count; ++q) {
+      const AvState& av = d.avs[order[q]];
+      if (av.law == AvLaw::kAlpha) continue;
+      AvShock& shock = g.shocks[order[q]];
+      if (!shock.MatchesCarFollowing(g.col[Col::kGamma][q], rho_max, av.jam_spacing_m,
+                                     av.time_headway_s, v_col[q]))
+        shock = MakeCarFollowingAvShock(g.col[Col::kGamma][q], rho_max, av.jam_spacing_m,
+                                        av.time_headway_s, v_col[q]);
+      a_col[q] = shock.alpha;
+    }
+  }
   if (!in_order) {
+    for (int q = 0; q < count; ++q) cell_of[order[q]] = row_cell[q];
     std::sort(order, order + count, [cell_of](int a, int b) {
       return cell_of[a] != cell_of[b] ? cell_of[a] < cell_of[b] : a < b;
     });
-    for (int q = 0; q < count; ++q) GatherAv(g, q, order[q], cell_of[order[q]]);
+    for (int q = 0; q < count; ++q) {
+      GatherAv(g, q, order[q], cell_of[order[q]]);
+      row_cell[q] = cell_of[order[q]];
+    }
   }
   double* __restrict g_in = g.col[Col::kGamma];
   double* __restrict v_in = g.col[Col::kV];
@@ -301,7 +369,7 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   };
   for (int q = 0; q < count; ++q) {
     const int i = order[q];
-    const int cell = cell_of[i];
+    const int cell = row_cell[q];
     if (cell != group_cell) {
       flush();
       group_cell = cell;

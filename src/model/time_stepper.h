@@ -49,8 +49,9 @@ struct Workspace {
   // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc); sized to
   // the AV count.
   std::vector<double> av_speed;   // per AV: dy/dt used this step
-  std::vector<int> av_cell;       // per AV: cell index, -1 if off road
+  std::vector<int> av_cell;       // per AV: cell index (AVs out of cell order only)
   std::vector<int> av_order;      // AV indices sorted by cell
+  std::vector<int> av_row_cell;   // per row of av_order: the AV's cell
   std::vector<AvShock> av_shock;  // per AV: one-lane law shock, kept while (gamma, s, T, V) hold
   MovingBottleneckScratch mb;     // per AV in cell order: the pass's columns
   int reconstructed_cells = 0;    // cells the last step reconstructed (a diagnostic)

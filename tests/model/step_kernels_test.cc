@@ -225,17 +225,7 @@ TEST_P(StepKernelsScenarioTest, KeptShockStatesChangeNothing) {
 // path, the numbers of the scalar ReconstructAvCell per AV with the documented selection:
 // per cell the lowest f(rho_hat), ties to the downstream-most AV; a face shared by two
 // reconstructed cells takes the smaller flux; untouched faces keep their value.
-TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
-  Scenario s = MakeScenario(GetParam());
-  // More AVs, some in the same cell, some out of index order (the sort runs).
-  for (int k = 0; k < 12; ++k) {
-    AvState av;
-    av.position_m = 1000.0 + 37.0 * ((k * 7) % 12);
-    av.max_speed_mps = 3.0 + 1.5 * (k % 5);
-    av.alpha = 0.4 + 0.03 * k;
-    av.id = 10 + k;
-    s.data.avs.push_back(av);
-  }
+void ExpectTheScalarReconstruction(const Scenario& s) {
   const RoadModel& m = s.model;
   const RoadData& d = s.data;
   const int n = m.cells;
@@ -262,6 +252,7 @@ TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
   int reconstructed = 0;
   for (size_t i = 0; i < d.avs.size(); ++i) {
     const AvState& av = d.avs[i];
+    if (!av.on_road) continue;  // speed 0, no cell
     const int c = AvCell(m, av.position_m);
     const double v = AvMaxSpeed(d, av, c);
     const AvShock shock = MakeAvShock(d.gamma[c], m.rho_max, av.alpha, v);
@@ -296,6 +287,43 @@ TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
     ExpectSameBits(ws.av_speed, speed, std::string(IsaName(isa)) + " AV speed");
     EXPECT_EQ(ws.reconstructed_cells, reconstructed) << IsaName(isa);
   }
+}
+
+TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
+  Scenario s = MakeScenario(GetParam());
+  // More AVs, some in the same cell, some out of index order (the sort runs).
+  for (int k = 0; k < 12; ++k) {
+    AvState av;
+    av.position_m = 1000.0 + 37.0 * ((k * 7) % 12);
+    av.max_speed_mps = 3.0 + 1.5 * (k % 5);
+    av.alpha = 0.4 + 0.03 * k;
+    av.id = 10 + k;
+    s.data.avs.push_back(av);
+  }
+  ExpectTheScalarReconstruction(s);
+}
+
+// AVs in cell order (the env's case: pass 1 gathers once, no sort), in the first and the
+// last cell, two in one cell, one off the road between them; with and without a target
+// profile.
+TEST_P(StepKernelsScenarioTest, AvPassInCellOrderGivesTheScalarReconstruction) {
+  Scenario s = MakeScenario(GetParam());
+  const double dx = s.model.dx, len = s.model.length_m;
+  const double pos[] = {0.0,    0.4 * dx, 3.7 * dx, 3.9 * dx, 400.0,          1100.0,
+                        1100.5, 1500.0,   2000.0,   2210.0,   len - 0.6 * dx, len - 1e-9};
+  s.data.avs.clear();
+  for (int k = 0; k < 12; ++k) {
+    AvState av;
+    av.position_m = pos[k];
+    av.max_speed_mps = k == 5 ? -1.0 : 3.0 + 1.7 * (k % 6);  // a negative bound means stop
+    av.alpha = 0.35 + 0.04 * k;
+    av.on_road = k != 7;
+    av.id = k;
+    s.data.avs.push_back(av);
+  }
+  ExpectTheScalarReconstruction(s);
+  s.data.target_speed.clear();
+  ExpectTheScalarReconstruction(s);
 }
 
 // 400: the default road; 397 and 61: remainders of every vector width.
