@@ -120,11 +120,16 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
     std::fill(ksum.begin(), ksum.end(), 0.0);
     std::fill(kcount.begin(), kcount.end(), 0.0);
   }
+  // FusionCellOf with the cell count (ncells = FusionCells(opts)) computed once.
+  auto cell_of = [&](double x) {
+    const double k = std::floor((x - opts.start_m) / opts.fusion_cell_m);
+    return std::min(ncells - 1, static_cast<std::size_t>(std::max(0.0, k)));
+  };
   for (; *g < sc.order.size() && sc.order[*g].lane == li; ++*g) {
     const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
     const double u = q.s / static_cast<double>(q.n);
     const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
-    for (std::size_t k = FusionCellOf(opts, q.lo), kb = FusionCellOf(opts, q.hi); k <= kb; ++k) {
+    for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
       sum[k] += u;
       count[k] += 1.0;
       if (q.kn > 0) {
@@ -204,13 +209,24 @@ void SpliceLaneProfile(const ControlOptions& opts, const design::SpeedProfile& s
   const std::vector<double>& count = sc.count;
   const std::vector<double>& sx = segment.x();
   const std::vector<double>& sv = segment.v();
-  lane->x.clear();
-  lane->v.clear();
   if (lane->vehicles == 0) {
     lane->x.assign(sx.begin(), sx.end());
     lane->v.assign(sv.begin(), sv.end());
     return;
   }
+  // Written in place (no push_back per knot): at most every segment knot, every cell centre
+  // and two ends per run of covered cells.
+  const std::size_t bound = sx.size() + 2 * ncells + 2;
+  lane->x.resize(std::max(lane->x.size(), bound));
+  lane->v.resize(std::max(lane->v.size(), bound));
+  double* xo = lane->x.data();
+  double* vo = lane->v.data();
+  std::size_t nk = 0;
+  auto put = [&](double x, double v) {
+    xo[nk] = x;
+    vo[nk] = v;
+    ++nk;
+  };
   std::size_t j = 0;  // next segment knot
   std::size_t k = 0;
   while (k < ncells) {
@@ -222,26 +238,21 @@ void SpliceLaneProfile(const ControlOptions& opts, const design::SpeedProfile& s
     while (kb + 1 < ncells && count[kb + 1] > 0.0) ++kb;
     const double a = cell_lo(k), b = cell_hi(kb);
     while (j < sx.size() && sx[j] < a) {
-      lane->x.push_back(sx[j]);
-      lane->v.push_back(sv[j]);
+      put(sx[j], sv[j]);
       ++j;
     }
-    lane->x.push_back(a);
-    lane->v.push_back(segment(a));
+    put(a, segment(a));
     for (std::size_t q = k; q <= kb; ++q) {
-      lane->x.push_back(0.5 * (cell_lo(q) + cell_hi(q)));
-      lane->v.push_back(sum[q] / count[q]);
+      put(0.5 * (cell_lo(q) + cell_hi(q)), sum[q] / count[q]);
       ++lane->cells_overridden;
     }
-    lane->x.push_back(b);
-    lane->v.push_back(segment(b));
+    put(b, segment(b));
     while (j < sx.size() && sx[j] <= b) ++j;
     k = kb + 1;
   }
-  for (; j < sx.size(); ++j) {
-    lane->x.push_back(sx[j]);
-    lane->v.push_back(sv[j]);
-  }
+  for (; j < sx.size(); ++j) put(sx[j], sv[j]);
+  lane->x.resize(nk);
+  lane->v.resize(nk);
 }
 
 }  // namespace
