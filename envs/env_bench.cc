@@ -52,26 +52,34 @@ EnvBenchResult BenchEnv(const vsl::io::ConfigTable& root, int num_envs, double s
   const auto bare_step = model::KernelsFor(bare_isa).bare_godunov_step;
   const double rho_max = road.rho_max_veh_per_m;
   std::vector<std::vector<double>> rho(num_envs, std::vector<double>(road.cells, 0.3 * rho_max));
+  // The bare loop's scratch, per env, allocated once, so that its rate does not include
+  // the allocator (nor the substep count's recomputation).
+  const int substeps = cfg.SubstepsPerInterval();
+  std::vector<std::vector<double>> bare_flux(num_envs, std::vector<double>(road.cells + 1)),
+      bare_dem(num_envs, std::vector<double>(road.cells)),
+      bare_sup(num_envs, std::vector<double>(road.cells));
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   int64_t bare_env_steps = 0;
   // One env step of bare solver work for every env (one road per task, as the env's).
   auto bare_round = [&] {
     arena.execute([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<int>(0, num_envs, 1), [&](const tbb::blocked_range<int>& r) {
-            std::vector<double> flux(road.cells + 1), dem(road.cells), sup(road.cells);
-            for (int i = r.begin(); i < r.end(); ++i) {
-              for (int s = 0; s < cfg.SubstepsPerInterval(); ++s) {
-                double t = 0.0;
-                for (int k = 0; k < per_substep; ++k) {
-                  const double h = std::min(dt, sub - t);
-                  bare_step(rho[i].data(), dem.data(), sup.data(), flux.data(), road.cells,
-                            gamma_max, rho_max, h / dx);
-                  t += h;
-                }
-              }
-            }
-          });
+      tbb::parallel_for(tbb::blocked_range<int>(0, num_envs, 1),
+                        [&](const tbb::blocked_range<int>& r) {
+                          for (int i = r.begin(); i < r.end(); ++i) {
+                            std::vector<double>& flux = bare_flux[i];
+                            std::vector<double>& dem = bare_dem[i];
+                            std::vector<double>& sup = bare_sup[i];
+                            for (int s = 0; s < substeps; ++s) {
+                              double t = 0.0;
+                              for (int k = 0; k < per_substep; ++k) {
+                                const double h = std::min(dt, sub - t);
+                                bare_step(rho[i].data(), dem.data(), sup.data(), flux.data(),
+                                          road.cells, gamma_max, rho_max, h / dx);
+                                t += h;
+                              }
+                            }
+                          }
+                        });
     });
     bare_env_steps += num_envs;
   };
