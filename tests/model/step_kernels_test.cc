@@ -305,14 +305,15 @@ TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
 
 // AVs in cell order (the env's case: pass 1 gathers once, no sort), in the first and the
 // last cell, two in one cell, one off the road between them; with and without a target
-// profile.
+// profile; then 1 and 5 more in the last cell (row counts off every vector width).
 TEST_P(StepKernelsScenarioTest, AvPassInCellOrderGivesTheScalarReconstruction) {
   Scenario s = MakeScenario(GetParam());
   const double dx = s.model.dx, len = s.model.length_m;
   const double pos[] = {0.0,    0.4 * dx, 3.7 * dx, 3.9 * dx, 400.0,          1100.0,
-                        1100.5, 1500.0,   2000.0,   2210.0,   len - 0.6 * dx, len - 1e-9};
+                        1100.5, 1500.0,   2000.0,   2210.0,   2300.0,         2333.3,
+                        2400.0, 2512.0,   2600.0,   2777.0,   len - 0.6 * dx, len - 1e-9};
   s.data.avs.clear();
-  for (int k = 0; k < 12; ++k) {
+  for (int k = 0; k < 18; ++k) {
     AvState av;
     av.position_m = pos[k];
     av.max_speed_mps = k == 5 ? -1.0 : 3.0 + 1.7 * (k % 6);  // a negative bound means stop
@@ -324,6 +325,16 @@ TEST_P(StepKernelsScenarioTest, AvPassInCellOrderGivesTheScalarReconstruction) {
   ExpectTheScalarReconstruction(s);
   s.data.target_speed.clear();
   ExpectTheScalarReconstruction(s);
+  for (int extra : {1, 5}) {  // a scalar tail of 1 and of 5 rows
+    Scenario t = s;
+    for (int k = 0; k < extra; ++k) {
+      AvState av = t.data.avs.back();
+      av.position_m = t.model.length_m - 1e-10 * (k + 1);
+      av.id = 100 + k;
+      t.data.avs.push_back(av);
+    }
+    ExpectTheScalarReconstruction(t);
+  }
 }
 
 // 400: the default road; 397 and 61: remainders of every vector width.
