@@ -35,11 +35,17 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   const bool gaps = opts.density_channel;
   const bool counts = gaps && opts.count_penetration > 0.0;
   std::vector<FusionScratch::Group>& groups = sc.groups;
-  std::vector<std::size_t>& slots = sc.slots;
+  std::vector<uint64_t>& slots = sc.slots;
   groups.clear();
   std::size_t cap = 16;
   while (cap < 2 * pings.size()) cap *= 2;
-  slots.assign(cap, 0);
+  // A slot is taken in this call when its high half is this call's generation, so the
+  // table is cleared only when it is resized or the generation wraps.
+  if (slots.size() != cap || ++sc.generation == 0) {
+    slots.assign(cap, 0);
+    sc.generation = 1;
+  }
+  const uint64_t gen = uint64_t{sc.generation} << 32;
   sc.count_lane.clear();
   sc.count_x.clear();
   sc.count_t.clear();
@@ -68,16 +74,16 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
     // One vehicle is one key (VehicleKey, tse.h): the key alone identifies the group.
     const uint64_t h = p.vehicle_id.value();
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
-    while (slots[slot] != 0) {
-      const FusionScratch::Group& q = groups[slots[slot] - 1];
+    while ((slots[slot] & ~uint64_t{0xffffffff}) == gen) {
+      const FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
       if (q.lane == li && q.id_hash == h) break;
       slot = (slot + 1) & (cap - 1);
     }
-    if (slots[slot] == 0) {
+    if ((slots[slot] & ~uint64_t{0xffffffff}) != gen) {
       groups.push_back({li, i, 0, h, 0.0, p.position_m, p.position_m});
-      slots[slot] = groups.size();
+      slots[slot] = gen | (groups.size() - 1);
     }
-    FusionScratch::Group& q = groups[slots[slot] - 1];
+    FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
     q.s += p.speed_mps;
     if (gaps && std::isfinite(p.gap_m)) {
       q.ks += DensityOfGap(opts, p.gap_m);

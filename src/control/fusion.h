@@ -84,8 +84,11 @@ struct FusionScratch {
     std::size_t group;
   };
   std::vector<Group> groups;
-  std::vector<std::size_t> slots;  // open-addressing table: group index + 1, 0 = empty
-  std::vector<Key> order;          // groups sorted by (lane, key)
+  // Open-addressing table: generation << 32 | group index; a slot of another generation
+  // is empty.
+  std::vector<uint64_t> slots;
+  uint32_t generation = 0;
+  std::vector<Key> order;  // groups sorted by (lane, key)
   std::vector<double> sum, count, ksum, kcount;
   // The count channel: the used pings' lane, position and time; segment edges and counts.
   std::vector<std::size_t> count_lane;

@@ -274,6 +274,36 @@ TEST(FusionTest, KeysFuseExactlyAsTheStringIdsDid) {
   }
 }
 
+// The pipeline keeps one FusionScratch: a table slot of an earlier call is empty in the
+// next (generations), whether the ping count keeps the table's size or changes it.
+TEST(FusionTest, AReusedScratchGivesTheFreshResult) {
+  const ControlOptions o = Corridor();
+  std::vector<std::vector<Ping>> sets(4);
+  for (int v = 0; v < 12; ++v)
+    for (const Ping& p : Drive("v" + std::to_string(v), 1 + v % 3, 500.0 + 700.0 * v,
+                               1700.0 + 700.0 * v, 10.0 + v, kNow)) {
+      sets[0].push_back(p);
+      if (v % 2 == 0) sets[1].push_back(p);  // other vehicles, the same table size (512)
+      if (v < 2) sets[2].push_back(p);       // a smaller table
+    }
+  sets[3] = sets[0];
+  for (Ping& p : sets[3]) p.vehicle_id = VehicleKey::OfNumber(p.lane * 1000 + 7);
+  FusionScratch scratch;
+  for (int round = 0; round < 2; ++round)
+    for (const std::vector<Ping>& pings : sets) {
+      std::vector<FusedLane> reused, fresh;
+      const FusionStats a = FuseLanes(o, Segments(), pings, kNow, &reused, &scratch);
+      const FusionStats b = FuseLanes(o, Segments(), pings, kNow, &fresh);
+      EXPECT_EQ(a.vehicles, b.vehicles);
+      ASSERT_EQ(reused.size(), fresh.size());
+      for (std::size_t l = 0; l < fresh.size(); ++l) {
+        EXPECT_EQ(reused[l].x, fresh[l].x);
+        EXPECT_EQ(reused[l].v, fresh[l].v);
+        EXPECT_EQ(reused[l].vehicles, fresh[l].vehicles);
+      }
+    }
+}
+
 TEST(FusionTest, GapPingsFuseIntoTheDensityTheyImply) {
   ControlOptions o = Corridor();
   o.density_channel = true;
