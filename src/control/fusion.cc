@@ -3,24 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <string>
 
 #include "src/control/control_options.h"
 
 namespace vsl::control {
 
 namespace {
-
-// FNV-1a, 64 bit (Fowler, Noll, Vo): a portable hash, so that the group order (and the
-// floating-point sums that follow it) is the same on every platform.
-uint64_t Fnv1a(const std::string& s) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
 
 std::size_t FusionCells(const ControlOptions& opts) {
   return std::max<std::size_t>(
@@ -47,11 +35,17 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   const bool gaps = opts.density_channel;
   const bool counts = gaps && opts.count_penetration > 0.0;
   std::vector<FusionScratch::Group>& groups = sc.groups;
-  std::vector<std::size_t>& slots = sc.slots;
+  std::vector<uint64_t>& slots = sc.slots;
   groups.clear();
   std::size_t cap = 16;
   while (cap < 2 * pings.size()) cap *= 2;
-  slots.assign(cap, 0);
+  // A slot is taken in this call when its high half is this call's generation, so the
+  // table is cleared only when it is resized or the generation wraps.
+  if (slots.size() != cap || ++sc.generation == 0) {
+    slots.assign(cap, 0);
+    sc.generation = 1;
+  }
+  const uint64_t gen = uint64_t{sc.generation} << 32;
   sc.count_lane.clear();
   sc.count_x.clear();
   sc.count_t.clear();
@@ -77,18 +71,19 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
       sc.count_x.push_back(p.position_m);
       sc.count_t.push_back(p.time_s);
     }
-    const uint64_t h = Fnv1a(p.vehicle_id);
+    // One vehicle is one key (VehicleKey, tse.h): the key alone identifies the group.
+    const uint64_t h = p.vehicle_id.value();
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
-    while (slots[slot] != 0) {
-      const FusionScratch::Group& q = groups[slots[slot] - 1];
-      if (q.lane == li && q.id_hash == h && pings[q.first_ping].vehicle_id == p.vehicle_id) break;
+    while ((slots[slot] & ~uint64_t{0xffffffff}) == gen) {
+      const FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
+      if (q.lane == li && q.id_hash == h) break;
       slot = (slot + 1) & (cap - 1);
     }
-    if (slots[slot] == 0) {
+    if ((slots[slot] & ~uint64_t{0xffffffff}) != gen) {
       groups.push_back({li, i, 0, h, 0.0, p.position_m, p.position_m});
-      slots[slot] = groups.size();
+      slots[slot] = gen | (groups.size() - 1);
     }
-    FusionScratch::Group& q = groups[slots[slot] - 1];
+    FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
     q.s += p.speed_mps;
     if (gaps && std::isfinite(p.gap_m)) {
       q.ks += DensityOfGap(opts, p.gap_m);
@@ -100,19 +95,16 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   }
 }
 
-// Groups in (lane, hash, id) order: the cell sums add in this order. The string compare
-// only breaks a hash tie (a collision).
-void SortGroups(const std::vector<Ping>& pings, FusionScratch& sc) {
+// Groups in (lane, key) order: the cell sums add in this order. No two groups share both
+// (one key is one vehicle), so the order is total.
+void SortGroups(FusionScratch& sc) {
   const std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<FusionScratch::Key>& order = sc.order;
   order.resize(groups.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
   std::sort(order.begin(), order.end(),
             [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
-              if (a.lane != b.lane) return a.lane < b.lane;
-              if (a.id_hash != b.id_hash) return a.id_hash < b.id_hash;
-              return pings[groups[a.group].first_ping].vehicle_id <
-                     pings[groups[b.group].first_ping].vehicle_id;
+              return a.lane != b.lane ? a.lane < b.lane : a.id_hash < b.id_hash;
             });
 }
 
@@ -134,11 +126,16 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
     std::fill(ksum.begin(), ksum.end(), 0.0);
     std::fill(kcount.begin(), kcount.end(), 0.0);
   }
+  // FusionCellOf with the cell count (ncells = FusionCells(opts)) computed once.
+  auto cell_of = [&](double x) {
+    const double k = std::floor((x - opts.start_m) / opts.fusion_cell_m);
+    return std::min(ncells - 1, static_cast<std::size_t>(std::max(0.0, k)));
+  };
   for (; *g < sc.order.size() && sc.order[*g].lane == li; ++*g) {
     const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
     const double u = q.s / static_cast<double>(q.n);
     const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
-    for (std::size_t k = FusionCellOf(opts, q.lo), kb = FusionCellOf(opts, q.hi); k <= kb; ++k) {
+    for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
       sum[k] += u;
       count[k] += 1.0;
       if (q.kn > 0) {
@@ -218,13 +215,24 @@ void SpliceLaneProfile(const ControlOptions& opts, const design::SpeedProfile& s
   const std::vector<double>& count = sc.count;
   const std::vector<double>& sx = segment.x();
   const std::vector<double>& sv = segment.v();
-  lane->x.clear();
-  lane->v.clear();
   if (lane->vehicles == 0) {
     lane->x.assign(sx.begin(), sx.end());
     lane->v.assign(sv.begin(), sv.end());
     return;
   }
+  // Written in place (no push_back per knot): at most every segment knot, every cell centre
+  // and two ends per run of covered cells.
+  const std::size_t bound = sx.size() + 2 * ncells + 2;
+  lane->x.resize(std::max(lane->x.size(), bound));
+  lane->v.resize(std::max(lane->v.size(), bound));
+  double* xo = lane->x.data();
+  double* vo = lane->v.data();
+  std::size_t nk = 0;
+  auto put = [&](double x, double v) {
+    xo[nk] = x;
+    vo[nk] = v;
+    ++nk;
+  };
   std::size_t j = 0;  // next segment knot
   std::size_t k = 0;
   while (k < ncells) {
@@ -236,26 +244,21 @@ void SpliceLaneProfile(const ControlOptions& opts, const design::SpeedProfile& s
     while (kb + 1 < ncells && count[kb + 1] > 0.0) ++kb;
     const double a = cell_lo(k), b = cell_hi(kb);
     while (j < sx.size() && sx[j] < a) {
-      lane->x.push_back(sx[j]);
-      lane->v.push_back(sv[j]);
+      put(sx[j], sv[j]);
       ++j;
     }
-    lane->x.push_back(a);
-    lane->v.push_back(segment(a));
+    put(a, segment(a));
     for (std::size_t q = k; q <= kb; ++q) {
-      lane->x.push_back(0.5 * (cell_lo(q) + cell_hi(q)));
-      lane->v.push_back(sum[q] / count[q]);
+      put(0.5 * (cell_lo(q) + cell_hi(q)), sum[q] / count[q]);
       ++lane->cells_overridden;
     }
-    lane->x.push_back(b);
-    lane->v.push_back(segment(b));
+    put(b, segment(b));
     while (j < sx.size() && sx[j] <= b) ++j;
     k = kb + 1;
   }
-  for (; j < sx.size(); ++j) {
-    lane->x.push_back(sx[j]);
-    lane->v.push_back(sv[j]);
-  }
+  for (; j < sx.size(); ++j) put(sx[j], sv[j]);
+  lane->x.resize(nk);
+  lane->v.resize(nk);
 }
 
 }  // namespace
@@ -270,7 +273,7 @@ FusionStats FuseLanes(const ControlOptions& opts, const design::SpeedProfile& se
   lanes->resize(nl);
   const std::size_t ncells = FusionCells(opts);
   GroupPings(opts, pings, now, sc, &st);
-  SortGroups(pings, sc);
+  SortGroups(sc);
   sc.sum.resize(ncells);
   sc.count.resize(ncells);
   if (opts.density_channel) {
