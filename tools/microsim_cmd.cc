@@ -43,7 +43,9 @@ int RunMicrosim(int argc, char** argv) {
       "--controller", controller_strs,
       "none | policy | mpc | sweep | constant:<rho_b> | constant:off (repeatable; rho_b in the "
       "policy's training units, veh/m over policy.lane_scale lanes)");
-  app.add_option("--policy", policy_path, "TorchScript policy (vsl export); needed by policy");
+  app.add_option("--policy", policy_path,
+                 "TorchScript policy (vsl export) of --controller policy (default: the "
+                 "config's [policy] path)");
   auto* seed_opt = app.add_option("--seed", seed, "SUMO seed of a single run (default 1)");
   auto* seeds_opt = app.add_option("--seeds", seeds_str, "comma-separated seeds, one process each");
   seed_opt->excludes(seeds_opt);
@@ -75,8 +77,8 @@ int RunMicrosim(int argc, char** argv) {
       controller_strs, experiment, sweep_points, config_path);
   const bool need_policy = std::any_of(controllers.begin(), controllers.end(),
                                        [](const auto& c) { return c.needs_policy(); });
-  if (need_policy && policy_path.empty())
-    throw InputError("--policy is required with --controller policy");
+  // The world's own policy ([policy] path) unless --policy names another.
+  if (need_policy) policy_path = closed_loop::ResolveMicrosimPolicy(experiment, policy_path);
   if (!need_policy && !policy_path.empty())
     std::fprintf(stderr, "vsl microsim: --policy is not used without --controller policy\n");
   std::shared_ptr<control::BufferPolicy> learned;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -24,14 +25,29 @@ MicrosimExperiment LoadMicrosimExperiment(const std::string& config_path,
   // "off" band (issue 26: sweep adds constant:off, the guard is on by default).
   e.action = ParseMicrosimAction(cfg);
   setup.plan = ParseMicrosimPlan(cfg, setup.sim, e.action);
-  if (auto t = cfg.root().GetTable("policy"))
+  if (auto t = cfg.root().GetTable("policy")) {
     setup.lane_scale = t->CheckRangeOpen("lane_scale", t->GetDouble("lane_scale", 4.0), 0.0, 1e3);
+    e.policy_path = t->GetString("path", "");
+    e.policy_path_where = t->Where("path");
+  }
   cfg.IgnoreTables({"analysis"});  // `vsl analyze`'s (tools/analyze_cmd.cc), and the guard's
   cfg.CheckAllKeysUsed();
   e.config_toml = cfg.ToToml();
   setup.Validate(config_path);
   if (no_figures) setup.sim.output.figures = false;
   return e;
+}
+
+std::string ResolveMicrosimPolicy(const MicrosimExperiment& e, const std::string& cli_path) {
+  if (!cli_path.empty()) return cli_path;
+  if (e.policy_path.empty())
+    throw InputError("--policy is required with --controller policy (or [policy] path)");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(e.policy_path, ec))
+    throw InputError(e.policy_path_where + ": key 'policy.path': no file '" + e.policy_path +
+                     "' (relative to the working directory " +
+                     std::filesystem::current_path(ec).string() + "; --policy overrides it)");
+  return e.policy_path;
 }
 
 std::vector<int64_t> ParseSeeds(const std::string& s) {

@@ -26,6 +26,11 @@ struct MicrosimExperiment {
   LoopSetup setup;
   MicrosimAction action;
   std::string config_toml;
+  // [policy] path: the world's own policy (checkpoints/<config stem>/policy.pt in the
+  // shipped configs), used by --controller policy when --policy is not given; "" = none.
+  // policy_path_where is the key's "file:line" (or "--set") for the error that names it.
+  std::string policy_path;
+  std::string policy_path_where;
 };
 
 // Reads config_path with the --set overrides ([analysis] is `vsl analyze`'s and the
@@ -33,6 +38,11 @@ struct MicrosimExperiment {
 // figures off. vsl::InputError naming file, key and line.
 MicrosimExperiment LoadMicrosimExperiment(const std::string& config_path,
                                           const std::vector<std::string>& sets, bool no_figures);
+
+// The policy file of --controller policy: --policy when given (cli_path), else [policy]
+// path. vsl::InputError when neither names one ("--policy is required"), or when [policy]
+// path names no file (naming the key, its line and the working directory it is relative to).
+std::string ResolveMicrosimPolicy(const MicrosimExperiment& e, const std::string& cli_path);
 
 // --seeds "1,2,3": distinct integers in [0, 2^31), at least one; vsl::InputError otherwise.
 std::vector<int64_t> ParseSeeds(const std::string& s);

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -32,13 +33,42 @@ Loaded Load(const std::string& name, const std::vector<std::string>& sets) {
   return l;
 }
 
-TEST(MicrosimConfig, ShippedConfigsHaveNoGuard) {
-  for (const char* name : {"microsim.toml", "microsim_4lane.toml"}) {
-    const Loaded l = Load(name, {});
-    EXPECT_EQ(l.action.off_band_veh_per_m, 0.0);
-    EXPECT_FALSE(l.plan.guard.enabled) << name;
+// Issue 26, "do no harm": each shipped world runs its own policy with the "off" band it was
+// trained with (its training config, checkpoints/<stem>/config.toml), so the guard is on,
+// and closed at the weave in both worlds; below it the gap opener with the release region
+// (the settings of docs/results.md, "SUMO, smoothing with the buffer off").
+TEST(MicrosimConfig, ShippedConfigsGuardTheirOwnPolicies) {
+  struct World {
+    const char* config;
+    const char* stem;
+    std::vector<double> release_m;
+    double reference_time_constant_s;
+  };
+  for (const World& w : {World{"microsim.toml", "microsim", {8000.0, 11000.0}, 30.0},
+                         World{"microsim_4lane.toml", "microsim_4lane", {7000.0, 11000.0}, 60.0}}) {
+    SCOPED_TRACE(w.config);
+    const Loaded l = Load(w.config, {});
+    const io::Config trained = io::Config::LoadFile(std::string(VSL_SOURCE_DIR) + "/checkpoints/" +
+                                                    w.stem + "/config.toml");
+    const io::ConfigTable a = *trained.root().GetTable("action");
+    EXPECT_EQ(l.action.rho_b_min_veh_per_m, a.GetDouble("rho_b_min_veh_per_m"));
+    EXPECT_EQ(l.action.rho_b_max_veh_per_m, a.GetDouble("rho_b_max_veh_per_m"));
+    EXPECT_EQ(l.action.off_band_veh_per_m, a.GetDouble("off_band_veh_per_m"));
+    EXPECT_GT(l.action.off_band_veh_per_m, 0.0);
+    EXPECT_TRUE(l.plan.guard.enabled);
     control::ControlPipeline pipe(l.plan, control::TargetMode::kDesign, {0.0});
-    EXPECT_FALSE(pipe.guard().has_value());
+    ASSERT_TRUE(pipe.guard().has_value());
+    EXPECT_FALSE(pipe.guard()->positive());  // no buffer can gain there: "off"
+    EXPECT_EQ(l.sim.av_controller.mode, microsim::AvControlMode::kGapOpener);
+    EXPECT_EQ(l.sim.av_controller.release_region_m, w.release_m);
+    EXPECT_EQ(l.sim.av_controller.gap_opener.reference_time_constant_s,
+              w.reference_time_constant_s);
+    const io::ConfigTable p = *l.cfg.root().GetTable("policy");
+    EXPECT_EQ(p.GetString("path"), std::string("checkpoints/") + w.stem + "/policy.pt");
+    EXPECT_TRUE(
+        std::filesystem::is_regular_file(std::string(VSL_SOURCE_DIR) + "/" + p.GetString("path")));
+    // --set guard.enabled=false gives the rows measured before the band (the constants).
+    EXPECT_FALSE(Load(w.config, {"guard.enabled=false"}).plan.guard.enabled);
   }
 }
 

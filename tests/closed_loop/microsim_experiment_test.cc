@@ -33,15 +33,40 @@ TEST(MicrosimExperiment, LoadsTheConfigOnceWithOverrides) {
               HasSubstr("nosuch"));
 }
 
+// [policy] path (issue 26): --controller policy runs the world's own policy unless --policy
+// names another; an empty path needs --policy, a missing file names the key and its line.
+TEST(MicrosimExperiment, PolicyPathDefaultsToTheWorldsOwnPolicy) {
+  const MicrosimExperiment e = LoadMicrosimExperiment(kConfig, {}, true);
+  EXPECT_EQ(e.policy_path, "checkpoints/microsim/policy.pt");
+  EXPECT_EQ(ResolveMicrosimPolicy(e, "other.pt"), "other.pt");  // --policy wins, unchecked here
+  MicrosimExperiment abs = e;
+  abs.policy_path = std::string(VSL_SOURCE_DIR) + "/" + e.policy_path;
+  EXPECT_EQ(ResolveMicrosimPolicy(abs, ""), abs.policy_path);
+  const MicrosimExperiment none = LoadMicrosimExperiment(kConfig, {"policy.path=\"\""}, true);
+  EXPECT_THAT(ErrorOf([&] { ResolveMicrosimPolicy(none, ""); }), HasSubstr("--policy is required"));
+  const MicrosimExperiment gone =
+      LoadMicrosimExperiment(kConfig, {"policy.path=\"no/such/policy.pt\""}, true);
+  const std::string err = ErrorOf([&] { ResolveMicrosimPolicy(gone, ""); });
+  EXPECT_THAT(err, HasSubstr("key 'policy.path'"));
+  EXPECT_THAT(err, HasSubstr("--set"));  // where the value came from
+  EXPECT_THAT(err, HasSubstr("no file 'no/such/policy.pt'"));
+  EXPECT_THAT(ErrorOf([] { LoadMicrosimExperiment(kConfig, {"policy.path=3"}, true); }),
+              HasSubstr("policy.path"));
+}
+
 TEST(MicrosimExperiment, ExpandsSweepAndRefusesDuplicatesAndOutOfBoundConstants) {
   const MicrosimExperiment e = LoadMicrosimExperiment(kConfig, {}, true);
   ASSERT_LT(e.action.rho_b_min_veh_per_m, e.action.rho_b_max_veh_per_m);
   const auto cs = ExpandMicrosimControllers({"none", "sweep"}, e, 3, kConfig);
-  ASSERT_EQ(cs.size(), 4u);
+  ASSERT_EQ(cs.size(), 5u);  // the shipped "off" band adds constant:off (issue 26)
   EXPECT_EQ(cs[0].name, "none");
   EXPECT_EQ(cs[1].kind, control::ControllerKind::kConstant);
   EXPECT_EQ(cs[1].rho_b, e.action.rho_b_min_veh_per_m);
   EXPECT_EQ(cs[3].rho_b, e.action.rho_b_max_veh_per_m);
+  EXPECT_TRUE(cs[4].off());
+  const MicrosimExperiment plain =
+      LoadMicrosimExperiment(kConfig, {"action.off_band_veh_per_m=0"}, true);
+  EXPECT_EQ(ExpandMicrosimControllers({"sweep"}, plain, 3, kConfig).size(), 3u);
   // A constant of the sweep given again (the tokens themselves are distinct).
   EXPECT_THAT(ErrorOf([&] {
                 ExpandMicrosimControllers({"sweep", "constant:0.0654"}, e, 3, kConfig);

@@ -427,7 +427,9 @@ TEST_F(MicrosimTest, SlowAvsDoNotLockTheWeave) {
       path, {"corridor.length_m=3000", "zone.start_m=2000", "zone.end_m=2600", "sim.duration_s=600",
              "output.congested_window_s=[120,600]", "ramps.off_share=0.3",
              "ramps.on_flow_veh_per_h=[1500]", "demand.av_share=0.2",
-             "demand.flow_veh_per_h=[6000.0, 6000.0, 6000.0, 6000.0, 6000.0, 6000.0]"});
+             "demand.flow_veh_per_h=[6000.0, 6000.0, 6000.0, 6000.0, 6000.0, 6000.0]",
+             // the controller this lock was found with (the config ships the gap opener)
+             "av_controller.mode=\"follower_stopper\""});
   const MicrosimOptions o = ParseMicrosimOptions(c);
   ASSERT_EQ(o.av_controller.mode, AvControlMode::kFollowerStopper);
   Microsim sim(o, 1, dir_);

@@ -287,9 +287,16 @@ TEST(AnalyzeCli, MicrosimConfigBadInputExitsTwoNamingTheKey) {
 // Issue 26: where the guard is on (the "off" band opts in), `vsl analyze` prints the bound
 // the planner's guard computes (design::SiteGainBound); without it, nothing new.
 TEST(AnalyzeCli, GuardLinesOnlyWhereTheGuardIsOn) {
-  const auto plain = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim_4lane.toml"});
+  // The shipped four-lane config has the band (its policy's, issue 26): guard.enabled = false
+  // gives the plain analysis.
+  const auto plain = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim_4lane.toml", "--set",
+                             "guard.enabled=false"});
   ASSERT_EQ(plain.code, 0) << plain.output;
   EXPECT_EQ(Value(plain.output, "guard_enabled"), "");
+  const auto shipped = RunVsl({"analyze", "--config", kMicrosimDir + "/microsim_4lane.toml"});
+  ASSERT_EQ(shipped.code, 0) << shipped.output;
+  EXPECT_EQ(Value(shipped.output, "guard_enabled"), "1");
+  EXPECT_EQ(Value(shipped.output, "guard_open"), "0");
   // Four lanes: a 3.9% drop under the 5% margin, bound -1.17%: no buffer.
   const auto four =
       RunVsl({"analyze", "--config", kMicrosimDir + "/microsim_4lane.toml", "--set",

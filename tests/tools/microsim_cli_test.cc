@@ -82,9 +82,15 @@ TEST_F(MicrosimCliTest, MissingPolicyExits2) {
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("nope.pt"));
   EXPECT_TRUE(Empty());
-  const Result n = Run({"--controller", "policy", "--out", P("m.h5")});
+  const Result n = Run({"--controller", "policy", "--set", "policy.path=\"\"", "--out", P("m.h5")});
   EXPECT_EQ(n.code, 2) << n.output;
   EXPECT_THAT(n.output, HasSubstr("--policy is required"));
+  EXPECT_TRUE(Empty());
+  // Without --policy the config's [policy] path (issue 26), checked before anything runs.
+  const Result c = Run({"--controller", "policy", "--set", "policy.path=\"" + P("gone.pt") + "\"",
+                        "--out", P("m.h5")});
+  EXPECT_EQ(c.code, 2) << c.output;
+  EXPECT_THAT(c.output, HasSubstr("key 'policy.path'"));
   EXPECT_TRUE(Empty());
 }
 
