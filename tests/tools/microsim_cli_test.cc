@@ -276,7 +276,11 @@ TEST_F(MicrosimCliTest, FullDefaultRunHasNoCollisionAndNoEmergencyBraking) {
   // SUMO reports no collision, an AV brakes harder than its decel only when its failsafe handed it
   // to SUMO's car following, and nobody brakes at the emergency level (SUMO's warning level).
   const Result r =
+      // The shipped config's guard and release region are off here: the buffer is laid and
+      // the FollowerStopper drives every AV everywhere (issue 26's defaults would hand them
+      // to SUMO from 8 km on and close the guard).
       Run({"--controller", "constant:0.0654", "--set", "av_controller.mode=follower_stopper",
+           "--set", "av_controller.release_region_m=[]", "--set", "guard.enabled=false",
            "--no-figures", "--quiet", "--out", P("full.h5")},
           /*shorten=*/false);
   ASSERT_EQ(r.code, 0) << r.output;
