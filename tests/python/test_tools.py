@@ -29,9 +29,9 @@ def test_analyze_is_the_command_output(vsl_binary, config):
             continue  # a row (meter_speed_mps=... meter_flow_veh_per_s=...): checked below
         v = r[key]
         # The dict holds the full doubles; the command prints them as %.6g or %.4g (the
-        # guard_* lines as %.7g: configs/microsim_paper.toml has the guard on).
+        # guard_* flows as %.9g: the shipped microsim configs have the guard on).
         if isinstance(v, float):
-            assert text in (f"{v:.6g}", f"{v:.4g}", f"{v:.7g}"), key
+            assert text in (f"{v:.6g}", f"{v:.4g}", f"{v:.7g}", f"{v:.9g}"), key
         elif isinstance(v, tuple):
             assert text == f"{v[0]:.6g},{v[1]:.6g}", key
         else:
