@@ -5,10 +5,10 @@
 # and its share of `vsl analyze`'s gain bound, then the mean and the spread.
 #
 #   scripts/ablation_27.sh [-l LABEL] [-s EVAL_SEED] [-e EPISODES] [-t "1 2 3"] [-r ROOT] \
-#       [--set dotted.key=value ...]
+#       [-c CONFIG] [--set dotted.key=value ...]
 #
 # Defaults: development episodes (seed 2000, 16 episodes), training seeds 1 2 3, run
-# directories ROOT/LABEL_sS (ROOT: runs/ablation_27). Held-out reporting is
+# directories ROOT/LABEL_sS (ROOT: runs/ablation_27), CONFIG configs/default.toml. Held-out reporting is
 # `-s 1000 -e 8` with the same LABEL and --set list: a run directory whose policy.pt was
 # trained with the same --set list is re-used, not re-trained, so a finalist is scored
 # held out without a second training (select on development seeds only).
@@ -18,6 +18,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 label="default" eval_seed=2000 episodes=16 seeds="1 2 3" root="runs/ablation_27"
+config="configs/default.toml"
 sets=()
 while (($#)); do
   case "$1" in
@@ -26,13 +27,13 @@ while (($#)); do
     -e) episodes="$2"; shift 2 ;;
     -t) seeds="$2"; shift 2 ;;
     -r) root="$2"; shift 2 ;;
+    -c) config="$2"; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "ablation_27.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 nice_cmd=(nice -n "${VSL_NICE:-10}")
-config="configs/default.toml"
 vsl="build/vsl"
 [[ -x "$vsl" ]] || { echo "ablation_27.sh: $vsl not built" >&2; exit 2; }
 mkdir -p "$root"
