@@ -46,7 +46,9 @@ TEST(EnvFactory, MakeVecEnvBuildsTheSpec) {
   cfg.IgnoreTables(kNonEnvTables);
   cfg.CheckAllKeysUsed();
   EXPECT_EQ(env->num_envs(), 3);
-  EXPECT_EQ(env->spec().obs_dim, static_cast<int>(env->spec().obs_positions_m.size()));
+  // The shipped row: the last 4 observations (13 offsets each) and the last 4 rho_b.
+  EXPECT_EQ(env->spec().obs_positions_m.size(), 13u);
+  EXPECT_EQ(env->spec().obs_dim, 4 * 13 + 4);
   std::vector<float> obs;
   env->Reset(0, &obs);
   EXPECT_EQ(obs.size(), 3u * env->spec().obs_dim);

@@ -107,8 +107,15 @@ int ExpectParity(const EnvConfig& cfg, const control::ControlOptions& po, int st
   return buffered;
 }
 
+// ExpectParity compares the planner's snapshot row with the env's observation, so these runs
+// are memoryless (the shipped config stacks 4 rows and 4 actions; the memory rows have their
+// own parity test below, ObservationMemoryRowsOfTheEnvEqualThePlannersBitForBit).
+const char* const kMemoryless[] = {"observation.memory_snapshots=1",
+                                   "observation.memory_actions=0"};
+
 TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
-  const EnvConfig cfg = testing::LoadEnvConfig({"episode.duration_s=4200"});
+  const EnvConfig cfg =
+      testing::LoadEnvConfig({"episode.duration_s=4200", kMemoryless[0], kMemoryless[1]});
   ASSERT_GT(cfg.observation.latency_s, 0.0);
   ASSERT_TRUE(cfg.observation.pings);
   const int buffered =
@@ -122,7 +129,8 @@ TEST(Parity, EnvControlStepEqualsTheDeployedPlannerBitForBit) {
 // calibrated parameters, as `vsl plan` would.
 TEST(Parity, OffAndTheGuardKeepTheEnvAndThePlannerBitForBit) {
   for (const bool closed : {false, true}) {
-    std::vector<std::string> sets = {"episode.duration_s=4200", "action.off_band_veh_per_m=0.02"};
+    std::vector<std::string> sets = {"episode.duration_s=4200", "action.off_band_veh_per_m=0.02",
+                                     kMemoryless[0], kMemoryless[1]};
     if (closed) sets.push_back("buffer.release_margin=0.2");
     const EnvConfig cfg = testing::LoadEnvConfig(sets);
     ASSERT_TRUE(cfg.action.OffAbove().has_value());

@@ -69,7 +69,10 @@ TEST(TrafficEnv, SpecFollowsConfig) {
   const EnvConfig cfg = LoadEnvConfig();
   TrafficVecEnv env(cfg, 2, 1);
   const EnvSpec& s = env.spec();
-  EXPECT_EQ(s.obs_dim, static_cast<int>(cfg.observation.offsets_m.size()));
+  // The row: memory_snapshots observations at the offsets, then memory_actions rho_b.
+  EXPECT_EQ(s.obs_dim,
+            static_cast<int>(cfg.observation.memory.snapshots * cfg.observation.offsets_m.size() +
+                             cfg.observation.memory.actions));
   EXPECT_EQ(s.obs_positions_m, cfg.observation.offsets_m);
   EXPECT_EQ(s.action_low, cfg.action.rho_b_min_veh_per_m);
   EXPECT_EQ(s.action_high, cfg.action.rho_b_max_veh_per_m);
@@ -378,8 +381,13 @@ TEST(TrafficEnv, AvInflowFollowsPenetration) {
 TEST(TrafficEnv, LatencyShiftsObservationByWholeIntervals) {
   // Control off: the dynamics do not depend on the observation, so the delayed run sees
   // exactly the undelayed observations three intervals later (pings off: they are fresh).
-  const EnvConfig fresh = LoadEnvConfig({"observation.latency_s=0", "observation.pings=false"});
-  const EnvConfig late = LoadEnvConfig({"observation.latency_s=180", "observation.pings=false"});
+  // Memoryless rows (the shipped config stacks 4), so that one row is one observation.
+  const EnvConfig fresh =
+      LoadEnvConfig({"observation.latency_s=0", "observation.pings=false",
+                     "observation.memory_snapshots=1", "observation.memory_actions=0"});
+  const EnvConfig late =
+      LoadEnvConfig({"observation.latency_s=180", "observation.pings=false",
+                     "observation.memory_snapshots=1", "observation.memory_actions=0"});
   TrafficVecEnv a(fresh, 2, 1), b(late, 2, 2);
   a.SetControlEnabled(false);
   b.SetControlEnabled(false);
