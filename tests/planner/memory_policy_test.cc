@@ -94,8 +94,11 @@ TEST(MemoryPolicyExport, TorchScriptThroughTheMemoryMatchesTheNetworkOver20Steps
   fs::remove(path);
 }
 
-TEST(MemoryPolicyExport, ShippedPoliciesKeepThePlainContract) {
-  for (const char* name : {"default", "onelane", "tse"}) {
+// The shipped memoryless policies keep the plain contract (queried as before issue 27), and
+// the shipped default, trained with memory since issue 27 item 5, carries the layout of
+// configs/default.toml (K = 4 snapshots, A = 4 actions) in its archive.
+TEST(MemoryPolicyExport, ShippedPoliciesKeepTheirContracts) {
+  for (const char* name : {"onelane", "tse"}) {
     const std::string p = std::string(VSL_SOURCE_DIR) + "/checkpoints/" + name + "/policy.pt";
     if (!fs::exists(p)) continue;
     std::shared_ptr<control::BufferPolicy> pol = TorchPolicy::Load(p);
@@ -103,6 +106,12 @@ TEST(MemoryPolicyExport, ShippedPoliciesKeepThePlainContract) {
     EXPECT_EQ(pol->input_dim(), pol->obs_positions_m().size()) << name;
     EXPECT_EQ(control::WithMemory(pol).get(), pol.get()) << name;  // queried as before
   }
+  const std::string p = std::string(VSL_SOURCE_DIR) + "/checkpoints/default/policy.pt";
+  ASSERT_TRUE(fs::exists(p));
+  std::shared_ptr<control::BufferPolicy> pol = TorchPolicy::Load(p);
+  EXPECT_EQ(pol->memory(), (control::MemoryLayout{4, 4}));
+  EXPECT_EQ(pol->input_dim(), pol->memory().Dim(pol->obs_positions_m().size()));
+  EXPECT_NE(control::WithMemory(pol).get(), pol.get());  // wrapped: the planner keeps the rows
 }
 
 constexpr double kT0 = 1700000000.0;
