@@ -18,11 +18,16 @@ enum class AutoresetMode { kSameStep };
 struct EnvSpec {
   int obs_dim = 0;
   std::vector<double> obs_positions_m;  // offsets from the standing bottleneck (neg. = upstream)
-  double action_low = 0.0;              // rho_b bounds, veh/m
+  // The row's layout (issue 27, src/control/observation_memory.h): obs_dim = obs_snapshots *
+  // obs_row + obs_actions, obs_row = the offsets (times 2 with the density channel).
+  int obs_row = 0;
+  int obs_snapshots = 1;
+  int obs_actions = 0;
+  double action_low = 0.0;  // rho_b bounds, veh/m
   double action_high = 0.0;
-  int max_episode_steps = 0;            // truncation limit (control intervals)
+  int max_episode_steps = 0;  // truncation limit (control intervals)
   double control_interval_s = 60.0;
-  double reward_scale = 1.0;            // reward = throughput_veh_per_h * reward_scale
+  double reward_scale = 1.0;  // reward = throughput_veh_per_h * reward_scale
   AutoresetMode autoreset = AutoresetMode::kSameStep;
 };
 
@@ -38,20 +43,20 @@ struct EnvInfo {
   int episode_step = 0;               // steps taken in the current episode after this one
   bool bottleneck_found = false;
   // Added by envs/traffic_env (additions only; fields above are the trainer's contract).
-  double episode_return = 0.0;        // sum of rewards of the current episode incl. this step
-  double x_bn_m = 0.0;                // bottleneck location used by the design (0 if none)
-  double buffer_length_m = 0.0;       // l_b of the design applied in the interval (0: none)
-  double buffer_speed_mps = 0.0;      // u_b of that design (0: no buffer)
-  bool guard_open = true;             // the guard let the primary site buffer (issue 26)
+  double episode_return = 0.0;    // sum of rewards of the current episode incl. this step
+  double x_bn_m = 0.0;            // bottleneck location used by the design (0 if none)
+  double buffer_length_m = 0.0;   // l_b of the design applied in the interval (0: none)
+  double buffer_speed_mps = 0.0;  // u_b of that design (0: no buffer)
+  bool guard_open = true;         // the guard let the primary site buffer (issue 26)
 };
 
 struct StepResult {
-  std::vector<float> obs;             // num_envs * obs_dim, row-major
-  std::vector<float> reward;          // num_envs
-  std::vector<uint8_t> terminated;    // num_envs; 1 = the MDP ended (no bootstrap)
-  std::vector<uint8_t> truncated;     // num_envs; 1 = time limit hit (bootstrap from final_obs)
-  std::vector<float> final_obs;       // num_envs * obs_dim, valid where terminated|truncated
-  std::vector<EnvInfo> info;          // num_envs
+  std::vector<float> obs;           // num_envs * obs_dim, row-major
+  std::vector<float> reward;        // num_envs
+  std::vector<uint8_t> terminated;  // num_envs; 1 = the MDP ended (no bootstrap)
+  std::vector<uint8_t> truncated;   // num_envs; 1 = time limit hit (bootstrap from final_obs)
+  std::vector<float> final_obs;     // num_envs * obs_dim, valid where terminated|truncated
+  std::vector<EnvInfo> info;        // num_envs
 };
 
 class VecEnv {

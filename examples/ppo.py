@@ -116,19 +116,25 @@ class ExportedPolicy(nn.Module):
     """The policy file contract (DESIGN.md section 7): obs [B, d] in m/s -> rho_b [B, 1]."""
 
     format_version: int
+    obs_snapshots: int
+    obs_actions: int
     rho_b_min: float
     rho_b_max: float
     obs_clip: float
     config: str
     created_by: str
 
-    def __init__(self, actor, rms, obs_positions_m, low, high, obs_clip, config, created_by):
+    def __init__(self, actor, rms, obs_positions_m, low, high, obs_clip, config, created_by,
+                 memory=(1, 0)):
         super().__init__()
         self.actor = actor
         self.register_buffer("obs_mean", torch.tensor(rms.mean, dtype=torch.float32))
         self.register_buffer("obs_std", torch.tensor(np.sqrt(rms.var + 1e-8), dtype=torch.float32))
         self.register_buffer("obs_positions_m", torch.tensor(obs_positions_m, dtype=torch.float64))
         self.format_version = 1
+        # The row's layout (issue 27): obs = the last obs_snapshots observations, newest
+        # first, then the last obs_actions rho_b (the env's VecEnv.obs_snapshots/obs_actions).
+        self.obs_snapshots, self.obs_actions = int(memory[0]), int(memory[1])
         self.rho_b_min, self.rho_b_max, self.obs_clip = float(low), float(high), float(obs_clip)
         self.config, self.created_by = config, created_by
 
@@ -277,17 +283,22 @@ def main():
 
     path = export_policy(agent, rms if obs_norm else None, env.obs_positions_m, obs_clip,
                          open(args.config).read(), f"examples/ppo.py seed {seed} steps {steps}",
-                         os.path.join(args.out, "policy.pt"))
+                         os.path.join(args.out, "policy.pt"),
+                         memory=(env.obs_snapshots, env.obs_actions))
     policy = vsl.Policy(path)  # the loader of `vsl plan` and `vsl evaluate`: the contract
     print(f"wrote {path}: {policy!r}")
 
 
-def export_policy(agent, rms, obs_positions_m, obs_clip, config, created_by, path):
-    """Writes the deterministic policy (squashed mean) as TorchScript, atomically."""
+def export_policy(agent, rms, obs_positions_m, obs_clip, config, created_by, path,
+                  memory=(1, 0)):
+    """Writes the deterministic policy (squashed mean) as TorchScript, atomically.
+
+    memory = (snapshots, actions): the observation row's layout, (1, 0) without memory."""
     if rms is None:  # no observation normalization: the exported module's is the identity
-        rms, obs_clip = RunningMeanStd(len(obs_positions_m)), 1e30
+        rms, obs_clip = RunningMeanStd(memory[0] * len(obs_positions_m) + memory[1]), 1e30
     exported = torch.jit.script(ExportedPolicy(agent.actor, rms, obs_positions_m, agent.low,
-                                               agent.high, obs_clip, config, created_by))
+                                               agent.high, obs_clip, config, created_by,
+                                               memory))
     exported.save(path + ".tmp")
     os.replace(path + ".tmp", path)
     return path

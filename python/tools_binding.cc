@@ -210,7 +210,8 @@ py::list Evaluate(const std::string& config, const std::string& controller, int 
 py::array_t<double> QueryPolicy(
     planner::TorchPolicy& p,
     const py::array_t<float, py::array::c_style | py::array::forcecast>& obs) {
-  const py::ssize_t d = static_cast<py::ssize_t>(p.obs_positions_m().size());
+  // The whole row: with observation memory, the stacked snapshots and actions (issue 27).
+  const py::ssize_t d = static_cast<py::ssize_t>(p.input_dim());
   if (obs.ndim() != 2 || obs.shape(1) != d)
     throw py::value_error("Policy: obs must have shape (batch, " + std::to_string(d) + ")");
   py::array_t<double> out(obs.shape(0));
@@ -270,6 +271,11 @@ void BindTools(py::module_& m) {
            py::arg("path"))
       .def("__call__", &QueryPolicy, py::arg("obs"), "rho_b (veh/m) for obs[batch, obs_dim]")
       .def_property_readonly("obs_positions_m", &planner::TorchPolicy::obs_positions_m)
+      .def_property_readonly("obs_dim", &planner::TorchPolicy::input_dim)
+      .def_property_readonly("obs_snapshots",
+                             [](const planner::TorchPolicy& p) { return p.memory().snapshots; })
+      .def_property_readonly("obs_actions",
+                             [](const planner::TorchPolicy& p) { return p.memory().actions; })
       .def_property_readonly("rho_b_min", &planner::TorchPolicy::rho_b_min)
       .def_property_readonly("rho_b_max", &planner::TorchPolicy::rho_b_max)
       .def_property_readonly("format_version", &planner::TorchPolicy::format_version)

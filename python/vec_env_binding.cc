@@ -292,6 +292,11 @@ step(actions) -> (obs, reward, terminated, truncated, info); actions: rho_b (veh
       .def_property_readonly("action_space", &PyVecEnv::action_space)
       .def_property_readonly("obs_positions_m",
                              [](const PyVecEnv& e) { return e.spec().obs_positions_m; })
+      // The row's layout: obs_dim = obs_snapshots * obs_row + obs_actions (issue 27).
+      .def_property_readonly("obs_row", [](const PyVecEnv& e) { return e.spec().obs_row; })
+      .def_property_readonly("obs_snapshots",
+                             [](const PyVecEnv& e) { return e.spec().obs_snapshots; })
+      .def_property_readonly("obs_actions", [](const PyVecEnv& e) { return e.spec().obs_actions; })
       .def_property_readonly("max_episode_steps",
                              [](const PyVecEnv& e) { return e.spec().max_episode_steps; })
       .def_property_readonly("control_interval_s",

@@ -29,8 +29,11 @@ def test_exported_policy_loads_and_matches_the_actor(tmp_path):
     rms = ppo.RunningMeanStd(d)
     rms.update(obs.astype(np.float64))
     path = ppo.export_policy(agent, rms, env.obs_positions_m, 10.0, "cfg", "test",
-                             str(tmp_path / "policy.pt"))
+                             str(tmp_path / "policy.pt"),
+                             memory=(env.obs_snapshots, env.obs_actions))
     policy = vsl.Policy(path)
+    assert (policy.obs_snapshots, policy.obs_actions) == (env.obs_snapshots, env.obs_actions)
+    assert policy.obs_dim == d
     assert list(policy.obs_positions_m) == pytest.approx(env.obs_positions_m)
     assert (policy.rho_b_min, policy.rho_b_max) == pytest.approx((lo, hi))
     with torch.no_grad():

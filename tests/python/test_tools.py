@@ -112,6 +112,8 @@ def test_policy_loading(tmp_path, demo_policy):
         q = vsl.Policy(str(trained))
         env = vsl.VecEnv(DEFAULT, 2, seed=1, overrides=dict(SHORT))
         assert list(q.obs_positions_m) == pytest.approx(env.obs_positions_m)
+        assert (q.obs_snapshots, q.obs_actions) == (env.obs_snapshots, env.obs_actions)
+        assert q.obs_dim == env.single_observation_space.shape[0]
         obs, _ = env.reset()
         a = q(obs)
         assert np.all((a >= q.rho_b_min - 1e-9) & (a <= q.rho_b_max + 1e-9))

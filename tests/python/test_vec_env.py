@@ -20,8 +20,10 @@ def mid_actions(env):
 
 def test_spaces_and_shapes():
     env = make(n=3)
-    d = len(env.obs_positions_m)
-    assert d > 0
+    # The default config's row: 4 snapshots of the offsets and the last 4 actions (issue 27).
+    assert env.obs_row == len(env.obs_positions_m) > 0
+    assert (env.obs_snapshots, env.obs_actions) == (4, 4)
+    d = env.obs_snapshots * env.obs_row + env.obs_actions
     assert env.single_observation_space.shape == (d,)
     assert env.observation_space.shape == (3, d)
     assert env.single_action_space.shape == (1,)
