@@ -32,7 +32,6 @@ EnvSpec MakeSpec(const EnvConfig& cfg) {
   EnvSpec s;
   const size_t row = cfg.observation.offsets_m.size() * (cfg.observation.density_channel ? 2 : 1);
   s.obs_dim = static_cast<int>(cfg.observation.memory.Dim(row));
-  s.obs_row = static_cast<int>(row);
   s.obs_snapshots = cfg.observation.memory.snapshots;
   s.obs_actions = cfg.observation.memory.actions;
   s.obs_positions_m = cfg.observation.offsets_m;

@@ -19,8 +19,7 @@ struct EnvSpec {
   int obs_dim = 0;
   std::vector<double> obs_positions_m;  // offsets from the standing bottleneck (neg. = upstream)
   // The row's layout (issue 27, src/control/observation_memory.h): obs_dim = obs_snapshots *
-  // obs_row + obs_actions, obs_row = the offsets (times 2 with the density channel).
-  int obs_row = 0;
+  // (values per snapshot: the offsets, times 2 with the density channel) + obs_actions.
   int obs_snapshots = 1;
   int obs_actions = 0;
   double action_low = 0.0;  // rho_b bounds, veh/m

@@ -293,7 +293,11 @@ step(actions) -> (obs, reward, terminated, truncated, info); actions: rho_b (veh
       .def_property_readonly("obs_positions_m",
                              [](const PyVecEnv& e) { return e.spec().obs_positions_m; })
       // The row's layout: obs_dim = obs_snapshots * obs_row + obs_actions (issue 27).
-      .def_property_readonly("obs_row", [](const PyVecEnv& e) { return e.spec().obs_row; })
+      .def_property_readonly("obs_row",
+                             [](const PyVecEnv& e) {
+                               const envs::EnvSpec& s = e.spec();
+                               return (s.obs_dim - s.obs_actions) / s.obs_snapshots;
+                             })
       .def_property_readonly("obs_snapshots",
                              [](const PyVecEnv& e) { return e.spec().obs_snapshots; })
       .def_property_readonly("obs_actions", [](const PyVecEnv& e) { return e.spec().obs_actions; })

@@ -15,6 +15,13 @@ std::size_t FusionCells(const ControlOptions& opts) {
       1, static_cast<std::size_t>(std::ceil(opts.length_m() / opts.fusion_cell_m - 1e-9)));
 }
 
+// The fusion cell of x, given ncells = FusionCells(opts) (computed once by the callers that
+// look up many positions).
+std::size_t CellOf(const ControlOptions& opts, std::size_t ncells, double x) {
+  const double k = std::floor((x - opts.start_m) / opts.fusion_cell_m);
+  return std::min(ncells - 1, static_cast<std::size_t>(std::max(0.0, k)));
+}
+
 }  // namespace
 
 double DensityOfGap(const ControlOptions& opts, double gap_m) {
@@ -22,8 +29,7 @@ double DensityOfGap(const ControlOptions& opts, double gap_m) {
 }
 
 std::size_t FusionCellOf(const ControlOptions& opts, double x) {
-  const double k = std::floor((x - opts.start_m) / opts.fusion_cell_m);
-  return std::min(FusionCells(opts) - 1, static_cast<std::size_t>(std::max(0.0, k)));
+  return CellOf(opts, FusionCells(opts), x);
 }
 
 namespace {
@@ -80,7 +86,7 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
       slot = (slot + 1) & (cap - 1);
     }
     if ((slots[slot] & ~uint64_t{0xffffffff}) != gen) {
-      groups.push_back({li, i, 0, h, 0.0, p.position_m, p.position_m});
+      groups.push_back({li, 0, h, 0.0, p.position_m, p.position_m});
       slots[slot] = gen | (groups.size() - 1);
     }
     FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
@@ -126,16 +132,12 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
     std::fill(ksum.begin(), ksum.end(), 0.0);
     std::fill(kcount.begin(), kcount.end(), 0.0);
   }
-  // FusionCellOf with the cell count (ncells = FusionCells(opts)) computed once.
-  auto cell_of = [&](double x) {
-    const double k = std::floor((x - opts.start_m) / opts.fusion_cell_m);
-    return std::min(ncells - 1, static_cast<std::size_t>(std::max(0.0, k)));
-  };
   for (; *g < sc.order.size() && sc.order[*g].lane == li; ++*g) {
     const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
     const double u = q.s / static_cast<double>(q.n);
     const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
-    for (std::size_t k = cell_of(q.lo), kb = cell_of(q.hi); k <= kb; ++k) {
+    for (std::size_t k = CellOf(opts, ncells, q.lo), kb = CellOf(opts, ncells, q.hi); k <= kb;
+         ++k) {
       sum[k] += u;
       count[k] += 1.0;
       if (q.kn > 0) {

@@ -71,7 +71,7 @@ struct FusedLane {
 struct FusionScratch {
   // One (lane, vehicle) group: its pings' speed sum (in ping order), count and extent.
   struct Group {
-    std::size_t lane, first_ping, n;
+    std::size_t lane, n;
     uint64_t id_hash;
     double s, lo, hi;
     double ks = 0.0;     // sum of the densities its gaps imply
