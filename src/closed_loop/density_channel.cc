@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "src/closed_loop/microsim_loop.h"
 #include "src/control/fusion.h"
 #include "src/microsim/microsim.h"
 
@@ -65,6 +66,7 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
   std::vector<std::vector<double>> seg_x, seg_v;
   double next = interval;
   std::vector<control::Ping> pings;
+  control::VehicleKeyRegistry av_keys;
   std::vector<control::FusedLane> lanes;
   while (!sim.done()) {
     sim.Step();
@@ -74,9 +76,7 @@ DensityChannelReport MeasureDensityChannel(const LoopSetup& s, int64_t seed,
     std::vector<double> x, v;
     sim.SegmentSpeeds(now, &x, &v);
     pings.clear();
-    for (const auto& p : sim.Pings(now - opts.fusion_window_s, now))
-      pings.push_back(
-          {p.vehicle_id, p.time_s, p.position_m, opts.lane_nums[0], p.speed_mps, p.gap_m});
+    AppendPings(sim.Pings(now - opts.fusion_window_s, now), opts.lane_nums[0], &av_keys, &pings);
     control::FuseLanes(opts, design::SpeedProfile(x, v), pings, now, &lanes);
     update_t.push_back(now);
     cell_density.push_back(lanes[0].cell_density);

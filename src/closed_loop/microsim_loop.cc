@@ -45,6 +45,18 @@ std::shared_ptr<control::BufferPolicy> PolicyFor(const LoopSetup& s,
   return scaled;
 }
 
+void AppendPings(const std::vector<microsim::AvPing>& in, int lane,
+                 control::VehicleKeyRegistry* keys, std::vector<control::Ping>* out) {
+  for (const microsim::AvPing& p : in) {
+    control::Ping q{{}, p.time_s, p.position_m, lane, p.speed_mps, p.gap_m};
+    if (const auto* clash = keys->Add(p.vehicle_id, 0, &q.vehicle_id))
+      throw InputError("microsim AV ids '" + clash->id + "' and '" + p.vehicle_id +
+                       "' have the same 64-bit key (FNV-1a, control::VehicleKey): rename one "
+                       "in the route file");
+    out->push_back(q);
+  }
+}
+
 microsim::RunRecord RunClosedLoop(const LoopSetup& s, const control::ControllerSpec& c,
                                   std::shared_ptr<control::BufferPolicy> policy, int64_t seed,
                                   const std::string& work_dir) {
@@ -62,6 +74,7 @@ microsim::RunRecord RunClosedLoop(const LoopSetup& s, const control::ControllerS
   control::Plan plan;
   control::TseSnapshot snap;
   std::vector<control::Ping> pings;
+  control::VehicleKeyRegistry av_keys;
   while (!sim.done()) {
     sim.Step();
     if (!pipe || sim.time_s() < next - 1e-9) continue;
@@ -73,9 +86,8 @@ microsim::RunRecord RunClosedLoop(const LoopSetup& s, const control::ControllerS
     snap.source = "microsim snapshot t=" + FormatValue(t_data) + " s";
     sim.SegmentSpeeds(t_data, &snap.position_m, &snap.speed_mps);
     pings.clear();
-    for (const auto& p : sim.Pings(now - s.plan.fusion_window_s, now))
-      pings.push_back(
-          {p.vehicle_id, p.time_s, p.position_m, s.plan.lane_nums[0], p.speed_mps, p.gap_m});
+    AppendPings(sim.Pings(now - s.plan.fusion_window_s, now), s.plan.lane_nums[0], &av_keys,
+                &pings);
     pipe->Update(snap, pings, now, policy.get(), &plan);
     const control::LanePlan& L = plan.lanes[0];
     microsim::TargetProfile tp;

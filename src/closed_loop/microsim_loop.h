@@ -21,12 +21,18 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "src/control/buffer_policy.h"
 #include "src/control/control_options.h"
 #include "src/control/controller.h"
+#include "src/control/tse.h"
 #include "src/microsim/output.h"
 #include "src/microsim/scenario.h"
+
+namespace vsl::microsim {
+struct AvPing;
+}  // namespace vsl::microsim
 
 namespace vsl::closed_loop {
 
@@ -45,6 +51,12 @@ struct LoopSetup {
 std::shared_ptr<control::BufferPolicy> PolicyFor(const LoopSetup& s,
                                                  const control::ControllerSpec& c,
                                                  std::shared_ptr<control::BufferPolicy> learned);
+
+// Appends the microsim's AV pings to *out as control pings on lane `lane`, their string ids
+// through `keys` (kept for the whole run): two SUMO ids with one 64-bit key would be fused as
+// one vehicle, so they are a vsl::InputError naming both.
+void AppendPings(const std::vector<microsim::AvPing>& in, int lane,
+                 control::VehicleKeyRegistry* keys, std::vector<control::Ping>* out);
 
 // One run (one controller, one seed) in this process, SUMO's files in work_dir (an
 // existing directory). libsumo: one simulation per process at a time.

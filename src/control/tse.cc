@@ -15,6 +15,18 @@ VehicleKey VehicleKey::OfNumber(int64_t id) {
   return k;
 }
 
+const VehicleKeyRegistry::Entry* VehicleKeyRegistry::Add(std::string_view id, std::size_t where,
+                                                         VehicleKey* key) {
+  *key = VehicleKey(id);
+  const auto [it, fresh] = first_.try_emplace(key->value());
+  if (fresh) {
+    it->second.id = std::string(id);
+    it->second.where = where;
+    return nullptr;
+  }
+  return it->second.id == id ? nullptr : &it->second;
+}
+
 void CheckFresh(const TseSnapshot& latest, double now, double max_snapshot_age_s) {
   if (max_snapshot_age_s <= 0.0) return;
   const double age = now - latest.time_s;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 namespace vsl::control {
@@ -26,11 +27,12 @@ struct TseSnapshot {
 // A controlled vehicle's identity in pings: the 64-bit FNV-1a hash (Fowler, Noll, Vo) of
 // its id string. Fusion groups pings by (lane, key) and orders the groups by (lane, key), the
 // order the string ids gave (lane, hash, string), with integer compares and without a string
-// per ping (issue 29). Two ids are one vehicle exactly when their keys are equal: the ping
-// readers (src/planner/tse_io.h) refuse a file in which two ids share a key, and the env's
-// decimal ids 0 .. 10^7 - 1 have distinct keys (checked exhaustively once; tests/control/
-// tse_test.cc checks 0 .. 2^20), so neither changes a group or the order. Trivially
-// copyable, so that a ping window moves as plain memory.
+// per ping (issue 29). Two ids are one vehicle exactly when their keys are equal: where string
+// ids enter (the ping CSV reader, src/planner/tse_io.h, and the microsim loop) a
+// VehicleKeyRegistry refuses two ids with one key, and the env's decimal ids 0 .. 10^7 - 1
+// have distinct keys (checked exhaustively once; tests/control/tse_test.cc checks 0 .. 2^20),
+// so neither changes a group or the order. Trivially copyable, so that a ping window moves
+// as plain memory.
 class VehicleKey {
  public:
   VehicleKey() = default;
@@ -54,6 +56,25 @@ class VehicleKey {
     return h;
   }
   uint64_t value_ = Hash({});
+};
+
+// The first id seen with each key, so that two ids sharing one (which fusion would take for
+// one vehicle) are refused where string ids enter. Among n ids the chance is about
+// n^2 / 2^65 (3e-12 for 10^4), but such pairs exist: tests/control/tse_test.cc has one,
+// found by a parallel collision search (van Oorschot and Wiener 1999).
+class VehicleKeyRegistry {
+ public:
+  struct Entry {
+    std::string id;
+    std::size_t where = 0;  // the caller's label of its first occurrence (e.g. a row)
+  };
+  // Sets *key to id's key. Returns the entry of an earlier, different id with the same key,
+  // else nullptr (a new id is remembered with `where`).
+  const Entry* Add(std::string_view id, std::size_t where, VehicleKey* key);
+  void Clear() { first_.clear(); }
+
+ private:
+  std::unordered_map<uint64_t, Entry> first_;
 };
 
 // One controlled-vehicle observation (paper, "Fusion Module"). lane is the lane label

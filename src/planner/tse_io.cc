@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <sstream>
-#include <unordered_map>
 
 #include "src/io/csv.h"
 #include "src/util/input_error.h"
@@ -83,20 +82,16 @@ std::vector<Ping> PingsFromDocument(const io::CsvDocument& d, const control::Con
   const bool gaps = d.Has(kGap);
   std::vector<Ping> out;
   out.reserve(d.rows());
-  // Each key's first id and row: two ids with one key (VehicleKey, control/tse.h) would be
-  // fused as one vehicle, so they are refused.
-  std::unordered_map<uint64_t, std::size_t> first_row;
+  // Two ids with one key (VehicleKey, control/tse.h) would be fused as one vehicle.
+  control::VehicleKeyRegistry keys;
   for (std::size_t r = 0; r < d.rows(); ++r) {
     Ping p;
     const std::string& id = d.String(r, kId);
     if (id.empty()) d.Fail(r, kId, "empty vehicle id");
-    p.vehicle_id = id;
-    const auto [seen, fresh] = first_row.emplace(p.vehicle_id.value(), r);
-    if (!fresh && d.String(seen->second, kId) != id)
+    if (const auto* clash = keys.Add(id, r, &p.vehicle_id))
       d.Fail(r, kId,
-             "vehicle ids '" + d.String(seen->second, kId) + "' (row " +
-                 std::to_string(seen->second + 1) + ") and '" + id +
-                 "' have the same 64-bit key (FNV-1a); rename one");
+             "vehicle ids '" + clash->id + "' (row " + std::to_string(clash->where + 1) +
+                 ") and '" + id + "' have the same 64-bit key (FNV-1a); rename one");
     p.time_s = FiniteDouble(d, r, kTime);
     p.position_m = FiniteDouble(d, r, kPos);
     const int64_t lane = d.Int(r, kLane);

@@ -3,11 +3,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "src/control/controller.h"
 #include "src/io/config.h"
+#include "src/microsim/microsim.h"
 #include "src/util/input_error.h"
 
 namespace vsl::closed_loop {
@@ -21,6 +24,34 @@ LoopSetup Shipped() {
   s.sim = microsim::ParseMicrosimOptions(c);
   s.plan = control::ParseControlOptions(c);
   return s;
+}
+
+// SUMO's AV ids become keys where they enter the pipeline; two with one key are refused
+// (the pair is from tests/control/tse_test.cc), one id seen again is the same vehicle.
+TEST(MicrosimLoop, AppendPingsKeysTheIdsAndRefusesTwoWithOneKey) {
+  control::VehicleKeyRegistry keys;
+  std::vector<control::Ping> out;
+  microsim::AvPing a;
+  a.vehicle_id = "99p9QqIXitC";
+  a.time_s = 30.0;
+  a.position_m = 1200.0;
+  a.speed_mps = 21.0;
+  microsim::AvPing b = a;
+  b.vehicle_id = "okgYGiCJRFG";
+  AppendPings({a, a}, 3, &keys, &out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].vehicle_id, control::VehicleKey("99p9QqIXitC"));
+  EXPECT_EQ(out[1].lane, 3);
+  EXPECT_DOUBLE_EQ(out[1].position_m, 1200.0);
+  EXPECT_DOUBLE_EQ(out[1].speed_mps, 21.0);
+  EXPECT_TRUE(std::isnan(out[1].gap_m));
+  try {
+    AppendPings({b}, 3, &keys, &out);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("microsim AV ids '99p9QqIXitC' and 'okgYGiCJRFG' have the "
+                                    "same 64-bit key"));
+  }
 }
 
 TEST(MicrosimLoop, ShippedSetupIsValidAndChecksItsCorridor) {

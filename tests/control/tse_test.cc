@@ -42,6 +42,34 @@ TEST(VehicleKey, TheEnvsDecimalIdsHaveDistinctKeys) {
   EXPECT_EQ(std::adjacent_find(keys.begin(), keys.end()), keys.end());
 }
 
+// Two 11-character ids with one FNV-1a 64 key, found by a parallel collision search (van
+// Oorschot and Wiener 1999; 5.7e9 evaluations, about a minute on one core): the pair the
+// registry must refuse.
+constexpr char kCollidingA[] = "99p9QqIXitC";
+constexpr char kCollidingB[] = "okgYGiCJRFG";
+
+TEST(VehicleKey, DifferentIdsCanShareAKey) {
+  EXPECT_EQ(VehicleKey(kCollidingA), VehicleKey(kCollidingB));
+  EXPECT_EQ(VehicleKey(kCollidingA).value(), 0x1a48469100da4777ull);
+  EXPECT_NE(VehicleKey(kCollidingA), VehicleKey("99p9QqIXitD"));
+}
+
+TEST(VehicleKeyRegistry, RefusesASecondIdWithTheSameKeyAndNamesTheFirst) {
+  VehicleKeyRegistry r;
+  VehicleKey k;
+  EXPECT_EQ(r.Add(kCollidingA, 4, &k), nullptr);
+  EXPECT_EQ(k, VehicleKey(kCollidingA));
+  EXPECT_EQ(r.Add(kCollidingA, 9, &k), nullptr);  // the same id again is the same vehicle
+  EXPECT_EQ(r.Add("av7", 5, &k), nullptr);
+  EXPECT_EQ(k, VehicleKey("av7"));
+  const VehicleKeyRegistry::Entry* clash = r.Add(kCollidingB, 11, &k);
+  ASSERT_NE(clash, nullptr);
+  EXPECT_EQ(clash->id, kCollidingA);
+  EXPECT_EQ(clash->where, 4u);  // where the first one was seen, not a later repeat
+  r.Clear();
+  EXPECT_EQ(r.Add(kCollidingB, 0, &k), nullptr);
+}
+
 TEST(CheckFresh, RefusesASnapshotOlderThanTheLimitNamingIt) {
   TseSnapshot s;
   s.time_s = 1000.0;

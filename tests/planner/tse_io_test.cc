@@ -127,6 +127,15 @@ TEST(TseIoTest, PingsAreCheckedCellByCell) {
   EXPECT_THAT(err(",100,1500,2,20\n"), HasSubstr("column 'vehicle_id': empty vehicle id"));
   EXPECT_THAT(err("av1,100,1500,2,99\n"), HasSubstr("column 'speed_mps': speed 99 m/s exceeds"));
   EXPECT_THAT(err("av1,nan,1500,2,9\n"), HasSubstr("column 'time_s': value nan is not finite"));
+  // Two ids with one 64-bit key (a pair found by a collision search, tests/control/
+  // tse_test.cc) would be fused as one vehicle: refused, naming both rows.
+  EXPECT_THAT(err("99p9QqIXitC,100,1500,2,20\nav1,100,1600,2,20\nokgYGiCJRFG,101,1700,2,20\n"),
+              HasSubstr("p.csv:4: row 3, column 'vehicle_id': vehicle ids '99p9QqIXitC' (row 1) "
+                        "and 'okgYGiCJRFG' have the same 64-bit key (FNV-1a); rename one"));
+  EXPECT_EQ(
+      ParsePingsCsv(h + "99p9QqIXitC,100,1500,2,20\n99p9QqIXitC,101,1600,2,20\n", "p.csv", Opts())
+          .size(),
+      2u);  // one id twice is one vehicle
 }
 
 // Issue 27: pings may carry the AV's space gap to its leader (the density channel). Old
