@@ -41,9 +41,12 @@ steps = rate * seconds
 # (part, pattern): the first pattern a symbol contains names its part.
 parts = [("fusion group sort", "sort<"), ("fusion group sort", "introsort"),
          ("AV pass: gather, selection", "MovingBottlenecksKernel"),
+         ("AV pass: gather, selection", "AvPass"), ("AV pass: gather, selection", "SortRows"),
          ("AV pass: gather, selection", "GatherColumns"),
          ("AV pass: vector reconstruction", "ReconstructColumns"),
-         ("Godunov step", "StepKernel"), ("stable step", "StableDtKernel"),
+         ("AV rows: load, ODE, store", "AvRows"), ("AV rows: load, ODE, store", "MoveRows"),
+         ("Godunov step", "StepKernel"), ("Godunov step", "StepRows"),
+         ("Godunov step", "AdvanceToKernel"), ("stable step", "StableDtKernel"),
          ("FuseLanes", "FuseLanes"), ("RecordPings", "RecordPings"),
          ("env Observe", "TrafficVecEnv::Observe"), ("ping moves (memmove)", "memmove"),
          ("DesignTargetSpeed", "DesignTargetSpeed"), ("malloc/free", "malloc"),
@@ -53,7 +56,9 @@ got, total = {}, 0
 for line in open(path):
     f = line.split()
     n, dso, sym = int(f[0]), f[1], " ".join(f[3:])
-    if "BareGodunovStep" in sym:
+    # The bench's bare-solver rounds: the kernel and the round's own loop (a lambda of
+    # BenchEnv, inlined into its TBB task).
+    if "BareGodunovStep" in sym or ("BenchEnv(" in sym and "lambda" in sym):
         continue
     if not (dso == "vsl" or dso.startswith("vsl") or dso.startswith(env_dsos)):
         continue  # start-up: the loader, LibTorch's registrations, the kernel

@@ -104,67 +104,35 @@ VSL_KERNEL_FN inline double CellSupply(double gamma, double rho, double rc, doub
   return gamma * b * (1.0 - b * inv_rho_max);
 }
 
-// Pass 1 of MovingBottlenecksKernel: what it reads and the input columns it writes.
-struct AvGather {
-  const RoadModel* m = nullptr;
-  const RoadData* d = nullptr;
-  const double* gamma = nullptr;
-  const double* rho = nullptr;
-  double rc = 0.0, inv_rho_max = 0.0, upstream_demand = 0.0, downstream_supply = 0.0;
-  AvShock* shocks = nullptr;
-  double* col[MovingBottleneckScratch::kFluxHat] = {};  // the input columns
-};
-// Row q of the input columns for AV i in cell `cell`.
-VSL_KERNEL_FN inline __attribute__((always_inline)) void GatherAv(const AvGather& g, int q, int i,
-                                                                  int cell) {
-  using Col = MovingBottleneckScratch;
-  const AvState& av = g.d->avs[i];
-  const int n = g.m->cells;
-  const double rho_max = g.m->rho_max;
-  const double gamma = g.gamma[cell];
-  const double v = AvMaxSpeed(*g.d, av, cell);
-  double alpha = av.alpha;
-  if (av.law != AvLaw::kAlpha) {
-    AvShock& shock = g.shocks[i];
-    if (!shock.MatchesCarFollowing(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v))
-      shock = MakeCarFollowingAvShock(gamma, rho_max, av.jam_spacing_m, av.time_headway_s, v);
-    alpha = shock.alpha;
-  }
-  const double* rho = g.rho;
-  g.col[Col::kGamma][q] = gamma;
-  g.col[Col::kV][q] = v;
-  g.col[Col::kAlpha][q] = alpha;
-  g.col[Col::kPosition][q] = av.position_m;
-  g.col[Col::kRhoL][q] = rho[std::max(cell - 1, 0)];
-  g.col[Col::kRhoM][q] = rho[cell];
-  g.col[Col::kRhoR][q] = rho[std::min(cell + 1, n - 1)];
-  g.col[Col::kDemandL][q] = cell > 0
-                                ? CellDemand(g.gamma[cell - 1], rho[cell - 1], g.rc, g.inv_rho_max)
-                                : g.upstream_demand;
-  g.col[Col::kSupplyR][q] = cell + 1 < n
-                                ? CellSupply(g.gamma[cell + 1], rho[cell + 1], g.rc, g.inv_rho_max)
-                                : g.downstream_supply;
-}
-
-// Pass 1b of MovingBottlenecksKernel: per row q (an AV on the road, in list order) its
-// cell (AvCell), V (AvMaxSpeed: v holds max_speed_mps on entry) and the cell states
-// GatherAv writes, the same operations. A neighbour's index is clamped before it is read
-// and the boundary value selected after, so the loop has no branch; a function of its own
-// with restrict parameters, so that it vectorizes (gathers) on the AVX2 and AVX-512 paths.
+// Pass 1 of the AV pass: per row q (an AV on the road, AvRows) its cell (AvCell), V
+// (AvMaxSpeed of its max speed vmax) and its cell states: gamma, the densities of the cell
+// and its neighbours, the demand at its left face and the supply at its right face (the
+// boundary values at the road's ends). A neighbour's index is clamped before it is read and
+// the boundary value selected after, so the loop has no branch; a function of its own with
+// restrict parameters, so that it vectorizes (gathers) on the AVX2 and AVX-512 paths.
 template <bool kTarget>
 VSL_KERNEL_FN __attribute__((noinline)) void GatherColumns(
     int count, int n, double dx, double rc, double inv_rho_max, double upstream_demand,
     double downstream_supply, const double* __restrict gamma, const double* __restrict rho,
-    const double* __restrict target, const double* __restrict pos, double* __restrict v,
-    double* __restrict g_out, double* __restrict rl_out, double* __restrict rm_out,
-    double* __restrict rr_out, double* __restrict dl_out, double* __restrict sr_out,
-    int* __restrict row_cell) {
+    const double* __restrict target, const double* __restrict pos, const double* __restrict vmax,
+    double* __restrict v, double* __restrict g_out, double* __restrict rl_out,
+    double* __restrict rm_out, double* __restrict rr_out, double* __restrict dl_out,
+    double* __restrict sr_out, int* __restrict row_cell) {
   for (int q = 0; q < count; ++q) {
-    const int cell = std::clamp(static_cast<int>(std::floor(pos[q] / dx)), 0, n - 1);
+    // AvCell's clamp(floor(y / dx)) with the conversion's truncation instead of floor, which
+    // GCC does not vectorize here: the same cell, since truncation and floor agree for
+    // y / dx >= 0 and both give an int <= 0 (clamped to 0) below.
+    const int cell = std::clamp(static_cast<int>(pos[q] / dx), 0, n - 1);
     row_cell[q] = cell;
-    double vq = v[q];
-    if constexpr (kTarget) vq = std::min(vq, target[cell]);
-    v[q] = std::max(vq, 0.0);
+    // std::min(vq, target) and std::max(vq, 0.0) spelled out (the same selections): GCC
+    // vectorizes these forms, not the calls, whose reference results read through a
+    // selected pointer.
+    double vq = vmax[q];
+    if constexpr (kTarget) {
+      const double t = target[cell];
+      vq = t < vq ? t : vq;
+    }
+    v[q] = vq < 0.0 ? 0.0 : vq;
     g_out[q] = gamma[cell];
     const int l = std::max(cell - 1, 0), r = std::min(cell + 1, n - 1);
     rl_out[q] = rho[l];
@@ -232,155 +200,212 @@ VSL_KERNEL_FN void DynamicZonesKernel(const RoadModel& m, RoadData& d) {
   }
 }
 
-VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d, double dt,
-                                           double upstream_demand, double downstream_supply,
-                                           Workspace& ws) {
-  const int n_av = static_cast<int>(d.avs.size());
-  ws.av_speed.assign(n_av, 0.0);
-  ws.av_cell.resize(n_av);
-  ws.av_shock.resize(n_av);
-  ws.av_order.resize(n_av);  // within the capacity reserved by the caller: no allocation
-  int* __restrict cell_of = ws.av_cell.data();
-  int* __restrict order = ws.av_order.data();
-  const double rho_max = m.rho_max;
-  const double* __restrict gamma_of = d.gamma.data();
-  const double* __restrict rho = d.rho.data();
-  const double rc = CriticalDensity(rho_max);
-  const double inv_rho_max = 1.0 / rho_max;
+namespace {
 
-  // Pass 1 (gather, in cell order): each AV's cell state, its V and its alpha into the
-  // columns of ws.mb. The one-lane law's alpha_cf(V) is kept per AV while (gamma, s, T, V)
-  // hold (two square roots saved; a kept value is the number a recomputation gives).
-  using Col = MovingBottleneckScratch;
-  MovingBottleneckScratch& sc = ws.mb;
-  sc.Resize(n_av);
-  AvGather g;
-  g.m = &m;
-  g.d = &d;
-  g.gamma = gamma_of;
-  g.rho = rho;
-  g.rc = rc;
-  g.inv_rho_max = inv_rho_max;
-  g.upstream_demand = upstream_demand;
-  g.downstream_supply = downstream_supply;
-  g.shocks = ws.av_shock.data();
-  for (int c = 0; c < Col::kFluxHat; ++c) g.col[c] = sc.col(static_cast<Col::Column>(c));
-  // AVs usually come in cell order already (the environment inserts new AVs upstream, at
-  // the front). Pass 1a lists the AVs on the road (their position, max speed and alpha into
-  // the columns); pass 1b finds their cells and gathers the cell states row by row, a loop
-  // without branches or calls over contiguous rows that vectorizes (gathers) on the AVX2
-  // and AVX-512 paths. The numbers are GatherAv's: the same operations on the same inputs
-  // (a neighbour's index is clamped before it is read, and the boundary value selected
-  // after). Only AVs out of order are sorted by (cell, index) and gathered again.
-  double* pos_col = g.col[Col::kPosition];
-  double* v_col = g.col[Col::kV];
-  double* a_col = g.col[Col::kAlpha];
+// The AVs on the road into ws.rows, in index order (AvRows, time_stepper.h).
+VSL_KERNEL_FN void LoadAvRows(const RoadData& d, Workspace& ws) {
+  AvRows& r = ws.rows;
+  const int n_av = static_cast<int>(d.avs.size());
+  r.index.resize(n_av);
+  r.position.resize(n_av);
+  r.max_speed.resize(n_av);
+  r.alpha.resize(n_av);
+  r.speed.resize(n_av);
   int count = 0;
   bool all_alpha = true;
   for (int i = 0; i < n_av; ++i) {
     const AvState& av = d.avs[i];
     if (!av.on_road) continue;
-    order[count] = i;
-    pos_col[count] = av.position_m;
-    v_col[count] = av.max_speed_mps;  // V's bound until pass 1b
-    a_col[count] = av.alpha;
+    r.index[count] = i;
+    r.position[count] = av.position_m;
+    r.max_speed[count] = av.max_speed_mps;
+    r.alpha[count] = av.alpha;
+    r.speed[count] = av.speed_mps;
     all_alpha &= av.law == AvLaw::kAlpha;
     ++count;
   }
-  ws.av_order.resize(count);
-  ws.av_row_cell.resize(count);
-  int* __restrict row_cell = ws.av_row_cell.data();
-  if (d.target_speed.empty()) {
-    GatherColumns<false>(count, m.cells, m.dx, rc, inv_rho_max, upstream_demand, downstream_supply,
-                         gamma_of, rho, nullptr, pos_col, v_col, g.col[Col::kGamma],
-                         g.col[Col::kRhoL], g.col[Col::kRhoM], g.col[Col::kRhoR],
-                         g.col[Col::kDemandL], g.col[Col::kSupplyR], row_cell);
-  } else {
-    GatherColumns<true>(count, m.cells, m.dx, rc, inv_rho_max, upstream_demand, downstream_supply,
-                        gamma_of, rho, d.target_speed.data(), pos_col, v_col, g.col[Col::kGamma],
-                        g.col[Col::kRhoL], g.col[Col::kRhoM], g.col[Col::kRhoR],
-                        g.col[Col::kDemandL], g.col[Col::kSupplyR], row_cell);
+  r.index.resize(count);  // shrinking keeps the capacity: no allocation in later steps
+  r.position.resize(count);
+  r.max_speed.resize(count);
+  r.alpha.resize(count);
+  r.speed.resize(count);
+  r.all_alpha = all_alpha;
+  if (!all_alpha) ws.av_shock.resize(n_av);
+}
+
+// The rows' positions and speeds back into their AVs.
+VSL_KERNEL_FN void StoreAvRows(RoadData& d, const Workspace& ws) {
+  const AvRows& r = ws.rows;
+  for (std::size_t q = 0; q < r.size(); ++q) {
+    AvState& av = d.avs[r.index[q]];
+    av.position_m = r.position[q];
+    av.speed_mps = r.speed[q];
   }
-  bool in_order = true;
-  for (int q = 1; q < count; ++q) in_order &= row_cell[q] >= row_cell[q - 1];
-  if (!all_alpha) {  // the one-lane law's alpha_cf(V), kept per AV (GatherAv)
-    for (int q = 0; q < count; ++q) {
-      const AvState& av = d.avs[order[q]];
-      if (av.law == AvLaw::kAlpha) continue;
-      AvShock& shock = g.shocks[order[q]];
-      if (!shock.MatchesCarFollowing(g.col[Col::kGamma][q], rho_max, av.jam_spacing_m,
-                                     av.time_headway_s, v_col[q]))
-        shock = MakeCarFollowingAvShock(g.col[Col::kGamma][q], rho_max, av.jam_spacing_m,
-                                        av.time_headway_s, v_col[q]);
-      a_col[q] = shock.alpha;
+}
+
+// Puts column c in the order perm (c[q] <- c[perm[q]]) through tmp.
+template <typename T>
+VSL_KERNEL_FN void PermuteColumn(const std::vector<int>& perm, std::vector<T>& c,
+                                 std::vector<T>& tmp) {
+  tmp.resize(c.size());
+  for (std::size_t q = 0; q < c.size(); ++q) tmp[q] = c[perm[q]];
+  c.swap(tmp);
+}
+
+// The rows sorted by (cell, index), given each row's cell: an insertion sort of a
+// permutation (the rows come nearly in order: AVs rarely pass one another), then each
+// column permuted. No two rows share an index, so the order is total and unique.
+VSL_KERNEL_FN void SortRows(Workspace& ws) {
+  AvRows& r = ws.rows;
+  const int count = static_cast<int>(r.size());
+  const int* cell = ws.row_cell.data();
+  const int* index = r.index.data();
+  auto before = [&](int a, int b) {
+    return cell[a] != cell[b] ? cell[a] < cell[b] : index[a] < index[b];
+  };
+  std::vector<int>& perm = ws.perm;
+  perm.resize(count);
+  for (int q = 0; q < count; ++q) {
+    const int p = q;
+    int j = q;
+    while (j > 0 && before(p, perm[j - 1])) {
+      perm[j] = perm[j - 1];
+      --j;
     }
+    perm[j] = p;
+  }
+  PermuteColumn(perm, r.index, ws.sort_tmp_int);
+  PermuteColumn(perm, r.position, ws.sort_tmp);
+  PermuteColumn(perm, r.max_speed, ws.sort_tmp);
+  PermuteColumn(perm, r.alpha, ws.sort_tmp);
+  PermuteColumn(perm, r.speed, ws.sort_tmp);
+}
+
+// The AV pass of one step on ws.rows (moving_bottleneck.h): reads d.rho and d.gamma,
+// overwrites ws.face_flux at the faces of reconstructed cells, leaves the rows in (cell,
+// index) order with each row's speed for this step in the kFreeSpeed column, and counts
+// the reconstructed cells into ws.reconstructed_cells.
+VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, double upstream_demand,
+                          double downstream_supply, Workspace& ws) {
+  AvRows& rows = ws.rows;
+  const int count = static_cast<int>(rows.size());
+  const double rho_max = m.rho_max;
+  const double* __restrict gamma_of = d.gamma.data();
+  const double* __restrict rho = d.rho.data();
+  const double rc = CriticalDensity(rho_max);
+  const double inv_rho_max = 1.0 / rho_max;
+  using Col = MovingBottleneckScratch;
+  MovingBottleneckScratch& sc = ws.mb;
+  sc.Resize(count);
+  ws.row_cell.resize(count);
+  int* __restrict row_cell = ws.row_cell.data();
+
+  // Pass 1 (gather, in row order): each row's cell, V and cell states.
+  auto gather = [&] {
+    if (d.target_speed.empty()) {
+      GatherColumns<false>(count, m.cells, m.dx, rc, inv_rho_max, upstream_demand,
+                           downstream_supply, gamma_of, rho, nullptr, rows.position.data(),
+                           rows.max_speed.data(), sc.col(Col::kV), sc.col(Col::kGamma),
+                           sc.col(Col::kRhoL), sc.col(Col::kRhoM), sc.col(Col::kRhoR),
+                           sc.col(Col::kDemandL), sc.col(Col::kSupplyR), row_cell);
+    } else {
+      GatherColumns<true>(count, m.cells, m.dx, rc, inv_rho_max, upstream_demand, downstream_supply,
+                          gamma_of, rho, d.target_speed.data(), rows.position.data(),
+                          rows.max_speed.data(), sc.col(Col::kV), sc.col(Col::kGamma),
+                          sc.col(Col::kRhoL), sc.col(Col::kRhoM), sc.col(Col::kRhoR),
+                          sc.col(Col::kDemandL), sc.col(Col::kSupplyR), row_cell);
+    }
+  };
+  gather();
+  // The rows keep the last step's (cell, index) order; an AV that moved past another's cell
+  // breaks it, and then the rows are sorted and gathered again (the same numbers, row by row).
+  bool in_order = true;
+  {
+    const int* __restrict index = rows.index.data();
+    for (int q = 1; q < count; ++q)
+      in_order &= (row_cell[q] > row_cell[q - 1]) |
+                  ((row_cell[q] == row_cell[q - 1]) & (index[q] > index[q - 1]));
   }
   if (!in_order) {
-    for (int q = 0; q < count; ++q) cell_of[order[q]] = row_cell[q];
-    std::sort(order, order + count, [cell_of](int a, int b) {
-      return cell_of[a] != cell_of[b] ? cell_of[a] < cell_of[b] : a < b;
-    });
-    for (int q = 0; q < count; ++q) {
-      GatherAv(g, q, order[q], cell_of[order[q]]);
-      row_cell[q] = cell_of[order[q]];
-    }
+    SortRows(ws);
+    gather();
   }
-  double* __restrict g_in = g.col[Col::kGamma];
-  double* __restrict v_in = g.col[Col::kV];
-  double* __restrict a_in = g.col[Col::kAlpha];
-  double* __restrict pos_in = g.col[Col::kPosition];
-  double* __restrict rl_in = g.col[Col::kRhoL];
-  double* __restrict rm_in = g.col[Col::kRhoM];
-  double* __restrict rr_in = g.col[Col::kRhoR];
-  double* __restrict dl_in = g.col[Col::kDemandL];
-  double* __restrict sr_in = g.col[Col::kSupplyR];
+  const double* a_in = rows.alpha.data();
+  if (!rows.all_alpha) {
+    // The one-lane law's alpha_cf(V), kept per AV while (gamma, s, T, V) hold (two square
+    // roots saved; a kept value is the number a recomputation gives).
+    double* a_col = sc.col(Col::kAlpha);
+    const double* g_col = sc.col(Col::kGamma);
+    const double* v_col = sc.col(Col::kV);
+    for (int q = 0; q < count; ++q) {
+      const AvState& av = d.avs[rows.index[q]];
+      a_col[q] = rows.alpha[q];
+      if (av.law == AvLaw::kAlpha) continue;
+      AvShock& shock = ws.av_shock[rows.index[q]];
+      if (!shock.MatchesCarFollowing(g_col[q], rho_max, av.jam_spacing_m, av.time_headway_s,
+                                     v_col[q]))
+        shock = MakeCarFollowingAvShock(g_col[q], rho_max, av.jam_spacing_m, av.time_headway_s,
+                                        v_col[q]);
+      a_col[q] = shock.alpha;
+    }
+    a_in = a_col;
+  }
 
   // Pass 2 (independent per AV, so it vectorizes across AVs): the shock states and steps
   // 1-4 of moving_bottleneck.h; the numbers are the scalar functions' on every path
   // (tests/model/step_kernels_test.cc holds the pass to them).
-  ReconstructColumns(count, rho_max, m.dx, dt, g_in, v_in, a_in, rl_in, rm_in, rr_in, dl_in, sr_in,
-                     sc.col(Col::kFluxHat), sc.col(Col::kReconstructed), sc.col(Col::kLeft),
-                     sc.col(Col::kRight), sc.col(Col::kRecSpeed), sc.col(Col::kFreeSpeed));
+  ReconstructColumns(count, rho_max, m.dx, dt, sc.col(Col::kGamma), sc.col(Col::kV), a_in,
+                     sc.col(Col::kRhoL), sc.col(Col::kRhoM), sc.col(Col::kRhoR),
+                     sc.col(Col::kDemandL), sc.col(Col::kSupplyR), sc.col(Col::kFluxHat),
+                     sc.col(Col::kReconstructed), sc.col(Col::kLeft), sc.col(Col::kRight),
+                     sc.col(Col::kRecSpeed), sc.col(Col::kFreeSpeed));
 
   // Pass 3 (in cell order): per cell the most restrictive reconstruction (lowest
   // f(rho_hat); ties: downstream-most, then lower index), written when the next cell
   // starts. Cells come in increasing order, so a face shared with the previous
   // reconstructed cell was written last and takes the smaller flux (one flux per face).
+  // A row whose reconstruction does not apply takes no part (it moves at its free speed),
+  // so the loop runs over the reconstructing rows only, listed first (branch-free).
   const double* __restrict f_out = sc.col(Col::kFluxHat);
   const double* __restrict rec_out = sc.col(Col::kReconstructed);
   const double* __restrict l_out = sc.col(Col::kLeft);
   const double* __restrict r_out = sc.col(Col::kRight);
   const double* __restrict s_out = sc.col(Col::kRecSpeed);
-  const double* __restrict free_out = sc.col(Col::kFreeSpeed);
+  const double* __restrict pos_in = rows.position.data();
+  double* __restrict speed = sc.col(Col::kFreeSpeed);  // becomes the rows' speeds
+  ws.reconstructed.resize(count);
+  int* __restrict rec_rows = ws.reconstructed.data();
+  int n_rec = 0;
+  for (int q = 0; q < count; ++q) {
+    rec_rows[n_rec] = q;
+    n_rec += rec_out[q] != 0.0;
+  }
   double* __restrict face_flux = ws.face_flux.data();
-  double* __restrict av_speed = ws.av_speed.data();
   int last_face = -1;
   int group_cell = -1;
-  int best = -1;  // AV index of the cell's reconstruction, -1: none yet
+  int best = -1;  // row of the cell's reconstruction, -1: none yet
   double best_f = 0.0, best_pos = 0.0, best_left = 0.0, best_right = 0.0, best_speed = 0.0;
   auto flush = [&] {
     if (best < 0) return;
-    av_speed[best] = best_speed;
+    speed[best] = best_speed;
     face_flux[group_cell] =
         last_face == group_cell ? std::min(face_flux[group_cell], best_left) : best_left;
     face_flux[group_cell + 1] = best_right;
     last_face = group_cell + 1;
     ++ws.reconstructed_cells;
   };
-  for (int q = 0; q < count; ++q) {
-    const int i = order[q];
+  for (int k = 0; k < n_rec; ++k) {
+    const int q = rec_rows[k];
     const int cell = row_cell[q];
     if (cell != group_cell) {
       flush();
       group_cell = cell;
       best = -1;
     }
-    av_speed[i] = free_out[q];
     const double f = f_out[q];
     const double pos = pos_in[q];
-    const bool take =
-        (rec_out[q] != 0.0) & ((best < 0) | (f < best_f) | ((f == best_f) & (pos > best_pos)));
-    best = take ? i : best;
+    const bool take = (best < 0) | (f < best_f) | ((f == best_f) & (pos > best_pos));
+    best = take ? q : best;
     best_f = take ? f : best_f;
     best_pos = take ? pos : best_pos;
     best_left = take ? l_out[q] : best_left;
@@ -390,10 +415,51 @@ VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d
   flush();
 }
 
-VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
+// The AV ODE on the rows (forward Euler with the speeds of the AV pass): dy/dt, y; an AV
+// at or past the road's end leaves (written back to d.avs now, with on_road = false, and
+// its row removed; the others keep their order).
+VSL_KERNEL_FN void MoveRows(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
+  AvRows& rows = ws.rows;
+  const int count = static_cast<int>(rows.size());
+  const double* __restrict v = ws.mb.col(MovingBottleneckScratch::kFreeSpeed);
+  double* __restrict speed = rows.speed.data();
+  double* __restrict pos = rows.position.data();
+  const double length = m.length_m;
+  bool left = false;
+  for (int q = 0; q < count; ++q) {
+    const double y = pos[q] + dt * v[q];
+    speed[q] = v[q];
+    pos[q] = y;
+    left |= y >= length;
+  }
+  if (!left) return;
+  int kept = 0;
+  for (int q = 0; q < count; ++q) {
+    if (pos[q] >= length) {
+      AvState& av = d.avs[rows.index[q]];
+      av.position_m = pos[q];
+      av.speed_mps = speed[q];
+      av.on_road = false;
+      continue;
+    }
+    rows.index[kept] = rows.index[q];
+    rows.position[kept] = pos[q];
+    rows.max_speed[kept] = rows.max_speed[q];
+    rows.alpha[kept] = rows.alpha[q];
+    rows.speed[kept] = speed[q];
+    ++kept;
+  }
+  rows.index.resize(kept);
+  rows.position.resize(kept);
+  rows.max_speed.resize(kept);
+  rows.alpha.resize(kept);
+  rows.speed.resize(kept);
+}
+
+// One step with the AVs in ws.rows (StepKernel without the load and the store).
+VSL_KERNEL_FN void StepRows(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
   const int n = m.cells;
   ws.face_flux.resize(n + 1);
-  if (ws.av_order.capacity() < d.avs.size()) ws.av_order.reserve(d.avs.size());
   if (!m.dynamic_zones.empty()) DynamicZonesKernel(m, d);
 
   double* __restrict rho = d.rho.data();
@@ -413,7 +479,8 @@ VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Worksp
   }
   flux[n] = std::min(CellDemand(gamma[n - 1], rho[n - 1], rc, inv_rho_max), down_supply);
   ws.reconstructed_cells = 0;
-  if (!d.avs.empty()) MovingBottlenecksKernel(m, d, dt, up_demand, down_supply, ws);
+  const bool avs = ws.rows.size() > 0;
+  if (avs) AvPass(m, d, dt, up_demand, down_supply, ws);
 
   // Counters use the state at the start of the step (left Riemann sums in time); the
   // face fluxes are summed by the trapezoid rule (boundary faces count half). Conservative
@@ -424,14 +491,7 @@ VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Worksp
   const double mass_dx = mass * m.dx;
   const double face_sum = faces + 0.5 * (flux[0] + flux[n]);
 
-  // AV ODE (forward Euler with the speeds of the correction pass).
-  for (size_t i = 0; i < d.avs.size(); ++i) {
-    AvState& av = d.avs[i];
-    if (!av.on_road) continue;
-    av.speed_mps = ws.av_speed[i];
-    av.position_m += dt * av.speed_mps;
-    if (av.position_m >= m.length_m) av.on_road = false;
-  }
+  if (avs) MoveRows(m, d, dt, ws);
 
   // Boundaries and counters.
   const double in = flux[0] * dt;
@@ -456,21 +516,42 @@ VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Worksp
   ++d.steps;
 }
 
+}  // namespace
+
+VSL_KERNEL_FN void MovingBottlenecksKernel(const RoadModel& m, const RoadData& d, double dt,
+                                           double upstream_demand, double downstream_supply,
+                                           Workspace& ws) {
+  LoadAvRows(d, ws);
+  if (ws.rows.size() > 0) AvPass(m, d, dt, upstream_demand, downstream_supply, ws);
+  ws.av_speed.assign(d.avs.size(), 0.0);
+  const double* speed = ws.mb.col(MovingBottleneckScratch::kFreeSpeed);
+  for (std::size_t q = 0; q < ws.rows.size(); ++q) ws.av_speed[ws.rows.index[q]] = speed[q];
+}
+
+VSL_KERNEL_FN void StepKernel(const RoadModel& m, RoadData& d, double dt, Workspace& ws) {
+  LoadAvRows(d, ws);
+  StepRows(m, d, dt, ws);
+  StoreAvRows(d, ws);
+}
+
 VSL_KERNEL_FN void AdvanceToKernel(const RoadModel& m, RoadData& d, double t_end, Workspace& ws) {
   // The bound holds for the whole call: static gamma does not change, dynamic zones stay
   // below their speed limit, and an AV's effective V never exceeds its cell's gamma.
   const double dt_max = StableDtKernel(m, d);
+  // The AVs stay rows from the first step to the last (nothing else reads them meanwhile).
+  LoadAvRows(d, ws);
   while (d.t < t_end) {
     const double remaining = t_end - d.t;
     // The last step is shortened to land on t_end; a step within round-off of the
     // remainder is taken as the last one so no sliver step is left.
     if (remaining <= dt_max * (1.0 + 1e-12)) {
-      StepKernel(m, d, remaining, ws);
+      StepRows(m, d, remaining, ws);
       d.t = t_end;
       break;
     }
-    StepKernel(m, d, dt_max, ws);
+    StepRows(m, d, dt_max, ws);
   }
+  StoreAvRows(d, ws);
 }
 
 // The benchmark's bare Godunov step (Lebacque 1996 demand/supply form, free boundaries):

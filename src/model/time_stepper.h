@@ -11,7 +11,19 @@
 
 namespace vsl::model {
 
-// The moving-bottleneck pass's per-AV columns, in cell order (step_kernels.inc): its
+// The AVs on the road as rows (structure of arrays) while the kernels step them
+// (step_kernels.inc): loaded from RoadData::avs when a step or an AdvanceTo starts, kept in
+// (cell, AV index) order from step to step (AVs rarely pass one another, so the order
+// usually holds and a sort is rare), and written back when it ends. index is the AV's
+// index in RoadData::avs.
+struct AvRows {
+  std::vector<int> index;
+  std::vector<double> position, max_speed, alpha, speed;
+  bool all_alpha = true;  // every row's law is AvLaw::kAlpha
+  std::size_t size() const { return index.size(); }
+};
+
+// The moving-bottleneck pass's per-row columns, in cell order (step_kernels.inc): its
 // gathered inputs and the reconstruction of each AV, so that the reconstruction runs as
 // one loop over contiguous arrays that vectorizes across AVs. One buffer, so that sizing
 // it for a step is one resize.
@@ -19,8 +31,7 @@ struct MovingBottleneckScratch {
   enum Column {
     kGamma,
     kV,
-    kAlpha,
-    kPosition,
+    kAlpha,  // the one-lane law's alpha_cf(V); unused when every AV has the alpha law
     kRhoL,
     kRhoM,
     kRhoR,
@@ -31,7 +42,7 @@ struct MovingBottleneckScratch {
     kLeft,
     kRight,
     kRecSpeed,
-    kFreeSpeed,  // outputs
+    kFreeSpeed,  // outputs (kFreeSpeed then holds each row's speed)
     kColumns
   };
   std::vector<double> data;
@@ -46,14 +57,16 @@ struct MovingBottleneckScratch {
 // Scratch buffers reused across steps (no allocation in the hot loop).
 struct Workspace {
   std::vector<double> face_flux;  // cells + 1
-  // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc); sized to
-  // the AV count.
-  std::vector<double> av_speed;   // per AV: dy/dt used this step
-  std::vector<int> av_cell;       // per AV: cell index (AVs out of cell order only)
-  std::vector<int> av_order;      // AV indices sorted by cell
-  std::vector<int> av_row_cell;   // per row of av_order: the AV's cell
+  // Moving-bottleneck correction pass (moving_bottleneck.h, step_kernels.inc).
+  AvRows rows;                     // the AVs on the road, in cell order
+  std::vector<int> row_cell;       // per row: its cell
+  std::vector<int> reconstructed;  // rows whose reconstruction applies, in row order
+  std::vector<int> perm;           // the rows' (cell, index) order when a sort is needed
+  std::vector<double> sort_tmp;    // a column being permuted
+  std::vector<int> sort_tmp_int;
   std::vector<AvShock> av_shock;  // per AV: one-lane law shock, kept while (gamma, s, T, V) hold
-  MovingBottleneckScratch mb;     // per AV in cell order: the pass's columns
+  MovingBottleneckScratch mb;     // per row: the pass's columns
+  std::vector<double> av_speed;   // per AV: dy/dt of the pass (ApplyMovingBottlenecks only)
   int reconstructed_cells = 0;    // cells the last step reconstructed (a diagnostic)
 };
 

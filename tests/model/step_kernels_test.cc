@@ -281,7 +281,6 @@ void ExpectTheScalarReconstruction(const Scenario& s) {
     Workspace ws;
     ws.face_flux.resize(n + 1);
     for (int j = 0; j <= n; ++j) ws.face_flux[j] = 100.0 + j;
-    ws.av_order.reserve(d.avs.size());
     KernelsFor(isa).apply_moving_bottlenecks(m, d, dt, up, down, ws);
     ExpectSameBits(ws.face_flux, face, std::string(IsaName(isa)) + " face flux");
     ExpectSameBits(ws.av_speed, speed, std::string(IsaName(isa)) + " AV speed");
@@ -304,16 +303,18 @@ TEST_P(StepKernelsScenarioTest, AvPassGivesTheScalarReconstruction) {
 }
 
 // AVs in cell order (the env's case: pass 1 gathers once, no sort), in the first and the
-// last cell, two in one cell, one off the road between them; with and without a target
-// profile; then 1 and 5 more in the last cell (row counts off every vector width).
+// last cell, two in one cell, one off the road between them, two upstream of the road
+// (AvCell clamps them into cell 0; the gather truncates instead of flooring); with and
+// without a target profile; then 1 and 5 more in the last cell (row counts off every
+// vector width).
 TEST_P(StepKernelsScenarioTest, AvPassInCellOrderGivesTheScalarReconstruction) {
   Scenario s = MakeScenario(GetParam());
   const double dx = s.model.dx, len = s.model.length_m;
-  const double pos[] = {0.0,    0.4 * dx, 3.7 * dx, 3.9 * dx, 400.0,          1100.0,
-                        1100.5, 1500.0,   2000.0,   2210.0,   2300.0,         2333.3,
-                        2400.0, 2512.0,   2600.0,   2777.0,   len - 0.6 * dx, len - 1e-9};
+  const double pos[] = {-2.5 * dx, -0.3 * dx, 0.0,    0.4 * dx, 3.7 * dx,       3.9 * dx,  400.0,
+                        1100.0,    1100.5,    1500.0, 2000.0,   2210.0,         2300.0,    2333.3,
+                        2400.0,    2512.0,    2600.0, 2777.0,   len - 0.6 * dx, len - 1e-9};
   s.data.avs.clear();
-  for (int k = 0; k < 18; ++k) {
+  for (int k = 0; k < 20; ++k) {
     AvState av;
     av.position_m = pos[k];
     av.max_speed_mps = k == 5 ? -1.0 : 3.0 + 1.7 * (k % 6);  // a negative bound means stop
