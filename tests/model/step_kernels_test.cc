@@ -338,6 +338,47 @@ TEST_P(StepKernelsScenarioTest, AvPassInCellOrderGivesTheScalarReconstruction) {
   }
 }
 
+// The rows kept from step to step inside AdvanceTo (AvRows, sorted again only when an AV
+// passes another's cell) give the bits of steps that each load the AVs afresh: fast AVs
+// behind slow ones pass them, two start in one cell in reverse index order, one leaves.
+TEST_P(StepKernelsScenarioTest, RowsKeptAcrossStepsGiveTheFreshRowsBits) {
+  Scenario s = MakeScenario(GetParam());
+  s.data.target_speed.clear();
+  s.data.avs.clear();
+  const double pos[] = {1300.0, 1290.0, 500.0, 520.0, 2900.0, 100.0};
+  const double vmax[] = {4.0, 25.0, 3.0, 28.0, 20.0, 27.0};
+  for (int k = 0; k < 6; ++k) {
+    AvState av;
+    av.position_m = pos[k];
+    av.max_speed_mps = vmax[k];
+    av.alpha = 0.5;
+    av.id = k;
+    s.data.avs.push_back(av);
+  }
+  for (Isa isa : AvailableIsas()) {
+    const SolverKernels& k = KernelsFor(isa);
+    RoadData kept = s.data, fresh = s.data;
+    Workspace ws;
+    k.advance_to(s.model, kept, 240.0, ws);
+    const double dt_max = k.stable_dt(s.model, fresh);
+    while (fresh.t < 240.0) {
+      const double remaining = 240.0 - fresh.t;
+      Workspace scratch;
+      if (remaining <= dt_max * (1.0 + 1e-12)) {
+        k.step(s.model, fresh, remaining, scratch);
+        fresh.t = 240.0;
+      } else {
+        k.step(s.model, fresh, dt_max, scratch);
+      }
+    }
+    ExpectSameRoad(kept, fresh, IsaName(isa));
+    // What the test claims: AVs passed one another, one left.
+    EXPECT_GT(kept.avs[1].position_m, kept.avs[0].position_m) << IsaName(isa);
+    EXPECT_GT(kept.avs[3].position_m, kept.avs[2].position_m) << IsaName(isa);
+    EXPECT_FALSE(kept.avs[4].on_road) << IsaName(isa);
+  }
+}
+
 // 400: the default road; 397 and 61: remainders of every vector width.
 INSTANTIATE_TEST_SUITE_P(Cells, StepKernelsScenarioTest, ::testing::Values(400, 397, 61));
 
