@@ -319,14 +319,15 @@ VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, doub
   gather();
   // The rows keep the last step's (cell, index) order; an AV that moved past another's cell
   // breaks it, and then the rows are sorted and gathered again (the same numbers, row by row).
-  bool in_order = true;
+  // (Counted in ints, so that the loop vectorizes.)
+  int out_of_order = 0;
   {
     const int* __restrict index = rows.index.data();
     for (int q = 1; q < count; ++q)
-      in_order &= (row_cell[q] > row_cell[q - 1]) |
-                  ((row_cell[q] == row_cell[q - 1]) & (index[q] > index[q - 1]));
+      out_of_order |= (row_cell[q] < row_cell[q - 1]) |
+                      ((row_cell[q] == row_cell[q - 1]) & (index[q] < index[q - 1]));
   }
-  if (!in_order) {
+  if (out_of_order != 0) {
     SortRows(ws);
     gather();
   }
@@ -383,6 +384,7 @@ VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, doub
   double* __restrict face_flux = ws.face_flux.data();
   int last_face = -1;
   int group_cell = -1;
+  int cells = 0;  // reconstructed cells
   int best = -1;  // row of the cell's reconstruction, -1: none yet
   double best_f = 0.0, best_pos = 0.0, best_left = 0.0, best_right = 0.0, best_speed = 0.0;
   auto flush = [&] {
@@ -392,7 +394,7 @@ VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, doub
         last_face == group_cell ? std::min(face_flux[group_cell], best_left) : best_left;
     face_flux[group_cell + 1] = best_right;
     last_face = group_cell + 1;
-    ++ws.reconstructed_cells;
+    ++cells;
   };
   for (int k = 0; k < n_rec; ++k) {
     const int q = rec_rows[k];
@@ -413,6 +415,7 @@ VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, doub
     best_speed = take ? s_out[q] : best_speed;
   }
   flush();
+  ws.reconstructed_cells += cells;
 }
 
 // The AV ODE on the rows (forward Euler with the speeds of the AV pass): dy/dt, y; an AV
