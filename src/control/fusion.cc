@@ -34,15 +34,23 @@ std::size_t FusionCellOf(const ControlOptions& opts, double x) {
 
 namespace {
 
+// A slot of the group table (FusionScratch::slots): the call's generation in the high
+// half, the group's index in the low half.
+constexpr uint64_t kSlotIndex = 0xffffffff;
+constexpr uint64_t kSlotGeneration = ~kSlotIndex;
+
 // Usable pings, grouped by (lane, vehicle) through a hash table; a group sums its speeds
-// in ping order. Counts the pings left out into *st.
+// in ping order. Counts the pings left out into *st. The groups are written into storage
+// kept at the largest ping count seen (sc.groups; sc.ngroups of them are this call's), so
+// that a new group is a store, not a push_back.
 void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, double now,
                 FusionScratch& sc, FusionStats* st) {
   const bool gaps = opts.density_channel;
   const bool counts = gaps && opts.count_penetration > 0.0;
   std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<uint64_t>& slots = sc.slots;
-  groups.clear();
+  if (groups.size() < pings.size()) groups.resize(pings.size());
+  std::size_t ng = 0;
   std::size_t cap = 16;
   while (cap < 2 * pings.size()) cap *= 2;
   // A slot is taken in this call when its high half is this call's generation, so the
@@ -55,9 +63,14 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   sc.count_lane.clear();
   sc.count_x.clear();
   sc.count_t.clear();
+  const double t_lo = now - opts.fusion_window_s;
+  // The lane index of the previous ping's lane, reused while the lane repeats (the same
+  // index std::find gives).
+  int last_lane = 0;
+  std::size_t last_li = opts.lane_nums.size();  // none yet
   for (std::size_t i = 0; i < pings.size(); ++i) {
     const Ping& p = pings[i];
-    if (!(p.time_s >= now - opts.fusion_window_s && p.time_s <= now)) {
+    if (!(p.time_s >= t_lo && p.time_s <= now)) {
       ++st->pings_outside_window;
       continue;
     }
@@ -65,13 +78,17 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
       ++st->pings_outside_corridor;
       continue;
     }
-    const auto it = std::find(opts.lane_nums.begin(), opts.lane_nums.end(), p.lane);
-    if (it == opts.lane_nums.end()) {
-      ++st->pings_unknown_lane;
-      continue;
+    if (last_li == opts.lane_nums.size() || p.lane != last_lane) {
+      const auto it = std::find(opts.lane_nums.begin(), opts.lane_nums.end(), p.lane);
+      if (it == opts.lane_nums.end()) {
+        ++st->pings_unknown_lane;
+        continue;
+      }
+      last_lane = p.lane;
+      last_li = static_cast<std::size_t>(it - opts.lane_nums.begin());
     }
     ++st->pings_used;
-    const std::size_t li = static_cast<std::size_t>(it - opts.lane_nums.begin());
+    const std::size_t li = last_li;
     if (counts) {
       sc.count_lane.push_back(li);
       sc.count_x.push_back(p.position_m);
@@ -80,16 +97,17 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
     // One vehicle is one key (VehicleKey, tse.h): the key alone identifies the group.
     const uint64_t h = p.vehicle_id.value();
     std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
-    while ((slots[slot] & ~uint64_t{0xffffffff}) == gen) {
-      const FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
+    while ((slots[slot] & kSlotGeneration) == gen) {
+      const FusionScratch::Group& q = groups[slots[slot] & kSlotIndex];
       if (q.lane == li && q.id_hash == h) break;
       slot = (slot + 1) & (cap - 1);
     }
-    if ((slots[slot] & ~uint64_t{0xffffffff}) != gen) {
-      groups.push_back({li, 0, h, 0.0, p.position_m, p.position_m});
-      slots[slot] = gen | (groups.size() - 1);
+    if ((slots[slot] & kSlotGeneration) != gen) {
+      groups[ng] = {li, 0, h, 0.0, p.position_m, p.position_m};
+      slots[slot] = gen | ng;
+      ++ng;
     }
-    FusionScratch::Group& q = groups[slots[slot] & 0xffffffff];
+    FusionScratch::Group& q = groups[slots[slot] & kSlotIndex];
     q.s += p.speed_mps;
     if (gaps && std::isfinite(p.gap_m)) {
       q.ks += DensityOfGap(opts, p.gap_m);
@@ -99,6 +117,7 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
     q.hi = std::max(q.hi, p.position_m);
     ++q.n;
   }
+  sc.ngroups = ng;
 }
 
 // Groups in (lane, key) order: the cell sums add in this order. No two groups share both
@@ -106,7 +125,7 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
 void SortGroups(FusionScratch& sc) {
   const std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<FusionScratch::Key>& order = sc.order;
-  order.resize(groups.size());
+  order.resize(sc.ngroups);
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
   std::sort(order.begin(), order.end(),
             [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
@@ -136,11 +155,15 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
     const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
     const double u = q.s / static_cast<double>(q.n);
     const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
-    for (std::size_t k = CellOf(opts, ncells, q.lo), kb = CellOf(opts, ncells, q.hi); k <= kb;
-         ++k) {
+    // One loop per pair of sums (each cell still adds the groups in order), so that they
+    // vectorize.
+    const std::size_t ka = CellOf(opts, ncells, q.lo), kb = CellOf(opts, ncells, q.hi);
+    for (std::size_t k = ka; k <= kb; ++k) {
       sum[k] += u;
       count[k] += 1.0;
-      if (q.kn > 0) {
+    }
+    if (q.kn > 0) {
+      for (std::size_t k = ka; k <= kb; ++k) {
         ksum[k] += kq;
         kcount[k] += 1.0;
       }

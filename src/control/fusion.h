@@ -83,7 +83,8 @@ struct FusionScratch {
     uint64_t id_hash;
     std::size_t group;
   };
-  std::vector<Group> groups;
+  std::vector<Group> groups;  // the first ngroups are the last call's
+  std::size_t ngroups = 0;
   // Open-addressing table: generation << 32 | group index; a slot of another generation
   // is empty.
   std::vector<uint64_t> slots;
