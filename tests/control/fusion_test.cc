@@ -274,6 +274,39 @@ TEST(FusionTest, KeysFuseExactlyAsTheStringIdsDid) {
   }
 }
 
+// The lane index is reused while consecutive pings share a lane (GroupPings): pings whose
+// lane changes from one ping to the next (known lanes and an unknown one interleaved)
+// fuse to the bits of the same pings with each lane's run contiguous (a stable partition
+// by lane keeps every group's ping order), with the same counts.
+TEST(FusionTest, InterleavedLanesFuseAsContiguousLanes) {
+  const ControlOptions o = Corridor();
+  std::vector<std::vector<Ping>> per_vehicle;
+  for (int v = 0; v < 6; ++v)
+    per_vehicle.push_back(Drive("w" + std::to_string(v), v < 5 ? 1 + v % 3 : 9, 800.0 + 900.0 * v,
+                                2000.0 + 900.0 * v, 12.0 + v, kNow));
+  std::vector<Ping> interleaved;  // ping k of every vehicle, then ping k + 1: lanes alternate
+  for (int k = 0; k < 30; ++k)
+    for (const std::vector<Ping>& d : per_vehicle) interleaved.push_back(d[k]);
+  std::vector<Ping> contiguous = interleaved;
+  std::stable_sort(contiguous.begin(), contiguous.end(),
+                   [](const Ping& a, const Ping& b) { return a.lane < b.lane; });
+  FusionScratch scratch;
+  std::vector<FusedLane> a, b;
+  const FusionStats sa = FuseLanes(o, Segments(), interleaved, kNow, &a, &scratch);
+  const FusionStats sb = FuseLanes(o, Segments(), contiguous, kNow, &b);
+  EXPECT_EQ(sa.pings_used, 150u);
+  EXPECT_EQ(sa.pings_unknown_lane, 30u);
+  EXPECT_EQ(sb.pings_used, sa.pings_used);
+  EXPECT_EQ(sb.pings_unknown_lane, sa.pings_unknown_lane);
+  EXPECT_EQ(sb.vehicles, sa.vehicles);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    EXPECT_GT(a[l].vehicles, 0u);
+    EXPECT_EQ(a[l].x, b[l].x);  // exact: the same doubles
+    EXPECT_EQ(a[l].v, b[l].v);
+  }
+}
+
 // The pipeline keeps one FusionScratch: a table slot of an earlier call is empty in the
 // next (generations), whether the ping count keeps the table's size or changes it.
 TEST(FusionTest, AReusedScratchGivesTheFreshResult) {
