@@ -86,33 +86,44 @@ std::vector<Frontier> FindFrontiers(const FrontierOptions& opts, const SpeedProf
 
 BottleneckReport ClassifyFrontiers(const FrontierOptions& opts,
                                    const std::vector<FrontierSnapshot>& history) {
-  CheckTimes(history);
   BottleneckReport report;
-  if (history.empty()) return report;
+  ClassifyScratch scratch;
+  ClassifyFrontiers(opts, history, &report, &scratch);
+  return report;
+}
+
+void ClassifyFrontiers(const FrontierOptions& opts, const std::vector<FrontierSnapshot>& history,
+                       BottleneckReport* report, ClassifyScratch* sc) {
+  CheckTimes(history);
+  report->frontiers.clear();
+  report->standing_bottleneck_m.reset();
+  if (history.empty()) return;
   const std::size_t k_max = static_cast<std::size_t>(opts.persistence_updates);
   const std::size_t m = std::min(k_max, history.size());
   const std::size_t first = history.size() - m;
   const FrontierSnapshot& newest = history.back();
   const std::size_t nt = newest.frontiers.size();
 
-  // tracks[i]: (time, position) newest first; alive[i]: still extendable backwards.
-  std::vector<std::vector<std::pair<double, double>>> tracks(nt);
-  std::vector<char> alive(nt, 1);
-  for (std::size_t i = 0; i < nt; ++i) {
-    tracks[i].push_back({newest.time_s, newest.frontiers[i].position_m});
-  }
-  struct Pair {
-    double d;
-    std::size_t track, frontier;
-  };
-  std::vector<Pair> pairs;
+  // Track i: (time, position), newest first, at points[i * m ..], len[i] of them (at most
+  // one per update of the window); alive[i]: still extendable backwards.
+  std::vector<std::pair<double, double>>& points = sc->points;
+  std::vector<std::size_t>& len = sc->len;
+  std::vector<char>& alive = sc->alive;
+  points.resize(nt * m);
+  len.assign(nt, 1);
+  alive.assign(nt, 1);
+  for (std::size_t i = 0; i < nt; ++i)
+    points[i * m] = {newest.time_s, newest.frontiers[i].position_m};
+  auto back = [&](std::size_t i) { return points[i * m + len[i] - 1]; };
+  using Pair = ClassifyScratch::Pair;
+  std::vector<Pair>& pairs = sc->pairs;
   for (std::size_t s = history.size() - 1; s-- > first;) {
     const auto& fr = history[s].frontiers;
     pairs.clear();
     for (std::size_t i = 0; i < nt; ++i) {
       if (!alive[i]) continue;
       for (std::size_t j = 0; j < fr.size(); ++j) {
-        const double d = std::abs(fr[j].position_m - tracks[i].back().second);
+        const double d = std::abs(fr[j].position_m - back(i).second);
         if (d <= opts.max_match_distance_m) pairs.push_back({d, i, j});
       }
     }
@@ -122,24 +133,29 @@ BottleneckReport ClassifyFrontiers(const FrontierOptions& opts,
       if (a.track != b.track) return a.track < b.track;
       return a.frontier < b.frontier;
     });
-    std::vector<char> matched_track(nt, 0), used(fr.size(), 0);
+    std::vector<char>& matched_track = sc->matched_track;
+    std::vector<char>& used = sc->used;
+    matched_track.assign(nt, 0);
+    used.assign(fr.size(), 0);
     for (const Pair& p : pairs) {
       if (matched_track[p.track] || used[p.frontier]) continue;
       matched_track[p.track] = 1;
       used[p.frontier] = 1;
-      tracks[p.track].push_back({history[s].time_s, fr[p.frontier].position_m});
+      points[p.track * m + len[p.track]++] = {history[s].time_s, fr[p.frontier].position_m};
     }
     for (std::size_t i = 0; i < nt; ++i) alive[i] = alive[i] && matched_track[i];
   }
 
   for (std::size_t i = 0; i < nt; ++i) {
-    const auto& tr = tracks[i];  // newest first
+    const std::pair<double, double>* tr = points.data() + i * m;  // newest first
+    const std::size_t n = len[i];
     TrackedFrontier out;
-    out.position_m = tr.front().second;
-    out.age_updates = static_cast<int>(tr.size());
-    const double k = static_cast<double>(tr.size());
-    double mt = 0.0, mx = 0.0, lo = tr.front().second, hi = lo;
-    for (const auto& [t, x] : tr) {
+    out.position_m = tr[0].second;
+    out.age_updates = static_cast<int>(n);
+    const double k = static_cast<double>(n);
+    double mt = 0.0, mx = 0.0, lo = tr[0].second, hi = lo;
+    for (std::size_t q = 0; q < n; ++q) {
+      const auto& [t, x] = tr[q];
       mt += t;
       mx += x;
       lo = std::min(lo, x);
@@ -149,23 +165,24 @@ BottleneckReport ClassifyFrontiers(const FrontierOptions& opts,
     mx /= k;
     out.mean_position_m = mx;
     double stt = 0.0, stx = 0.0;
-    for (const auto& [t, x] : tr) {
+    for (std::size_t q = 0; q < n; ++q) {
+      const auto& [t, x] = tr[q];
       stt += (t - mt) * (t - mt);
       stx += (t - mt) * (x - mx);
     }
-    const double c = tr.size() >= 2 ? stx / stt : 0.0;  // LS speed, m/s
+    const double c = n >= 2 ? stx / stt : 0.0;  // LS speed, m/s
     out.speed_mps = c;
-    if (tr.size() == k_max) {
+    if (n == k_max) {
       if (hi - lo <= opts.standing_tolerance_m) {
         out.type = FrontierType::kStanding;
       } else {
         double ss = 0.0;
         bool upstream_steps = true;
-        for (std::size_t q = 0; q < tr.size(); ++q) {
+        for (std::size_t q = 0; q < n; ++q) {
           const double r = tr[q].second - mx - c * (tr[q].first - mt);
           ss += r * r;
           // tr is newest first: chronological step = tr[q].x - tr[q+1].x.
-          if (q + 1 < tr.size() && tr[q].second - tr[q + 1].second > opts.standing_tolerance_m) {
+          if (q + 1 < n && tr[q].second - tr[q + 1].second > opts.standing_tolerance_m) {
             upstream_steps = false;
           }
         }
@@ -176,12 +193,11 @@ BottleneckReport ClassifyFrontiers(const FrontierOptions& opts,
         }
       }
     }
-    report.frontiers.push_back(out);
+    report->frontiers.push_back(out);
   }
-  for (const TrackedFrontier& f : report.frontiers) {
-    if (f.type == FrontierType::kStanding) report.standing_bottleneck_m = f.mean_position_m;
+  for (const TrackedFrontier& f : report->frontiers) {
+    if (f.type == FrontierType::kStanding) report->standing_bottleneck_m = f.mean_position_m;
   }
-  return report;
 }
 
 BottleneckReport IdentifyBottlenecks(const FrontierOptions& opts,
@@ -214,14 +230,19 @@ const BottleneckReport& BottleneckTracker::Update(double time_s, const double* x
     if (!history_.empty()) os << " after " << history_.back().time_s;
     throw InputError(os.str());
   }
+  // The oldest snapshot's storage is reused for the newest once the window is full (no
+  // allocation per update; the same history).
+  const std::size_t k_max = static_cast<std::size_t>(opts_.persistence_updates);
   FrontierSnapshot snap;
+  if (history_.size() >= k_max) {
+    snap = std::move(history_.front());
+    history_.erase(history_.begin());
+  }
   snap.time_s = time_s;
   FindFrontiers(opts_, x, v, n, &snap.frontiers);
   history_.push_back(std::move(snap));
-  const std::size_t k_max = static_cast<std::size_t>(opts_.persistence_updates);
-  if (history_.size() > k_max) history_.erase(history_.begin());
   ++updates_;
-  report_ = ClassifyFrontiers(opts_, history_);
+  ClassifyFrontiers(opts_, history_, &report_, &scratch_);
   return report_;
 }
 

@@ -32,6 +32,7 @@
 #include <cstddef>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/design/profile.h"
@@ -101,6 +102,26 @@ struct TimedProfile {
 // report.
 BottleneckReport ClassifyFrontiers(const FrontierOptions& opts,
                                    const std::vector<FrontierSnapshot>& history);
+// Working storage of ClassifyFrontiers, kept by a caller that classifies every update (the
+// tracker) so that an update allocates nothing. Copies start empty: it is scratch.
+struct ClassifyScratch {
+  struct Pair {
+    double d;
+    std::size_t track, frontier;
+  };
+  std::vector<std::pair<double, double>> points;
+  std::vector<std::size_t> len;
+  std::vector<char> alive, matched_track, used;
+  std::vector<Pair> pairs;
+  ClassifyScratch() = default;
+  ClassifyScratch(const ClassifyScratch&) {}
+  ClassifyScratch& operator=(const ClassifyScratch&) { return *this; }
+  ClassifyScratch(ClassifyScratch&&) = default;
+  ClassifyScratch& operator=(ClassifyScratch&&) = default;
+};
+// The same into *report (its storage reused), with *scratch's.
+void ClassifyFrontiers(const FrontierOptions& opts, const std::vector<FrontierSnapshot>& history,
+                       BottleneckReport* report, ClassifyScratch* scratch);
 BottleneckReport IdentifyBottlenecks(const FrontierOptions& opts,
                                      const std::vector<TimedProfile>& history);
 
@@ -127,6 +148,7 @@ class BottleneckTracker {
   std::vector<FrontierSnapshot> history_;  // last K, oldest first
   BottleneckReport report_;
   std::size_t updates_ = 0;
+  ClassifyScratch scratch_;
 };
 
 }  // namespace vsl::design

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 
@@ -60,6 +61,51 @@ TEST(FindFrontiers, StaircaseRecoveryGivesOneFrontierAtTheHead) {
   const auto f = FindFrontiers(o, p);
   ASSERT_EQ(f.size(), 1u);
   EXPECT_DOUBLE_EQ(f[0].position_m, 250.0);
+}
+
+// The tracker reuses its oldest snapshot and its classification scratch (no allocation per
+// update): at every update its report is the bits of a fresh ClassifyFrontiers of its
+// history, while queues appear, move, split, merge and clear (0 to 3 frontiers), and a
+// copied tracker (the pipeline's backup, whose scratch starts empty) continues alike.
+TEST(BottleneckTracker, ReusedStorageGivesTheFreshClassification) {
+  FrontierOptions o;
+  o.persistence_updates = 4;
+  BottleneckTracker tr(o);
+  auto profile = [](int u) {
+    return Make(100.0, [u](double x) {
+      const bool a = u % 7 != 6 && x >= 1000.0 + 40.0 * u && x <= 1500.0 + 40.0 * u;
+      const bool b = u % 3 != 0 && x >= 3000.0 && x <= 3300.0 - 60.0 * (u % 4);
+      const bool c = u > 8 && u < 14 && x >= 4500.0 - 150.0 * u && x <= 5200.0;
+      return a || b || c ? kSlow : kFree;
+    });
+  };
+  auto same = [](const BottleneckReport& a, const BottleneckReport& b) {
+    ASSERT_EQ(a.frontiers.size(), b.frontiers.size());
+    for (std::size_t i = 0; i < a.frontiers.size(); ++i) {
+      EXPECT_EQ(a.frontiers[i].type, b.frontiers[i].type);
+      EXPECT_EQ(a.frontiers[i].position_m, b.frontiers[i].position_m);
+      EXPECT_EQ(a.frontiers[i].mean_position_m, b.frontiers[i].mean_position_m);
+      EXPECT_EQ(a.frontiers[i].speed_mps, b.frontiers[i].speed_mps);
+      EXPECT_EQ(a.frontiers[i].age_updates, b.frontiers[i].age_updates);
+    }
+    EXPECT_EQ(a.standing_bottleneck_m, b.standing_bottleneck_m);
+  };
+  std::size_t most = 0, standing = 0;
+  for (int u = 0; u < 20; ++u) {
+    const BottleneckReport& r = tr.Update(60.0 * u, profile(u));
+    same(r, ClassifyFrontiers(o, tr.history()));
+    most = std::max(most, r.frontiers.size());
+    standing += r.standing_bottleneck_m.has_value();
+    if (u == 10) {
+      BottleneckTracker copy = tr;
+      for (int w = 11; w < 15; ++w) {
+        const BottleneckReport& rc = copy.Update(60.0 * w, profile(w));
+        same(rc, ClassifyFrontiers(o, copy.history()));
+      }
+    }
+  }
+  EXPECT_GE(most, 2u);
+  EXPECT_GT(standing, 0u);
 }
 
 TEST(BottleneckTracker, PersistentFrontierIsAStandingBottleneck) {
