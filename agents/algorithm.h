@@ -146,6 +146,10 @@ class Algorithm {
         return false;
       }
     }
+    // A scheduled log std is the trainer's (LogStdAt), not the loss's: no gradient, so Adam
+    // (whose moments of it stay 0) leaves it where the trainer set it.
+    if (options_.log_std_schedule != "learned" && policy_->log_std().grad().defined())
+      policy_->log_std().mutable_grad().zero_();
     const auto t_optimizer = std::chrono::steady_clock::now();
     stats->backward_s += std::chrono::duration<double>(t_optimizer - t_backward).count();
     const double max_norm = options_.max_grad_norm > 0.0 ? options_.max_grad_norm

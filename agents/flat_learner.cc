@@ -711,7 +711,9 @@ UpdateStats FlatPpoLearner::Update(const RolloutBuffer& buffer, double learning_
       bool ok = std::isfinite(loss);
       if (ok) {
         std::fill(grad_.begin(), grad_.end(), 0.0f);
-        grad_[g_log_std_] = static_cast<float>(dlog_std) - ent_coef;
+        // A scheduled log std is the trainer's (LogStdAt), not the loss's: no gradient.
+        grad_[g_log_std_] =
+            options_.log_std_schedule == "learned" ? static_cast<float>(dlog_std) - ent_coef : 0.0f;
         // Heads: their weight gradients, then the gradient w.r.t. the trunks' outputs (a
         // shared trunk gets both heads' contributions, the mean head's first).
         auto head = [&](const Dense& h, const float* dy, Trunk* t, bool add) {

@@ -70,6 +70,10 @@ void ValidateTrain(const TrainOptions& o, const FailFn& fail) {
   if (!(o.lr_final_fraction >= 0.0 && o.lr_final_fraction <= 1.0))
     fail("lr_final_fraction", "value " + Str(o.lr_final_fraction) + " out of range [0, 1]");
   if (!(o.ent_coef >= 0.0)) fail("ent_coef", "value " + Str(o.ent_coef) + " must be >= 0");
+  if (o.log_std_schedule != "learned" && o.log_std_schedule != "linear")
+    fail("log_std_schedule", "'" + o.log_std_schedule + "' is not one of \"learned\", \"linear\"");
+  if (!(o.log_std_final >= -20.0 && o.log_std_final <= 2.0))
+    fail("log_std_final", "value " + Str(o.log_std_final) + " out of range [-20, 2]");
   if (!(o.vf_coef >= 0.0)) fail("vf_coef", "value " + Str(o.vf_coef) + " must be >= 0");
   if (!(o.max_grad_norm >= 0.0))
     fail("max_grad_norm", "value " + Str(o.max_grad_norm) + " must be >= 0 (0 = off)");
@@ -176,6 +180,8 @@ struct TrainKeys {
     f("lr_schedule", o.lr_schedule);
     f("lr_final_fraction", o.lr_final_fraction);
     f("ent_coef", o.ent_coef);
+    f("log_std_schedule", o.log_std_schedule);
+    f("log_std_final", o.log_std_final);
     f("vf_coef", o.vf_coef);
     f("max_grad_norm", o.max_grad_norm);
     f("normalize_advantages", o.normalize_advantages);
@@ -256,6 +262,14 @@ double LearningRateAt(const TrainOptions& o, int64_t update, int world_size) {
   if (o.lr_schedule == "linear") return base + (final_lr - base) * p;
   const double kPi = 3.14159265358979323846;
   return final_lr + 0.5 * (base - final_lr) * (1.0 + std::cos(kPi * p));  // cosine
+}
+
+double LogStdAt(const TrainOptions& o, double log_std_init, int64_t update, int world_size) {
+  const int64_t last = o.total_updates(world_size) - 1;
+  if (last <= 0) return log_std_init;
+  double p = static_cast<double>(update) / static_cast<double>(last);
+  p = std::min(1.0, std::max(0.0, p));
+  return log_std_init + (o.log_std_final - log_std_init) * p;
 }
 
 }  // namespace vsl::agents

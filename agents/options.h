@@ -29,6 +29,11 @@
 //   lr_schedule        = "linear"  decay after warm-up: "constant" | "linear" | "cosine"
 //   lr_final_fraction  = 0.0    lr at the last update as a fraction of learning_rate
 //   ent_coef           = 0.0    entropy bonus coefficient
+//   log_std_schedule   = "learned"  the policy's log std: "learned" (a parameter of the loss) |
+//                               "linear" (not learned: agent.log_std_init at the first update
+//                               to log_std_final at the last, so the late rollouts that the
+//                               critic's targets come from carry less exploration noise)
+//   log_std_final      = -2.0   the "linear" schedule's log std at the last update
 //   vf_coef            = 0.5    value loss coefficient
 //   max_grad_norm      = 0.5    global gradient-norm clip (0 = off)
 //   normalize_advantages = true per-batch advantage normalization (skipped for batch 1)
@@ -94,6 +99,8 @@ struct TrainOptions {
   std::string lr_schedule = "linear";
   double lr_final_fraction = 0.0;
   double ent_coef = 0.0;
+  std::string log_std_schedule = "learned";
+  double log_std_final = -2.0;
   double vf_coef = 0.5;
   double max_grad_norm = 0.5;
   bool normalize_advantages = true;
@@ -142,6 +149,11 @@ struct OutputOptions {
 // update after the last (so the last update does not run at a final rate of 0, as in CleanRL's
 // annealing). `update` counts from 0; the run has o.total_updates(world_size) updates.
 double LearningRateAt(const TrainOptions& o, int64_t update, int world_size = 1);
+
+// log_std_schedule = "linear": the log std of update `update` (from 0), log_std_init +
+// (log_std_final
+// - log_std_init) * update / (U - 1) over the run's U updates (log_std_init for U = 1).
+double LogStdAt(const TrainOptions& o, double log_std_init, int64_t update, int world_size = 1);
 
 }  // namespace vsl::agents
 

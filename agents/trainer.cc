@@ -678,6 +678,11 @@ TrainOutcome Trainer::Impl::Run(bool resume) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     const double lr = LearningRateAt(o, state.update, world);
+    if (o.log_std_schedule == "linear") {
+      // Set before the rollout, from the update count alone, so a resumed run is exact.
+      torch::NoGradGuard no_grad;
+      policy->log_std().fill_(LogStdAt(o, setup.agent.log_std_init, state.update, world));
+    }
     const double throughput = CollectRollout();
     const auto t_update = std::chrono::steady_clock::now();
     const UpdateStats stats = algo->Update(*buffer, lr, gen);

@@ -117,6 +117,10 @@ TEST(Options, ErrorMessagesOfEveryTable) {
       {"[train]\ndist_rendezvous_timeout_s = 0.05\n",
        "o.toml:2: key 'train.dist_rendezvous_timeout_s': value 0.05 must be 0 (as dist_timeout_s) "
        "or in [0.1, 86400]"},
+      {"[train]\nlog_std_schedule = \"cosine\"\n",
+       "o.toml:2: key 'train.log_std_schedule': 'cosine' is not one of \"learned\", \"linear\""},
+      {"[train]\nlog_std_final = 3.0\n",
+       "o.toml:2: key 'train.log_std_final': value 3 out of range [-20, 2]"},
       {"[train]\nlr = 0.1\n", "o.toml:2: key 'train.lr': unknown key"},
       {"[output]\nrun_dir = \"\"\n", "o.toml:2: key 'output.run_dir': must not be empty"},
       {"[output]\nrun_dir = 3\n", "o.toml:2: key 'output.run_dir': expected a string, got integer"},
@@ -181,6 +185,22 @@ TEST(Options, MinibatchesNeedNotDivideForA2c) {
   o.algorithm = "a2c";
   o.minibatches = 3;
   EXPECT_NO_THROW(o.Validate());
+}
+
+TEST(LogStdSchedule, LinearFromInitAtTheFirstUpdateToFinalAtTheLast) {
+  TrainOptions o;
+  o.num_envs = 1;
+  o.n_steps = 1;
+  o.minibatches = 1;
+  o.total_steps = 5;  // 5 updates: p = 0, 1/4, ..., 1
+  o.log_std_schedule = "linear";
+  o.log_std_final = -2.5;
+  EXPECT_DOUBLE_EQ(LogStdAt(o, -0.5, 0), -0.5);
+  EXPECT_DOUBLE_EQ(LogStdAt(o, -0.5, 1), -1.0);
+  EXPECT_DOUBLE_EQ(LogStdAt(o, -0.5, 4), -2.5);
+  EXPECT_DOUBLE_EQ(LogStdAt(o, -0.5, 9), -2.5);  // past the run (a longer resume): held
+  o.total_steps = 1;                             // one update: the initial value
+  EXPECT_DOUBLE_EQ(LogStdAt(o, -0.5, 0), -0.5);
 }
 
 TEST(LearningRate, WarmupThenLinearOrCosineDecay) {

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -118,6 +119,46 @@ TEST(Trainer, WritesRunDirectory) {
   Trainer again(s, ToyFactory(SmallEnv()));
   EXPECT_THROW(again.Run(false), InputError);
   fs::remove_all(dir);
+}
+
+// train.log_std_schedule = "linear": the log std is the schedule's at every update (the
+// entropy in metrics.csv is the pre-squash Gaussian's of it) on both learners, and the
+// final checkpoint holds the last update's value exactly (the loss does not move it);
+// "learned" moves it.
+TEST(Trainer, LinearLogStdScheduleFixesTheLogStdOnBothLearners) {
+  for (const std::string learner : {"flat", "libtorch"}) {
+    for (const std::string schedule : {"linear", "learned"}) {
+      const std::string dir = TempDir("logstd_" + learner + "_" + schedule);
+      TrainSetup s = SmallSetup("ppo", dir);
+      s.train.learner = learner;
+      s.train.log_std_schedule = schedule;
+      s.train.log_std_final = -2.0;
+      Trainer t(s, ToyFactory(SmallEnv()));
+      ASSERT_EQ(t.Run(false).status, TrainStatus::kCompleted) << learner;
+      CheckpointReader r(dir + "/ckpt_8.pt");
+      const float got = r.MakePolicy()->log_std().item<float>();
+      const float last = static_cast<float>(LogStdAt(s.train, s.agent.log_std_init, 7));
+      if (schedule == "learned") {
+        EXPECT_NE(got, static_cast<float>(s.agent.log_std_init)) << learner;
+        EXPECT_NE(got, last) << learner;
+        fs::remove_all(dir);
+        continue;
+      }
+      EXPECT_EQ(got, last) << learner;
+      std::istringstream metrics(ReadFile(dir + "/metrics.csv"));
+      std::string line;
+      std::getline(metrics, line);  // header: entropy is the 8th column
+      for (int64_t u = 0; std::getline(metrics, line); ++u) {
+        std::istringstream row(line);
+        std::string cell;
+        for (int k = 0; k < 8; ++k) std::getline(row, cell, ',');
+        const double log_std = static_cast<float>(LogStdAt(s.train, s.agent.log_std_init, u));
+        EXPECT_NEAR(std::stod(cell), 0.5 + 0.5 * std::log(2.0 * M_PI) + log_std, 1e-6)
+            << learner << " update " << u;
+      }
+      fs::remove_all(dir);
+    }
+  }
 }
 
 TEST(Trainer, ProfileAccountsForTheRunsWallTime) {
