@@ -36,7 +36,7 @@
 //   log_std_final      = -2.0   the "linear" schedule's log std at the last update
 //   vf_coef            = 0.5    value loss coefficient
 //   max_grad_norm      = 0.5    global gradient-norm clip (0 = off)
-//   normalize_advantages = true per-batch advantage normalization (skipped for batch 1)
+//   normalize_advantages = true per-minibatch advantage normalization (skipped for one sample)
 //   ppo_epochs         = 10     PPO epochs per rollout
 //   minibatches        = 4      PPO minibatches per epoch (must divide the batch)
 //   clip_range         = 0.2    PPO ratio clip epsilon
