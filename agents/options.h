@@ -150,9 +150,9 @@ struct OutputOptions {
 // annealing). `update` counts from 0; the run has o.total_updates(world_size) updates.
 double LearningRateAt(const TrainOptions& o, int64_t update, int world_size = 1);
 
-// log_std_schedule = "linear": the log std of update `update` (from 0), log_std_init +
-// (log_std_final
-// - log_std_init) * update / (U - 1) over the run's U updates (log_std_init for U = 1).
+// log_std_schedule = "linear": the log std of update `update` (from 0), linear in the
+// update count, log_std_init + (log_std_final - log_std_init) * update / (U - 1) over the
+// run's U updates (log_std_init for U = 1; held at log_std_final past the last).
 double LogStdAt(const TrainOptions& o, double log_std_init, int64_t update, int world_size = 1);
 
 }  // namespace vsl::agents
