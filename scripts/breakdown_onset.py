@@ -10,8 +10,17 @@ stays near 0.11-0.13), and the policy's episode throughput as % of the baseline'
 episodes where the policy breaks down later (by more than --slack-min), within the slack,
 or earlier (docs/results.md, issue 27 item 5, session 10).
 
+--detail adds, per episode and pooled over the classes, what the policy did before its
+onset (session 10, continued): its mean rho_b over the --window-min minutes before it, the
+share of those minutes at or above --floor-rho (where u_b = V(rho_b) falls to the meter's
+floor w_release and every rho_b releases the same q_t = (1 - release_margin) q_cap: the
+default's 0.2718 is V^-1(4.52 m/s), q_meter(4.52) = 0.95 x 1.69 veh/s in `vsl analyze`'s
+meter table), and its reaction: the minutes from the zone's first mean density above
+--warn (0.12) to the policy's first rho_b below --react-rho (0.22).
+
     scripts/breakdown_onset.py [--baseline constant_0.26] [--zone-m 8600 9200]
-        [--threshold 0.14] [--slack-min 2] RUN.h5 [RUN.h5 ...]
+        [--threshold 0.14] [--slack-min 2] [--detail [--window-min 5] [--floor-rho 0.2718]
+        [--warn 0.12] [--react-rho 0.22]] RUN.h5 [RUN.h5 ...]
 
 Standard library and h5dump (Debian: hdf5-tools) only.
 """
@@ -40,14 +49,28 @@ def episodes(path, controller):
                   if line.startswith("episode_"))
 
 
-def onset_min(path, group, cells, threshold):
+def zone_density(path, group, cells):
+    """The zone's mean density per recorded minute."""
     d = dataset(path, group + "/density")
     n = len(dataset(path, group + "/x"))
-    steps = len(d) // n
-    for t in range(steps):
-        if sum(d[t * n + c] for c in cells) / len(cells) > threshold:
-            return t
-    return steps
+    return [sum(d[t * n + c] for c in cells) / len(cells) for t in range(len(d) // n)]
+
+
+def first_above(series, threshold):
+    return next((t for t, v in enumerate(series) if v > threshold), len(series))
+
+
+def onset_min(path, group, cells, threshold):
+    return first_above(zone_density(path, group, cells), threshold)
+
+
+def detail(path, group, cells, onset, a):
+    """(mean rho_b, share at the floor) over the window before onset, and the reaction lag."""
+    rho_b = dataset(path, group + "/rho_b")
+    w = rho_b[max(0, onset - a.window_min):onset] or rho_b[:1]
+    warn = first_above(zone_density(path, group, cells), a.warn)
+    lag = next((t - warn for t in range(warn, len(rho_b)) if rho_b[t] < a.react_rho), None)
+    return sum(w) / len(w), sum(1 for v in w if v >= a.floor_rho) / len(w), lag
 
 
 def main():
@@ -57,6 +80,11 @@ def main():
     ap.add_argument("--zone-m", nargs=2, type=float, default=[8600.0, 9200.0])
     ap.add_argument("--threshold", type=float, default=0.14)
     ap.add_argument("--slack-min", type=int, default=2)
+    ap.add_argument("--detail", action="store_true")
+    ap.add_argument("--window-min", type=int, default=5)
+    ap.add_argument("--floor-rho", type=float, default=0.2718)
+    ap.add_argument("--warn", type=float, default=0.12)
+    ap.add_argument("--react-rho", type=float, default=0.22)
     a = ap.parse_args()
     pooled = {"later": [], "within": [], "earlier": []}
     for path in a.files:
@@ -69,8 +97,15 @@ def main():
         for k in ks:
             p, b = "/policy/episode_%d" % k, "/%s/episode_%d" % (a.baseline, k)
             pct = 100.0 * sum(dataset(path, p + "/throughput")) / sum(dataset(path, b + "/throughput"))
-            rows.append((onset_min(path, p, cells, a.threshold),
-                         onset_min(path, b, cells, a.threshold), pct))
+            op = onset_min(path, p, cells, a.threshold)
+            rows.append((op, onset_min(path, b, cells, a.threshold), pct) +
+                        (detail(path, p, cells, op, a) if a.detail else ()))
+            if a.detail:
+                r = rows[-1]
+                print("%s episode %d: onset policy %d, %s %d, %.2f%%; before it rho_b %.3f, "
+                      "at the floor %.0f%%, reaction %s min" % (
+                          path, k, r[0], a.baseline, r[1], pct, r[3], 100 * r[4],
+                          "-" if r[5] is None else r[5]))
         cls = {"later": [r for r in rows if r[0] > r[1] + a.slack_min],
                "within": [r for r in rows if abs(r[0] - r[1]) <= a.slack_min],
                "earlier": [r for r in rows if r[0] < r[1] - a.slack_min]}
@@ -88,6 +123,11 @@ def summary(cls):
     parts = []
     for key, rows in cls.items():
         mean = " (%.2f%%)" % (sum(r[2] for r in rows) / len(rows)) if rows else ""
+        if rows and len(rows[0]) > 3:
+            lags = [r[5] for r in rows if r[5] is not None]
+            mean += " [rho_b %.3f, at the floor %.0f%%, reaction %s min]" % (
+                sum(r[3] for r in rows) / len(rows), 100 * sum(r[4] for r in rows) / len(rows),
+                "%.1f" % (sum(lags) / len(lags)) if lags else "-")
         parts.append("%s %d%s" % (key, len(rows), mean))
     return ", ".join(parts)
 
