@@ -390,6 +390,7 @@ void TrafficVecEnv::InsertAvs(Env& e, double admitted, double substep_s, double 
   const double a0 = e.av_accum;
   const double a1 = a0 + delta;
   const int64_t n = static_cast<int64_t>(std::floor(a1));
+  e.entering.clear();
   for (int64_t k = 1; k <= n; ++k) {
     // Fraction of the substep at which the accumulator crossed k (linear in time).
     const double f = (static_cast<double>(k) - a0) / delta;
@@ -401,10 +402,13 @@ void TrafficVecEnv::InsertAvs(Env& e, double admitted, double substep_s, double 
     av.on_road = true;
     av.speed_mps = v_enter;
     av.id = e.next_av_id++;
-    // Entering AVs are the most upstream: inserting them at the front keeps the AV list
-    // ordered by position, so the solver's per-step sort by cell sees sorted input.
-    e.data.avs.insert(e.data.avs.begin(), av);
+    e.entering.push_back(av);
   }
+  // Entering AVs are the most upstream: inserting them at the front keeps the AV list
+  // ordered by position, so the solver's per-step sort by cell sees sorted input. AV k + 1
+  // goes in front of AV k (the order one insert per AV gave), in one move of the list
+  // (most of the env step's memmove bytes were these inserts).
+  e.data.avs.insert(e.data.avs.begin(), e.entering.rbegin(), e.entering.rend());
   e.av_accum = a1 - static_cast<double>(n);
 }
 

@@ -152,6 +152,7 @@ class TrafficVecEnv : public VecEnvBase {
     std::vector<control::Ping> pings;          // the last fusion window's pings
     std::vector<int64_t> ping_ids;             // their AV ids (AvState::id), one per ping
     std::vector<control::VehicleKey> av_keys;  // VehicleKey::OfNumber(id) by AV id, cached
+    std::vector<model::AvState> entering;      // InsertAvs' scratch: one substep's new AVs
     control::ObservationMemory memory;         // observation.memory (empty layout: unused)
     // Derived (recomputed by LoadState's replay of Observe).
     control::Plan plan;
