@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "src/util/input_error.h"
 
@@ -74,6 +76,40 @@ TEST(SpeedProfile, RejectsInvalidInput) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("strictly increasing"), std::string::npos);
   }
+}
+
+// The branch-free pre-check passes every valid profile through and leaves the errors to
+// the loop that names the first bad point, whichever comes first.
+TEST(SpeedProfile, ValidationNamesTheFirstBadPoint) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  auto message = [](const std::vector<double>& x, const std::vector<double>& v) {
+    try {
+      ValidateProfileData(x.data(), v.data(), x.size(), "p");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("ok");
+  };
+  std::vector<double> x(300), v(300);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    x[i] = 10.0 * static_cast<double>(i) - 1000.0;
+    v[i] = 30.0 - 0.01 * static_cast<double>(i);
+  }
+  EXPECT_EQ(message(x, v), "ok");
+  std::vector<double> a = x, b = v;
+  a[200] = a[199];  // not increasing at 200
+  b[250] = inf;     // later: the first bad point is named
+  EXPECT_EQ(message(a, b),
+            "p: positions must be strictly increasing, got x[199] = 990 and x[200] = 990");
+  a = x;
+  b = v;
+  b[37] = -inf;
+  a[120] = nan;
+  EXPECT_EQ(message(a, b), "p: non-finite value at index 37 (x = -630, value = -inf)");
+  a = x;
+  a[299] = -inf;
+  EXPECT_EQ(message(a, v), "p: non-finite value at index 299 (x = -inf, value = 27.01)");
 }
 
 }  // namespace
