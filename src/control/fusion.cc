@@ -151,18 +151,29 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
     std::fill(ksum.begin(), ksum.end(), 0.0);
     std::fill(kcount.begin(), kcount.end(), 0.0);
   }
-  for (; *g < sc.order.size() && sc.order[*g].lane == li; ++*g) {
-    const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
-    const double u = q.s / static_cast<double>(q.n);
-    const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
+  // First each group's mean and cells, in a loop of its own: the divisions and floors of
+  // one group do not wait for the previous group's cell loops (which they bound).
+  const std::size_t g0 = *g;
+  std::size_t g1 = g0;
+  while (g1 < sc.order.size() && sc.order[g1].lane == li) ++g1;
+  std::vector<FusionScratch::Span>& spans = sc.spans;
+  spans.resize(g1 - g0);
+  for (std::size_t i = 0; i < spans.size(); ++i) {
+    const FusionScratch::Group& q = sc.groups[sc.order[g0 + i].group];
+    spans[i] = {q.s / static_cast<double>(q.n), q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0,
+                CellOf(opts, ncells, q.lo), CellOf(opts, ncells, q.hi), q.kn > 0};
+  }
+  *g = g1;
+  for (const FusionScratch::Span& sp : spans) {
+    const double u = sp.u, kq = sp.kq;
+    const std::size_t ka = sp.ka, kb = sp.kb;
     // One loop per pair of sums (each cell still adds the groups in order), so that they
     // vectorize.
-    const std::size_t ka = CellOf(opts, ncells, q.lo), kb = CellOf(opts, ncells, q.hi);
     for (std::size_t k = ka; k <= kb; ++k) {
       sum[k] += u;
       count[k] += 1.0;
     }
-    if (q.kn > 0) {
+    if (sp.gaps) {
       for (std::size_t k = ka; k <= kb; ++k) {
         ksum[k] += kq;
         kcount[k] += 1.0;

@@ -90,6 +90,14 @@ struct FusionScratch {
   std::vector<uint64_t> slots;
   uint32_t generation = 0;
   std::vector<Key> order;  // groups sorted by (lane, key)
+  // A lane's groups in order: mean speed, mean gap density, first and last cell, whether
+  // it read a gap.
+  struct Span {
+    double u, kq;
+    std::size_t ka, kb;
+    bool gaps;
+  };
+  std::vector<Span> spans;
   std::vector<double> sum, count, ksum, kcount;
   // The count channel: the used pings' lane, position and time; segment edges and counts.
   std::vector<std::size_t> count_lane;
