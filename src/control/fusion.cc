@@ -120,17 +120,48 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   sc.ngroups = ng;
 }
 
+// The table's group of (lane li, key h) in this call, or ngroups when it has none.
+std::size_t FindGroup(const FusionScratch& sc, std::size_t li, uint64_t h) {
+  const std::size_t cap = sc.slots.size();
+  const uint64_t gen = uint64_t{sc.generation} << 32;
+  std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
+  while ((sc.slots[slot] & kSlotGeneration) == gen) {
+    const std::size_t k = sc.slots[slot] & kSlotIndex;
+    if (sc.groups[k].lane == li && sc.groups[k].id_hash == h) return k;
+    slot = (slot + 1) & (cap - 1);
+  }
+  return sc.ngroups;
+}
+
+bool KeyLess(const FusionScratch::Key& a, const FusionScratch::Key& b) {
+  return a.lane != b.lane ? a.lane < b.lane : a.id_hash < b.id_hash;
+}
+
 // Groups in (lane, key) order: the cell sums add in this order. No two groups share both
-// (one key is one vehicle), so the order is total.
+// (one key is one vehicle), so the order is total and any correct sort gives the same
+// sequence. Most groups are the last call's vehicles (the window slides by one control
+// interval): the last call's order, its keys looked up in this call's table, is already
+// sorted; only the new groups are sorted, and the two sorted lists merged.
 void SortGroups(FusionScratch& sc) {
   const std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<FusionScratch::Key>& order = sc.order;
-  order.resize(sc.ngroups);
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
-  std::sort(order.begin(), order.end(),
-            [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
-              return a.lane != b.lane ? a.lane < b.lane : a.id_hash < b.id_hash;
-            });
+  const std::size_t n = sc.ngroups;
+  std::vector<FusionScratch::Key>& kept = sc.kept;
+  std::vector<FusionScratch::Key>& fresh = sc.fresh;
+  kept.clear();
+  fresh.clear();
+  sc.placed.assign(n, 0);
+  for (const FusionScratch::Key& k : order) {
+    const std::size_t g = FindGroup(sc, k.lane, k.id_hash);
+    if (g == n) continue;
+    kept.push_back({k.lane, k.id_hash, g});
+    sc.placed[g] = 1;
+  }
+  for (std::size_t k = 0; k < n; ++k)
+    if (!sc.placed[k]) fresh.push_back({groups[k].lane, groups[k].id_hash, k});
+  std::sort(fresh.begin(), fresh.end(), KeyLess);
+  order.resize(n);
+  std::merge(kept.begin(), kept.end(), fresh.begin(), fresh.end(), order.begin(), KeyLess);
 }
 
 // Lane li's cell sums (sc.sum / sc.count, and sc.ksum / sc.kcount with the density

@@ -89,7 +89,9 @@ struct FusionScratch {
   // is empty.
   std::vector<uint64_t> slots;
   uint32_t generation = 0;
-  std::vector<Key> order;  // groups sorted by (lane, key)
+  std::vector<Key> order;        // groups sorted by (lane, key); the next call starts from it
+  std::vector<Key> kept, fresh;  // SortGroups: the last order's groups found again, the new
+  std::vector<uint8_t> placed;   // SortGroups: a group is in kept
   // A lane's groups in order: mean speed, mean gap density, first and last cell, whether
   // it read a gap.
   struct Span {

@@ -337,6 +337,37 @@ TEST(FusionTest, AReusedScratchGivesTheFreshResult) {
     }
 }
 
+// The env's windows slide: most groups are the last call's vehicles, whose order the
+// next call starts from (SortGroups), and some enter and leave. Each call must give the
+// fresh scratch's result (a fresh scratch sorts every group), lanes mixed or not.
+TEST(FusionTest, ASlidingWindowGivesTheFreshOrder) {
+  const ControlOptions o = Corridor();
+  FusionScratch scratch;
+  for (int c = 0; c < 8; ++c) {
+    const double now = kNow + 60.0 * c;
+    std::vector<Ping> pings;
+    for (int j = 0; j <= 4; ++j)
+      for (int v = 20 * c; v < 20 * c + 100; ++v) {
+        Ping p;
+        p.vehicle_id = VehicleKey::OfNumber(v);
+        p.lane = c < 4 ? 1 : 1 + v % 2;
+        p.time_s = now - 60.0 + 15.0 * j;
+        p.position_m = std::fmod(37.0 * v, 14000.0) + 20.0 * (15 * j + 60 * c);
+        p.speed_mps = 9.0 + 0.37 * (v % 17) + 0.1 * j;
+        pings.push_back(p);
+      }
+    std::vector<FusedLane> reused, fresh;
+    FuseLanes(o, Segments(), pings, now, &reused, &scratch);
+    FuseLanes(o, Segments(), pings, now, &fresh);
+    ASSERT_EQ(reused.size(), fresh.size());
+    for (std::size_t l = 0; l < fresh.size(); ++l) {
+      EXPECT_EQ(reused[l].vehicles, fresh[l].vehicles) << "call " << c << " lane " << l;
+      EXPECT_EQ(reused[l].x, fresh[l].x) << "call " << c << " lane " << l;
+      EXPECT_EQ(reused[l].v, fresh[l].v) << "call " << c << " lane " << l;
+    }
+  }
+}
+
 TEST(FusionTest, GapPingsFuseIntoTheDensityTheyImply) {
   ControlOptions o = Corridor();
   o.density_channel = true;
