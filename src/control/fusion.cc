@@ -120,17 +120,48 @@ void GroupPings(const ControlOptions& opts, const std::vector<Ping>& pings, doub
   sc.ngroups = ng;
 }
 
+// The table's group of (lane li, key h) in this call, or ngroups when it has none.
+std::size_t FindGroup(const FusionScratch& sc, std::size_t li, uint64_t h) {
+  const std::size_t cap = sc.slots.size();
+  const uint64_t gen = uint64_t{sc.generation} << 32;
+  std::size_t slot = static_cast<std::size_t>(h ^ (h >> 32) ^ li) & (cap - 1);
+  while ((sc.slots[slot] & kSlotGeneration) == gen) {
+    const std::size_t k = sc.slots[slot] & kSlotIndex;
+    if (sc.groups[k].lane == li && sc.groups[k].id_hash == h) return k;
+    slot = (slot + 1) & (cap - 1);
+  }
+  return sc.ngroups;
+}
+
+bool KeyLess(const FusionScratch::Key& a, const FusionScratch::Key& b) {
+  return a.lane != b.lane ? a.lane < b.lane : a.id_hash < b.id_hash;
+}
+
 // Groups in (lane, key) order: the cell sums add in this order. No two groups share both
-// (one key is one vehicle), so the order is total.
+// (one key is one vehicle), so the order is total and any correct sort gives the same
+// sequence. Most groups are the last call's vehicles (the window slides by one control
+// interval): the last call's order, its keys looked up in this call's table, is already
+// sorted; only the new groups are sorted, and the two sorted lists merged.
 void SortGroups(FusionScratch& sc) {
   const std::vector<FusionScratch::Group>& groups = sc.groups;
   std::vector<FusionScratch::Key>& order = sc.order;
-  order.resize(sc.ngroups);
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = {groups[k].lane, groups[k].id_hash, k};
-  std::sort(order.begin(), order.end(),
-            [&](const FusionScratch::Key& a, const FusionScratch::Key& b) {
-              return a.lane != b.lane ? a.lane < b.lane : a.id_hash < b.id_hash;
-            });
+  const std::size_t n = sc.ngroups;
+  std::vector<FusionScratch::Key>& kept = sc.kept;
+  std::vector<FusionScratch::Key>& fresh = sc.fresh;
+  kept.clear();
+  fresh.clear();
+  sc.placed.assign(n, 0);
+  for (const FusionScratch::Key& k : order) {
+    const std::size_t g = FindGroup(sc, k.lane, k.id_hash);
+    if (g == n) continue;
+    kept.push_back({k.lane, k.id_hash, g});
+    sc.placed[g] = 1;
+  }
+  for (std::size_t k = 0; k < n; ++k)
+    if (!sc.placed[k]) fresh.push_back({groups[k].lane, groups[k].id_hash, k});
+  std::sort(fresh.begin(), fresh.end(), KeyLess);
+  order.resize(n);
+  std::merge(kept.begin(), kept.end(), fresh.begin(), fresh.end(), order.begin(), KeyLess);
 }
 
 // Lane li's cell sums (sc.sum / sc.count, and sc.ksum / sc.kcount with the density
@@ -151,18 +182,29 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
     std::fill(ksum.begin(), ksum.end(), 0.0);
     std::fill(kcount.begin(), kcount.end(), 0.0);
   }
-  for (; *g < sc.order.size() && sc.order[*g].lane == li; ++*g) {
-    const FusionScratch::Group& q = sc.groups[sc.order[*g].group];
-    const double u = q.s / static_cast<double>(q.n);
-    const double kq = q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0;
+  // First each group's mean and cells, in a loop of its own: the divisions and floors of
+  // one group do not wait for the previous group's cell loops (which they bound).
+  const std::size_t g0 = *g;
+  std::size_t g1 = g0;
+  while (g1 < sc.order.size() && sc.order[g1].lane == li) ++g1;
+  std::vector<FusionScratch::Span>& spans = sc.spans;
+  spans.resize(g1 - g0);
+  for (std::size_t i = 0; i < spans.size(); ++i) {
+    const FusionScratch::Group& q = sc.groups[sc.order[g0 + i].group];
+    spans[i] = {q.s / static_cast<double>(q.n), q.kn > 0 ? q.ks / static_cast<double>(q.kn) : 0.0,
+                CellOf(opts, ncells, q.lo), CellOf(opts, ncells, q.hi), q.kn > 0};
+  }
+  *g = g1;
+  for (const FusionScratch::Span& sp : spans) {
+    const double u = sp.u, kq = sp.kq;
+    const std::size_t ka = sp.ka, kb = sp.kb;
     // One loop per pair of sums (each cell still adds the groups in order), so that they
     // vectorize.
-    const std::size_t ka = CellOf(opts, ncells, q.lo), kb = CellOf(opts, ncells, q.hi);
     for (std::size_t k = ka; k <= kb; ++k) {
       sum[k] += u;
       count[k] += 1.0;
     }
-    if (q.kn > 0) {
+    if (sp.gaps) {
       for (std::size_t k = ka; k <= kb; ++k) {
         ksum[k] += kq;
         kcount[k] += 1.0;
