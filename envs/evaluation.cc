@@ -146,6 +146,7 @@ EvalResult RunEpisodes(const EnvConfig& cfg, const std::string& name, const Cont
   EvalResult r;
   r.controller = name;
   r.episodes.assign(episodes, EpisodeSummary{});
+  for (int i = 0; i < episodes; ++i) r.episodes[i].draw = env.episode_draw(i);
   std::vector<AvLog> av_logs(record_fields ? episodes : 0);
   if (record_fields) {
     r.fields.assign(episodes, EpisodeFields{});
@@ -268,6 +269,10 @@ void WriteEvaluationH5(const std::string& path, const std::vector<EvalResult>& r
       f.WriteDoubleAttr(eg, "mean_speed_mps", s.mean_speed_mps);
       f.WriteDoubleAttr(eg, "speed_std_mps", s.speed_std_mps);
       f.WriteDoubleAttr(eg, "travel_time_h", s.travel_time_h);
+      f.WriteDoubleAttr(eg, "demand_level", s.draw.demand_level);
+      f.WriteDoubleAttr(eg, "demand_shift_s", s.draw.demand_shift_s);
+      f.WriteDoubleAttr(eg, "severity", s.draw.severity);
+      f.WriteDoubleAttr(eg, "initial_density_veh_per_m", s.draw.initial_density_veh_per_m);
     }
     table.rows.push_back({static_cast<double>(c), r.throughput_veh_per_h, r.mean_speed_mps,
                           r.speed_std_mps, r.travel_time_h, r.queue_veh_h, r.episode_return});

@@ -86,6 +86,9 @@ struct EpisodeSummary {
   double queue_veh_h = 0.0;  // integral of the upstream point queue (veh h)
   double episode_return = 0.0;
   double discharged_veh = 0.0;  // vehicles through the bottleneck probe
+  // The episode's random draws (demand level and shift, bottleneck severity, initial
+  // density): what the controller could not see, kept so that a result can be read per day.
+  EpisodeDraw draw;
 };
 
 struct EvalResult {
@@ -113,7 +116,9 @@ std::vector<EvalResult> RunBaseline(const EnvConfig& cfg, const control::Control
 // /policy; control::ControllerSpec::tag) with one subgroup per episode: the DESIGN.md
 // section 6 datasets (io::WriteFieldRecord) plus /target_speed (frames, cells), /throughput
 // and /rho_b (frames), /av/id, and the episode's summary attributes; /summary is a table
-// (one row per controller, attribute "controllers" names them); root attributes
+// (one row per controller, attribute "controllers" names them); each episode group also
+// carries its draws (attributes demand_level, demand_shift_s, severity,
+// initial_density_veh_per_m: EpisodeSummary::draw); root attributes
 // (io::WriteRootAttributes) and "policy" (the policy's source, when not empty).
 void WriteEvaluationH5(const std::string& path, const std::vector<EvalResult>& results,
                        const std::string& config_toml, const std::string& policy_source);

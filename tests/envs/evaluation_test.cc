@@ -5,11 +5,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "src/control/buffer_policy.h"
+#include "src/io/hdf5_io.h"
 #include "src/util/input_error.h"
 #include "tests/envs/test_config.h"
 
@@ -61,6 +63,45 @@ TEST(Evaluation, RecordsFieldsOverTheEpisode) {
   EXPECT_NE(line.find(" mean_speed_mps="), std::string::npos);
   EXPECT_NE(line.find(" speed_std_mps="), std::string::npos);
   EXPECT_NE(line.find(" travel_time_h="), std::string::npos);
+}
+
+// Each episode keeps its draws (what the controller could not see), the env's own for that
+// seed, and the HDF5 file carries them as the episode group's attributes.
+TEST(Evaluation, EpisodesKeepTheirDrawsInTheResultAndTheFile) {
+  const EnvConfig cfg = LoadEnvConfig(
+      {"episode.duration_s=300", "episode.severity_min=0.9", "episode.severity_max=1.1"});
+  const auto r = RunBaseline(cfg, Spec("constant:0.2"), 0, 3, 7, 1, true);
+  ASSERT_EQ(r.size(), 1u);
+  TrafficVecEnv env(cfg, 3, 1);
+  std::vector<float> obs;
+  env.Reset(7, &obs);
+  for (int i = 0; i < 3; ++i) {
+    const EpisodeDraw& want = env.episode_draw(i);
+    const EpisodeDraw& got = r[0].episodes[i].draw;
+    EXPECT_EQ(got.demand_level, want.demand_level) << i;
+    EXPECT_EQ(got.demand_shift_s, want.demand_shift_s) << i;
+    EXPECT_EQ(got.severity, want.severity) << i;
+    EXPECT_EQ(got.initial_density_veh_per_m, want.initial_density_veh_per_m) << i;
+    EXPECT_GE(got.severity, 0.9);
+    EXPECT_LE(got.severity, 1.1);
+  }
+  EXPECT_NE(r[0].episodes[0].draw.severity, r[0].episodes[1].draw.severity);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "vsl_eval_draws_test.h5").string();
+  WriteEvaluationH5(path, r, "", "");
+  {
+    const io::H5File f = io::H5File::Open(path);
+    for (int i = 0; i < 3; ++i) {
+      const std::string g = "/constant_0.2/episode_" + std::to_string(i);
+      EXPECT_EQ(f.ReadDoubleAttr(g, "severity"), r[0].episodes[i].draw.severity);
+      EXPECT_EQ(f.ReadDoubleAttr(g, "demand_level"), r[0].episodes[i].draw.demand_level);
+      EXPECT_EQ(f.ReadDoubleAttr(g, "demand_shift_s"), r[0].episodes[i].draw.demand_shift_s);
+      EXPECT_EQ(f.ReadDoubleAttr(g, "initial_density_veh_per_m"),
+                r[0].episodes[i].draw.initial_density_veh_per_m);
+      EXPECT_EQ(f.ReadDoubleAttr(g, "throughput_veh_per_h"), r[0].episodes[i].throughput_veh_per_h);
+    }
+  }
+  std::filesystem::remove(path);
 }
 
 TEST(Evaluation, NoneDisablesTargets) {
