@@ -11,13 +11,6 @@ namespace vsl::design {
 
 void ValidateProfileData(const double* x, const double* v, std::size_t n, const char* what) {
   if (n == 0) throw InputError(std::string(what) + ": empty profile (need >= 1 point)");
-  // The pipeline validates every fused profile: first a branch-free pass (it vectorizes;
-  // a - a == 0 exactly when a is finite), and the loop below, which names the first bad
-  // point, only when that pass fails.
-  bool ok = true;
-  for (std::size_t i = 0; i < n; ++i) ok &= (x[i] - x[i] == 0.0) & (v[i] - v[i] == 0.0);
-  for (std::size_t i = 1; i < n; ++i) ok &= x[i] > x[i - 1];
-  if (ok) return;
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(x[i]) || !std::isfinite(v[i])) {
       std::ostringstream os;

@@ -206,11 +206,7 @@ namespace {
 VSL_KERNEL_FN void LoadAvRows(const RoadData& d, Workspace& ws) {
   AvRows& r = ws.rows;
   const int n_av = static_cast<int>(d.avs.size());
-  r.index.resize(n_av);
-  r.position.resize(n_av);
-  r.max_speed.resize(n_av);
-  r.alpha.resize(n_av);
-  r.speed.resize(n_av);
+  r.Resize(n_av);
   int count = 0;
   bool all_alpha = true;
   for (int i = 0; i < n_av; ++i) {
@@ -224,11 +220,7 @@ VSL_KERNEL_FN void LoadAvRows(const RoadData& d, Workspace& ws) {
     all_alpha &= av.law == AvLaw::kAlpha;
     ++count;
   }
-  r.index.resize(count);  // shrinking keeps the capacity: no allocation in later steps
-  r.position.resize(count);
-  r.max_speed.resize(count);
-  r.alpha.resize(count);
-  r.speed.resize(count);
+  r.Resize(count);
   r.all_alpha = all_alpha;
   if (!all_alpha) ws.av_shock.resize(n_av);
 }
@@ -452,11 +444,7 @@ VSL_KERNEL_FN void MoveRows(const RoadModel& m, RoadData& d, double dt, Workspac
     rows.speed[kept] = speed[q];
     ++kept;
   }
-  rows.index.resize(kept);
-  rows.position.resize(kept);
-  rows.max_speed.resize(kept);
-  rows.alpha.resize(kept);
-  rows.speed.resize(kept);
+  rows.Resize(kept);
 }
 
 // One step with the AVs in ws.rows (StepKernel without the load and the store).

@@ -21,6 +21,14 @@ struct AvRows {
   std::vector<double> position, max_speed, alpha, speed;
   bool all_alpha = true;  // every row's law is AvLaw::kAlpha
   std::size_t size() const { return index.size(); }
+  // Every column to n rows (shrinking keeps the capacity: no allocation in later steps).
+  void Resize(std::size_t n) {
+    index.resize(n);
+    position.resize(n);
+    max_speed.resize(n);
+    alpha.resize(n);
+    speed.resize(n);
+  }
 };
 
 // The moving-bottleneck pass's per-row columns, in cell order (step_kernels.inc): its
