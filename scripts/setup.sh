@@ -23,11 +23,12 @@ TARGETS=("$@")
 # libgloo-dev: Gloo's headers, which LibTorch's c10d headers include (distributed training,
 # agents/communicator.cc); python3-torch: torchrun; openmpi-bin: mpirun (docs/distributed.md
 # recipes); pybind11-dev, python3-dev: the Python module (python/, CMake option VSL_PYTHON),
-# python3-pytest: its tests (ctest python_tests). libopenblas0-serial: the BLAS every vsl
-# binary links explicitly, with its kernel pinned (src/util/blas.h; CMake fails without it
-# unless -DVSL_OWN_BLAS=OFF).
+# python3-pytest: its tests (ctest python_tests); hdf5-tools: h5dump and h5ls, with which
+# scripts/breakdown_onset.py reads `vsl evaluate --out` files. libopenblas0-serial: the BLAS
+# every vsl binary links explicitly, with its kernel pinned (src/util/blas.h; CMake fails
+# without it unless -DVSL_OWN_BLAS=OFF).
 PKGS=(build-essential cmake ninja-build pkg-config libopenblas0-serial
-      libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev
+      libtorch-dev libeigen3-dev libtbb-dev libcli11-dev libhdf5-dev hdf5-tools
       libtomlplusplus-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       libplplot-dev plplot-driver-cairo python3-torch python3-numpy coinor-libipopt-dev
       zlib1g-dev
