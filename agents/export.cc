@@ -8,6 +8,7 @@
 #include "agents/policy.h"
 #include "agents/run_dir.h"
 #include "envs/env_config.h"
+#include "src/control/zone_estimate.h"
 #include "src/io/config.h"
 #include "src/util/atomic_file.h"
 #include "src/util/input_error.h"
@@ -43,7 +44,8 @@ std::string ForwardSource(const ActorCriticImpl& p) {
 void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_path) {
   if (!in.policy) throw std::invalid_argument("TorchScriptExporter: no policy");
   const ActorCriticImpl& p = *in.policy;
-  const int n = static_cast<int>(in.obs_positions_m.size()) * (in.obs_density ? 2 : 1);
+  const int n = static_cast<int>(in.obs_positions_m.size()) * (in.obs_density ? 2 : 1) +
+                (in.obs_zone ? static_cast<int>(control::kZoneInputs) : 0);
   if (in.obs_snapshots < 1 || in.obs_actions < 0 ||
       in.obs_snapshots * n + in.obs_actions != p.obs_dim())
     throw InputError("export: obs_positions_m has " + std::to_string(n) + " entries with " +
@@ -77,16 +79,26 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
                          c10::IValue(*in.rho_b_off_above));
   if (in.obs_density)  // absent without the density channel: old archives
     m.register_attribute("obs_density", c10::IntType::get(), c10::IValue(int64_t{1}));
-  if (in.obs_snapshots > 1 || in.obs_actions > 0) {  // absent without memory: old archives
+  if (in.obs_zone)  // absent without the zone inputs: old archives
+    m.register_attribute("obs_zone", c10::IntType::get(), c10::IValue(int64_t{1}));
+  const bool memory = in.obs_snapshots > 1 || in.obs_actions > 0;
+  if (memory) {  // absent without memory: old archives
     m.register_attribute("obs_snapshots", c10::IntType::get(),
                          c10::IValue(static_cast<int64_t>(in.obs_snapshots)));
     m.register_attribute("obs_actions", c10::IntType::get(),
                          c10::IValue(static_cast<int64_t>(in.obs_actions)));
-    m.register_attribute(
-        "obs_layout", c10::StringType::get(),
-        c10::IValue(std::string("[obs_t, obs_t-1, ..., obs_t-K+1 (each at obs_positions_m; "
-                                "speeds, then densities with obs_density), "
-                                "rho_b_t-1, ..., rho_b_t-A]")));
+  }
+  if (memory || in.obs_zone) {
+    // Without the zone inputs the text is the one archives carried before them.
+    const std::string row = in.obs_zone
+                                ? "speeds, then densities with obs_density, then the zone inputs "
+                                  "q_cap_hat (veh/s), rho_zone (veh/m) with obs_zone"
+                                : "speeds, then densities with obs_density";
+    const std::string layout = memory
+                                   ? "[obs_t, obs_t-1, ..., obs_t-K+1 (each at obs_positions_m; " +
+                                         row + "), rho_b_t-1, ..., rho_b_t-A]"
+                                   : "[obs_t (at obs_positions_m; " + row + ")]";
+    m.register_attribute("obs_layout", c10::StringType::get(), c10::IValue(layout));
   }
   m.register_attribute("obs_clip", c10::FloatType::get(), c10::IValue(p.options().obs_clip));
   m.register_attribute("config", c10::StringType::get(), c10::IValue(in.config));
@@ -118,6 +130,7 @@ ExportInput LoadExportInput(const std::string& checkpoint_path, const std::strin
     in.obs_actions = o->GetInt32("memory_actions", 0);
     in.obs_density = o->GetBool("density_channel", false);
   }
+  if (auto pl = cfg.root().GetTable("planner")) in.obs_zone = pl->GetBool("zone_inputs", false);
   if (auto a = cfg.root().GetTable("action")) {
     const double band = a->GetDouble("off_band_veh_per_m", 0.0);
     if (band > 0.0) {

@@ -20,6 +20,8 @@
 //       the row of src/control/observation_memory.h. Absent: one snapshot, no actions.
 //       With the density channel ([observation] density_channel) obs_density (int 1): each
 //       row is the speeds, then the densities, at obs_positions_m (twice as wide).
+//       With the zone inputs ([planner] zone_inputs) obs_zone (int 1) and obs_layout: each
+//       row ends with q_cap_hat and rho_zone (src/control/zone_estimate.h, 2 more values).
 // The file is written atomically (temporary + rename).
 #ifndef VSL_AGENTS_EXPORT_H_
 #define VSL_AGENTS_EXPORT_H_
@@ -43,6 +45,7 @@ struct ExportInput {
   std::optional<double> rho_b_off_above;    // set when the range includes "off"
   int obs_snapshots = 1, obs_actions = 0;   // observation memory (control::MemoryLayout)
   bool obs_density = false;                 // rows hold the densities after the speeds
+  bool obs_zone = false;                    // rows end with the zone inputs ([planner] zone_inputs)
   std::string config;                       // training config (TOML)
   std::string created_by;
 };

@@ -208,6 +208,12 @@ control::ControlOptions EnvConfig::PipelineOptions() const {
   if (o.guard.enabled) o.guard.site = SiteInput();
   // The density channel (issue 27): the env's AVs report gaps, the pipeline fuses them.
   if (observation.density_channel) o.density_channel = true;
+  // The zone inputs (planner.zone_inputs): the road's own bottleneck zone with its law at
+  // severity 1, the calibrated law the planner holds (never the episode's draw).
+  if (o.zone_inputs.enabled && z >= 0) {
+    o.zone_inputs.zone = road.zones[z];
+    o.zone_inputs.zone.law = ZoneLawAtSeverity(1.0);
+  }
   return o;
 }
 
@@ -264,6 +270,9 @@ void EnvConfig::Validate() const {
   action.Validate(road.rho_max_veh_per_m);
   av.Validate();
   reward.Validate();
+  if (pipeline.zone_inputs.enabled && !observation.pings)
+    Bad("planner", "zone_inputs", 1.0,
+        "needs observation.pings = true (the zone's estimate reads the AVs' pings)");
   const control::ControlOptions p = PipelineOptions();
   p.Validate();
   if (p.max_snapshot_age_s > 0.0 && observation.latency_s > p.max_snapshot_age_s)

@@ -111,6 +111,11 @@ void CheckObservationLayout(const control::BufferPolicy& policy, const EnvConfig
                      (policy.observes_density() ? "observes" : "does not observe") +
                      " the density channel, observation.density_channel of " + config_name +
                      " is " + (cfg.observation.density_channel ? "true" : "false"));
+  if (policy.observes_zone() != cfg.pipeline.zone_inputs.enabled)
+    throw InputError(policy_name + ": the policy " +
+                     (policy.observes_zone() ? "observes" : "does not observe") +
+                     " the zone inputs, planner.zone_inputs of " + config_name + " is " +
+                     (cfg.pipeline.zone_inputs.enabled ? "true" : "false"));
   const control::MemoryLayout policy_memory = policy.memory();
   const control::MemoryLayout& want = cfg.observation.memory;
   if (policy_memory != want) {

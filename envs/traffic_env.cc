@@ -30,7 +30,8 @@ constexpr char kMagic[] = "VSLTENV2";
 EnvSpec MakeSpec(const EnvConfig& cfg) {
   cfg.Validate();
   EnvSpec s;
-  const size_t row = cfg.observation.offsets_m.size() * (cfg.observation.density_channel ? 2 : 1);
+  const size_t row = cfg.observation.offsets_m.size() * (cfg.observation.density_channel ? 2 : 1) +
+                     (cfg.pipeline.zone_inputs.enabled ? control::kZoneInputs : 0);
   s.obs_dim = static_cast<int>(cfg.observation.memory.Dim(row));
   s.obs_snapshots = cfg.observation.memory.snapshots;
   s.obs_actions = cfg.observation.memory.actions;
@@ -94,7 +95,8 @@ void ReadPings(std::istream& is, std::vector<control::Ping>* pings, std::vector<
   }
 }
 
-void WritePipelineState(std::ostream& os, const control::ControlPipeline::State& s) {
+// zone: the zone inputs' running sums too (absent without them: the old layout).
+void WritePipelineState(std::ostream& os, const control::ControlPipeline::State& s, bool zone) {
   state_io::Write<uint64_t>(os, s.history.size());
   for (size_t l = 0; l < s.history.size(); ++l) {
     state_io::Write<uint64_t>(os, s.history[l].size());
@@ -107,8 +109,13 @@ void WritePipelineState(std::ostream& os, const control::ControlPipeline::State&
   state_io::Write<uint8_t>(os, s.last_time_s ? 1 : 0);
   state_io::Write(os, s.last_time_s.value_or(0.0));
   state_io::Write<uint64_t>(os, s.updates);
+  if (zone) {
+    state_io::WriteVec(os, s.zone_sums);
+    state_io::Write<uint8_t>(os, s.zone_last_now_s ? 1 : 0);
+    state_io::Write(os, s.zone_last_now_s.value_or(0.0));
+  }
 }
-void ReadPipelineState(std::istream& is, control::ControlPipeline::State* s) {
+void ReadPipelineState(std::istream& is, control::ControlPipeline::State* s, bool zone) {
   const uint64_t lanes = state_io::Read<uint64_t>(is);
   if (lanes > 64) throw std::runtime_error("LoadState: corrupt pipeline state");
   s->history.assign(lanes, {});
@@ -127,6 +134,13 @@ void ReadPipelineState(std::istream& is, control::ControlPipeline::State* s) {
   const double t = state_io::Read<double>(is);
   s->last_time_s = has_time ? std::optional<double>(t) : std::nullopt;
   s->updates = state_io::Read<uint64_t>(is);
+  if (zone) {
+    state_io::ReadVec(is, &s->zone_sums);
+    if (s->zone_sums.size() != lanes) throw std::runtime_error("LoadState: corrupt zone sums");
+    const bool has_now = state_io::Read<uint8_t>(is) != 0;
+    const double now = state_io::Read<double>(is);
+    s->zone_last_now_s = has_now ? std::optional<double>(now) : std::nullopt;
+  }
 }
 
 }  // namespace
@@ -217,8 +231,9 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     e.snap.speed_mps.resize(seg_x_.size());
     e.snap.source = "env TSE snapshot";
     // The ring holds whole rows: the speeds, and the densities with the density channel.
-    e.memory =
-        control::ObservationMemory(ob.memory, ob.offsets_m.size() * (ob.density_channel ? 2 : 1));
+    e.memory = control::ObservationMemory(
+        ob.memory, ob.offsets_m.size() * (ob.density_channel ? 2 : 1) +
+                       (pipe_opts_.zone_inputs.enabled ? control::kZoneInputs : 0));
     if (predictor_) {
       e.predicted.resize(seg_x_.size());
       e.predict_rows.resize(static_cast<size_t>(history_len_));
@@ -312,8 +327,7 @@ void TrafficVecEnv::RecordPings(Env& e) {
     p.position_m = a.position_m;
     p.lane = lane;
     p.speed_mps = std::min(a.speed_mps, pipe_opts_.max_speed_mps);
-    if (cfg_.observation.density_channel && cfg_.observation.gaps)
-      p.gap_m = SimulatedGap(e, a.position_m);
+    if (PingGaps()) p.gap_m = SimulatedGap(e, a.position_m);
   }
 }
 
@@ -361,7 +375,9 @@ void TrafficVecEnv::Observe(Env& e, float* obs) {
   // control::MemoryPolicy builds the same row from the same values).
   const bool memory = cfg_.observation.memory.on();
   const bool with_density = cfg_.observation.density_channel;
-  if (memory) e.obs_row.resize(with_density ? 2 * dim : dim);
+  const bool with_zone = pipe_opts_.zone_inputs.enabled;
+  const size_t zone_at = with_density ? 2 * dim : dim;  // the zone inputs follow (pipeline.h)
+  if (memory) e.obs_row.resize(zone_at + (with_zone ? control::kZoneInputs : 0));
   float* row = memory ? e.obs_row.data() : obs;
   if (!L.sites.empty()) {
     const control::Site& site = L.sites.back();
@@ -376,6 +392,10 @@ void TrafficVecEnv::Observe(Env& e, float* obs) {
       e.pipeline.ObserveDensityAt(L, obs_anchor_m_, e.rho_rows.data());
       for (size_t k = 0; k < dim; ++k) row[dim + k] = static_cast<float>(e.rho_rows[k]);
     }
+  }
+  if (with_zone) {
+    row[zone_at] = static_cast<float>(L.zone_capacity_veh_per_s);
+    row[zone_at + 1] = static_cast<float>(L.zone_density_veh_per_m);
   }
   if (memory) {
     e.memory.PushSnapshot(row);
@@ -598,8 +618,8 @@ std::string TrafficVecEnv::SaveState() const {
     Write<uint64_t>(os, e.history.size());
     for (const auto& h : e.history) WriteVec(os, h);
     Write<int32_t>(os, e.history_head);
-    WritePipelineState(os, e.before);
-    WritePings(os, e.pings, e.ping_ids, cfg_.observation.density_channel);
+    WritePipelineState(os, e.before, pipe_opts_.zone_inputs.enabled);
+    WritePings(os, e.pings, e.ping_ids, PingsCarryGaps());
     Write(os, e.design);
     WriteVec(os, e.applied_target);
     WriteVec(os, e.applied_headway);
@@ -663,8 +683,8 @@ void TrafficVecEnv::LoadState(const std::string& bytes) {
     e.history_head = Read<int32_t>(is);
     if (e.history_head < 0 || e.history_head >= static_cast<int>(nh))
       throw std::runtime_error("LoadState: corrupt history head");
-    ReadPipelineState(is, &e.before);
-    ReadPings(is, &e.pings, &e.ping_ids, cfg_.observation.density_channel);
+    ReadPipelineState(is, &e.before, pipe_opts_.zone_inputs.enabled);
+    ReadPings(is, &e.pings, &e.ping_ids, PingsCarryGaps());
     e.design = Read<design::DesignSummary>(is);
     ReadVec(is, &e.applied_target);
     ReadVec(is, &e.applied_headway);

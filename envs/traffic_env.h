@@ -26,7 +26,9 @@
 //     observation.offsets_m), or, with no site, the same at the first known head or the
 //     zone's upstream end. Units: m/s. With observation.density_channel the AVs' pings
 //     carry the gap of their cell's density (SimulatedGap) and the row is the speeds, then
-//     the densities at the same offsets (veh/m); with observation memory the obs is the
+//     the densities at the same offsets (veh/m); with planner.zone_inputs the AVs report
+//     gaps too and the row ends with the zone inputs (q_cap_hat, rho_zone; src/control/
+//     zone_estimate.h); with observation memory the obs is the
 //     stacked row of src/control/observation_memory.h (the ring follows the primary site).
 //  4. reward = vehicles through the probe at the zone's downstream end during the
 //     interval, in veh/h, times reward.scale.
@@ -173,6 +175,12 @@ class TrafficVecEnv : public VecEnvBase {
   void Observe(Env& e, float* obs);       // the pipeline's Observe and the agent's obs
   void RecordPings(Env& e);               // every AV on the road, at the current time
   double SimulatedGap(Env& e, double x);  // the density channel's gap of an AV at x
+  // Pings carry a gap field (the density channel or the zone inputs read gaps; the saved
+  // state's ping layout), and the AVs report one (observation.gaps as well).
+  bool PingsCarryGaps() const {
+    return cfg_.observation.density_channel || pipe_opts_.zone_inputs.enabled;
+  }
+  bool PingGaps() const { return PingsCarryGaps() && cfg_.observation.gaps; }
   void InsertAvs(Env& e, double admitted, double substep_s, double target0);
   int LatencySlot(const Env& e) const;
   // The segment speeds the env acts on: the delayed snapshot or its forecast.

@@ -79,7 +79,12 @@ class BufferPolicy {
   // The density channel (issue 27): each observation row is the speeds at obs_positions_m,
   // then the densities there (veh/m, pipeline.h ObserveDensityAt); false: speeds only.
   virtual bool observes_density() const { return false; }
-  std::size_t row_width() const { return obs_positions_m().size() * (observes_density() ? 2 : 1); }
+  // The zone inputs (issue 27 item 5, zone_estimate.h): each row ends with q_cap_hat (veh/s)
+  // and rho_zone (veh/m), kZoneInputs values; false: without them.
+  virtual bool observes_zone() const { return false; }
+  std::size_t row_width() const {
+    return obs_positions_m().size() * (observes_density() ? 2 : 1) + (observes_zone() ? 2 : 0);
+  }
   std::size_t input_dim() const { return memory().Dim(row_width()); }
   // Stateful policies (MemoryPolicy): ControlPipeline::Update calls this before its query
   // with the update's time, the planner's staleness and the lane index of each row of the
@@ -136,6 +141,7 @@ class ScaledPolicy : public BufferPolicy {
   std::string Describe() const override;
   MemoryLayout memory() const override { return inner_->memory(); }
   bool observes_density() const override { return inner_->observes_density(); }
+  bool observes_zone() const override { return inner_->observes_zone(); }
   std::string BeginUpdate(double now, double max_age_s,
                           const std::vector<std::size_t>& row_lane) override {
     return inner_->BeginUpdate(now, max_age_s, row_lane);

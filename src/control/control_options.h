@@ -20,6 +20,10 @@
 //                rule and the track classification of the identification)
 //   [mpc]        MpcOptions of the optimal planner (controller "mpc")
 //   [guard]      enabled: the guard of issue 26 (GuardOptions)
+//   [zone]       with planner.zone_inputs in a `vsl plan` / `vsl microsim` config: the
+//                bottleneck zone whose capacity is estimated (zone_estimate.h), the keys of
+//                [[road.zone]] (start_m, end_m, speed_limit_mps, dynamic = true and its
+//                law); an env config's zone is its own [[road.zone]] and [zone] is an error
 #ifndef VSL_SRC_CONTROL_CONTROL_OPTIONS_H_
 #define VSL_SRC_CONTROL_CONTROL_OPTIONS_H_
 
@@ -28,6 +32,7 @@
 #include <vector>
 
 #include "src/control/mpc_planner.h"
+#include "src/control/zone_estimate.h"
 #include "src/design/bottleneck_identification.h"
 #include "src/design/buffer_design.h"
 #include "src/design/kernel_smoothing.h"
@@ -117,6 +122,10 @@ struct ControlOptions {
   // ping count scaled by it (fusion.h, Edie's density of the AVs over 1 / penetration). 0
   // (default): off, as before.
   double count_penetration = 0.0;
+  // The zone inputs (issue 27 item 5, zone_estimate.h; planner.zone_inputs): each policy
+  // row ends with the estimate of the day's zone capacity and the zone's fresh density.
+  // Off (default): the rows and the plans as before.
+  ZoneInputOptions zone_inputs;
 
   design::KernelOptions smoothing;
   design::DesignOptions design;  // design.fd is the FD of the density estimate

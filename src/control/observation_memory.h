@@ -91,6 +91,7 @@ class MemoryPolicy : public BufferPolicy {
   // The rows this policy takes are the plain observations.
   MemoryLayout memory() const override { return {}; }
   bool observes_density() const override { return inner_->observes_density(); }
+  bool observes_zone() const override { return inner_->observes_zone(); }
   void Query(const float* obs, std::size_t batch, double* rho_b) override;
   std::string Describe() const override;
   std::string BeginUpdate(double now, double max_age_s,

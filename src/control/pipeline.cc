@@ -41,6 +41,8 @@ ControlPipeline::ControlPipeline(ControlOptions opts, TargetMode mode,
   if (h > 0.0)
     for (double x = opts_.start_m + 0.5 * h; x < opts_.end_m; x += h) id_x_.push_back(x);
   id_v_.resize(id_x_.size());
+  if (opts_.zone_inputs.enabled)
+    zone_ = ZoneEstimator(opts_.zone_inputs, opts_.design.fd.rho_max_veh_per_m);
   Reset();
 }
 
@@ -54,6 +56,8 @@ void ControlPipeline::Reset() {
   last_time_.reset();
   updates_ = 0;
   on_since_.assign(opts_.lane_nums.size(), std::nullopt);
+  zone_sums_.assign(opts_.lane_nums.size(), ZoneSums{});
+  zone_last_now_.reset();
 }
 
 ControlPipeline::State ControlPipeline::state() const {
@@ -72,6 +76,8 @@ void ControlPipeline::SaveState(State* s) const {
   s->last_time_s = last_time_;
   s->updates = updates_;
   s->buffer_on_since_s = on_since_;
+  s->zone_sums = zone_sums_;
+  s->zone_last_now_s = zone_last_now_;
 }
 
 void ControlPipeline::Restore(const State& s) {
@@ -83,6 +89,12 @@ void ControlPipeline::Restore(const State& s) {
   last_time_ = s.last_time_s;
   updates_ = s.updates;
   if (s.buffer_on_since_s.size() == trackers_.size()) on_since_ = s.buffer_on_since_s;
+  if (s.zone_sums.size() == trackers_.size()) {
+    zone_sums_ = s.zone_sums;
+  } else {
+    zone_sums_.assign(trackers_.size(), ZoneSums{});
+  }
+  zone_last_now_ = s.zone_last_now_s;
 }
 
 void ControlPipeline::LoadSnapshot(const TseSnapshot& s) {
@@ -200,6 +212,47 @@ void ControlPipeline::Sites(LanePlan* L, std::size_t li) {
             [](const Site& a, const Site& b) { return a.x_m < b.x_m; });
 }
 
+void ControlPipeline::ZoneInputs(const std::vector<Ping>& pings, double now, bool restart,
+                                 std::size_t li, LanePlan* L) {
+  const int lane = opts_.lane_nums[li];
+  ZoneSums sums = restart ? ZoneSums{} : zone_sums_[li];
+  // New pings: after the previous update's now (each ping counts once), else the window's.
+  const double since = restart ? now - opts_.fusion_window_s : *zone_last_now_;
+  double k_sum = 0.0;
+  std::size_t used = 0;
+  for (const Ping& p : pings) {
+    if (p.lane != lane || !(p.time_s <= now) || !zone_.Inside(p.position_m)) continue;
+    if (restart ? !(p.time_s >= since) : !(p.time_s > since)) continue;
+    if (!(std::isfinite(p.gap_m) && p.gap_m >= 0.0 && p.gap_m <= opts_.max_gap_m)) continue;
+    if (!(std::isfinite(p.speed_mps) && p.speed_mps >= 0.0)) continue;
+    const double k = DensityOfGap(opts_, p.gap_m);
+    zone_.Add(p.speed_mps, k, &sums);
+    k_sum += k;
+    ++used;
+  }
+  zone_next_[li] = sums;
+  L->zone_pings = used;
+  L->zone_severity = zone_.Severity(sums);
+  L->zone_capacity_veh_per_s = zone_.Capacity(L->zone_severity);
+  if (used > 0) {
+    L->zone_density_veh_per_m = k_sum / static_cast<double>(used);
+  } else {
+    // No fresh gap: the lane's density estimate at the zone's middle.
+    const double mid = 0.5 * (zone_.zone().start_m + zone_.zone().end_m);
+    const std::vector<double>& d = L->density_veh_per_m;
+    const std::size_t n = grid_.size();
+    if (n == 1) {
+      L->zone_density_veh_per_m = d[0];
+    } else {
+      std::size_t k = static_cast<std::size_t>(std::upper_bound(grid_.begin(), grid_.end(), mid) -
+                                               grid_.begin());
+      k = std::clamp<std::size_t>(k, 1, n - 1);
+      const double w = (mid - grid_[k - 1]) / (grid_[k] - grid_[k - 1]);
+      L->zone_density_veh_per_m = (1.0 - w) * d[k - 1] + w * d[k];
+    }
+  }
+}
+
 void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>& pings, double now,
                               Plan* out, const std::vector<double>* density) {
   if (!std::isfinite(now)) throw InputError("planner: now is not finite");
@@ -221,6 +274,20 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
   out->guard = guard_;
   out->fusion = FuseLanes(opts_, segment_, pings, now, &fused_, &fusion_scratch_);
   lane_profiles_.resize(nl);
+  const bool zone = opts_.zone_inputs.enabled;
+  // Zone inputs: the sums start again at the first update and after a gap (header).
+  const bool zone_restart =
+      zone && (!zone_last_now_ || (opts_.max_snapshot_age_s > 0.0 &&
+                                   now - *zone_last_now_ > opts_.max_snapshot_age_s));
+  out->zone_note.clear();
+  if (zone_restart)
+    out->zone_note = zone_last_now_
+                         ? "zone inputs: " + FormatValue(now - *zone_last_now_) +
+                               " s since the last update (more than planner.max_snapshot_age_s):"
+                               " the zone's running estimate starts again"
+                         : "zone inputs: no earlier update (a planner restart): the zone's "
+                           "running estimate starts from the calibrated law";
+  if (zone) zone_next_.resize(nl);
 
   backup_ = trackers_;  // copy-assigned: reuses the storage of the last update's backup
   try {
@@ -252,6 +319,7 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
             if (std::isfinite(k)) L.density_veh_per_m[i] = k;
           }
       }
+      if (zone) ZoneInputs(pings, now, zone_restart, li, &L);
       const design::SpeedProfile& idp =
           opts_.locate.identify_on == IdentifyOn::kFused ? prof : segment_;
       if (id_x_.empty()) {
@@ -286,12 +354,16 @@ void ControlPipeline::Observe(const TseSnapshot& latest, const std::vector<Ping>
   }
   last_time_ = latest.time_s;
   ++updates_;
+  if (zone) {
+    zone_sums_.swap(zone_next_);
+    zone_last_now_ = now;
+  }
 }
 
-void ControlPipeline::SiteObservations(const Plan& plan, std::vector<float>* obs,
-                                       bool with_density) const {
+void ControlPipeline::SiteObservations(const Plan& plan, std::vector<float>* obs, bool with_density,
+                                       bool with_zone) const {
   const std::size_t n = obs_positions_.size();
-  const std::size_t dim = with_density ? 2 * n : n;
+  const std::size_t dim = (with_density ? 2 * n : n) + (with_zone ? kZoneInputs : 0);
   obs->resize(plan.sites() * dim);
   std::size_t r = 0;
   for (const LanePlan& L : plan.lanes)
@@ -300,6 +372,11 @@ void ControlPipeline::SiteObservations(const Plan& plan, std::vector<float>* obs
       for (std::size_t j = 0; j < n; ++j) row[j] = static_cast<float>(s.obs_mps[j]);
       if (with_density)
         for (std::size_t j = 0; j < n; ++j) row[n + j] = static_cast<float>(s.obs_density[j]);
+      if (with_zone) {
+        float* z = row + (with_density ? 2 * n : n);
+        z[0] = static_cast<float>(L.zone_capacity_veh_per_s);
+        z[1] = static_cast<float>(L.zone_density_veh_per_m);
+      }
       ++r;
     }
 }
@@ -383,7 +460,12 @@ void ControlPipeline::Update(const TseSnapshot& latest, const std::vector<Ping>&
     if (mode_ == TargetMode::kDesign && rows > 0) {
       if (policy == nullptr) throw std::logic_error("control pipeline: no policy");
       const bool with_density = policy->observes_density();
-      if (policy->input_dim() != obs_positions_.size() * (with_density ? 2 : 1))
+      const bool with_zone = policy->observes_zone();
+      if (with_zone && !opts_.zone_inputs.enabled)
+        throw InputError(policy->Describe() +
+                         ": the policy observes the zone inputs; the planner needs "
+                         "planner.zone_inputs = true and its [zone]");
+      if (policy->input_dim() != policy->row_width())
         throw std::logic_error(
             "control pipeline: a policy with observation memory is queried "
             "through control::WithMemory");
@@ -391,7 +473,7 @@ void ControlPipeline::Update(const TseSnapshot& latest, const std::vector<Ping>&
       for (std::size_t li = 0; li < out->lanes.size(); ++li)
         row_lane_.insert(row_lane_.end(), out->lanes[li].sites.size(), li);
       out->policy_note = policy->BeginUpdate(now, opts_.max_snapshot_age_s, row_lane_);
-      SiteObservations(*out, &obs_rows_, with_density);
+      SiteObservations(*out, &obs_rows_, with_density, with_zone);
       policy->Query(obs_rows_.data(), rows, rho_rows_.data());
       out->policy_queries = 1;
     }

@@ -42,6 +42,11 @@
 //   6. the Plan (target and max_headway per lane and grid point, every stage for the
 //      --out-profile), which src/planner/plan_output.h writes as speed_planner.json.
 //   Update = Observe, one batched BufferPolicy query over all (lane, site) rows, Design.
+//   Zone inputs (planner.zone_inputs, zone_estimate.h): Observe also adds each lane's new
+//   pings inside the zone (time after the previous update's now; at the first update, or
+//   after a gap longer than planner.max_snapshot_age_s, the window's, and the running sums
+//   start again, with Plan::zone_note saying so) to the lane's running least-squares sums,
+//   and sets LanePlan::zone_*; a policy that observes them gets them at the end of each row.
 //
 // The env calls Observe at the end of a step (its agent sees the primary site's
 // observation) and Design with the agent's action at the start of the next: the same
@@ -64,6 +69,7 @@
 #include "src/control/fusion.h"
 #include "src/control/mpc_planner.h"
 #include "src/control/tse.h"
+#include "src/control/zone_estimate.h"
 #include "src/design/bottleneck_identification.h"
 #include "src/design/buffer_design.h"
 #include "src/design/profile.h"
@@ -108,6 +114,12 @@ struct LanePlan {
   int mpc_reused_from_lane = -1;  // kMpc: lane_num whose identical plan was reused
   std::size_t fusion_vehicles = 0;
   std::size_t fusion_cells = 0;
+  // Zone inputs (planner.zone_inputs; zone_estimate.h): the day's severity and capacity
+  // estimates from the running sums, the zone's fresh density, the pings this update added.
+  double zone_severity = 1.0;
+  double zone_capacity_veh_per_s = 0.0;
+  double zone_density_veh_per_m = 0.0;
+  std::size_t zone_pings = 0;
 };
 
 struct Plan {
@@ -125,6 +137,8 @@ struct Plan {
   // A stateful policy's warning of this update (BufferPolicy::BeginUpdate: its memory was
   // reinitialised after a gap); empty otherwise.
   std::string policy_note;
+  // The zone inputs' warning of this update (their running sums started again); else empty.
+  std::string zone_note;
   // (lane, site) rows of the policy query, in lane then site order.
   std::size_t sites() const;
 };
@@ -160,8 +174,10 @@ class ControlPipeline {
 
   // The policy observation rows of *plan's sites (lane then site order), float32 as the
   // policy takes them: the speeds, and with with_density then the densities (a policy that
-  // observes the density channel, BufferPolicy::observes_density).
-  void SiteObservations(const Plan& plan, std::vector<float>* obs, bool with_density = false) const;
+  // observes the density channel, BufferPolicy::observes_density), and with with_zone then
+  // the lane's zone inputs (q_cap_hat, rho_zone; BufferPolicy::observes_zone).
+  void SiteObservations(const Plan& plan, std::vector<float>* obs, bool with_density = false,
+                        bool with_zone = false) const;
   // The lane's density estimate (LanePlan::density_veh_per_m, linear on the grid) at
   // x_bn + obs_positions_m, clamped to the corridor (obs_positions().size() values).
   void ObserveDensityAt(const LanePlan& lane, double x_bn, double* rho) const;
@@ -176,6 +192,9 @@ class ControlPipeline {
     std::optional<double> last_time_s;
     std::size_t updates = 0;
     std::vector<std::optional<double>> buffer_on_since_s;  // per lane (buffer.switch_on_s)
+    // Zone inputs: per lane running sums, and the now of the update that last added to them.
+    std::vector<ZoneSums> zone_sums;
+    std::optional<double> zone_last_now_s;
   };
   State state() const;
   // The same into *s, reusing its storage (the env saves it every step).
@@ -197,6 +216,9 @@ class ControlPipeline {
   void LoadSnapshot(const TseSnapshot& s);
   void Sites(LanePlan* lane, std::size_t li);
   void PlanMpc(Plan* out);
+  // The zone inputs of lane li (header) into *L and zone_next_[li].
+  void ZoneInputs(const std::vector<Ping>& pings, double now, bool restart, std::size_t li,
+                  LanePlan* L);
 
   ControlOptions opts_;
   TargetMode mode_ = TargetMode::kDesign;
@@ -224,6 +246,10 @@ class ControlPipeline {
   std::vector<float> obs_rows_;
   std::vector<double> rho_rows_;
   std::vector<std::size_t> row_lane_;  // lane of each policy row (BeginUpdate)
+  // Zone inputs (opts_.zone_inputs.enabled only).
+  ZoneEstimator zone_;
+  std::vector<ZoneSums> zone_sums_, zone_next_;  // per lane: committed, this Observe's
+  std::optional<double> zone_last_now_;
 };
 
 }  // namespace vsl::control

@@ -92,6 +92,7 @@ std::unique_ptr<TorchPolicy> TorchPolicy::Load(const std::string& path) {
     }
   }
   if (c.Has("obs_density")) p->density_ = c.Int("obs_density") != 0;
+  if (c.Has("obs_zone")) p->zone_ = c.Int("obs_zone") != 0;
   p->config_ = c.String("config");
   p->created_by_ = c.String("created_by");
   p->impl_->module = c.module();
@@ -128,6 +129,7 @@ std::string TorchPolicy::Describe() const {
      << " m, rho_b in [" << rho_b_min_ << ", " << rho_b_max_ << "] veh/m";
   if (off_above_) os << ", off above " << *off_above_ << " veh/m";
   if (density_) os << ", speeds and densities";
+  if (zone_) os << ", zone inputs";
   if (memory_.on()) os << ", " << memory_.Describe(row_width());
   os << ", created_by '" << created_by_ << "')";
   return os.str();

@@ -22,6 +22,9 @@
 //     through control::WithMemory; absent: one snapshot, no actions (every older archive);
 //   - obs_density (optional, issue 27): an int, 1 when each row holds the densities after
 //     the speeds (the density channel; the planner then needs planner.density_channel);
+//   - obs_zone (optional, issue 27 item 5): an int, 1 when each row ends with the zone
+//     inputs (q_cap_hat veh/s, rho_zone veh/m; src/control/zone_estimate.h; the planner then
+//     needs planner.zone_inputs and its [zone]); absent: without them (every older archive);
 //   - config, created_by are strings (kept for the report);
 //   - probe: forward(obs[3, obs_dim]) with uniform speeds 0, 10 and 30 m/s at every
 //     observation point must succeed (obs_dim = number of obs_positions_m: a network
@@ -60,6 +63,8 @@ class TorchPolicy : public control::BufferPolicy {
   control::MemoryLayout memory() const override { return memory_; }
   // obs_density of the archive (absent: speeds only).
   bool observes_density() const override { return density_; }
+  // obs_zone of the archive (absent: no zone inputs).
+  bool observes_zone() const override { return zone_; }
   void Query(const float* obs, std::size_t batch, double* rho_b) override;
   std::string Describe() const override;
 
@@ -80,6 +85,7 @@ class TorchPolicy : public control::BufferPolicy {
   std::optional<double> off_above_;
   control::MemoryLayout memory_;
   bool density_ = false;
+  bool zone_ = false;
   std::string config_, created_by_;
   std::size_t queries_ = 0;
 };

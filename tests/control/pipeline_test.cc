@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "src/design/kernel_smoothing.h"
+#include "src/model/dynamic_zone.h"
 #include "src/util/input_error.h"
 #include "tests/control/test_planner.h"
 
@@ -673,6 +674,112 @@ TEST(DensityChannel, GapsWhereAvsDroveAndTheFdElsewhere) {
   with.ObserveDensityAt(L, 5050.0, rho);  // 4550 m and 5050 m: the FD, between grid points
   EXPECT_DOUBLE_EQ(rho[0], 0.5 * (F.density_veh_per_m[45] + F.density_veh_per_m[46]));
   EXPECT_DOUBLE_EQ(rho[1], 0.5 * (F.density_veh_per_m[50] + F.density_veh_per_m[51]));
+}
+
+}  // namespace
+}  // namespace vsl::control
+
+namespace vsl::control {
+namespace {
+
+// Issue 27 item 5 (session 11), the zone inputs: the pings inside the zone add to running
+// least-squares sums once each, across updates; a policy that observes them gets q_cap_hat
+// and rho_zone at the end of its row; without pings in the zone the estimate is the
+// calibrated law's and the density the lane's estimate; a gap restarts the sums.
+TEST(ZoneInputs, RunningSumsAcrossUpdatesAndTheFallback) {
+  ControlOptions o = Corridor();
+  o.lane_nums = {1};
+  o.zone_inputs.enabled = true;
+  o.zone_inputs.zone.start_m = 8600.0;
+  o.zone_inputs.zone.end_m = 9200.0;
+  o.zone_inputs.zone.speed_limit_mps = 30.0;
+  o.zone_inputs.zone.dynamic = true;
+  o.zone_inputs.zone.law.onset_density_veh_per_m = 0.03;
+  o.zone_inputs.zone.law.full_density_veh_per_m = 0.16;
+  o.zone_inputs.zone.law.congested_speed_limit_mps = 18.0;
+  o.design.fd.rho_max_veh_per_m = 0.32;
+  ControlPipeline pipe(o, TargetMode::kDesign, {-500.0, 0.0});
+  const ZoneEstimator est(o.zone_inputs, 0.32);
+  // A day of severity 1.08: every ping drives at its density's speed under that law.
+  const model::DynamicZoneLaw day = model::ScaleZoneDrop(o.zone_inputs.zone.law, 30.0, 1.08);
+  auto ping = [&](double t, double x, double k) {
+    Ping p;
+    p.vehicle_id = "av" + std::to_string(static_cast<int>(x));
+    p.lane = 1;
+    p.time_s = t;
+    p.position_m = x;
+    p.speed_mps = model::DynamicZoneSpeed(day, 30.0, k) * (1.0 - k / 0.32);
+    p.gap_m = 1.0 / k - o.vehicle_length_m;  // lanes_per_profile 1
+    return p;
+  };
+  Plan a;
+  // Update 1: no ping in the zone (one upstream): the law's capacity, the lane's density.
+  pipe.Observe(Snapshot(kT0, 0, 0), {ping(kT0 - 10.0, 5000.0, 0.08)}, kT0, &a);
+  EXPECT_THAT(a.zone_note, HasSubstr("planner restart"));
+  EXPECT_EQ(a.lanes[0].zone_pings, 0u);
+  EXPECT_EQ(a.lanes[0].zone_severity, 1.0);
+  EXPECT_EQ(a.lanes[0].zone_capacity_veh_per_s, est.Capacity(1.0));
+  double rho[1];
+  ControlPipeline probe(o, TargetMode::kDesign, {0.0});
+  probe.ObserveDensityAt(a.lanes[0], 8900.0, rho);
+  EXPECT_EQ(a.lanes[0].zone_density_veh_per_m, rho[0]);
+  // Update 2: two pings in the zone, one of them at the previous now (already seen: skipped
+  // unless it is new), one outside the window of the previous update.
+  const std::vector<Ping> p2 = {ping(kT0, 8700.0, 0.1), ping(kT0 + 30.0, 9000.0, 0.12),
+                                ping(kT0 + 40.0, 9300.0, 0.12)};
+  pipe.Observe(Snapshot(kT0 + 60.0, 0, 0), p2, kT0 + 60.0, &a);
+  EXPECT_TRUE(a.zone_note.empty());
+  EXPECT_EQ(a.lanes[0].zone_pings, 1u);  // 8700 m at kT0 was the first update's (not in zone then)
+  EXPECT_NEAR(a.lanes[0].zone_severity, 1.08, 1e-12);
+  EXPECT_DOUBLE_EQ(a.lanes[0].zone_density_veh_per_m, 1.0 / (1.0 / 0.12));
+  // The observation row ends with the two zone inputs.
+  std::vector<float> rows;
+  a.lanes[0].sites.emplace_back();
+  a.lanes[0].sites.back().obs_mps = {25.0, 24.0};
+  a.lanes[0].sites.back().obs_density = {0.05, 0.06};
+  pipe.SiteObservations(a, &rows, true, true);
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(rows[4], static_cast<float>(a.lanes[0].zone_capacity_veh_per_s));
+  EXPECT_EQ(rows[5], static_cast<float>(a.lanes[0].zone_density_veh_per_m));
+  EXPECT_LT(a.lanes[0].zone_capacity_veh_per_s, est.Capacity(1.0));  // a severe day
+  // The state round trip keeps the sums; a failed Observe (stale snapshot) leaves them.
+  const ControlPipeline::State s = pipe.state();
+  EXPECT_EQ(s.zone_sums.size(), 1u);
+  EXPECT_EQ(s.zone_sums[0].pings, 1.0);
+  EXPECT_THROW(pipe.Observe(Snapshot(kT0 - 600.0, 0, 0), {}, kT0 + 120.0, &a), InputError);
+  EXPECT_EQ(pipe.state().zone_sums[0], s.zone_sums[0]);
+  // Update 3, after a gap longer than max_snapshot_age_s: the sums start again.
+  pipe.Observe(Snapshot(kT0 + 500.0, 0, 0), {ping(kT0 + 490.0, 8800.0, 0.02)}, kT0 + 500.0, &a);
+  EXPECT_THAT(a.zone_note, HasSubstr("starts again"));
+  EXPECT_EQ(pipe.state().zone_sums[0].pings, 1.0);  // the new ping only
+  EXPECT_EQ(a.lanes[0].zone_severity, 1.0);         // below onset: nothing learnt
+}
+
+TEST(ZoneInputs, ConfigKeysAndTheirErrors) {
+  const std::string base =
+      "[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\nzone_inputs = true\n";
+  const std::string zone =
+      "[zone]\nstart_m = 8600.0\nend_m = 9200.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "onset_density_veh_per_m = 0.03\nfull_density_veh_per_m = 0.16\n"
+      "congested_speed_limit_mps = 18.0\n";
+  io::Config c = io::Config::FromString(base + zone, "p.toml");
+  const ControlOptions on = ParseControlOptions(c);
+  c.CheckAllKeysUsed();
+  EXPECT_TRUE(on.zone_inputs.enabled);
+  EXPECT_EQ(on.zone_inputs.zone.end_m, 9200.0);
+  EXPECT_EQ(on.zone_inputs.zone.law.congested_speed_limit_mps, 18.0);
+  EXPECT_THAT(ControlConfigError(base), HasSubstr("missing required table [zone]"));
+  EXPECT_THAT(ControlConfigError("[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\n" + zone),
+              HasSubstr("only read with planner.zone_inputs = true"));
+  EXPECT_THAT(ControlConfigError(base + "[zone]\nstart_m = 8600.0\nend_m = 9200.0\n"
+                                        "speed_limit_mps = 30.0\ndynamic = true\n"
+                                        "onset_density_veh_per_m = 0.03\n"
+                                        "full_density_veh_per_m = 0.16\n"
+                                        "congested_speed_limit_mps = 31.0\n"),
+              HasSubstr("p.toml:13: key 'zone.congested_speed_limit_mps'"));
+  EXPECT_THAT(ControlConfigError("[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\n"
+                                 "zone_inputs = 2\n"),
+              HasSubstr("p.toml:5: key 'planner.zone_inputs'"));
 }
 
 }  // namespace
