@@ -53,6 +53,11 @@ void RecordFrame(const TrafficVecEnv& env, int i, bool with_target, double throu
   f->queue.push_back(d.queue_veh);
   f->throughput_veh_per_h.push_back(throughput);
   f->rho_b.push_back(rho_b);
+  if (env.pipeline_options().zone_inputs.enabled) {
+    const control::LanePlan& L = env.plan(i).lanes.front();
+    f->zone_severity.push_back(L.zone_severity);
+    f->zone_capacity.push_back(L.zone_capacity_veh_per_s);
+  }
   for (const model::AvState& a : d.avs) {
     if (!a.on_road) continue;
     auto it = log->col.find(a.id);
@@ -270,6 +275,10 @@ void WriteEvaluationH5(const std::string& path, const std::vector<EvalResult>& r
       f.WriteInt64Dataset1D(eg + "/av/id", e.av_ids, "");
       f.WriteDataset1D(eg + "/throughput", e.throughput_veh_per_h, "veh/h");
       f.WriteDataset1D(eg + "/rho_b", e.rho_b, "veh/m");
+      if (!e.zone_severity.empty()) {  // planner.zone_inputs
+        f.WriteDataset1D(eg + "/zone_severity", e.zone_severity, "1");
+        f.WriteDataset1D(eg + "/zone_capacity", e.zone_capacity, "veh/s");
+      }
       f.WriteDoubleAttr(eg, "throughput_veh_per_h", s.throughput_veh_per_h);
       f.WriteDoubleAttr(eg, "mean_speed_mps", s.mean_speed_mps);
       f.WriteDoubleAttr(eg, "speed_std_mps", s.speed_std_mps);

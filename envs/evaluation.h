@@ -73,6 +73,9 @@ struct EpisodeFields {
   std::vector<double> cum_inflow, cum_outflow, queue;  // frames, veh
   std::vector<double> throughput_veh_per_h;            // frames (frame 0: 0)
   std::vector<double> rho_b;                           // frames (frame 0 / control off: NaN)
+  // planner.zone_inputs only (else empty): the primary lane's running severity estimate
+  // and its capacity q_cap_hat at each frame (src/control/zone_estimate.h).
+  std::vector<double> zone_severity, zone_capacity;
   int frames() const { return static_cast<int>(t_s.size()); }
   int cells() const { return static_cast<int>(x_m.size()); }
 };

@@ -8,7 +8,9 @@ across episodes between the recorded severity and:
   - v_zone: the mean speed of the AV samples inside the zone [x_bn, x_bn + length];
   - s_hat (gap): the least-squares severity of src/control/zone_estimate.h on those samples
     with the density the AV's gap reports (its cell's density, times 1 + noise N(0, 1));
-  - s_hat (zone mean): the same with the zone's mean density (an oracle: no AV reads it).
+  - s_hat (zone mean): the same with the zone's mean density (an oracle: no AV reads it);
+  - s_hat (env): with planner.zone_inputs, the estimator's own value at that minute (the
+    zone_severity dataset: every substep's pings, the env's gap noise).
 s_hat accumulates every sample from minute 0 up to the minute, as the estimator's running
 sums do. The zone law is configs/default.toml's (limit 30, onset 0.03, full 0.16, congested
 18 m/s at severity 1, rho_max 0.32): y = limit - v / (1 - k / rho_max), z = limit - g(k),
@@ -55,6 +57,11 @@ def g(k):
     return LIMIT + (k - ONSET) / (FULL - ONSET) * (CONG - LIMIT)
 
 
+def has_dataset(path, name):
+    r = subprocess.run(["h5ls", path + name], capture_output=True, text=True)
+    return r.returncode == 0
+
+
 def corr(a, b):
     n = len(a)
     ma, mb = sum(a) / n, sum(b) / n
@@ -68,12 +75,12 @@ def main():
     ap.add_argument("file")
     ap.add_argument("--noise", type=float, default=0.3)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--minutes", default="10,20,30")
+    ap.add_argument("--minutes", default="10,20,30,45")
     a = ap.parse_args()
     minutes = [int(m) for m in a.minutes.split(",")]
     rng = random.Random(a.seed)
-    out = subprocess.run(["h5ls", a.file], capture_output=True, text=True).stdout.split()
-    controllers = [c for c in out if c not in ("Group",)]
+    out = subprocess.run(["h5ls", a.file], capture_output=True, text=True).stdout.splitlines()
+    controllers = [l.split()[0] for l in out if l.split()[1:2] == ["Group"]]
     for ctl in controllers:
         eps = sorted(int(l.split()[0][8:]) for l in subprocess.run(
             ["h5ls", "%s/%s" % (a.file, ctl)], capture_output=True, text=True).stdout.splitlines()
@@ -86,6 +93,8 @@ def main():
             rho = dataset(a.file, grp + "/density")
             pos = dataset(a.file, grp + "/av/position")
             spd = dataset(a.file, grp + "/av/speed")
+            env_s = (dataset(a.file, grp + "/zone_severity")
+                     if has_dataset(a.file, grp + "/zone_severity") else None)
             nc, na = len(x), len(pos) // (len(rho) // len(x))
             zone = [c for c, xc in enumerate(x) if X0 <= xc <= X1]
             dx = x[1] - x[0]
@@ -109,16 +118,20 @@ def main():
                     n = sums[5]
                     rows[t].append((sev, sums[4] / n if n else float("nan"),
                                     sums[0] / sums[1] if sums[1] > 0 else float("nan"),
-                                    sums[2] / sums[3] if sums[3] > 0 else float("nan"), n))
+                                    sums[2] / sums[3] if sums[3] > 0 else float("nan"), n,
+                                    env_s[t] if env_s else float("nan")))
         print("controller=%s episodes=%d" % (ctl, len(eps)))
         for m in minutes:
-            r = [q for q in rows[m] if not any(math.isnan(v) for v in q)]
+            r = [q for q in rows[m] if not any(math.isnan(v) for v in q[:5])]
             sev = [q[0] for q in r]
             err = lambda j: math.sqrt(sum((q[j] - q[0]) ** 2 for q in r) / len(r))
             print("  minute=%d samples_mean=%.1f corr(v_zone)=%.3f corr(s_hat_gap)=%.3f rmse=%.3f "
                   "corr(s_hat_zone_mean)=%.3f rmse=%.3f" % (
                       m, sum(q[4] for q in r) / len(r), corr(sev, [q[1] for q in r]),
-                      corr(sev, [q[2] for q in r]), err(2), corr(sev, [q[3] for q in r]), err(3)))
+                      corr(sev, [q[2] for q in r]), err(2), corr(sev, [q[3] for q in r]), err(3))
+                  + ("" if math.isnan(r[0][5]) else " corr(s_hat_env)=%.3f rmse=%.3f sd_sev=%.3f" % (
+                      corr(sev, [q[5] for q in r]), err(5),
+                      math.sqrt(sum((q[0] - sum(sev) / len(sev)) ** 2 for q in r) / len(r)))))
 
 
 if __name__ == "__main__":

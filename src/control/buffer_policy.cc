@@ -60,7 +60,7 @@ void CheckPolicyCompatible(const BufferPolicy& policy, const ControlOptions& opt
   if (policy.observes_zone() && !opts.zone_inputs.enabled)
     Mismatch(name,
              "the policy observes the zone inputs (obs_zone): set planner.zone_inputs = true "
-             "and its [zone] (the bottleneck zone's calibrated law)");
+             "and its [zone_inputs] (the bottleneck zone's calibrated law)");
   const double lo = policy.rho_b_min(), hi = policy.rho_b_max();
   const bool constant_off = lo == 0.0 && hi == 0.0;  // constant:off
   if (!constant_off && !(std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && lo <= hi))

@@ -299,9 +299,9 @@ void ControlOptions::Validate() const {
   if (count_penetration > 0.0 && !density_channel)
     FailOption(p, "count_penetration", count_penetration,
                "0 without planner.density_channel = true (the counts are a density source)");
-  zone_inputs.Validate("zone");
+  zone_inputs.Validate("zone_inputs");
   if (zone_inputs.enabled && (zone_inputs.zone.start_m < start_m || zone_inputs.zone.end_m > end_m))
-    FailOption("zone", "start_m", zone_inputs.zone.start_m,
+    FailOption("zone_inputs", "start_m", zone_inputs.zone.start_m,
                "a zone inside the corridor [planner.start_m, planner.end_m] = [" +
                    FormatValue(start_m) + ", " + FormatValue(end_m) + "] (end_m " +
                    FormatValue(zone_inputs.zone.end_m) + ")");
@@ -389,16 +389,17 @@ void ParseControlOptions(const io::Config& config, CorridorKeys corridor, Contro
   if (auto b = root.GetTable("bottleneck")) ParseFrontierKeys(*b, &o->bottleneck, &o->locate);
   if (auto m = root.GetTable("mpc")) ParseMpcKeys(*m, &o->mpc);
   if (auto g = root.GetTable("guard")) ParseGuardKeys(*g, &o->guard);
-  if (auto z = root.GetTable("zone")) {
+  if (auto z = root.GetTable("zone_inputs")) {
     if (corridor == CorridorKeys::kForbidden)
-      root.Fail("zone",
+      root.Fail("zone_inputs",
                 "not allowed in an environment config: planner.zone_inputs estimates the "
                 "road's own [[road.zone]]");
-    if (!o->zone_inputs.enabled) root.Fail("zone", "only read with planner.zone_inputs = true");
+    if (!o->zone_inputs.enabled)
+      root.Fail("zone_inputs", "only read with planner.zone_inputs = true");
     o->zone_inputs.zone = io::ParseZone(*z, o->end_m, o->design.fd.rho_max_veh_per_m);
   } else if (o->zone_inputs.enabled && corridor == CorridorKeys::kRequired) {
-    root.Fail("zone",
-              "missing required table [zone] (planner.zone_inputs = true estimates "
+    root.Fail("zone_inputs",
+              "missing required table [zone_inputs] (planner.zone_inputs = true estimates "
               "that zone's capacity)");
   }
   if (validate) io::WithKeyLocations(config, [&] { o->Validate(); });

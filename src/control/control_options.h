@@ -20,10 +20,10 @@
 //                rule and the track classification of the identification)
 //   [mpc]        MpcOptions of the optimal planner (controller "mpc")
 //   [guard]      enabled: the guard of issue 26 (GuardOptions)
-//   [zone]       with planner.zone_inputs in a `vsl plan` / `vsl microsim` config: the
+//   [zone_inputs] with planner.zone_inputs in a `vsl plan` / `vsl microsim` config: the
 //                bottleneck zone whose capacity is estimated (zone_estimate.h), the keys of
 //                [[road.zone]] (start_m, end_m, speed_limit_mps, dynamic = true and its
-//                law); an env config's zone is its own [[road.zone]] and [zone] is an error
+//                law); an env config's zone is its own [[road.zone]] and the table an error
 #ifndef VSL_SRC_CONTROL_CONTROL_OPTIONS_H_
 #define VSL_SRC_CONTROL_CONTROL_OPTIONS_H_
 

@@ -464,7 +464,7 @@ void ControlPipeline::Update(const TseSnapshot& latest, const std::vector<Ping>&
       if (with_zone && !opts_.zone_inputs.enabled)
         throw InputError(policy->Describe() +
                          ": the policy observes the zone inputs; the planner needs "
-                         "planner.zone_inputs = true and its [zone]");
+                         "planner.zone_inputs = true and its [zone_inputs]");
       if (policy->input_dim() != policy->row_width())
         throw std::logic_error(
             "control pipeline: a policy with observation memory is queried "

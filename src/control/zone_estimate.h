@@ -40,12 +40,12 @@ constexpr double kMaxSeverity = 2.0;
 
 // planner.zone_inputs and the zone it estimates. The env fills zone from its own bottleneck
 // zone ([[road.zone]], the law at severity 1: never the episode's draw); `vsl plan` and
-// `vsl microsim` read it from a [zone] table with the keys of [[road.zone]].
+// `vsl microsim` read it from a [zone_inputs] table with the keys of [[road.zone]].
 struct ZoneInputOptions {
   bool enabled = false;
   model::ZoneSpec zone;  // start_m < end_m, speed_limit_mps, dynamic law at severity 1
-  // vsl::KeyError naming <prefix>.<key> (prefix "zone"; enabled is planner.zone_inputs).
-  void Validate(const std::string& prefix = "zone") const;
+  // vsl::KeyError naming <prefix>.<key> (prefix "zone_inputs"; enabled is planner.zone_inputs).
+  void Validate(const std::string& prefix = "zone_inputs") const;
 };
 
 // Running sums of one lane (header): sum z y, sum z^2, the pings used.

@@ -24,7 +24,7 @@
 //     the speeds (the density channel; the planner then needs planner.density_channel);
 //   - obs_zone (optional, issue 27 item 5): an int, 1 when each row ends with the zone
 //     inputs (q_cap_hat veh/s, rho_zone veh/m; src/control/zone_estimate.h; the planner then
-//     needs planner.zone_inputs and its [zone]); absent: without them (every older archive);
+//     needs planner.zone_inputs and its [zone_inputs]); absent: without them (every older archive);
 //   - config, created_by are strings (kept for the report);
 //   - probe: forward(obs[3, obs_dim]) with uniform speeds 0, 10 and 30 m/s at every
 //     observation point must succeed (obs_dim = number of obs_positions_m: a network

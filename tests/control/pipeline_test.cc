@@ -759,7 +759,7 @@ TEST(ZoneInputs, ConfigKeysAndTheirErrors) {
   const std::string base =
       "[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\nzone_inputs = true\n";
   const std::string zone =
-      "[zone]\nstart_m = 8600.0\nend_m = 9200.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
+      "[zone_inputs]\nstart_m = 8600.0\nend_m = 9200.0\nspeed_limit_mps = 30.0\ndynamic = true\n"
       "onset_density_veh_per_m = 0.03\nfull_density_veh_per_m = 0.16\n"
       "congested_speed_limit_mps = 18.0\n";
   io::Config c = io::Config::FromString(base + zone, "p.toml");
@@ -768,15 +768,15 @@ TEST(ZoneInputs, ConfigKeysAndTheirErrors) {
   EXPECT_TRUE(on.zone_inputs.enabled);
   EXPECT_EQ(on.zone_inputs.zone.end_m, 9200.0);
   EXPECT_EQ(on.zone_inputs.zone.law.congested_speed_limit_mps, 18.0);
-  EXPECT_THAT(ControlConfigError(base), HasSubstr("missing required table [zone]"));
+  EXPECT_THAT(ControlConfigError(base), HasSubstr("missing required table [zone_inputs]"));
   EXPECT_THAT(ControlConfigError("[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\n" + zone),
               HasSubstr("only read with planner.zone_inputs = true"));
-  EXPECT_THAT(ControlConfigError(base + "[zone]\nstart_m = 8600.0\nend_m = 9200.0\n"
+  EXPECT_THAT(ControlConfigError(base + "[zone_inputs]\nstart_m = 8600.0\nend_m = 9200.0\n"
                                         "speed_limit_mps = 30.0\ndynamic = true\n"
                                         "onset_density_veh_per_m = 0.03\n"
                                         "full_density_veh_per_m = 0.16\n"
                                         "congested_speed_limit_mps = 31.0\n"),
-              HasSubstr("p.toml:13: key 'zone.congested_speed_limit_mps'"));
+              HasSubstr("p.toml:13: key 'zone_inputs.congested_speed_limit_mps'"));
   EXPECT_THAT(ControlConfigError("[planner]\nstart_m = 0.0\nend_m = 10000.0\nlanes = 1\n"
                                  "zone_inputs = 2\n"),
               HasSubstr("p.toml:5: key 'planner.zone_inputs'"));

@@ -88,7 +88,7 @@ TEST(ZoneEstimate, BadOptionsNameTheKey) {
     o.Validate();
     FAIL() << "no error";
   } catch (const KeyError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("zone.end_m"));
+    EXPECT_THAT(e.what(), HasSubstr("zone_inputs.end_m"));
   }
   o = DefaultZone();
   o.zone.law.congested_speed_limit_mps = 31.0;

@@ -3,6 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+
+#include "src/util/input_error.h"
+#include "tests/envs/test_config.h"
+
 namespace vsl::envs {
 namespace {
 
@@ -43,6 +48,32 @@ TEST(EnvConfig, ErrorsNameTableAndKey) {
   AvOptions a;
   a.penetration = 2.0;
   EXPECT_THROW(a.Validate(), KeyError);
+}
+
+// planner.zone_inputs (issue 27 item 5): the env fills the zone from its own [[road.zone]],
+// at severity 1; it needs the pings, and a [zone_inputs] table is the planner's, not the env's.
+TEST(EnvConfig, ZoneInputsTakeTheRoadsZoneAndNameTheirErrors) {
+  const EnvConfig on = testing::LoadEnvConfig({"planner.zone_inputs=true"});
+  const control::ControlOptions p = on.PipelineOptions();
+  ASSERT_TRUE(p.zone_inputs.enabled);
+  const model::ZoneSpec& z = on.road.zones[on.BottleneckZone()];
+  EXPECT_EQ(p.zone_inputs.zone.start_m, z.start_m);
+  EXPECT_EQ(p.zone_inputs.zone.end_m, z.end_m);
+  EXPECT_EQ(p.zone_inputs.zone.law.congested_speed_limit_mps, z.law.congested_speed_limit_mps);
+  auto error = [](const std::vector<std::string>& sets) -> std::string {
+    try {
+      testing::LoadEnvConfig(sets).Validate();
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  EXPECT_NE(
+      error({"planner.zone_inputs=true", "observation.pings=false"}).find("planner.zone_inputs"),
+      std::string::npos);
+  EXPECT_NE(error({"planner.zone_inputs=true", "zone_inputs.start_m=8600.0"})
+                .find("not allowed in an environment config"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -178,9 +178,11 @@ TEST(Parity, OneLaneTrainingEnvEqualsTheMicrosimPlannerBitForBit) {
 // update, and the targets stay bit for bit.
 class StackedAction : public control::BufferPolicy {
  public:
-  StackedAction(control::MemoryLayout l, std::vector<double> obs, bool density = false)
-      : layout_(l), obs_(std::move(obs)), density_(density) {}
+  StackedAction(control::MemoryLayout l, std::vector<double> obs, bool density = false,
+                bool zone = false)
+      : layout_(l), obs_(std::move(obs)), density_(density), zone_(zone) {}
   bool observes_density() const override { return density_; }
+  bool observes_zone() const override { return zone_; }
   const std::vector<double>& obs_positions_m() const override { return obs_; }
   double rho_b_min() const override { return 0.15; }
   double rho_b_max() const override { return 0.3; }
@@ -197,19 +199,22 @@ class StackedAction : public control::BufferPolicy {
   control::MemoryLayout layout_;
   std::vector<double> obs_;
   bool density_;
+  bool zone_;
 };
 
 // The env with memory (and the density channel) against the planner; returns the env's
 // last observation row.
 std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
                                       const control::MemoryLayout& layout, bool density,
-                                      bool expect_multi = true) {
+                                      bool expect_multi = true, bool zone = false) {
   const EnvConfig cfg = testing::LoadEnvConfig(sets);
   EXPECT_EQ(cfg.observation.memory, layout);
   EXPECT_EQ(cfg.observation.density_channel, density);
   TrafficVecEnv env(cfg, 1, 1);
   env.SetAutoreset(false);
-  const std::size_t n = cfg.observation.offsets_m.size() * (density ? 2 : 1);
+  EXPECT_EQ(cfg.pipeline.zone_inputs.enabled, zone);
+  const std::size_t n =
+      cfg.observation.offsets_m.size() * (density ? 2 : 1) + (zone ? control::kZoneInputs : 0);
   EXPECT_EQ(env.spec().obs_dim, static_cast<int>(layout.Dim(n)));
   // The deployed planner's config with the env's density-channel keys.
   control::ControlOptions po = PlannerDefault();
@@ -219,8 +224,9 @@ std::vector<float> ExpectMemoryParity(const std::vector<std::string>& sets,
   po.vehicle_length_m = eo.vehicle_length_m;
   po.max_gap_m = eo.max_gap_m;
   po.count_penetration = eo.count_penetration;
+  po.zone_inputs = eo.zone_inputs;  // the env's zone and its law at severity 1
   control::ControlPipeline planner(po, control::TargetMode::kDesign, cfg.observation.offsets_m);
-  auto inner = std::make_shared<StackedAction>(layout, cfg.observation.offsets_m, density);
+  auto inner = std::make_shared<StackedAction>(layout, cfg.observation.offsets_m, density, zone);
   std::shared_ptr<control::BufferPolicy> policy = control::WithMemory(inner);
   std::vector<float> obs;
   env.Reset(7, &obs);
@@ -305,6 +311,28 @@ TEST(Parity, CountChannelKeepsTheEnvAndThePlannerBitForBit) {
        "observation.density_channel=true", "planner.lanes_per_profile=4.0",
        "observation.gaps=false", "planner.count_penetration=0.04"},
       {2, 1}, true, /*expect_multi=*/false);  // this episode identifies no second site
+}
+
+// The zone inputs (issue 27 item 5, session 11): the env's AVs report gaps for the zone's
+// estimate (the density channel off), the planner adds the same pings to the same sums and
+// the rows end with the same q_cap_hat and rho_zone, bit for bit, through save / load too.
+TEST(Parity, ZoneInputsKeepTheEnvAndThePlannerBitForBit) {
+  const std::vector<float> last =
+      ExpectMemoryParity({"episode.duration_s=4200", "observation.memory_snapshots=2",
+                          "observation.memory_actions=1", "planner.zone_inputs=true"},
+                         {2, 1}, false, /*expect_multi=*/true, /*zone=*/true);
+  // Not vacuous: by minute 60 the zone's pings moved the estimate off the calibrated law's
+  // capacity, and the zone density is a density.
+  const std::size_t n = 13;
+  ASSERT_EQ(last.size(), 2 * (n + control::kZoneInputs) + 1);
+  const EnvConfig cfg = testing::LoadEnvConfig({"planner.zone_inputs=true"});
+  const control::ControlOptions eo = cfg.PipelineOptions();
+  const control::ZoneEstimator est(eo.zone_inputs, eo.design.fd.rho_max_veh_per_m);
+  EXPECT_NE(last[n], static_cast<float>(est.Capacity(1.0)));
+  EXPECT_GT(last[n], 1.0f);
+  EXPECT_LT(last[n], 2.0f);
+  EXPECT_GT(last[n + 1], 0.0f);
+  EXPECT_LT(last[n + 1], 0.32f);
 }
 
 TEST(Parity, KnownBottleneckLaysABufferBeforeBreakdown) {

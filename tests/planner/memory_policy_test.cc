@@ -4,6 +4,7 @@
 // keep their plain contract; `vsl plan` carries the memory across one-shot runs through its
 // state file and reinitialises it after a gap longer than the staleness.
 #include <gtest/gtest.h>
+#include <torch/script.h>
 #include <torch/torch.h>
 
 #include <cmath>
@@ -112,6 +113,58 @@ TEST(MemoryPolicyExport, ShippedPoliciesKeepTheirContracts) {
   EXPECT_EQ(pol->memory(), (control::MemoryLayout{4, 4}));
   EXPECT_EQ(pol->input_dim(), pol->memory().Dim(pol->obs_positions_m().size()));
   EXPECT_NE(control::WithMemory(pol).get(), pol.get());  // wrapped: the planner keeps the rows
+}
+
+// The zone inputs (issue 27 item 5, session 11): an archive trained with them names them
+// (obs_zone, obs_layout), its rows are two values wider, and a planner without
+// planner.zone_inputs refuses it; the shipped default, trained without them, does not
+// observe them (its contract is unchanged).
+TEST(MemoryPolicyExport, ZoneInputsAreNamedInTheArchiveAndOldPoliciesStillLoad) {
+  constexpr int kN = 4, kK = 2, kA = 1, kRow = kN + 2, kDim = kK * kRow + kA;
+  torch::manual_seed(12);
+  agents::PolicyOptions o;
+  o.hidden_sizes = {8};
+  agents::ActorCritic net(kDim, 0.02, 0.12, o);
+  agents::ExportInput in;
+  in.policy = net.ptr();
+  in.obs_positions_m = {-2000, -1000, -500, 0};
+  in.rho_b_min = 0.02;
+  in.rho_b_max = 0.12;
+  in.obs_snapshots = kK;
+  in.obs_actions = kA;
+  in.obs_zone = true;
+  in.config = "[observation]\nmemory_snapshots = 2\nmemory_actions = 1\n";
+  in.created_by = "memory_policy_test";
+  const std::string path = (fs::temp_directory_path() / "vsl_zone_policy.pt").string();
+  agents::TorchScriptExporter().Export(in, path);
+  agents::ExportInput narrow = in;
+  narrow.obs_zone = false;  // the network takes the zone inputs: a row without them is refused
+  EXPECT_THROW(agents::TorchScriptExporter().Export(narrow, path + ".bad"), InputError);
+  std::shared_ptr<control::BufferPolicy> loaded = TorchPolicy::Load(path);
+  EXPECT_TRUE(loaded->observes_zone());
+  EXPECT_FALSE(loaded->observes_density());
+  EXPECT_EQ(loaded->row_width(), static_cast<std::size_t>(kRow));
+  EXPECT_EQ(loaded->input_dim(), static_cast<std::size_t>(kDim));
+  EXPECT_NE(loaded->Describe().find("zone inputs"), std::string::npos);
+  torch::jit::Module m = torch::jit::load(path);
+  const std::string layout = m.attr("obs_layout").toStringRef();
+  EXPECT_NE(layout.find("q_cap_hat (veh/s), rho_zone (veh/m) with obs_zone"), std::string::npos)
+      << layout;
+  EXPECT_EQ(m.attr("obs_zone").toInt(), 1);
+  // A planner without the zone inputs refuses it, naming the key.
+  control::ControlOptions plain;
+  plain.end_m = 15000.0;
+  try {
+    control::CheckPolicyCompatible(*loaded, plain, path);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("planner.zone_inputs"), std::string::npos) << e.what();
+  }
+  // The shipped default has no zone inputs (no obs_zone attribute: the old contract).
+  const std::string def = std::string(VSL_SOURCE_DIR) + "/checkpoints/default/policy.pt";
+  EXPECT_FALSE(TorchPolicy::Load(def)->observes_zone());
+  EXPECT_FALSE(torch::jit::load(def).hasattr("obs_zone"));
+  fs::remove(path);
 }
 
 constexpr double kT0 = 1700000000.0;
