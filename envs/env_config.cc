@@ -273,6 +273,10 @@ void EnvConfig::Validate() const {
   if (pipeline.zone_inputs.enabled && !observation.pings)
     Bad("planner", "zone_inputs", 1.0,
         "needs observation.pings = true (the zone's estimate reads the AVs' pings)");
+  if (observation.zone_source != ZoneSource::kPings && !pipeline.zone_inputs.enabled)
+    throw KeyError("observation.zone_source",
+                   "an oracle needs planner.zone_inputs = true (it replaces the zone inputs' "
+                   "values)");
   const control::ControlOptions p = PipelineOptions();
   p.Validate();
   if (p.max_snapshot_age_s > 0.0 && observation.latency_s > p.max_snapshot_age_s)

@@ -76,6 +76,12 @@ enum class SegmentSpeed { kSpaceMean, kCellMean };
 // planner has); kModel, the simulator's cell densities averaged onto the planner grid (an
 // oracle no deployment has; for comparisons).
 enum class DensitySource { kModel, kFd };
+// Where the zone inputs come from (planner.zone_inputs): the pings (src/control/
+// zone_estimate.h, as deployed) or the simulator (an oracle: the episode's own zone
+// capacity and the zone's mean density; no deployment has them).
+// "oracle_capacity" / "oracle_density": one of the two from the simulator, the other from
+// the pings (which of the two a perfect estimate is worth).
+enum class ZoneSource { kPings, kOracle, kOracleCapacity, kOracleDensity };
 
 // [observation] What the env's control layer sees: INRIX-like segment speeds with latency
 // and noise, the AVs' pings, and the observation vector.
@@ -126,6 +132,12 @@ struct ObservationOptions {
   // the density channel then reads only the count channel (planner.count_penetration,
   // fusion.h) and the FD.
   bool gaps = true;
+  // With planner.zone_inputs: "pings" (default, the deployed estimate) or "oracle" (the
+  // episode's drawn zone capacity and the zone's mean density, to measure what a perfect
+  // estimate is worth; docs/results.md, issue 27 item 5, session 11), "oracle_capacity" or
+  // "oracle_density" (that one from the simulator, the other from the pings). No parity:
+  // the planner has no oracle.
+  ZoneSource zone_source = ZoneSource::kPings;
   void Validate() const;
 };
 

@@ -35,6 +35,15 @@ DensitySource ReadDensitySource(const ConfigTable& t, const char* key, DensitySo
                                                         : DensitySource::kFd;
 }
 
+ZoneSource ReadZoneSource(const ConfigTable& t, const char* key, ZoneSource) {
+  const std::string w =
+      Word(t, key, "pings", {"pings", "oracle", "oracle_capacity", "oracle_density"});
+  if (w == "oracle") return ZoneSource::kOracle;
+  if (w == "oracle_capacity") return ZoneSource::kOracleCapacity;
+  if (w == "oracle_density") return ZoneSource::kOracleDensity;
+  return ZoneSource::kPings;
+}
+
 model::AvLaw ReadAvLaw(const ConfigTable& t, const char* key, model::AvLaw def) {
   return io::ParseAvLaw(t, key, def);
 }
@@ -92,6 +101,7 @@ struct ObservationKeys {
     f("density_channel", o.density_channel);
     f("gap_noise_rel", o.gap_noise_rel);
     f("gaps", o.gaps);
+    f.Parsed("zone_source", o.zone_source, ReadZoneSource);
   }
 };
 

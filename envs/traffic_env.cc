@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "src/model/dynamic_zone.h"
 #include "src/model/flux.h"
 #include "src/model/segment_measurement.h"
 #include "src/util/random.h"
@@ -396,6 +397,30 @@ void TrafficVecEnv::Observe(Env& e, float* obs) {
   if (with_zone) {
     row[zone_at] = static_cast<float>(L.zone_capacity_veh_per_s);
     row[zone_at + 1] = static_cast<float>(L.zone_density_veh_per_m);
+    const ZoneSource src = cfg_.observation.zone_source;
+    // The oracles (env_config.h ZoneSource): the episode's zone capacity, the zone's density.
+    if (src == ZoneSource::kOracle || src == ZoneSource::kOracleCapacity) {
+      if (!(e.oracle_severity == e.draw.severity)) {
+        const model::ZoneSpec& z = cfg_.road.zones[cfg_.BottleneckZone()];
+        e.oracle_capacity =
+            model::ComputeDynamicZoneCapacity(cfg_.ZoneLawAtSeverity(e.draw.severity),
+                                              z.speed_limit_mps, cfg_.road.rho_max_veh_per_m)
+                .metered_capacity_veh_per_s;
+        e.oracle_severity = e.draw.severity;
+      }
+      row[zone_at] = static_cast<float>(e.oracle_capacity);
+    }
+    if (src == ZoneSource::kOracle || src == ZoneSource::kOracleDensity) {
+      // The dynamic zone of the bottleneck: the one whose cells hold the zone's middle.
+      const model::ZoneSpec& zs = cfg_.road.zones[cfg_.BottleneckZone()];
+      const int mid = static_cast<int>(0.5 * (zs.start_m + zs.end_m) / e.model.dx);
+      const model::RoadModel::DynamicZone* dz = &e.model.dynamic_zones.front();
+      for (const model::RoadModel::DynamicZone& z : e.model.dynamic_zones)
+        if (z.first_cell <= mid && mid < z.last_cell) dz = &z;
+      double k = 0.0;
+      for (int j = dz->first_cell; j < dz->last_cell; ++j) k += e.data.rho[j];
+      row[zone_at + 1] = static_cast<float>(k / (dz->last_cell - dz->first_cell));
+    }
   }
   if (memory) {
     e.memory.PushSnapshot(row);

@@ -53,6 +53,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <random>
@@ -167,6 +168,9 @@ class TrafficVecEnv : public VecEnvBase {
     std::vector<float> obs_row;               // the plain observation (with memory)
     std::vector<double> predicted;            // TSE forecast (observation.predictor)
     std::vector<const double*> predict_rows;  // its input rows, oldest first
+    // observation.zone_source = "oracle": the zone capacity of the severity it was computed at.
+    double oracle_severity = std::numeric_limits<double>::quiet_NaN();
+    double oracle_capacity = 0.0;
     explicit Env(control::ControlPipeline p) : pipeline(std::move(p)) {}
   };
 

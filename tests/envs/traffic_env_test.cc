@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "src/design/controllability.h"
+#include "src/model/dynamic_zone.h"
 #include "tests/envs/test_config.h"
 
 namespace vsl::envs {
@@ -462,6 +463,59 @@ TEST(TrafficEnv, TerminatesOnQueueGuardOnlyWhenEnabled) {
     }
   }
   EXPECT_TRUE(terminated);
+}
+
+}  // namespace
+}  // namespace vsl::envs
+
+namespace vsl::envs {
+namespace {
+
+// The zone inputs' oracle (observation.zone_source = "oracle", issue 27 item 5): the row's
+// q_cap_hat is the episode's own zone capacity (its drawn severity) and rho_zone the zone's
+// mean density; with "pings" the same episode's row holds the pipeline's estimate.
+TEST(TrafficEnv, ZoneOracleIsTheEpisodesCapacityAndTheZonesDensity) {
+  const std::vector<std::string> base = {
+      "observation.memory_snapshots=1", "observation.memory_actions=0", "planner.zone_inputs=true"};
+  std::vector<std::string> oracle = base;
+  oracle.push_back("observation.zone_source=\"oracle\"");
+  const EnvConfig cfg = testing::LoadEnvConfig(oracle);
+  TrafficVecEnv env(cfg, 1, 1);
+  env.SetAutoreset(false);
+  const std::size_t n = cfg.observation.offsets_m.size();
+  ASSERT_EQ(env.spec().obs_dim, static_cast<int>(n + 2));
+  std::vector<float> obs;
+  env.Reset(5, &obs);
+  StepResult step;
+  for (int k = 0; k < 20; ++k) env.Step({0.26f}, &step);
+  const model::ZoneSpec& z = cfg.road.zones[cfg.BottleneckZone()];
+  const double want =
+      model::ComputeDynamicZoneCapacity(cfg.ZoneLawAtSeverity(env.episode_draw(0).severity),
+                                        z.speed_limit_mps, cfg.road.rho_max_veh_per_m)
+          .metered_capacity_veh_per_s;
+  EXPECT_EQ(step.obs[n], static_cast<float>(want));
+  const model::RoadModel& m = env.road_model(0);
+  const model::RoadModel::DynamicZone& dz = m.dynamic_zones.front();
+  double k = 0.0;
+  for (int j = dz.first_cell; j < dz.last_cell; ++j) k += env.road_data(0).rho[j];
+  EXPECT_EQ(step.obs[n + 1], static_cast<float>(k / (dz.last_cell - dz.first_cell)));
+  // The deployed source, on the same episode: the pipeline's values, not the oracle's.
+  TrafficVecEnv pings(testing::LoadEnvConfig(base), 1, 1);
+  pings.SetAutoreset(false);
+  pings.Reset(5, &obs);
+  for (int k2 = 0; k2 < 20; ++k2) pings.Step({0.26f}, &step);
+  const control::LanePlan& L = pings.plan(0).lanes.front();
+  EXPECT_EQ(step.obs[n], static_cast<float>(L.zone_capacity_veh_per_s));
+  EXPECT_EQ(step.obs[n + 1], static_cast<float>(L.zone_density_veh_per_m));
+  EXPECT_NE(L.zone_capacity_veh_per_s, want);
+  // The oracle needs the zone inputs on.
+  try {
+    testing::LoadEnvConfig({"observation.zone_source=\"oracle\""});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'observation.zone_source'"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace
