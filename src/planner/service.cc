@@ -132,6 +132,8 @@ ServiceStats RunPlannerService(control::ControlPipeline& planner, control::Buffe
         if (!plan.policy_note.empty())
           std::fprintf(log, "vsl plan: %s: warning: %s\n", p.name.c_str(),
                        plan.policy_note.c_str());
+        if (!plan.zone_note.empty())  // planner.zone_inputs: the running estimate restarted
+          std::fprintf(log, "vsl plan: %s: warning: %s\n", p.name.c_str(), plan.zone_note.c_str());
         ++st.plans;
         std::size_t standing = 0, sites = 0;
         std::string mpc;    // mpc controller: each lane's status, e.g. " mpc=solved,solved,..."
