@@ -7,6 +7,10 @@
 #include "src/util/input_error.h"
 
 namespace vsl::control {
+
+// BufferPolicy::row_width (buffer_policy.h, free of the estimator) counts the zone inputs.
+static_assert(kZoneInputs == 2, "row_width's zone inputs are zone_estimate.h's kZoneInputs");
+
 namespace {
 
 [[noreturn]] void Mismatch(const std::string& name, const std::string& what) {
