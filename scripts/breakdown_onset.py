@@ -18,9 +18,14 @@ default's 0.2718 is V^-1(4.52 m/s), q_meter(4.52) = 0.95 x 1.69 veh/s in `vsl an
 meter table), and its reaction: the minutes from the zone's first mean density above
 --warn (0.12) to the policy's first rho_b below --react-rho (0.22).
 
+--severe S adds the policy's mean % of the baseline on the days whose recorded severity
+(the episode group's `severity` attribute) is above S and on the others, per file and
+pooled (session 11: S = 1.05 splits the 16 development days into edge4's 8 severe ones
+and 8 mild ones).
+
     scripts/breakdown_onset.py [--baseline constant_0.26] [--zone-m 8600 9200]
         [--threshold 0.14] [--slack-min 2] [--detail [--window-min 5] [--floor-rho 0.2718]
-        [--warn 0.12] [--react-rho 0.22]] RUN.h5 [RUN.h5 ...]
+        [--warn 0.12] [--react-rho 0.22]] [--severe 1.05] RUN.h5 [RUN.h5 ...]
 
 Standard library and h5dump (Debian: hdf5-tools) only.
 """
@@ -56,6 +61,16 @@ def zone_density(path, group, cells):
     return [sum(d[t * n + c] for c in cells) / len(cells) for t in range(len(d) // n)]
 
 
+def attribute(path, group, name):
+    """A scalar attribute of a group (h5dump's text)."""
+    r = subprocess.run(["h5dump", "-a", group + "/" + name, path], capture_output=True, text=True)
+    for line in r.stdout.splitlines():
+        line = line.strip()
+        if line.startswith("(0):"):
+            return float(line.split(":", 1)[1])
+    sys.exit("breakdown_onset.py: %s: no attribute %s/%s" % (path, group, name))
+
+
 def first_above(series, threshold):
     return next((t for t, v in enumerate(series) if v > threshold), len(series))
 
@@ -85,8 +100,10 @@ def main():
     ap.add_argument("--floor-rho", type=float, default=0.2718)
     ap.add_argument("--warn", type=float, default=0.12)
     ap.add_argument("--react-rho", type=float, default=0.22)
+    ap.add_argument("--severe", type=float, default=None)
     a = ap.parse_args()
     pooled = {"later": [], "within": [], "earlier": []}
+    by_day = {"severe": [], "mild": []}
     for path in a.files:
         if not os.path.isfile(path):
             sys.exit("breakdown_onset.py: %s: no such file" % path)
@@ -100,6 +117,9 @@ def main():
             op = onset_min(path, p, cells, a.threshold)
             rows.append((op, onset_min(path, b, cells, a.threshold), pct) +
                         (detail(path, p, cells, op, a) if a.detail else ()))
+            if a.severe is not None:
+                day = "severe" if attribute(path, p, "severity") > a.severe else "mild"
+                by_day[day].append(pct)
             if a.detail:
                 r = rows[-1]
                 print("%s episode %d: onset policy %d, %s %d, %.2f%%; before it rho_b %.3f, "
@@ -117,6 +137,11 @@ def main():
             summary(cls)))
     if len(a.files) > 1:
         print("pooled: %s" % summary(pooled))
+    if a.severe is not None:
+        print("by severity (pooled): %s" % ", ".join(
+            "%s %d (%.2f%%)" % (k, len(v), sum(v) / len(v)) if v else "%s 0" % k
+            for k, v in (("severe > %g" % a.severe, by_day["severe"]),
+                         ("mild", by_day["mild"]))))
 
 
 def summary(cls):
