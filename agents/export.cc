@@ -8,7 +8,6 @@
 #include "agents/policy.h"
 #include "agents/run_dir.h"
 #include "envs/env_config.h"
-#include "src/control/zone_estimate.h"
 #include "src/io/config.h"
 #include "src/util/atomic_file.h"
 #include "src/util/input_error.h"
@@ -45,7 +44,7 @@ void TorchScriptExporter::Export(const ExportInput& in, const std::string& out_p
   if (!in.policy) throw std::invalid_argument("TorchScriptExporter: no policy");
   const ActorCriticImpl& p = *in.policy;
   const int n = static_cast<int>(in.obs_positions_m.size()) * (in.obs_density ? 2 : 1) +
-                (in.obs_zone ? static_cast<int>(control::kZoneInputs) : 0);
+                (in.obs_zone ? static_cast<int>(envs::kZoneInputsPerRow) : 0);
   if (in.obs_snapshots < 1 || in.obs_actions < 0 ||
       in.obs_snapshots * n + in.obs_actions != p.obs_dim())
     throw InputError("export: obs_positions_m has " + std::to_string(n) + " entries with " +

@@ -24,6 +24,10 @@
 
 namespace vsl::envs {
 
+// Elements the zone inputs (planner.zone_inputs) add to each observation row, for the
+// rooms above envs (agents' export), which do not include src/control themselves.
+inline constexpr std::size_t kZoneInputsPerRow = control::kZoneInputs;
+
 // [demand] Upstream demand d(t) (veh/s, all lanes) over the episode time t in [0, duration]:
 // piecewise linear through (times_s[k], inflow_veh_per_s[k]), constant outside the knots
 // (a morning peak: ramp up, plateau, ramp down). Per episode the profile is scaled by a
