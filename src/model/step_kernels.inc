@@ -375,6 +375,7 @@ VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, doub
   }
   double* __restrict face_flux = ws.face_flux.data();
   int last_face = -1;
+  double last_right = 0.0;  // the flux written at last_face
   int group_cell = -1;
   int cells = 0;  // reconstructed cells
   int best = -1;  // row of the cell's reconstruction, -1: none yet
@@ -382,10 +383,13 @@ VSL_KERNEL_FN void AvPass(const RoadModel& m, const RoadData& d, double dt, doub
   auto flush = [&] {
     if (best < 0) return;
     speed[best] = best_speed;
-    face_flux[group_cell] =
-        last_face == group_cell ? std::min(face_flux[group_cell], best_left) : best_left;
+    // A shared face holds the previous cell's right flux, last_right: taken from the
+    // register, not read back from the store just made (the same number; the read waited
+    // on that store).
+    face_flux[group_cell] = last_face == group_cell ? std::min(last_right, best_left) : best_left;
     face_flux[group_cell + 1] = best_right;
     last_face = group_cell + 1;
+    last_right = best_right;
     ++cells;
   };
   for (int k = 0; k < n_rec; ++k) {
