@@ -49,7 +49,7 @@ parts = [("fusion group sort", "sort<"), ("fusion group sort", "introsort"),
          ("Godunov step", "AdvanceToKernel"), ("stable step", "StableDtKernel"),
          ("FuseLanes", "FuseLanes"), ("FuseLanes", "SumSpans"), ("RecordPings", "RecordPings"),
          ("env Observe", "TrafficVecEnv::Observe"), ("ping moves (memmove)", "memmove"),
-         ("DesignTargetSpeed", "DesignTargetSpeed"), ("malloc/free", "malloc"),
+         ("DesignTargetSpeed", "DesignTargetSpeed"), ("DesignTargetSpeed", "CapDeceleration"), ("malloc/free", "malloc"),
          ("malloc/free", "free"), ("strings", "basic_string")]
 env_dsos = ("libc.so", "libstdc++", "libm.so")
 got, total = {}, 0

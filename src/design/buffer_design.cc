@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 #include "src/design/controllability.h"
 #include "src/design/profile.h"
@@ -385,12 +386,31 @@ DesignSummary DesignTargetSpeed(const DesignOptions& opts, const double* grid_x,
   // whole target upstream of x_bn is bounded by a_d (it only lowers the target). With
   // release_before_m the stretch and the sweep end at x_e = x_bn - release_before_m.
   std::size_t hi = static_cast<std::size_t>(std::upper_bound(grid_x, grid_x + n, xe) - grid_x);
-  for (std::size_t i = hi > 0 ? hi - 1 : 0; i-- > 0;) {
-    const double cap = std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
-                                 2.0 * opts.decel_mps2 * (grid_x[i + 1] - grid_x[i]));
-    target_speed[i] = std::min(target_speed[i], cap);
-  }
+  CapDeceleration(grid_x, hi, opts.decel_mps2, target_speed);
   return s;
+}
+
+void CapDeceleration(const double* grid_x, std::size_t hi, double a_d, double* target_speed) {
+  if (hi < 2) return;
+  // The serial sweep is a chain of square roots through each capped point. Most points keep
+  // their value (the cap binds only where the profile drops faster than a_d), so first
+  // every cap from the unswept targets, independently (the square roots overlap); the sweep
+  // then takes a point's cap from there when the point downstream kept its value (the same
+  // input, so the same number) and computes it again from the lowered value otherwise.
+  thread_local std::vector<double> caps;
+  caps.resize(hi - 1);
+  for (std::size_t i = 0; i + 1 < hi; ++i)
+    caps[i] = std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
+                        2.0 * a_d * (grid_x[i + 1] - grid_x[i]));
+  bool kept = true;  // u_{i+1} is its unswept value
+  for (std::size_t i = hi - 1; i-- > 0;) {
+    const double cap = kept ? caps[i]
+                            : std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
+                                        2.0 * a_d * (grid_x[i + 1] - grid_x[i]));
+    // std::min(u_i, cap): cap only when cap < u_i.
+    kept = !(cap < target_speed[i]);
+    if (!kept) target_speed[i] = cap;
+  }
 }
 
 ControllabilityInput SiteControllability(const DesignOptions& opts, double q_drop_veh_per_s) {

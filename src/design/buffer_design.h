@@ -246,6 +246,12 @@ double ExcessMass(const double* grid_x, const double* density, std::size_t n, do
 // Ramp speed u(x) = sqrt(u_b^2 + 2 a_d (x_s - x)) for x <= x_s (u_b for x > x_s).
 double RampSpeed(double u_b, double a_d, double x_s, double x);
 
+// The design's backward sweep (DesignTargetSpeed): for i = hi - 2 down to 0,
+// u_i = min(u_i, sqrt(u_{i+1}^2 + 2 a_d (x_{i+1} - x_i))), so that the target decelerates at
+// most at a_d. Bit for bit the serial sweep; the caps of points whose downstream neighbour
+// kept its value are computed ahead, independently of one another.
+void CapDeceleration(const double* grid_x, std::size_t hi, double a_d, double* target_speed);
+
 struct DecelLength {
   DecelStatus status = DecelStatus::kNotNeeded;
   double length_m = 0.0;

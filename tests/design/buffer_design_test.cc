@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <vector>
 
 #include "src/design/controllability.h"
 #include "src/design/kernel_smoothing.h"
@@ -134,6 +136,43 @@ Scenario MakeScenario(const DesignOptions& o, double dx = 10.0) {
   k.window_m = 300.0;
   s.smooth = SmoothSpeed(k, SpeedProfile(s.x, s.raw), s.x);
   return s;
+}
+
+// The serial sweep CapDeceleration replaces: one square root after another.
+void SerialCapDeceleration(const double* x, std::size_t hi, double a_d, double* u) {
+  for (std::size_t i = hi > 0 ? hi - 1 : 0; i-- > 0;) {
+    const double cap = std::sqrt(u[i + 1] * u[i + 1] + 2.0 * a_d * (x[i + 1] - x[i]));
+    u[i] = std::min(u[i], cap);
+  }
+}
+
+// The sweep with its caps computed ahead gives the serial sweep's bits, on profiles where
+// the cap binds in runs (a queue entered faster than a_d allows, one point, none) and at
+// every stretch end hi.
+TEST(CapDeceleration, GivesTheSerialSweepsBits) {
+  const std::size_t n = 101;
+  std::vector<double> x(n);
+  for (std::size_t i = 0; i < n; ++i) x[i] = 100.0 * static_cast<double>(i) + 0.37 * (i % 3);
+  std::vector<std::vector<double>> profiles;
+  std::vector<double> queue(n), dip(n), flat(n, 29.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    queue[i] = i < 60 ? 30.0 - 0.01 * i : (i < 80 ? 4.0 + 0.3 * (i % 7) : 25.0);
+    dip[i] = 28.0 + 0.5 * std::sin(0.7 * i);
+  }
+  dip[50] = 1.5;  // one point far below its upstream neighbours
+  profiles = {queue, dip, flat};
+  int binding = 0;
+  for (const std::vector<double>& p : profiles) {
+    for (std::size_t hi :
+         {std::size_t{0}, std::size_t{1}, std::size_t{2}, std::size_t{55}, std::size_t{75}, n}) {
+      std::vector<double> ref = p, got = p;
+      SerialCapDeceleration(x.data(), hi, 0.5, ref.data());
+      CapDeceleration(x.data(), hi, 0.5, got.data());
+      EXPECT_EQ(0, std::memcmp(ref.data(), got.data(), n * sizeof(double))) << "hi " << hi;
+      for (std::size_t i = 0; i < n; ++i) binding += ref[i] != p[i];
+    }
+  }
+  EXPECT_GT(binding, 20);  // the cap did bind, in runs
 }
 
 TEST(DesignTargetSpeed, BufferAndDecelerationAreaRespectTheRules) {
