@@ -47,7 +47,7 @@ parts = [("fusion group sort", "sort<"), ("fusion group sort", "introsort"),
          ("AV rows: load, ODE, store", "AvRows"), ("AV rows: load, ODE, store", "MoveRows"),
          ("Godunov step", "StepKernel"), ("Godunov step", "StepRows"),
          ("Godunov step", "AdvanceToKernel"), ("stable step", "StableDtKernel"),
-         ("FuseLanes", "FuseLanes"), ("FuseLanes", "SumSpans"), ("RecordPings", "RecordPings"),
+         ("FuseLanes", "FuseLanes"), ("RecordPings", "RecordPings"),
          ("env Observe", "TrafficVecEnv::Observe"), ("ping moves (memmove)", "memmove"),
          ("DesignTargetSpeed", "DesignTargetSpeed"), ("DesignTargetSpeed", "CapDeceleration"), ("malloc/free", "malloc"),
          ("malloc/free", "free"), ("strings", "basic_string")]

@@ -5,8 +5,6 @@
 #include <limits>
 
 #include "src/control/control_options.h"
-#include "src/model/isa.h"
-#include "src/model/step_kernels.h"  // VSL_X86_ISA_PATHS
 
 namespace vsl::control {
 
@@ -166,50 +164,6 @@ void SortGroups(FusionScratch& sc) {
   std::merge(kept.begin(), kept.end(), fresh.begin(), fresh.end(), order.begin(), KeyLess);
 }
 
-#if defined(VSL_X86_ISA_PATHS)
-namespace baseline {
-#define VSL_FUSION_FN
-#include "src/control/fusion_sums.inc"
-#undef VSL_FUSION_FN
-}  // namespace baseline
-namespace avx2 {
-#define VSL_FUSION_FN __attribute__((target("avx2,fma,bmi,bmi2")))
-#include "src/control/fusion_sums.inc"
-#undef VSL_FUSION_FN
-}  // namespace avx2
-namespace avx512 {
-#define VSL_FUSION_FN \
-  __attribute__((target("avx512f,avx512cd,avx512bw,avx512dq,avx512vl,avx2,fma,bmi,bmi2")))
-#include "src/control/fusion_sums.inc"
-#undef VSL_FUSION_FN
-}  // namespace avx512
-#else
-namespace single {
-#define VSL_FUSION_FN
-#include "src/control/fusion_sums.inc"
-#undef VSL_FUSION_FN
-}  // namespace single
-#endif
-
-using SumSpansFn = void (*)(const FusionScratch::Span*, std::size_t, double*, double*, double*,
-                            double*);
-
-// The cell sums of the solver's active path (model::ActiveIsa, so VSL_ISA picks them too).
-SumSpansFn ActiveSumSpans() {
-#if defined(VSL_X86_ISA_PATHS)
-  switch (model::ActiveIsa()) {
-    case model::Isa::kAvx512:
-      return &avx512::SumSpans;
-    case model::Isa::kAvx2:
-      return &avx2::SumSpans;
-    default:
-      return &baseline::SumSpans;
-  }
-#else
-  return &single::SumSpans;
-#endif
-}
-
 // Lane li's cell sums (sc.sum / sc.count, and sc.ksum / sc.kcount with the density
 // channel) from its groups, which start at sc.order[*g]; advances *g past them. Sets the
 // lane's vehicle count and cell densities.
@@ -241,10 +195,23 @@ void SumLaneCells(const ControlOptions& opts, std::size_t li, std::size_t ncells
                 CellOf(opts, ncells, q.lo), CellOf(opts, ncells, q.hi), q.kn > 0};
   }
   *g = g1;
-  // A span with a gap exists only with the density channel, which sized ksum and kcount.
-  ActiveSumSpans()(spans.data(), spans.size(), sum.data(), count.data(), ksum.data(),
-                   kcount.data());
-  lane->vehicles += spans.size();
+  for (const FusionScratch::Span& sp : spans) {
+    const double u = sp.u, kq = sp.kq;
+    const std::size_t ka = sp.ka, kb = sp.kb;
+    // One loop per pair of sums (each cell still adds the groups in order), so that they
+    // vectorize.
+    for (std::size_t k = ka; k <= kb; ++k) {
+      sum[k] += u;
+      count[k] += 1.0;
+    }
+    if (sp.gaps) {
+      for (std::size_t k = ka; k <= kb; ++k) {
+        ksum[k] += kq;
+        kcount[k] += 1.0;
+      }
+    }
+    ++lane->vehicles;
+  }
   if (gaps) {
     lane->cell_density.resize(ncells);
     for (std::size_t k = 0; k < ncells; ++k)

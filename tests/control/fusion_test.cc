@@ -4,14 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "src/control/control_options.h"
-#include "src/model/isa.h"
 #include "tests/control/test_planner.h"
 
 namespace vsl::control {
@@ -368,56 +366,6 @@ TEST(FusionTest, ASlidingWindowGivesTheFreshOrder) {
       EXPECT_EQ(reused[l].v, fresh[l].v) << "call " << c << " lane " << l;
     }
   }
-}
-
-// The bits of v (NaN included), for comparing paths exactly.
-std::vector<uint64_t> Bits(const std::vector<double>& v) {
-  std::vector<uint64_t> b(v.size());
-  if (!v.empty()) std::memcpy(b.data(), v.data(), v.size() * sizeof(double));
-  return b;
-}
-
-// The cell sums run the active instruction-set path (model::ActiveIsa): every path gives
-// the baseline path's fused knots and cell densities bit for bit, with spans of every
-// length (one cell to the corridor) overlapping at odd offsets, gaps on some pings.
-TEST(FusionTest, CellSumsGiveTheSameBitsOnEveryPath) {
-  ControlOptions o = Corridor();
-  o.density_channel = true;
-  o.vehicle_length_m = 5.0;
-  o.lanes_per_profile = 1.0;
-  std::vector<Ping> pings;
-  for (int v = 0; v < 120; ++v)
-    for (int j = 0; j <= 4; ++j) {
-      Ping p;
-      p.vehicle_id = VehicleKey::OfNumber(v);
-      p.lane = 1 + v % 3;
-      p.time_s = kNow - 60.0 + 15.0 * j;
-      p.position_m = std::fmod(113.0 * v, 14000.0) + (1.0 + v % 37) * 7.3 * j;
-      p.speed_mps = 7.0 + 0.31 * (v % 23) + 0.17 * j;
-      if ((v + j) % 3 != 0) p.gap_m = 10.0 + (v * 7 + j) % 40;
-      pings.push_back(p);
-    }
-  const model::Isa saved = model::ActiveIsa();
-  std::vector<FusedLane> first;
-  for (model::Isa isa : model::AvailableIsas()) {
-    model::SetActiveIsa(isa, "test");
-    std::vector<FusedLane> lanes;
-    FusionScratch scratch;
-    FuseLanes(o, Segments(), pings, kNow, &lanes, &scratch);
-    ASSERT_EQ(lanes.size(), 3u);
-    if (first.empty()) {
-      first = lanes;
-      EXPECT_GT(first[0].cells_overridden, 100u);
-      continue;
-    }
-    for (std::size_t l = 0; l < lanes.size(); ++l) {
-      EXPECT_EQ(Bits(lanes[l].x), Bits(first[l].x)) << model::IsaName(isa) << " lane " << l;
-      EXPECT_EQ(Bits(lanes[l].v), Bits(first[l].v)) << model::IsaName(isa) << " lane " << l;
-      EXPECT_EQ(Bits(lanes[l].cell_density), Bits(first[l].cell_density))
-          << model::IsaName(isa) << " lane " << l;
-    }
-  }
-  model::SetActiveIsa(saved, "test");
 }
 
 TEST(FusionTest, GapPingsFuseIntoTheDensityTheyImply) {
