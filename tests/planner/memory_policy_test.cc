@@ -27,6 +27,21 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The export of a network with K snapshots and A actions of memory over four offsets.
+agents::ExportInput MemoryExport(agents::ActorCritic& net, int k, int a) {
+  agents::ExportInput in;
+  in.policy = net.ptr();
+  in.obs_positions_m = {-2000, -1000, -500, 0};
+  in.rho_b_min = 0.02;
+  in.rho_b_max = 0.12;
+  in.obs_snapshots = k;
+  in.obs_actions = a;
+  in.config = "[observation]\nmemory_snapshots = " + std::to_string(k) +
+              "\nmemory_actions = " + std::to_string(a) + "\n";
+  in.created_by = "memory_policy_test";
+  return in;
+}
+
 TEST(MemoryPolicyExport, TorchScriptThroughTheMemoryMatchesTheNetworkOver20Steps) {
   constexpr int kN = 4, kK = 3, kA = 2, kDim = kK * kN + kA;
   torch::manual_seed(11);
@@ -38,15 +53,7 @@ TEST(MemoryPolicyExport, TorchScriptThroughTheMemoryMatchesTheNetworkOver20Steps
     torch::NoGradGuard ng;
     for (auto& t : net->parameters()) t.add_(torch::randn_like(t) * 0.5);
   }
-  agents::ExportInput in;
-  in.policy = net.ptr();
-  in.obs_positions_m = {-2000, -1000, -500, 0};
-  in.rho_b_min = 0.02;
-  in.rho_b_max = 0.12;
-  in.obs_snapshots = kK;
-  in.obs_actions = kA;
-  in.config = "[observation]\nmemory_snapshots = 3\nmemory_actions = 2\n";
-  in.created_by = "memory_policy_test";
+  agents::ExportInput in = MemoryExport(net, kK, kA);
   const std::string path = (fs::temp_directory_path() / "vsl_memory_policy.pt").string();
   agents::TorchScriptExporter().Export(in, path);
   // A wrong memory for the network is refused at export.
@@ -125,16 +132,8 @@ TEST(MemoryPolicyExport, ZoneInputsAreNamedInTheArchiveAndOldPoliciesStillLoad) 
   agents::PolicyOptions o;
   o.hidden_sizes = {8};
   agents::ActorCritic net(kDim, 0.02, 0.12, o);
-  agents::ExportInput in;
-  in.policy = net.ptr();
-  in.obs_positions_m = {-2000, -1000, -500, 0};
-  in.rho_b_min = 0.02;
-  in.rho_b_max = 0.12;
-  in.obs_snapshots = kK;
-  in.obs_actions = kA;
+  agents::ExportInput in = MemoryExport(net, kK, kA);
   in.obs_zone = true;
-  in.config = "[observation]\nmemory_snapshots = 2\nmemory_actions = 1\n";
-  in.created_by = "memory_policy_test";
   const std::string path = (fs::temp_directory_path() / "vsl_zone_policy.pt").string();
   agents::TorchScriptExporter().Export(in, path);
   agents::ExportInput narrow = in;
