@@ -169,6 +169,11 @@ void AvOptions::Validate() const {
   }
 }
 
+size_t EnvConfig::ObservationRowWidth() const {
+  return observation.offsets_m.size() * (observation.density_channel ? 2 : 1) +
+         (pipeline.zone_inputs.enabled ? control::kZoneInputs : 0);
+}
+
 int EnvConfig::BottleneckZone() const {
   for (size_t z = 0; z < road.zones.size(); ++z)
     if (road.zones[z].dynamic) return static_cast<int>(z);

@@ -207,6 +207,10 @@ struct EnvConfig {
   void Validate() const;
   // Index into road.zones of the bottleneck zone: the first dynamic zone (-1 if none).
   int BottleneckZone() const;
+  // The observation row before memory (pipeline.h SiteObservations): the speeds at
+  // observation.offsets_m, then the densities with the density channel, then the zone
+  // inputs with planner.zone_inputs.
+  size_t ObservationRowWidth() const;
   // The road's Greenshields FD (gamma = road.speed_limit_mps, rho_max).
   design::GreenshieldsFd RoadFd() const;
   // The bottleneck zone's law with its speed drop scaled by severity (episode draw).

@@ -31,9 +31,7 @@ constexpr char kMagic[] = "VSLTENV2";
 EnvSpec MakeSpec(const EnvConfig& cfg) {
   cfg.Validate();
   EnvSpec s;
-  const size_t row = cfg.observation.offsets_m.size() * (cfg.observation.density_channel ? 2 : 1) +
-                     (cfg.pipeline.zone_inputs.enabled ? control::kZoneInputs : 0);
-  s.obs_dim = static_cast<int>(cfg.observation.memory.Dim(row));
+  s.obs_dim = static_cast<int>(cfg.observation.memory.Dim(cfg.ObservationRowWidth()));
   s.obs_snapshots = cfg.observation.memory.snapshots;
   s.obs_actions = cfg.observation.memory.actions;
   s.obs_positions_m = cfg.observation.offsets_m;
@@ -231,10 +229,8 @@ TrafficVecEnv::TrafficVecEnv(EnvConfig cfg, int num_envs, int threads)
     e.snap.position_m = seg_x_;
     e.snap.speed_mps.resize(seg_x_.size());
     e.snap.source = "env TSE snapshot";
-    // The ring holds whole rows: the speeds, and the densities with the density channel.
-    e.memory = control::ObservationMemory(
-        ob.memory, ob.offsets_m.size() * (ob.density_channel ? 2 : 1) +
-                       (pipe_opts_.zone_inputs.enabled ? control::kZoneInputs : 0));
+    // The ring holds whole rows (the speeds, the densities, the zone inputs).
+    e.memory = control::ObservationMemory(ob.memory, cfg_.ObservationRowWidth());
     if (predictor_) {
       e.predicted.resize(seg_x_.size());
       e.predict_rows.resize(static_cast<size_t>(history_len_));

@@ -155,22 +155,21 @@ void ControlPipeline::ObserveAt(std::size_t li, double x_bn, double* obs) const 
   }
 }
 
-void ControlPipeline::ObserveDensityAt(const LanePlan& lane, double x_bn, double* rho) const {
+double ControlPipeline::DensityOnGrid(const LanePlan& lane, double x) const {
   const std::vector<double>& d = lane.density_veh_per_m;
   const std::size_t n = grid_.size();
-  for (std::size_t j = 0; j < obs_positions_.size(); ++j) {
-    const double x = std::clamp(x_bn + obs_positions_[j], opts_.start_m, opts_.end_m);
-    if (n == 1) {
-      rho[j] = d[0];
-      continue;
-    }
-    // Linear on the grid (the grid is strictly increasing, start_m .. end_m).
-    std::size_t k =
-        static_cast<std::size_t>(std::upper_bound(grid_.begin(), grid_.end(), x) - grid_.begin());
-    k = std::clamp<std::size_t>(k, 1, n - 1);
-    const double w = (x - grid_[k - 1]) / (grid_[k] - grid_[k - 1]);
-    rho[j] = (1.0 - w) * d[k - 1] + w * d[k];
-  }
+  if (n == 1) return d[0];
+  // Linear on the grid (the grid is strictly increasing, start_m .. end_m).
+  std::size_t k =
+      static_cast<std::size_t>(std::upper_bound(grid_.begin(), grid_.end(), x) - grid_.begin());
+  k = std::clamp<std::size_t>(k, 1, n - 1);
+  const double w = (x - grid_[k - 1]) / (grid_[k] - grid_[k - 1]);
+  return (1.0 - w) * d[k - 1] + w * d[k];
+}
+
+void ControlPipeline::ObserveDensityAt(const LanePlan& lane, double x_bn, double* rho) const {
+  for (std::size_t j = 0; j < obs_positions_.size(); ++j)
+    rho[j] = DensityOnGrid(lane, std::clamp(x_bn + obs_positions_[j], opts_.start_m, opts_.end_m));
 }
 
 // Step 5a for one lane: known sites, then identified standing bottlenecks away from them.
@@ -238,18 +237,8 @@ void ControlPipeline::ZoneInputs(const std::vector<Ping>& pings, double now, boo
     L->zone_density_veh_per_m = k_sum / static_cast<double>(used);
   } else {
     // No fresh gap: the lane's density estimate at the zone's middle.
-    const double mid = 0.5 * (zone_.zone().start_m + zone_.zone().end_m);
-    const std::vector<double>& d = L->density_veh_per_m;
-    const std::size_t n = grid_.size();
-    if (n == 1) {
-      L->zone_density_veh_per_m = d[0];
-    } else {
-      std::size_t k = static_cast<std::size_t>(std::upper_bound(grid_.begin(), grid_.end(), mid) -
-                                               grid_.begin());
-      k = std::clamp<std::size_t>(k, 1, n - 1);
-      const double w = (mid - grid_[k - 1]) / (grid_[k] - grid_[k - 1]);
-      L->zone_density_veh_per_m = (1.0 - w) * d[k - 1] + w * d[k];
-    }
+    L->zone_density_veh_per_m =
+        DensityOnGrid(*L, 0.5 * (zone_.zone().start_m + zone_.zone().end_m));
   }
 }
 

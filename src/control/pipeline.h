@@ -181,6 +181,8 @@ class ControlPipeline {
   // The lane's density estimate (LanePlan::density_veh_per_m, linear on the grid) at
   // x_bn + obs_positions_m, clamped to the corridor (obs_positions().size() values).
   void ObserveDensityAt(const LanePlan& lane, double x_bn, double* rho) const;
+  // The same at one position x (not clamped), linear on the grid.
+  double DensityOnGrid(const LanePlan& lane, double x) const;
   // The observation at an arbitrary head x_bn in lane li of the last Observe (the env's
   // observation when no site exists; obs_positions().size() values).
   void ObserveAt(std::size_t li, double x_bn, double* obs) const;

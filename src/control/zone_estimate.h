@@ -17,8 +17,8 @@
 // s = 0, 0.01, ..., kMaxSeverity and linear between (an update does not rescan the law).
 //
 // Beside it the zone's fresh density: the mean k of this update's new pings in the zone,
-// or, with none, the lane's density estimate averaged over the planner grid points inside
-// the zone (pipeline.h step 4; the FD of the fused speed where no gap was read).
+// or, with none, the lane's density estimate at the zone's middle, linear on the planner
+// grid (pipeline.h step 4; the FD of the fused speed where no gap was read).
 //
 // The two numbers (q_cap_hat veh/s, rho_zone veh/m) follow the speeds (and densities) in
 // the policy's observation row (pipeline.h SiteObservations). docs/results.md (issue 27,

@@ -397,16 +397,16 @@ void CapDeceleration(const double* grid_x, std::size_t hi, double a_d, double* t
   // every cap from the unswept targets, independently (the square roots overlap); the sweep
   // then takes a point's cap from there when the point downstream kept its value (the same
   // input, so the same number) and computes it again from the lowered value otherwise.
+  auto cap_at = [&](std::size_t i) {  // sqrt(u_{i+1}^2 + 2 a_d (x_{i+1} - x_i))
+    return std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
+                     2.0 * a_d * (grid_x[i + 1] - grid_x[i]));
+  };
   thread_local std::vector<double> caps;
   caps.resize(hi - 1);
-  for (std::size_t i = 0; i + 1 < hi; ++i)
-    caps[i] = std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
-                        2.0 * a_d * (grid_x[i + 1] - grid_x[i]));
+  for (std::size_t i = 0; i + 1 < hi; ++i) caps[i] = cap_at(i);
   bool kept = true;  // u_{i+1} is its unswept value
   for (std::size_t i = hi - 1; i-- > 0;) {
-    const double cap = kept ? caps[i]
-                            : std::sqrt(target_speed[i + 1] * target_speed[i + 1] +
-                                        2.0 * a_d * (grid_x[i + 1] - grid_x[i]));
+    const double cap = kept ? caps[i] : cap_at(i);
     // std::min(u_i, cap): cap only when cap < u_i.
     kept = !(cap < target_speed[i]);
     if (!kept) target_speed[i] = cap;
